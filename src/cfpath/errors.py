@@ -1,0 +1,70 @@
+"""Exceptions raised by cfpath. Each carries the context needed to fix the call."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = ["CfpathError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError"]
+
+
+class CfpathError(Exception):
+    """Base class of every error cfpath raises on purpose."""
+
+
+class RobotNotFound(CfpathError, ValueError):
+    """A robot spec names no bundled robot, no example-robot-data robot and no readable URDF.
+
+    Attributes:
+        spec: What was asked for.
+        available: The robot names that exist.
+    """
+
+    def __init__(self, spec: str, available: Sequence[str], reason: str = "") -> None:
+        self.spec = spec
+        self.available = tuple(available)
+        detail = f" ({reason})" if reason else ""
+        super().__init__(
+            f"robot {spec!r} not found{detail}; available names: {', '.join(self.available)}, or a path to a URDF file"
+        )
+
+
+class FrameNotFound(CfpathError, ValueError):
+    """A frame name that the model does not have.
+
+    Attributes:
+        frame: The name asked for.
+        available: The frame names of the model.
+    """
+
+    def __init__(self, frame: str, available: Sequence[str]) -> None:
+        self.frame = frame
+        self.available = tuple(available)
+        super().__init__(f"frame {frame!r} not in the model; frames: {', '.join(self.available)}")
+
+
+class PlanningError(CfpathError, ValueError):
+    """No admissible trajectory of the requested form exists.
+
+    Attributes:
+        constraint: Which constraint failed (e.g. ``"clearance"``, ``"joint_limit"``, ``"velocity_limit"``, ``"ik"``).
+        obstacle: Name of the obstacle involved, if any.
+        amount: By how much the constraint is violated, in the constraint's SI unit, if known.
+    """
+
+    def __init__(self, message: str, *, constraint: str, obstacle: str | None = None, amount: float | None = None) -> None:
+        self.constraint = constraint
+        self.obstacle = obstacle
+        self.amount = amount
+        super().__init__(message)
+
+
+class ScenarioError(CfpathError, ValueError):
+    """A scenario file or field is invalid.
+
+    Attributes:
+        field: Dotted path of the offending field (e.g. ``"obstacles[1].radius"``).
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        super().__init__(f"{field}: {message}")
