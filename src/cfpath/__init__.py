@@ -4,17 +4,31 @@ Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README
 """
 
 from .errors import CfpathError, FrameNotFound, PlanningError, RobotNotFound, ScenarioError
+from .planner import Plan
 from .robot import ROBOT_NAMES, Robot, load_robot
+from .scene import Box, Capsule, Cylinder, Mesh, ObstacleDistance, Scene, Sphere
+from .trajectory import Trajectory, Window, paper_amplitude
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Box",
+    "Capsule",
     "CfpathError",
+    "Cylinder",
     "FrameNotFound",
+    "Mesh",
+    "ObstacleDistance",
+    "Plan",
     "PlanningError",
     "ROBOT_NAMES",
     "Robot",
     "RobotNotFound",
+    "Scene",
     "ScenarioError",
+    "Sphere",
+    "Trajectory",
+    "Window",
     "load_robot",
+    "paper_amplitude",
 ]

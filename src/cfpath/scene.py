@@ -1,0 +1,372 @@
+"""Obstacles and exact robot–obstacle distances (Coal, through Pinocchio's GeometryModel).
+
+The paper's Eq. 13–14 measure the distance from one point of the manipulator to each obstacle's position; cfpath
+measures the exact minimum signed distance between *every* robot collision geometry and each obstacle's surface
+(negative when they penetrate). Robot meshes are used through their convex hulls (see :func:`cfpath.load_robot`), so
+distances are exact for the hulls and never larger than the distance to the true mesh.
+
+Obstacles are frozen dataclasses validated on construction; lengths in metres, angles in radians (roll, pitch, yaw
+about fixed x, y, z axes).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple, Union
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .robot import Robot
+
+__all__ = [
+    "Box",
+    "Capsule",
+    "Cylinder",
+    "Mesh",
+    "Obstacle",
+    "ObstacleDistance",
+    "Scene",
+    "Sphere",
+]
+
+
+def _vector(value, n: int, what: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be {n} numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{what} must be {n} numbers, got {value!r}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{what} must be finite numbers, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _positive(value, what: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number > 0, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0.0):
+        raise ValueError(f"{what} must be a finite number > 0, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class _Base:
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vector(self.center, 3, f"{self.kind}.center [m]"))
+        if hasattr(self, "rpy"):
+            object.__setattr__(self, "rpy", _vector(self.rpy, 3, f"{self.kind}.rpy [rad]"))
+
+    kind = "obstacle"
+
+    def placement(self) -> pin.SE3:
+        """Pose of the obstacle in the robot's base frame."""
+        rpy = getattr(self, "rpy", np.zeros(3))
+        return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(self.center))
+
+    def shape(self) -> coal.CollisionGeometry:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Sphere(_Base):
+    """A sphere. Attributes: center [m], radius [m], optional name."""
+
+    center: np.ndarray
+    radius: float
+    name: str | None = None
+    kind = "sphere"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "radius", _positive(self.radius, "sphere.radius [m]"))
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Sphere(self.radius)
+
+
+@dataclass(frozen=True)
+class Box(_Base):
+    """A box. Attributes: center [m], size (full edge lengths x, y, z) [m], rpy [rad], optional name."""
+
+    center: np.ndarray
+    size: np.ndarray
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    name: str | None = None
+    kind = "box"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        size = _vector(self.size, 3, "box.size [m]")
+        if np.any(size <= 0.0):
+            raise ValueError(f"box.size [m] must be > 0 on every axis, got {size.tolist()}")
+        object.__setattr__(self, "size", size)
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Box(*self.size)
+
+
+@dataclass(frozen=True)
+class Cylinder(_Base):
+    """A cylinder along its local z axis. Attributes: center [m], radius [m], length [m], rpy [rad], name."""
+
+    center: np.ndarray
+    radius: float
+    length: float
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    name: str | None = None
+    kind = "cylinder"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "radius", _positive(self.radius, "cylinder.radius [m]"))
+        object.__setattr__(self, "length", _positive(self.length, "cylinder.length [m]"))
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Cylinder(self.radius, self.length)
+
+
+@dataclass(frozen=True)
+class Capsule(_Base):
+    """A capsule (cylinder of ``length`` along local z capped by hemispheres). Attributes as :class:`Cylinder`."""
+
+    center: np.ndarray
+    radius: float
+    length: float
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    name: str | None = None
+    kind = "capsule"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "radius", _positive(self.radius, "capsule.radius [m]"))
+        object.__setattr__(self, "length", _positive(self.length, "capsule.length [m]"))
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Capsule(self.radius, self.length)
+
+
+@dataclass(frozen=True)
+class Mesh(_Base):
+    """A mesh file (STL, OBJ, DAE, … anything Assimp reads), used through its convex hull.
+
+    Attributes:
+        path: Mesh file.
+        center: Position of the mesh origin [m].
+        rpy: Orientation [rad].
+        scale: Uniform scale factor applied to the file's coordinates (e.g. 0.001 for a file in mm).
+        name: Optional name.
+    """
+
+    path: Path
+    center: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    scale: float = 1.0
+    name: str | None = None
+    kind = "mesh"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        path = Path(self.path)
+        if not path.is_file():
+            raise ValueError(f"mesh.path: no such file {str(path)!r}")
+        object.__setattr__(self, "path", path)
+        object.__setattr__(self, "scale", _positive(self.scale, "mesh.scale"))
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The convex hull of the mesh as a Coal ``Convex``."""
+        try:
+            bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
+        except Exception as exc:
+            raise ValueError(f"mesh.path: cannot read {str(self.path)!r}: {exc}") from exc
+        if bvh.num_vertices < 4:
+            raise ValueError(f"mesh.path: {str(self.path)!r} has {bvh.num_vertices} vertices, need >= 4 for a hull")
+        bvh.buildConvexHull(True, "Qt")
+        return bvh.convex
+
+
+Obstacle = Union[Sphere, Box, Cylinder, Capsule, Mesh]
+
+
+class ObstacleDistance(NamedTuple):
+    """The closest approach between the robot and one obstacle.
+
+    Attributes:
+        obstacle: Obstacle name.
+        distance: Minimum signed distance [m] (negative when penetrating).
+        link: Name of the robot geometry that is closest.
+        robot_point: Witness point on the robot, base frame ``(3,)`` [m].
+        obstacle_point: Witness point on the obstacle, base frame ``(3,)`` [m].
+        normal: Unit vector from the robot witness point towards the obstacle ``(3,)``.
+        gradient: ∂distance/∂q ``(nq,)`` [m/rad], or ``None`` when not requested.
+    """
+
+    obstacle: str
+    distance: float
+    link: str
+    robot_point: np.ndarray
+    obstacle_point: np.ndarray
+    normal: np.ndarray
+    gradient: np.ndarray | None
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def _geometry_radius(geometry: coal.CollisionGeometry) -> float:
+    """Largest distance from a geometry's own origin to any of its points [m] (from its local AABB)."""
+    geometry.computeLocalAABB()
+    return float(np.linalg.norm(geometry.aabb_center) + geometry.aabb_radius)
+
+
+class _Checker:
+    """Robot geometries + obstacles in one Pinocchio GeometryModel, with the pairs robot × obstacle."""
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], names: Sequence[str]) -> None:
+        self.robot = robot
+        model = robot.model
+        gmodel = robot.collision_model.copy()
+        gmodel.removeAllCollisionPairs()
+        n_robot = len(gmodel.geometryObjects)
+        obstacle_ids = []
+        for name, obstacle in zip(names, obstacles):
+            go = pin.GeometryObject(f"obstacle/{name}", 0, 0, obstacle.placement(), obstacle.shape())
+            obstacle_ids.append(gmodel.addGeometryObject(go))
+        self.robot_geometry = [k for k in range(n_robot) if gmodel.geometryObjects[k].parentJoint != 0]
+        fixed = [k for k in range(n_robot) if gmodel.geometryObjects[k].parentJoint == 0]
+        pair_obstacle = []
+        self.pair_robot = []
+        for o, oid in enumerate(obstacle_ids):
+            for k in self.robot_geometry + fixed:
+                gmodel.addCollisionPair(pin.CollisionPair(k, oid))
+                pair_obstacle.append(o)
+                self.pair_robot.append(k)
+        self.gmodel = gmodel
+        self.gdata = gmodel.createData()
+        self.data = model.createData()
+        self.pair_obstacle = np.array(pair_obstacle, dtype=int)
+        self.n_obstacles = len(obstacle_ids)
+        self.n_pairs = len(pair_obstacle)
+        self.results = [self.gdata.distanceResults[p] for p in range(self.n_pairs)]
+        self.reach = self._reach()
+
+    def _reach(self) -> np.ndarray:
+        """Per joint j, a bound R_j on the distance from joint j's axis to any point of any geometry it moves [m].
+
+        Configuration-independent (triangle inequality along the kinematic chain), so that the speed of every robot
+        point is at most Σ_j R_j |q̇_j| (revolute) — 1 per unit of q̇_j for prismatic joints.
+        """
+        model = self.robot.model
+        reach = np.zeros(model.nv)
+        for k in self.robot_geometry:
+            go = self.gmodel.geometryObjects[k]
+            extent = float(np.linalg.norm(go.placement.translation)) + _geometry_radius(go.geometry)
+            joint = go.parentJoint
+            chain = extent
+            while joint > 0:
+                idx = model.joints[joint].idx_v
+                is_prismatic = model.joints[joint].shortname().startswith("JointModelP")
+                reach[idx] = max(reach[idx], 1.0 if is_prismatic else chain)
+                chain += float(np.linalg.norm(model.jointPlacements[joint].translation))
+                joint = model.parents[joint]
+        return reach
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Minimum signed distance to each obstacle ``(n_obstacles,)`` [m]."""
+        pin.computeDistances(self.robot.model, self.data, self.gmodel, self.gdata, q)
+        d = np.array([r.min_distance for r in self.results])
+        out = np.full(self.n_obstacles, np.inf)
+        np.minimum.at(out, self.pair_obstacle, d)
+        return out
+
+    def closest(self, q: np.ndarray, names: Sequence[str], gradient: bool) -> list[ObstacleDistance]:
+        model, data = self.robot.model, self.data
+        pin.computeDistances(model, data, self.gmodel, self.gdata, q)
+        d = np.array([r.min_distance for r in self.results])
+        if gradient:
+            pin.computeJointJacobians(model, data, q)
+        out = []
+        for o in range(self.n_obstacles):
+            pairs = np.flatnonzero(self.pair_obstacle == o)
+            p = int(pairs[np.argmin(d[pairs])])
+            res = self.results[p]
+            p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
+            gap = p2 - p1
+            norm = float(np.linalg.norm(gap))
+            if norm > 1e-9:
+                normal = gap / norm if res.min_distance >= 0.0 else -gap / norm
+            else:
+                normal = np.array(res.normal, dtype=float)
+            go = self.gmodel.geometryObjects[self.pair_robot[p]]
+            grad = None
+            if gradient:
+                grad = np.zeros(model.nv)
+                j = go.parentJoint
+                if j > 0:
+                    J = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                    r = p1 - data.oMi[j].translation
+                    grad = -normal @ (J[:3] - _skew(r) @ J[3:])
+            out.append(ObstacleDistance(names[o], float(res.min_distance), go.name, p1, p2, normal, grad))
+        return out
+
+
+class Scene:
+    """A set of fixed obstacles, expressed in the robot's base frame.
+
+    Args:
+        obstacles: The obstacles. Unnamed ones are called ``<kind><index>`` (e.g. ``sphere0``); names must be unique.
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle] = ()) -> None:
+        self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
+        names = []
+        for i, ob in enumerate(self.obstacles):
+            if not isinstance(ob, (Sphere, Box, Cylinder, Capsule, Mesh)):
+                raise TypeError(f"obstacles[{i}] must be a Sphere, Box, Cylinder, Capsule or Mesh, got {type(ob).__name__}")
+            names.append(ob.name if ob.name else f"{ob.kind}{i}")
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"obstacle names must be unique, repeated: {', '.join(duplicates)}")
+        self.names: tuple[str, ...] = tuple(names)
+        self._checkers: weakref.WeakKeyDictionary[Robot, _Checker] = weakref.WeakKeyDictionary()
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    def __repr__(self) -> str:
+        return f"Scene({', '.join(self.names)})"
+
+    def checker(self, robot: Robot) -> _Checker:
+        """The cached distance checker of ``robot`` in this scene (internal; used by the planner)."""
+        checker = self._checkers.get(robot)
+        if checker is None:
+            checker = _Checker(robot, self.obstacles, self.names)
+            self._checkers[robot] = checker
+        return checker
+
+    def distances(self, robot: Robot, q) -> np.ndarray:
+        """Minimum signed distance from the robot to each obstacle ``(len(scene),)`` [m]."""
+        return self.checker(robot).distances(robot.check_configuration(q, within_limits=False))
+
+    def distance(self, robot: Robot, q) -> float:
+        """Minimum signed distance between any robot geometry and any obstacle [m] (``inf`` for an empty scene)."""
+        d = self.distances(robot, q)
+        return float(d.min()) if d.size else math.inf
+
+    def closest(self, robot: Robot, q, *, gradient: bool = True) -> list[ObstacleDistance]:
+        """Per obstacle: distance, closest robot geometry, witness points, normal and (optionally) ∂d/∂q."""
+        return self.checker(robot).closest(robot.check_configuration(q, within_limits=False), self.names, gradient)
