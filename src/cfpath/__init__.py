@@ -4,7 +4,8 @@ Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README
 """
 
 from .errors import CfpathError, FrameNotFound, PlanningError, RobotNotFound, ScenarioError
-from .planner import Plan
+from .certify import Certificate, certify
+from .planner import Plan, plan
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .scene import Box, Capsule, Cylinder, Mesh, ObstacleDistance, Scene, Sphere
 from .trajectory import Trajectory, Window, paper_amplitude
@@ -14,6 +15,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Box",
     "Capsule",
+    "Certificate",
     "CfpathError",
     "Cylinder",
     "FrameNotFound",
@@ -29,6 +31,8 @@ __all__ = [
     "Sphere",
     "Trajectory",
     "Window",
+    "certify",
     "load_robot",
     "paper_amplitude",
+    "plan",
 ]

@@ -3,7 +3,8 @@
 The paper's Eq. 13–14 measure the distance from one point of the manipulator to each obstacle's position; cfpath
 measures the exact minimum signed distance between *every* robot collision geometry and each obstacle's surface
 (negative when they penetrate). Robot meshes are used through their convex hulls (see :func:`cfpath.load_robot`), so
-distances are exact for the hulls and never larger than the distance to the true mesh.
+distances are exact for the hulls and never larger than the distance to the true mesh. Sphere and capsule pairs
+are analytic; pairs involving boxes, cylinders or hulls go through GJK/EPA, accurate to about 1e-6 m.
 
 Obstacles are frozen dataclasses validated on construction; lengths in metres, angles in radians (roll, pitch, yaw
 about fixed x, y, z axes).
@@ -234,34 +235,36 @@ def _geometry_radius(geometry: coal.CollisionGeometry) -> float:
 
 
 class _Checker:
-    """Robot geometries + obstacles in one Pinocchio GeometryModel, with the pairs robot × obstacle."""
+    """Robot geometries and obstacles as Pinocchio GeometryModels, one per obstacle with the pairs robot × obstacle.
+
+    One model per obstacle lets ``pin.computeDistances`` return that obstacle's closest pair directly (one C++ call
+    per obstacle, one result read), which is what makes a distance query cost a few microseconds.
+    """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], names: Sequence[str]) -> None:
         self.robot = robot
-        model = robot.model
-        gmodel = robot.collision_model.copy()
-        gmodel.removeAllCollisionPairs()
-        n_robot = len(gmodel.geometryObjects)
-        obstacle_ids = []
+        base = robot.collision_model.copy()
+        base.removeAllCollisionPairs()
+        n_robot = len(base.geometryObjects)
+        self.robot_geometry = [k for k in range(n_robot) if base.geometryObjects[k].parentJoint != 0]
+        self.gmodels: list[pin.GeometryModel] = []
+        self.gdatas: list[pin.GeometryData] = []
+        self.results: list[list] = []
         for name, obstacle in zip(names, obstacles):
-            go = pin.GeometryObject(f"obstacle/{name}", 0, 0, obstacle.placement(), obstacle.shape())
-            obstacle_ids.append(gmodel.addGeometryObject(go))
-        self.robot_geometry = [k for k in range(n_robot) if gmodel.geometryObjects[k].parentJoint != 0]
-        fixed = [k for k in range(n_robot) if gmodel.geometryObjects[k].parentJoint == 0]
-        pair_obstacle = []
-        self.pair_robot = []
-        for o, oid in enumerate(obstacle_ids):
-            for k in self.robot_geometry + fixed:
+            gmodel = base.copy()
+            oid = gmodel.addGeometryObject(
+                pin.GeometryObject(f"obstacle/{name}", 0, 0, obstacle.placement(), obstacle.shape())
+            )
+            for k in range(n_robot):
                 gmodel.addCollisionPair(pin.CollisionPair(k, oid))
-                pair_obstacle.append(o)
-                self.pair_robot.append(k)
-        self.gmodel = gmodel
-        self.gdata = gmodel.createData()
-        self.data = model.createData()
-        self.pair_obstacle = np.array(pair_obstacle, dtype=int)
-        self.n_obstacles = len(obstacle_ids)
-        self.n_pairs = len(pair_obstacle)
-        self.results = [self.gdata.distanceResults[p] for p in range(self.n_pairs)]
+            gdata = gmodel.createData()
+            self.gmodels.append(gmodel)
+            self.gdatas.append(gdata)
+            self.results.append([gdata.distanceResults[p] for p in range(len(gmodel.collisionPairs))])
+        self.base_model = base
+        self.data = robot.model.createData()
+        self.n_obstacles = len(self.gmodels)
+        self._jobs = list(zip(self.gmodels, self.gdatas, self.results))
         self.reach = self._reach()
 
     def _reach(self) -> np.ndarray:
@@ -273,10 +276,9 @@ class _Checker:
         model = self.robot.model
         reach = np.zeros(model.nv)
         for k in self.robot_geometry:
-            go = self.gmodel.geometryObjects[k]
-            extent = float(np.linalg.norm(go.placement.translation)) + _geometry_radius(go.geometry)
+            go = self.base_model.geometryObjects[k]
+            chain = float(np.linalg.norm(go.placement.translation)) + _geometry_radius(go.geometry)
             joint = go.parentJoint
-            chain = extent
             while joint > 0:
                 idx = model.joints[joint].idx_v
                 is_prismatic = model.joints[joint].shortname().startswith("JointModelP")
@@ -285,25 +287,27 @@ class _Checker:
                 joint = model.parents[joint]
         return reach
 
+    def distances_into(self, q: np.ndarray, out: np.ndarray) -> None:
+        """Write the minimum signed distance to each obstacle into ``out`` ``(n_obstacles,)`` [m] (hot path)."""
+        model, data = self.robot.model, self.data
+        compute = pin.computeDistances
+        for o, (gmodel, gdata, results) in enumerate(self._jobs):
+            out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
+
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Minimum signed distance to each obstacle ``(n_obstacles,)`` [m]."""
-        pin.computeDistances(self.robot.model, self.data, self.gmodel, self.gdata, q)
-        d = np.array([r.min_distance for r in self.results])
-        out = np.full(self.n_obstacles, np.inf)
-        np.minimum.at(out, self.pair_obstacle, d)
+        out = np.empty(self.n_obstacles)
+        self.distances_into(q, out)
         return out
 
     def closest(self, q: np.ndarray, names: Sequence[str], gradient: bool) -> list[ObstacleDistance]:
         model, data = self.robot.model, self.data
-        pin.computeDistances(model, data, self.gmodel, self.gdata, q)
-        d = np.array([r.min_distance for r in self.results])
         if gradient:
             pin.computeJointJacobians(model, data, q)
         out = []
-        for o in range(self.n_obstacles):
-            pairs = np.flatnonzero(self.pair_obstacle == o)
-            p = int(pairs[np.argmin(d[pairs])])
-            res = self.results[p]
+        for o, (gmodel, gdata, results) in enumerate(self._jobs):
+            p = pin.computeDistances(model, data, gmodel, gdata, q)
+            res = results[p]
             p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
             gap = p2 - p1
             norm = float(np.linalg.norm(gap))
@@ -311,7 +315,7 @@ class _Checker:
                 normal = gap / norm if res.min_distance >= 0.0 else -gap / norm
             else:
                 normal = np.array(res.normal, dtype=float)
-            go = self.gmodel.geometryObjects[self.pair_robot[p]]
+            go = gmodel.geometryObjects[gmodel.collisionPairs[p].first]
             grad = None
             if gradient:
                 grad = np.zeros(model.nv)

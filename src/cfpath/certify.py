@@ -1,0 +1,178 @@
+"""Certified lower bounds on the robot–obstacle distance along a continuous trajectory.
+
+Coal has no continuous collision detection, and a trajectory checked only at samples is not certified between them.
+cfpath bounds the motion between samples instead:
+
+* every point of a geometry moved by joints ``j`` moves at speed ``|ṗ| <= Σ_j R_j |q̇_j|`` where ``R_j`` bounds the
+  distance from joint j to any point it moves (configuration-independent, from the kinematic chain and the geometry
+  extents; 1 for prismatic joints);
+* on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound),
+  ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``;
+* the signed distance is 1-Lipschitz in the points' motion, so ``|ḋ| <= L_k = Σ_j R_j (…)`` on the interval, and
+  ``min d >= (d(t_k) + d(t_k + h) − L_k h) / 2`` there.
+
+Intervals whose bound is not good enough are bisected (conservative advancement in time): far from obstacles the
+intervals stay long, near them they shrink until the bound is within ``tolerance`` of the sampled minimum. The result
+is a guaranteed lower bound on the minimum distance over the whole continuous trajectory.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .trajectory import Trajectory
+
+__all__ = ["Certificate", "certify", "DistanceSamples", "sample_distances"]
+
+
+class DistanceSamples(NamedTuple):
+    """Distances at sample times.
+
+    Attributes:
+        t: Sample times ``(n,)`` [s], increasing.
+        distances: Distance to each obstacle ``(n, n_obstacles)`` [m].
+        speed_bound: ``L_k`` for each interval ``(n − 1,)`` [m/s].
+    """
+
+    t: np.ndarray
+    distances: np.ndarray
+    speed_bound: np.ndarray
+
+
+class Certificate(NamedTuple):
+    """A certified lower bound on the distance over ``[t_start, t_end]``.
+
+    Attributes:
+        lower_bound: Guaranteed minimum distance over the continuous time interval [m].
+        sampled_min: Smallest distance actually sampled [m] (``lower_bound <= true minimum <= sampled_min``).
+        t_min: Time of the smallest sampled distance [s].
+        obstacle_lower_bound: Guaranteed minimum distance to each obstacle ``(n_obstacles,)`` [m].
+        obstacle_sampled_min: Smallest sampled distance to each obstacle ``(n_obstacles,)`` [m].
+        samples: Number of distance evaluations.
+    """
+
+    lower_bound: float
+    sampled_min: float
+    t_min: float
+    obstacle_lower_bound: np.ndarray
+    obstacle_sampled_min: np.ndarray
+    samples: int
+
+
+def _evaluate(checker, trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    q, qd, _ = trajectory(t)
+    distances = np.empty((len(t), checker.n_obstacles))
+    into = checker.distances_into
+    for k in range(len(t)):
+        into(q[k], distances[k])
+    return distances, np.abs(qd)
+
+
+def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray):
+    h = np.diff(t)
+    vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
+    lipschitz = vmax @ reach
+    lower = 0.5 * (d[:-1] + d[1:] - (lipschitz * h)[:, None])
+    return h, lipschitz, lower
+
+
+def certify(
+    checker,
+    trajectory: Trajectory,
+    *,
+    tolerance: float = 2.5e-4,
+    t_start: float = 0.0,
+    t_end: float | None = None,
+    initial_samples: int = 33,
+    max_samples: int = 200_000,
+) -> Certificate:
+    """Certify a lower bound on the robot–obstacle distance over a time interval of a trajectory.
+
+    Args:
+        checker: The scene's distance checker for the robot (``scene.checker(robot)``).
+        trajectory: The trajectory.
+        tolerance: Bisect until the bound is within this of the sampled minimum [m].
+        t_start: Interval start [s].
+        t_end: Interval end [s] (default: the trajectory's duration).
+        initial_samples: Uniform samples to start from.
+        max_samples: Stop bisecting after this many evaluations (the bound stays valid, only looser).
+
+    Returns:
+        The certificate.
+    """
+    samples = sample_distances(
+        checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end,
+        initial_samples=initial_samples, max_samples=max_samples,
+    )
+    return certificate_from(samples, checker, trajectory)
+
+
+def sample_distances(
+    checker,
+    trajectory: Trajectory,
+    *,
+    tolerance: float = 2.5e-4,
+    level: float | None = None,
+    t_start: float = 0.0,
+    t_end: float | None = None,
+    initial_samples: int = 33,
+    max_samples: int = 200_000,
+    min_step: float = 0.0,
+) -> DistanceSamples:
+    """Adaptive distance samples whose interval bounds are all within ``tolerance`` of a level.
+
+    Intervals are bisected while their lower bound is below ``level − tolerance`` (``level`` defaults to the sampled
+    minimum, giving a tight certificate), except intervals whose two ends are both already below ``level`` or that are
+    shorter than ``min_step``.
+
+    Returns:
+        The samples.
+    """
+    t_end = trajectory.duration if t_end is None else float(t_end)
+    n_obstacles = checker.n_obstacles
+    t = np.linspace(t_start, t_end, max(2, int(initial_samples)))
+    if n_obstacles == 0:
+        return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1))
+    reach = checker.reach
+    acc = trajectory.acceleration_bound()
+    d, speed = _evaluate(checker, trajectory, t)
+    while True:
+        dmin = d.min(axis=1)
+        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
+        target = (dmin.min() if level is None else level) - tolerance
+        fail = lower[:, 0] < target
+        if level is not None:
+            fail &= ~((dmin[:-1] < level) & (dmin[1:] < level))
+        fail &= h > min_step
+        if not fail.any() or len(t) >= max_samples:
+            return DistanceSamples(t, d, lipschitz)
+        idx = np.flatnonzero(fail)
+        t_new = t[idx] + 0.5 * h[idx]
+        d_new, speed_new = _evaluate(checker, trajectory, t_new)
+        t = np.concatenate([t, t_new])
+        order = np.argsort(t, kind="stable")
+        t = t[order]
+        d = np.concatenate([d, d_new])[order]
+        speed = np.concatenate([speed, speed_new])[order]
+
+
+def certificate_from(samples: DistanceSamples, checker, trajectory: Trajectory) -> Certificate:
+    """Turn adaptive samples into a certificate (valid whatever the sampling; tight if the sampling was)."""
+    t, d = samples.t, samples.distances
+    if d.shape[1] == 0:
+        return Certificate(np.inf, np.inf, 0.0, np.zeros(0), np.zeros(0), 0)
+    h = np.diff(t)
+    lower = 0.5 * (d[:-1] + d[1:] - (samples.speed_bound * h)[:, None])
+    per_obstacle_lower = np.minimum(lower.min(axis=0), d.min(axis=0))
+    dmin = d.min(axis=1)
+    k = int(np.argmin(dmin))
+    return Certificate(
+        lower_bound=float(per_obstacle_lower.min()),
+        sampled_min=float(dmin[k]),
+        t_min=float(t[k]),
+        obstacle_lower_bound=per_obstacle_lower,
+        obstacle_sampled_min=d.min(axis=0),
+        samples=len(t),
+    )

@@ -1,0 +1,189 @@
+"""The planner against independent dense Coal re-checks, hand-computed bumps and every PlanningError case."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import cfpath
+from .independent import dense_distances
+
+ARM6_GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
+SPHERE = cfpath.Sphere([0.35, 0.25, 0.40], 0.05, name="ball")
+THREE = [
+    SPHERE,
+    cfpath.Box([0.20, 0.40, 0.66], [0.08, 0.08, 0.08], rpy=[0, 0, 0.4], name="crate"),
+    cfpath.Cylinder([0.60, 0.12, 0.42], 0.03, 0.12, rpy=[math.pi / 2, 0, 0], name="post"),
+]
+D0 = 0.05
+
+
+def dense_check(plan, n: int = 4001) -> np.ndarray:
+    t = np.linspace(0.0, plan.duration, n)
+    q = plan.trajectory(t)[0]
+    return dense_distances(plan.robot, plan.scene, q)
+
+
+def assert_reaches_clearance(plan, d0: float, served: list[str]) -> None:
+    d = dense_check(plan)
+    per_obstacle = d.min(axis=0)
+    assert per_obstacle.min() >= d0 - 1e-9, "no closer than d0"
+    assert plan.min_clearance >= d0 and plan.min_clearance <= per_obstacle.min() + 1e-9, "certificate is a lower bound"
+    for name in served:
+        o = plan.scene.names.index(name)
+        assert per_obstacle[o] <= d0 + 1e-3, f"{name}: {per_obstacle[o]:.5f} m is more than 1 mm above d0"
+    served_by_windows = {n for w in plan.windows for n in w.obstacles}
+    assert set(served) <= served_by_windows
+
+
+def test_nominal_already_clear_gets_no_window(arm6):
+    scene = cfpath.Scene([cfpath.Sphere([-0.5, -0.5, 0.2], 0.05)])
+    plan = cfpath.plan(arm6, scene, arm6.home, ARM6_GOAL, 10.0, D0)
+    assert plan.windows == () and plan.min_clearance > D0
+    t = np.linspace(0, 10, 11)
+    np.testing.assert_allclose(plan.trajectory(t)[0], plan.nominal(t)[0])
+
+
+def test_one_sphere_optimised_reaches_d0_within_1mm(arm6):
+    scene = cfpath.Scene([SPHERE])
+    assert dense_check(cfpath.plan(arm6, cfpath.Scene([]), arm6.home, ARM6_GOAL, 10.0, D0)).shape[1] == 0
+    nominal_min = dense_distances(arm6, scene, cfpath.Trajectory.quintic(arm6.home, ARM6_GOAL, 10.0)(np.linspace(0, 10, 401))[0]).min()
+    assert nominal_min < 0, "the nominal path goes through the sphere"
+    plan = cfpath.plan(arm6, scene, arm6.home, ARM6_GOAL, 10.0, D0)
+    assert plan.mode == "optimised" and len(plan.windows) == 1
+    assert_reaches_clearance(plan, D0, ["ball"])
+    np.testing.assert_allclose(plan.trajectory(10.0)[0], ARM6_GOAL, atol=1e-12)
+
+
+def test_three_heterogeneous_obstacles_each_at_d0(arm6):
+    plan = cfpath.plan(arm6, cfpath.Scene(THREE), arm6.home, ARM6_GOAL, 10.0, D0)
+    assert_reaches_clearance(plan, D0, ["ball", "crate", "post"])
+
+
+def test_joints_without_displacement_deviate_too(arm6):
+    start = arm6.home
+    goal = start.copy()
+    goal[0] = 1.2  # only the base joint moves
+    q_mid = cfpath.Trajectory.quintic(start, goal, 6.0)(3.0)[0]
+    tool = arm6.tool_position(q_mid)
+    scene = cfpath.Scene([cfpath.Sphere(tool + [0.0, 0.0, 0.09], 0.05)])
+    plan = cfpath.plan(arm6, scene, start, goal, 6.0, 0.03)
+    assert np.abs(plan.windows[0].amplitude[1:]).max() > 1e-3, "joints whose start equals goal must be able to deviate"
+    assert_reaches_clearance(plan, 0.03, ["sphere0"])
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_same_on_ur5_and_panda(name, request):
+    robot = request.getfixturevalue(name)
+    start = robot.home.copy()
+    goal = robot.home.copy()
+    start[0] -= 1.0
+    goal[0] += 1.0
+    goal[1] += 0.2
+    q_mid = cfpath.Trajectory.quintic(start, goal, 5.0)(2.5)[0]
+    scene = cfpath.Scene([cfpath.Sphere(robot.tool_position(q_mid) + [0.0, 0.0, 0.05], 0.06)])
+    plan = cfpath.plan(robot, scene, start, goal, 5.0, 0.02)
+    assert_reaches_clearance(plan, 0.02, ["sphere0"])
+
+
+def test_fixed_mode_reproduces_the_hand_computed_bump(arm6):
+    A = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0])  # per-joint A of the literal form A (θ_f − θ_i)
+    start, goal = arm6.home, ARM6_GOAL
+    amplitude = cfpath.paper_amplitude(A, start, goal)
+    # an obstacle the fixed bump clears: a small sphere beside the nominal's mid-course tool position
+    q_mid = cfpath.Trajectory.quintic(start, goal, 10.0)(5.0)[0]
+    tool = arm6.tool_position(q_mid)
+    scene = cfpath.Scene([cfpath.Sphere(tool + [0.0, 0.0, -0.12], 0.02)])
+    d_nom = dense_distances(arm6, scene, cfpath.Trajectory.quintic(start, goal, 10.0)(np.linspace(0, 10, 201))[0]).min()
+    d0 = d_nom + 0.01  # the nominal comes closer than d0 → detected
+    plan = cfpath.plan(arm6, scene, start, goal, 10.0, d0, amplitude=amplitude, period=4.0)
+    assert plan.mode == "fixed" and len(plan.windows) == 1
+    w = plan.windows[0]
+    assert w.period == pytest.approx(4.0)
+    np.testing.assert_allclose(w.amplitude, A * (goal - start))
+    t = np.linspace(0.0, 10.0, 501)
+    tau = t / 10.0
+    P = 6 * tau**5 - 15 * tau**4 + 10 * tau**3
+    tw = t - w.t_start
+    Pp = np.where(((tw >= 0) & (tw <= 4.0))[:, None], A[None, :] * (1 - np.cos(2 * np.pi * tw / 4.0))[:, None], 0.0)
+    expected = start + (goal - start) * (P[:, None] + Pp)  # Eq. 11 with P'(t) = A (1 − cos 2πt/T')
+    np.testing.assert_allclose(plan.trajectory(t)[0], expected, atol=1e-12)
+    assert dense_check(plan).min() >= d0
+
+
+def test_literal_scalar_amplitude_cannot_go_around(arm6):
+    with pytest.raises(cfpath.PlanningError) as err:
+        cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0, amplitude=0.3, period=4.0)
+    assert err.value.constraint == "clearance" and err.value.obstacle == "ball" and err.value.amount > 0
+
+
+def test_goal_as_tool_pose_is_solved_by_ik(arm6):
+    target = arm6.tool_pose(ARM6_GOAL).copy()
+    plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, target, 10.0, D0)
+    np.testing.assert_allclose(arm6.tool_pose(plan.goal), target, atol=1e-4)
+
+
+def test_via_points(arm6):
+    via = 0.5 * (arm6.home + ARM6_GOAL) + np.array([0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+    plan = cfpath.plan(arm6, cfpath.Scene([]), arm6.home, ARM6_GOAL, 10.0, D0, via=[via])
+    traj = plan.trajectory
+    np.testing.assert_allclose(traj(traj.times[1])[0], via, atol=1e-12)
+    np.testing.assert_allclose(traj(traj.times[1])[1], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, constraint, obstacle",
+    [
+        (dict(start=[0.0, 0.0, 1.5708, 0.0, 0.0, 0.0], scene=[cfpath.Sphere([0.58, 0.0, 0.32], 0.05, name="onstart")]), "clearance", "onstart"),
+        (dict(goal=[0.0, 0.0, 1.5708, 0.0, 0.0, 0.0], start=[1.2, 0.4, 1.9, 0, 0.5, 0], scene=[cfpath.Sphere([0.58, 0.0, 0.32], 0.05, name="ongoal")]), "clearance", "ongoal"),
+        (dict(duration=0.5), "velocity_limit", None),
+        (dict(goal=np.array([[1, 0, 0, 3.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])), "ik", None),
+        (dict(scene=[cfpath.Box([0.45, 0.25, 0.45], [0.04, 1.6, 1.6], name="wall")], clearance=0.03), "clearance", "wall"),
+    ],
+)
+def test_planning_errors_say_which_constraint_and_obstacle(arm6, kwargs, constraint, obstacle):
+    args = dict(start=arm6.home, goal=ARM6_GOAL, duration=10.0, clearance=D0, scene=[SPHERE])
+    args.update(kwargs)
+    scene = cfpath.Scene(args.pop("scene"))
+    with pytest.raises(cfpath.PlanningError) as err:
+        cfpath.plan(arm6, scene, args["start"], args["goal"], args["duration"], args["clearance"])
+    assert isinstance(err.value, ValueError)
+    assert err.value.constraint == constraint
+    assert err.value.obstacle == obstacle
+    if constraint != "ik":
+        assert err.value.amount > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(start=[0.0, 0.0, np.nan, 0.0, 0.0, 0.0]), "start"),
+        (dict(goal=[0.0, 0.0]), "goal"),
+        (dict(duration=-1.0), "duration"),
+        (dict(clearance=-0.01), "clearance"),
+        (dict(start=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), r"start\[2\] \(joint_3\)"),
+    ],
+)
+def test_bad_arguments(arm6, kwargs, match):
+    args = dict(start=arm6.home, goal=ARM6_GOAL, duration=10.0, clearance=D0)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        cfpath.plan(arm6, cfpath.Scene([SPHERE]), args["start"], args["goal"], args["duration"], args["clearance"])
+
+
+def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
+    rng = np.random.default_rng(21)
+    lower = np.maximum(arm6.lower, -np.pi)
+    upper = np.minimum(arm6.upper, np.pi)
+    scene = cfpath.Scene(THREE)
+    checker = scene.checker(arm6)
+    for _ in range(5):
+        a, b = rng.uniform(lower, upper, size=(2, arm6.nq))
+        traj = cfpath.Trajectory.quintic(a, b, 3.0).with_windows([cfpath.Window(0.5, 2.0, rng.normal(scale=0.2, size=6))])
+        cert = cfpath.certify(checker, traj, tolerance=2e-4)
+        dense = dense_distances(arm6, scene, traj(np.linspace(0, 3.0, 6001))[0])
+        assert cert.lower_bound <= dense.min() + 1e-9
+        assert cert.lower_bound >= dense.min() - 2e-4 - 1e-6
+        assert np.all(cert.obstacle_lower_bound <= dense.min(axis=0) + 1e-9)

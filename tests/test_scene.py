@@ -1,0 +1,149 @@
+"""Distances against analytic formulas, gradients against finite differences, obstacle validation."""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+import cfpath
+
+from .conftest import random_configurations
+
+PENDULUM = """<?xml version="1.0"?>
+<robot name="pendulum">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="0.3 0 0"/><mass value="1.0"/><inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.3 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>
+  </link>
+  <joint name="hinge" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def pendulum(tmp_path_factory):
+    path = tmp_path_factory.mktemp("urdf") / "pendulum.urdf"
+    path.write_text(PENDULUM)
+    return cfpath.load_robot(path)
+
+
+def sphere_centre(theta: float) -> np.ndarray:
+    return np.array([0.3 * math.cos(theta), 0.3 * math.sin(theta), 0.0])
+
+
+def segment_distance(p, a, b) -> float:
+    ab = b - a
+    s = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + s * ab)))
+
+
+def test_sphere_sphere_distance_is_analytic_and_signed(pendulum):
+    scene = cfpath.Scene([cfpath.Sphere([0.3, 0.2, 0.0], 0.1)])
+    for theta in np.linspace(-1.0, 1.5, 26):
+        expected = np.linalg.norm(sphere_centre(theta) - [0.3, 0.2, 0.0]) - 0.05 - 0.1
+        assert scene.distance(pendulum, [theta]) == pytest.approx(expected, abs=1e-9)
+    assert scene.distance(pendulum, [math.atan2(0.2, 0.3)]) < 0  # penetrating: negative
+
+
+def test_sphere_capsule_distance_is_analytic(pendulum):
+    # capsule along world y (rpy rotates its local z onto y), centred at (0.45, 0, 0), length 0.2, radius 0.03
+    scene = cfpath.Scene([cfpath.Capsule([0.45, 0.0, 0.0], 0.03, 0.2, rpy=[math.pi / 2, 0, 0])])
+    a, b = np.array([0.45, -0.1, 0.0]), np.array([0.45, 0.1, 0.0])
+    for theta in np.linspace(-1.2, 1.2, 25):
+        expected = segment_distance(sphere_centre(theta), a, b) - 0.05 - 0.03
+        assert scene.distance(pendulum, [theta]) == pytest.approx(expected, abs=1e-7)
+
+
+def test_box_cylinder_and_mesh_distances(pendulum, tmp_path):
+    box = cfpath.Box([0.3, 0.3, 0.0], [0.1, 0.1, 0.1])
+    cyl = cfpath.Cylinder([-0.3, 0.0, 0.0], 0.05, 0.5)
+    mesh_path = tmp_path / "cube.stl"
+    write_cube_stl(mesh_path, 0.1)
+    mesh = cfpath.Mesh(mesh_path, center=[0.3, 0.3, 0.0], name="cube")
+    scene = cfpath.Scene([box, cyl, mesh])
+    for theta in (0.0, 0.5, 1.0, 2.5):
+        c = sphere_centre(theta)
+        d_box = np.linalg.norm(np.maximum(np.abs(c - [0.3, 0.3, 0.0]) - 0.05, 0.0)) - 0.05
+        d_cyl = max(np.linalg.norm(c[:2] - [-0.3, 0.0]) - 0.05, 0.0) - 0.05  # sphere stays within the length
+        d = scene.distances(pendulum, [theta])
+        assert d[0] == pytest.approx(d_box, abs=1e-7)
+        assert d[1] == pytest.approx(d_cyl, abs=1e-6)
+        assert d[2] == pytest.approx(d_box, abs=1e-6)  # the cube mesh, through its hull, equals the box
+
+
+def write_cube_stl(path, edge: float) -> None:
+    h = edge / 2
+    v = np.array([[x, y, z] for x in (-h, h) for y in (-h, h) for z in (-h, h)])
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    with open(path, "wb") as f:
+        f.write(b"\0" * 80 + struct.pack("<I", len(faces)))
+        for tri in faces:
+            f.write(struct.pack("<3f", 0, 0, 0))
+            for i in tri:
+                f.write(struct.pack("<3f", *v[i]))
+            f.write(b"\0\0")
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5"])
+def test_gradient_matches_finite_differences(name, request):
+    robot = request.getfixturevalue(name)
+    for q in random_configurations(robot, 8, seed=11):
+        tool = robot.tool_position(q)
+        # distance to a sphere is C¹ for convex robot shapes (box–cylinder contacts can have kinks: no FD there)
+        scene = cfpath.Scene([cfpath.Sphere(tool + [0.12, 0.05, 0.02], 0.04), cfpath.Sphere(tool + [-0.1, 0.15, 0.0], 0.03)])
+        h = 1e-4  # GJK pairs (cylinder, box, hull) are accurate to ~1e-6 m: a smaller step would measure that noise
+        for o, od in enumerate(scene.closest(robot, q)):
+            fd_grad = np.array([(scene.distances(robot, q + h * e)[o] - scene.distances(robot, q - h * e)[o]) / (2 * h) for e in np.eye(robot.nq)])
+            np.testing.assert_allclose(od.gradient, fd_grad, atol=1e-4)
+            assert abs(od.distance) == pytest.approx(float(np.linalg.norm(od.obstacle_point - od.robot_point)), abs=1e-7)
+
+
+def test_closest_reports_witness_points_and_link(pendulum):
+    scene = cfpath.Scene([cfpath.Sphere([0.6, 0.0, 0.0], 0.1, name="ball")])
+    (od,) = scene.closest(pendulum, [0.0])
+    assert od.obstacle == "ball" and od.distance == pytest.approx(0.15)
+    np.testing.assert_allclose(od.robot_point, [0.35, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(od.obstacle_point, [0.5, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(od.normal, [1, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(od.gradient, [0.0], atol=1e-9)  # moving tangentially does not change d at θ = 0
+
+
+def test_hull_distance_never_exceeds_mesh_distance(ur5):
+    robot_mesh = cfpath.load_robot("ur5", convex_hulls=False)
+    for q in random_configurations(ur5, 5, seed=12):
+        tool = ur5.tool_position(q)
+        scene = cfpath.Scene([cfpath.Sphere(tool + [0.2, 0.0, 0.0], 0.05)])
+        assert scene.distance(ur5, q) <= scene.distance(robot_mesh, q) + 1e-9
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: cfpath.Sphere([0, 0, 0], -0.1), "sphere.radius"),
+        (lambda: cfpath.Sphere([0, np.nan, 0], 0.1), "sphere.center"),
+        (lambda: cfpath.Sphere([0, 0], 0.1), "3 numbers"),
+        (lambda: cfpath.Box([0, 0, 0], [0.1, 0, 0.1]), "box.size"),
+        (lambda: cfpath.Cylinder([0, 0, 0], 0.1, math.inf), "cylinder.length"),
+        (lambda: cfpath.Capsule([0, 0, 0], 0.1, 0.2, rpy=[0, "x", 0]), "capsule.rpy"),
+        (lambda: cfpath.Mesh("/no/such/file.stl"), "mesh.path"),
+    ],
+)
+def test_obstacles_are_validated(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_scene_names_are_unique_and_defaulted():
+    scene = cfpath.Scene([cfpath.Sphere([0, 0, 1], 0.1), cfpath.Box([1, 0, 0], [0.1, 0.1, 0.1], name="crate")])
+    assert scene.names == ("sphere0", "crate")
+    with pytest.raises(ValueError, match="unique"):
+        cfpath.Scene([cfpath.Sphere([0, 0, 1], 0.1, name="a"), cfpath.Sphere([0, 0, 2], 0.1, name="a")])
+    with pytest.raises(TypeError, match="obstacles"):
+        cfpath.Scene(["not an obstacle"])
