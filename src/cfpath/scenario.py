@@ -1,0 +1,382 @@
+"""Scenario files (TOML): robot, start, goal, duration, clearance, obstacles, controller and plant.
+
+Schema (SI units; ``#`` marks optional fields and their defaults)::
+
+    robot = "arm6"               # bundled name, example-robot-data name, or URDF path (relative to the file)
+    # tool_frame = "tool"        # default: the robot's own
+    start = [0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]   # rad, or "home"
+    goal  = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]      # rad; or a table:  [goal]  position = [x, y, z]  rpy = [r, p, y]
+    # via = [[...], ...]         # rad, via configurations (rest-to-rest segments)
+    duration = 10.0              # s
+    clearance = 0.05             # m, the paper's d0
+    # bump = "cosine"            # "cosine" (Eq. 12) or "smooth" (C²)
+    # amplitude = [0, 0.16, 0.08, 0, 0, 0]  # fixed mode: amplitude vector a [rad], or a scalar A = the paper's
+    #                                       # literal a = A (θf − θi)
+    # paper_A = [0, 0.4, 0.25, 0, 0, 0]     # fixed mode, alternative: per-joint A of the literal a = A ⊙ (θf − θi)
+    # period = 4.0               # s, window period T'
+    # dt = 0.001                 # s, control and integration step
+
+    [[obstacles]]
+    type = "sphere"              # sphere | box | cylinder | capsule | mesh
+    center = [0.35, 0.25, 0.40]  # m
+    radius = 0.05                # m
+    # name = "ball"
+    # box: size = [x, y, z]; cylinder/capsule: radius, length; box/cylinder/capsule/mesh: rpy = [r, p, y] rad
+    # mesh: path = "part.stl" (relative to the file), scale = 1.0
+
+    [controller]                 # optional
+    type = "ctc"                 # ctc (computed torque, Eq. 16) | pd (PD + gravity)
+    # omega = 20.0               # rad/s natural frequency of the default critically damped gains
+    # kp = 400.0                 # 1/s², scalar or per joint
+    # kv = 40.0                  # 1/s, scalar or per joint
+
+    [plant]                      # optional model mismatch of the simulated arm
+    # payload = 0.5              # kg at the tool
+    # payload_com = [0, 0, 0]    # m, in the tool frame
+    # mass_scale = 1.0           # every link's mass and inertia × this
+
+Every field is validated; a bad value raises :class:`~cfpath.errors.ScenarioError` naming the field, the value and
+why. Unknown fields are errors too (a typo must not be silently ignored).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import CfpathError, ScenarioError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+from .robot import Robot, load_robot
+from .scene import Box, Capsule, Cylinder, Mesh, Obstacle, Scene, Sphere
+from .trajectory import paper_amplitude
+
+__all__ = ["Scenario", "load_scenario", "parse_scenario"]
+
+_TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
+        "dt",
+        "obstacles", "controller", "plant"}
+_OBSTACLE_FIELDS = {
+    "sphere": ({"center", "radius"}, set()),
+    "box": ({"center", "size"}, {"rpy"}),
+    "cylinder": ({"center", "radius", "length"}, {"rpy"}),
+    "capsule": ({"center", "radius", "length"}, {"rpy"}),
+    "mesh": ({"path"}, {"center", "rpy", "scale"}),
+}
+_CONTROLLER = {"type", "omega", "kp", "kv"}
+_PLANT = {"payload", "payload_com", "mass_scale"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. Build the objects with :meth:`load_robot`, :meth:`scene`, :meth:`plan_arguments`.
+
+    Attributes:
+        source: The file it came from (``None`` for a parsed string).
+        robot: Robot spec (name or absolute URDF path).
+        tool_frame: Tool frame override, or ``None``.
+        start: Start configuration [rad], or ``None`` for the robot's home.
+        goal: Goal configuration [rad], or a 4×4 tool pose.
+        via: Via configurations ``(m, nq)`` [rad] (``m`` may be 0).
+        duration: Total duration [s].
+        clearance: Minimum distance d0 [m].
+        bump: ``"cosine"`` or ``"smooth"``.
+        amplitude: Fixed-mode amplitude (scalar A or vector [rad]) or ``None`` (optimised mode).
+        paper_A: Fixed-mode per-joint A of the literal form ``a = A ⊙ (θf − θi)``, or ``None``.
+        period: Window period T' [s] or ``None``.
+        dt: Control and integration step [s].
+        obstacles: The obstacles.
+        controller: ``{"type": "ctc"|"pd", "omega": ..., "kp": ..., "kv": ...}`` (gains may be absent).
+        plant: ``{"payload": kg, "payload_com": (3,), "mass_scale": factor}``.
+    """
+
+    source: Path | None
+    robot: str
+    tool_frame: str | None
+    start: np.ndarray | None
+    goal: np.ndarray
+    via: np.ndarray
+    duration: float
+    clearance: float
+    bump: str = "cosine"
+    amplitude: float | np.ndarray | None = None
+    paper_A: np.ndarray | None = None
+    period: float | None = None
+    dt: float = 1e-3
+    obstacles: tuple[Obstacle, ...] = ()
+    controller: dict[str, Any] = field(default_factory=lambda: {"type": "ctc"})
+    plant: dict[str, Any] = field(default_factory=dict)
+
+    def load_robot(self) -> Robot:
+        """The scenario's robot, with its nq checked against start, goal, via and amplitude."""
+        try:
+            robot = load_robot(self.robot, self.tool_frame)
+        except CfpathError as exc:
+            raise ScenarioError("robot", str(exc)) from exc
+        for name, value in (("start", self.start), ("goal", self.goal if self.goal.ndim == 1 else None)):
+            if value is not None and value.shape != (robot.nq,):
+                raise ScenarioError(name, f"has {value.size} values but robot {robot.name!r} has {robot.nq} joints")
+            if value is not None:
+                try:
+                    robot.check_configuration(value, name)
+                except ValueError as exc:
+                    raise ScenarioError(name, str(exc)) from exc
+        if self.via.size and self.via.shape[1] != robot.nq:
+            raise ScenarioError("via", f"rows have {self.via.shape[1]} values but robot {robot.name!r} has {robot.nq} joints")
+        if isinstance(self.amplitude, np.ndarray) and self.amplitude.shape != (robot.nq,):
+            raise ScenarioError("amplitude", f"has {self.amplitude.size} values but robot {robot.name!r} has {robot.nq} joints")
+        if self.paper_A is not None and self.paper_A.ndim == 1 and self.paper_A.shape != (robot.nq,):
+            raise ScenarioError("paper_A", f"has {self.paper_A.size} values but robot {robot.name!r} has {robot.nq} joints")
+        if self.paper_A is not None and (self.goal.ndim != 1 or self.via.size):
+            raise ScenarioError("paper_A", "needs a joint-space goal and no via points (it scales θf − θi)")
+        for key in ("kp", "kv"):
+            gain = self.controller.get(key)
+            if isinstance(gain, np.ndarray) and gain.shape != (robot.nq,):
+                raise ScenarioError(f"controller.{key}", f"has {gain.size} values but the robot has {robot.nq} joints")
+        return robot
+
+    def scene(self) -> Scene:
+        """The obstacles as a Scene."""
+        return Scene(self.obstacles)
+
+    def plan_arguments(self, robot: Robot) -> dict[str, Any]:
+        """Keyword arguments for :func:`cfpath.plan` (robot and scene excluded)."""
+        start = robot.home if self.start is None else self.start
+        amplitude = self.amplitude
+        if self.paper_A is not None:
+            amplitude = paper_amplitude(self.paper_A, start, self.goal)
+        return {
+            "start": start,
+            "goal": self.goal,
+            "duration": self.duration,
+            "clearance": self.clearance,
+            "via": self.via if self.via.size else None,
+            "amplitude": amplitude,
+            "period": self.period,
+            "bump_kind": self.bump,
+        }
+
+    def plant_robot(self, robot: Robot) -> Robot:
+        """The simulated plant: the robot with the scenario's payload and mass scale (the robot itself if none)."""
+        plant = robot
+        if self.plant.get("mass_scale", 1.0) != 1.0:
+            plant = plant.with_mass_scale(self.plant["mass_scale"])
+        if self.plant.get("payload", 0.0) > 0.0:
+            plant = plant.with_payload(self.plant["payload"], self.plant.get("payload_com", (0.0, 0.0, 0.0)))
+        return plant
+
+
+# -- field parsing -----------------------------------------------------------------------------------------------
+
+
+def _number(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(name, f"must be a number, got {value!r} ({type(value).__name__})")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ScenarioError(name, f"must be a finite number, got {value!r}")
+    if positive and x <= 0.0:
+        raise ScenarioError(name, f"must be > 0, got {value!r}")
+    if nonnegative and x < 0.0:
+        raise ScenarioError(name, f"must be >= 0, got {value!r}")
+    return x
+
+
+def _vector(value: Any, name: str, n: int | None = None) -> np.ndarray:
+    if not isinstance(value, list) or not value:
+        raise ScenarioError(name, f"must be a non-empty list of numbers, got {value!r}")
+    arr = np.array([_number(v, f"{name}[{i}]") for i, v in enumerate(value)])
+    if n is not None and arr.shape != (n,):
+        raise ScenarioError(name, f"must have {n} numbers, got {len(value)}")
+    return arr
+
+
+def _check_keys(table: dict, allowed: set[str], where: str) -> None:
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ScenarioError(f"{prefix}{unknown[0]}", f"unknown field (allowed: {', '.join(sorted(allowed))})")
+
+
+def _resolve(path_value: Any, name: str, base: Path) -> Path:
+    if not isinstance(path_value, str) or not path_value:
+        raise ScenarioError(name, f"must be a file path string, got {path_value!r}")
+    path = Path(path_value).expanduser()
+    return path if path.is_absolute() else (base / path)
+
+
+def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
+    where = f"obstacles[{k}]"
+    if not isinstance(table, dict):
+        raise ScenarioError(where, f"must be a table ([[obstacles]]), got {table!r}")
+    kind = table.get("type")
+    if kind not in _OBSTACLE_FIELDS:
+        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(_OBSTACLE_FIELDS)}, got {kind!r}")
+    required, optional = _OBSTACLE_FIELDS[kind]
+    _check_keys(table, required | optional | {"type", "name"}, where)
+    missing = sorted(required - set(table))
+    if missing:
+        raise ScenarioError(f"{where}.{missing[0]}", f"missing (a {kind} needs {', '.join(sorted(required))})")
+    name = table.get("name")
+    if name is not None and (not isinstance(name, str) or not name):
+        raise ScenarioError(f"{where}.name", f"must be a non-empty string, got {name!r}")
+    f = {}
+    for key in ("center", "size", "rpy"):
+        if key in table:
+            f[key] = _vector(table[key], f"{where}.{key}", 3)
+    for key in ("radius", "length", "scale"):
+        if key in table:
+            f[key] = _number(table[key], f"{where}.{key}", positive=True)
+    try:
+        if kind == "sphere":
+            return Sphere(f["center"], f["radius"], name=name)
+        if kind == "box":
+            return Box(f["center"], f["size"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
+        if kind == "cylinder":
+            return Cylinder(f["center"], f["radius"], f["length"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
+        if kind == "capsule":
+            return Capsule(f["center"], f["radius"], f["length"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
+        path = _resolve(table["path"], f"{where}.path", base)
+        return Mesh(path, f.get("center", (0.0, 0.0, 0.0)), f.get("rpy", (0.0, 0.0, 0.0)), f.get("scale", 1.0), name=name)
+    except ValueError as exc:
+        raise ScenarioError(where, str(exc)) from exc
+
+
+def _goal(value: Any) -> np.ndarray:
+    if isinstance(value, dict):
+        _check_keys(value, {"position", "rpy"}, "goal")
+        if "position" not in value:
+            raise ScenarioError("goal.position", "missing (a goal table needs position = [x, y, z] and optionally rpy)")
+        import pinocchio as pin
+
+        position = _vector(value["position"], "goal.position", 3)
+        rpy = _vector(value.get("rpy", [0.0, 0.0, 0.0]), "goal.rpy", 3)
+        T = np.eye(4)
+        T[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
+        T[:3, 3] = position
+        return T
+    return _vector(value, "goal")
+
+
+def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | None = None) -> Scenario:
+    """Validate a scenario given as a parsed TOML table; relative paths resolve against ``base``.
+
+    Raises:
+        ScenarioError: The first invalid field, with its value and why.
+    """
+    _check_keys(data, _TOP, "")
+    for key in ("robot", "goal", "duration", "clearance"):
+        if key not in data:
+            raise ScenarioError(key, "missing (required: robot, start, goal, duration, clearance)")
+    if "start" not in data:
+        raise ScenarioError("start", 'missing (a list of joint angles [rad], or "home")')
+    robot = data["robot"]
+    if not isinstance(robot, str) or not robot:
+        raise ScenarioError("robot", f"must be a robot name or URDF path string, got {robot!r}")
+    if robot.lower().endswith(".urdf"):
+        robot = str(_resolve(robot, "robot", base))
+    tool_frame = data.get("tool_frame")
+    if tool_frame is not None and (not isinstance(tool_frame, str) or not tool_frame):
+        raise ScenarioError("tool_frame", f"must be a frame name string, got {tool_frame!r}")
+    start = None if data["start"] == "home" else _vector(data["start"], "start")
+    goal = _goal(data["goal"])
+    via_value = data.get("via", [])
+    if not isinstance(via_value, list):
+        raise ScenarioError("via", f"must be a list of configurations, got {via_value!r}")
+    via_rows = [_vector(v, f"via[{k}]") for k, v in enumerate(via_value)]
+    if via_rows and len({len(v) for v in via_rows}) != 1:
+        raise ScenarioError("via", "all via configurations must have the same number of joints")
+    via = np.array(via_rows) if via_rows else np.zeros((0, 0))
+    duration = _number(data["duration"], "duration", positive=True)
+    clearance = _number(data["clearance"], "clearance", nonnegative=True)
+    bump = data.get("bump", "cosine")
+    if bump not in ("cosine", "smooth"):
+        raise ScenarioError("bump", f'must be "cosine" or "smooth", got {bump!r}')
+    amplitude = data.get("amplitude")
+    if amplitude is not None:
+        amplitude = _vector(amplitude, "amplitude") if isinstance(amplitude, list) else _number(amplitude, "amplitude")
+    paper_A = data.get("paper_A")
+    if paper_A is not None:
+        if amplitude is not None:
+            raise ScenarioError("paper_A", "give either amplitude or paper_A, not both")
+        paper_A = _vector(paper_A, "paper_A") if isinstance(paper_A, list) else np.array(_number(paper_A, "paper_A"))
+    period = data.get("period")
+    if period is not None:
+        period = _number(period, "period", positive=True)
+        if period > duration:
+            raise ScenarioError("period", f"{period} s is longer than the duration {duration} s")
+    dt = _number(data.get("dt", 1e-3), "dt", positive=True)
+    if dt > 0.1 * duration:
+        raise ScenarioError("dt", f"{dt} s is too coarse for a {duration} s trajectory (at most duration / 10)")
+    obstacles_value = data.get("obstacles", [])
+    if not isinstance(obstacles_value, list):
+        raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
+    obstacles = tuple(_obstacle(t, k, base) for k, t in enumerate(obstacles_value))
+    names = [ob.name for ob in obstacles if ob.name]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ScenarioError("obstacles", f"names must be unique, repeated: {', '.join(repeated)}")
+
+    controller_value = data.get("controller", {})
+    if not isinstance(controller_value, dict):
+        raise ScenarioError("controller", "must be a table ([controller])")
+    _check_keys(controller_value, _CONTROLLER, "controller")
+    ctype = controller_value.get("type", "ctc")
+    if ctype not in ("ctc", "pd"):
+        raise ScenarioError("controller.type", f'must be "ctc" or "pd", got {ctype!r}')
+    controller: dict[str, Any] = {"type": ctype}
+    if "omega" in controller_value:
+        controller["omega"] = _number(controller_value["omega"], "controller.omega", positive=True)
+    for key in ("kp", "kv"):
+        if key in controller_value:
+            value = controller_value[key]
+            gain = _vector(value, f"controller.{key}") if isinstance(value, list) else _number(value, f"controller.{key}")
+            if np.any(np.asarray(gain) < 0.0):
+                raise ScenarioError(f"controller.{key}", f"gains must be >= 0, got {value!r}")
+            controller[key] = gain
+    if ctype == "pd" and not {"kp", "kv"} <= set(controller) and "omega" not in controller:
+        controller["omega"] = 20.0
+
+    plant_value = data.get("plant", {})
+    if not isinstance(plant_value, dict):
+        raise ScenarioError("plant", "must be a table ([plant])")
+    _check_keys(plant_value, _PLANT, "plant")
+    plant: dict[str, Any] = {}
+    if "payload" in plant_value:
+        plant["payload"] = _number(plant_value["payload"], "plant.payload", nonnegative=True)
+    if "payload_com" in plant_value:
+        plant["payload_com"] = _vector(plant_value["payload_com"], "plant.payload_com", 3)
+    if "mass_scale" in plant_value:
+        plant["mass_scale"] = _number(plant_value["mass_scale"], "plant.mass_scale", positive=True)
+
+    return Scenario(
+        source=source, robot=robot, tool_frame=tool_frame, start=start, goal=goal, via=via, duration=duration,
+        clearance=clearance, bump=bump, amplitude=amplitude, paper_A=paper_A, period=period, dt=dt, obstacles=obstacles,
+        controller=controller, plant=plant,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Raises:
+        ScenarioError: Unreadable file, TOML syntax error, or an invalid field.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(str(path), f"cannot read the scenario file: {exc.strerror or exc}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), f"not valid TOML: {exc}") from exc
+    return parse_scenario(data, base=path.resolve().parent, source=path)

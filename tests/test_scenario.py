@@ -1,0 +1,93 @@
+"""Scenario files: the examples load and plan; every invalid field gives a ScenarioError naming it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cfpath
+from cfpath.scenario import load_scenario
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+BASE = """
+robot = "arm6"
+start = [0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]
+goal = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]
+duration = 10.0
+clearance = 0.05
+[[obstacles]]
+type = "sphere"
+center = [0.35, 0.25, 0.40]
+radius = 0.05
+"""
+
+
+def write(tmp_path, text: str) -> Path:
+    path = tmp_path / "scenario.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.toml")))
+def test_examples_load_and_plan(name):
+    scenario = load_scenario(EXAMPLES / f"{name}.toml")
+    robot = scenario.load_robot()
+    plan = cfpath.plan(robot, scenario.scene(), **scenario.plan_arguments(robot))
+    assert plan.min_clearance >= scenario.clearance
+
+
+def test_fixed_example_uses_the_literal_form():
+    scenario = load_scenario(EXAMPLES / "paper_fixed.toml")
+    robot = scenario.load_robot()
+    args = scenario.plan_arguments(robot)
+    np.testing.assert_allclose(args["amplitude"], scenario.paper_A * (scenario.goal - args["start"]))
+
+
+def test_goal_table_is_a_pose_and_paths_are_relative(tmp_path):
+    text = BASE.replace('goal = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]', "").replace("clearance = 0.05", "clearance = 0.05\n[goal]\nposition = [0.3, 0.2, 0.5]\nrpy = [0.0, 1.57, 0.0]")
+    scenario = load_scenario(write(tmp_path, text))
+    assert scenario.goal.shape == (4, 4)
+    np.testing.assert_allclose(scenario.goal[:3, 3], [0.3, 0.2, 0.5])
+    (tmp_path / "arm.urdf").write_text(cfpath.dh.arm6_urdf_string())
+    scenario = load_scenario(write(tmp_path, BASE.replace('robot = "arm6"', 'robot = "arm.urdf"')))
+    assert Path(scenario.robot) == tmp_path / "arm.urdf"
+    assert scenario.load_robot().nq == 6
+
+
+@pytest.mark.parametrize(
+    "old, new, field",
+    [
+        ('robot = "arm6"\n', "", "robot"),
+        ("duration = 10.0", 'duration = "ten"', "duration"),
+        ("radius = 0.05", "radius = -0.05", "obstacles[0].radius"),
+        ("radius = 0.05", "radius = nan", "obstacles[0].radius"),
+        ('robot = "arm6"', 'robot = "arm7"', "robot"),
+        ("clearance = 0.05", "clearance = 0.05\ncleareance = 1", "cleareance"),
+        ('type = "sphere"', 'type = "cone"', "obstacles[0].type"),
+        ("center = [0.35, 0.25, 0.40]", "center = [0.35, 0.25]", "obstacles[0].center"),
+        ("radius = 0.05", "", "obstacles[0].radius"),
+        ("start = [0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]", "start = [0.0, 0.0, 1.5708]", "start"),
+        ("start = [0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]", "start = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "start"),
+        ("radius = 0.05", "radius = 0.05\n[controller]\ntype = \"lqr\"", "controller.type"),
+        ("radius = 0.05", "radius = 0.05\n[plant]\nmass_scale = 0", "plant.mass_scale"),
+        ("duration = 10.0", "duration = 10.0\namplitude = 0.1\npaper_A = 0.1", "paper_A"),
+    ],
+)
+def test_bad_fields_name_the_field(tmp_path, old, new, field):
+    assert old in BASE
+    path = write(tmp_path, BASE.replace(old, new, 1))
+    with pytest.raises(cfpath.ScenarioError) as err:
+        scenario = load_scenario(path)
+        scenario.load_robot()
+    assert err.value.field == field, str(err.value)
+    assert str(err.value).startswith(field)
+
+
+def test_unreadable_and_malformed_files(tmp_path):
+    with pytest.raises(cfpath.ScenarioError, match="cannot read"):
+        load_scenario(tmp_path / "missing.toml")
+    with pytest.raises(cfpath.ScenarioError, match="not valid TOML"):
+        load_scenario(write(tmp_path, "robot = [1,"))
