@@ -3,16 +3,31 @@
 Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README for a tour.
 """
 
-from .errors import CfpathError, FrameNotFound, PlanningError, RobotNotFound, ScenarioError
+from .compare import Comparison, compare
+from .control import ComputedTorque, Controller, PDGravity
+from .errors import CfpathError, FrameNotFound, PlanningError, RobotNotFound, ScenarioError, SimulationDiverged
 from .certify import Certificate, certify
 from .planner import Plan, plan
 from .robot import ROBOT_NAMES, Robot, load_robot
+from .scenario import Scenario, load_scenario
 from .scene import Box, Capsule, Cylinder, Mesh, ObstacleDistance, Scene, Sphere
+from .simulate import Rollout, RolloutMetrics, simulate
 from .trajectory import Trajectory, Window, paper_amplitude
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Comparison",
+    "ComputedTorque",
+    "Controller",
+    "PDGravity",
+    "Rollout",
+    "RolloutMetrics",
+    "Scenario",
+    "SimulationDiverged",
+    "compare",
+    "load_scenario",
+    "simulate",
     "Box",
     "Capsule",
     "Certificate",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["CfpathError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError"]
+__all__ = ["CfpathError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError", "SimulationDiverged"]
 
 
 class CfpathError(Exception):
@@ -68,3 +68,15 @@ class ScenarioError(CfpathError, ValueError):
     def __init__(self, field: str, message: str) -> None:
         self.field = field
         super().__init__(f"{field}: {message}")
+
+
+class SimulationDiverged(CfpathError, ArithmeticError):
+    """The closed loop blew up: the state became non-finite.
+
+    Attributes:
+        time: Simulated time at which it was detected [s].
+    """
+
+    def __init__(self, message: str, *, time: float) -> None:
+        self.time = time
+        super().__init__(message)

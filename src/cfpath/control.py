@@ -1,0 +1,335 @@
+"""Joint-space tracking controllers: computed torque (paper Eq. 15–16) and the PD + gravity baseline.
+
+A controller maps the measured state ``(θ, θ̇)`` and the desired state ``(θ_d, θ̇_d, θ̈_d)`` to joint torques
+``τ`` [N·m]. Its :attr:`Controller.robot` is its *model* of the arm; the plant it drives in :func:`cfpath.simulate`
+may differ (payload, mass scale), which is how model mismatch is studied.
+
+**Computed torque** (:class:`ComputedTorque`). With the errors ``e = θ_d − θ`` and ``ė = θ̇_d − θ̇``,
+
+    τ = D(θ) (θ̈_d + K_v ė + K_p e) + C(θ, θ̇) θ̇ + G(θ).
+
+The paper's Eq. 15–16 print ``θ̈ + K_v θ̇ + K_p θ̃``; the feedback must act on the *errors* (with the measured rates
+instead, the law would fight any motion), so cfpath implements the standard form above. It is evaluated with one RNEA
+call, ``rnea(θ, θ̇, θ̈_d + K_v ė + K_p e)``, which equals the D, C, G form exactly. On an exact model the closed loop
+is the linear, decoupled error dynamics ``ë + K_v ė + K_p e = 0``; ``K_p`` [1/s²] and ``K_v`` [1/s] are therefore
+gains *per unit inertia*.
+
+**Default gains** are critically damped from one natural frequency ω_n = :data:`DEFAULT_NATURAL_FREQUENCY`
+(20 rad/s): ``K_p = ω_n²`` (400 s⁻²) and ``K_v = 2 ω_n`` (40 s⁻¹), i.e. ``ë + 2ω_n ė + ω_n² e = 0`` with a double
+pole at −ω_n (an error decays as ``e₀ (1 + ω_n t) e^{−ω_n t}``, no overshoot). 20 rad/s (≈ 3.2 Hz) is "small gains"
+in the paper's sense and 50× below a 1 kHz control rate (ω_n·dt = 0.02), so the zero-order hold barely matters for
+stability. Give only ``kp`` and ``kv`` defaults to ``2√kp`` (critical damping); give only ``kv`` and ``kp`` defaults to
+``kv²/4``.
+
+**PD + gravity** (:class:`PDGravity`), the classical baseline the paper argues against: ``τ = K_p e + K_v ė + G(θ)``.
+Its gains are stiffnesses [N·m/rad] and dampings [N·m·s/rad], not per unit inertia, so "the same gains" as a
+computed-torque controller means :meth:`PDGravity.from_natural_frequency`: ``K_p = diag D(θ₀) ω_n²`` and
+``K_v = 2ζ diag D(θ₀) ω_n``, the same nominal poles at θ₀ if the joints were decoupled.
+
+Gains may be scalars or per-joint vectors ``(nq,)`` (diagonal gain matrices); they must be finite and >= 0.
+
+**Model mismatch.** Against an unmodelled load the computed-torque feedback is a stiffness ``D(θ) K_p`` [N·m/rad],
+small on light distal joints: on arm6's wrist (D₅₅ ≈ 0.009 kg·m²) the default gains give ≈ 3.6 N·m/rad, so an
+unmodelled 0.5 kg payload makes the wrist sag by ~0.2 rad (there is no integral action). Raise ω_n, model the
+payload (``robot.with_payload``), or compare with :class:`PDGravity` to see how much worse the baseline is.
+
+Each controller owns a private ``pinocchio.Data``, so one controller must not be used from several threads at once.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import Robot
+
+__all__ = [
+    "DEFAULT_NATURAL_FREQUENCY",
+    "ComputedTorque",
+    "ControlLaw",
+    "Controller",
+    "PDGravity",
+    "critically_damped_gains",
+]
+
+#: Natural frequency ω_n [rad/s] of the default computed-torque gains (K_p = ω_n², K_v = 2ω_n).
+DEFAULT_NATURAL_FREQUENCY = 20.0
+
+#: A controller bound to a sampled reference: ``law(k, x, q, qd) -> tau`` with ``k`` the reference sample index,
+#: ``x`` the measured state ``[q; qd]`` ``(2 nq,)`` and ``q``, ``qd`` its two halves (views of ``x``). Unchecked and
+#: allocation-light: the simulator's inner loop calls it at every control step.
+ControlLaw = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def _gain(value, nq: int, what: str, unit: str) -> np.ndarray:
+    """A gain as a read-only ``(nq,)`` vector; scalars are broadcast."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number or {nq} numbers [{unit}], got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(nq, float(arr))
+    if arr.shape != (nq,):
+        raise ValueError(f"{what} must be a scalar or have shape ({nq},) [{unit}], got shape {arr.shape}")
+    bad = ~np.isfinite(arr) | (arr < 0.0)
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"{what}[{j}] = {arr[j]} [{unit}]; gains must be finite and >= 0")
+    arr.setflags(write=False)
+    return arr
+
+
+def critically_damped_gains(omega_n, nq: int, damping: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Computed-torque gains ``K_p = ω_n²``, ``K_v = 2 ζ ω_n`` for the error dynamics ``ë + K_v ė + K_p e = 0``.
+
+    Args:
+        omega_n: Natural frequency ω_n [rad/s], > 0: a scalar or one per joint ``(nq,)``.
+        nq: Number of joints.
+        damping: Damping ratio ζ (1 = critically damped), >= 0.
+
+    Returns:
+        ``(kp, kv)``, each ``(nq,)``: [1/s²] and [1/s].
+    """
+    omega = _gain(omega_n, nq, "omega_n", "rad/s")
+    if np.any(omega <= 0.0):
+        raise ValueError(f"omega_n must be > 0 rad/s for every joint, got {omega.tolist()}")
+    if not (math.isfinite(damping) and damping >= 0.0):
+        raise ValueError(f"damping ratio must be a finite number >= 0, got {damping}")
+    return _gain(omega**2, nq, "kp", "1/s²"), _gain(2.0 * damping * omega, nq, "kv", "1/s")
+
+
+class Controller(ABC):
+    """Base class of joint-torque controllers.
+
+    Subclasses implement :meth:`_torque` (unchecked) and may override :meth:`bind` with a faster law.
+
+    Args:
+        robot: The controller's model of the arm.
+
+    Attributes:
+        robot: The model (the simulated plant may differ).
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        if not isinstance(robot, Robot):
+            raise TypeError(f"robot must be a cfpath.Robot, got {type(robot).__name__}")
+        self.robot = robot
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._nq = robot.nq
+        self._shape = (robot.nq,)
+
+    @property
+    def name(self) -> str:
+        """A short label: the class name."""
+        return type(self).__name__
+
+    def __repr__(self) -> str:
+        return f"{self.name}({self.robot.name!r})"
+
+    def _vec(self, x, what: str, unit: str) -> np.ndarray:
+        if x.__class__ is np.ndarray and x.shape == self._shape and x.dtype == np.float64:
+            return x
+        arr = np.asarray(x, dtype=float)
+        if arr.shape != self._shape:
+            raise ValueError(
+                f"{what} must have shape ({self._nq},) [{unit}] for robot {self.robot.name!r}, got {arr.shape}"
+            )
+        return arr
+
+    _INPUTS = (("q", "rad"), ("qd", "rad/s"), ("q_des", "rad"), ("qd_des", "rad/s"), ("qdd_des", "rad/s²"))
+
+    def torque(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
+        """Joint torques for one measured and one desired state.
+
+        Args:
+            q: Measured joint positions θ ``(nq,)`` [rad].
+            qd: Measured joint velocities θ̇ ``(nq,)`` [rad/s].
+            q_des: Desired positions θ_d ``(nq,)`` [rad].
+            qd_des: Desired velocities θ̇_d ``(nq,)`` [rad/s].
+            qdd_des: Desired accelerations θ̈_d ``(nq,)`` [rad/s²].
+
+        Returns:
+            τ ``(nq,)`` [N·m] (not saturated: the simulator clamps at the plant's effort limits).
+
+        Raises:
+            ValueError: A vector of the wrong shape or with a non-finite entry (named).
+        """
+        args = [self._vec(x, what, unit) for x, (what, unit) in zip((q, qd, q_des, qd_des, qdd_des), self._INPUTS)]
+        tau = self._torque(*args)
+        if not np.isfinite(tau).all():  # non-finite inputs propagate to τ: only then look for the culprit
+            for arr, (what, unit) in zip(args, self._INPUTS):
+                bad = np.flatnonzero(~np.isfinite(arr))
+                if bad.size:
+                    j = int(bad[0])
+                    raise ValueError(f"{what}[{j}] is {arr[j]} [{unit}], not a finite number")
+        return tau
+
+    @abstractmethod
+    def _torque(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
+        """:meth:`torque` without input checks."""
+
+    def bind(self, q_des: np.ndarray, qd_des: np.ndarray, qdd_des: np.ndarray) -> ControlLaw:
+        """Bind the controller to a sampled reference, for the simulator's inner loop.
+
+        Args:
+            q_des: Desired positions ``(n, nq)`` [rad].
+            qd_des: Desired velocities ``(n, nq)`` [rad/s].
+            qdd_des: Desired accelerations ``(n, nq)`` [rad/s²].
+
+        Returns:
+            ``law(k, x, q, qd) -> tau``: the torque ``(nq,)`` [N·m] for reference sample ``k`` and measured state
+            ``x = [q; qd]`` (see :data:`ControlLaw`). No input checks.
+        """
+        torque = self._torque
+
+        def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+            return torque(q, qd, q_des[k], qd_des[k], qdd_des[k])
+
+        return law
+
+
+class _LinearFeedback(Controller):
+    """A controller whose feedback is ``K_p e + K_v ė`` with diagonal gains (shared plumbing)."""
+
+    def __init__(self, robot: Robot, kp, kv, kp_unit: str, kv_unit: str) -> None:
+        super().__init__(robot)
+        self._kp = _gain(kp, self._nq, "kp", kp_unit)
+        self._kv = _gain(kv, self._nq, "kv", kv_unit)
+        # [K_p K_v] acting on the stacked state [q; qd], for the bound law's single matrix-vector product.
+        self._k_stacked = np.hstack([np.diag(self._kp), np.diag(self._kv)])
+
+    @property
+    def kp(self) -> np.ndarray:
+        """Proportional gains ``(nq,)``."""
+        return self._kp
+
+    @property
+    def kv(self) -> np.ndarray:
+        """Derivative gains ``(nq,)``."""
+        return self._kv
+
+    def _feedforward(self, q_des, qd_des, base) -> np.ndarray:
+        """``base + K_p θ_d + K_v θ̇_d`` on the whole reference: the law then only subtracts ``[K_p K_v] x``."""
+        q_des, qd_des, base = (np.asarray(a, dtype=float) for a in (q_des, qd_des, base))
+        for what, arr in (("q_des", q_des), ("qd_des", qd_des), ("reference", base)):
+            if arr.ndim != 2 or arr.shape[1] != self._nq:
+                raise ValueError(f"{what} must be shaped (n, {self._nq}), got {arr.shape}")
+        return np.ascontiguousarray(base + self._kp * q_des + self._kv * qd_des)
+
+
+class ComputedTorque(_LinearFeedback):
+    """Computed-torque control (paper Eq. 15–16, feedback on the errors): τ = D (θ̈_d + K_v ė + K_p e) + C θ̇ + G.
+
+    Evaluated as one RNEA call on ``(θ, θ̇, θ̈_d + K_v ė + K_p e)`` with the model's dynamics.
+
+    Args:
+        robot: The controller's model of the arm.
+        kp: Proportional gains K_p [1/s²], scalar or ``(nq,)``. Default ``DEFAULT_NATURAL_FREQUENCY²`` (or ``kv²/4``
+            when only ``kv`` is given).
+        kv: Derivative gains K_v [1/s], scalar or ``(nq,)``. Default ``2√kp`` (critically damped).
+
+    Raises:
+        ValueError: A gain of the wrong shape, negative or not finite (the message names it).
+    """
+
+    def __init__(self, robot: Robot, kp=None, kv=None) -> None:
+        nq = robot.nq if isinstance(robot, Robot) else 0
+        if kp is None and kv is None:
+            kp, kv = critically_damped_gains(DEFAULT_NATURAL_FREQUENCY, nq)
+        elif kv is None:
+            kp = _gain(kp, nq, "kp", "1/s²")
+            kv = 2.0 * np.sqrt(kp)
+        elif kp is None:
+            kv = _gain(kv, nq, "kv", "1/s")
+            kp = kv**2 / 4.0
+        super().__init__(robot, kp, kv, "1/s²", "1/s")
+
+    @classmethod
+    def from_natural_frequency(cls, robot: Robot, omega_n, damping: float = 1.0) -> ComputedTorque:
+        """Gains ``K_p = ω_n²``, ``K_v = 2ζω_n``: the error of every joint obeys ``ë + 2ζω_n ė + ω_n² e = 0``.
+
+        Args:
+            robot: The controller's model.
+            omega_n: Natural frequency [rad/s], scalar or ``(nq,)``.
+            damping: Damping ratio ζ (1 = critically damped).
+        """
+        kp, kv = critically_damped_gains(omega_n, robot.nq, damping)
+        return cls(robot, kp, kv)
+
+    @property
+    def natural_frequency(self) -> np.ndarray:
+        """ω_n = √K_p per joint ``(nq,)`` [rad/s] of the nominal error dynamics."""
+        return np.sqrt(self._kp)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """ζ = K_v / (2√K_p) per joint ``(nq,)`` (``inf`` where K_p = 0)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self._kp > 0.0, self._kv / (2.0 * np.sqrt(self._kp)), np.inf)
+
+    def _torque(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
+        a = qdd_des + self._kv * (qd_des - qd) + self._kp * (q_des - q)
+        return pin.rnea(self._model, self._data, q, qd, a)
+
+    def bind(self, q_des, qd_des, qdd_des) -> ControlLaw:
+        """Fast law: ``rnea(q, qd, f_k − [K_p K_v] x)`` with ``f = θ̈_d + K_p θ_d + K_v θ̇_d`` precomputed."""
+        ff = self._feedforward(q_des, qd_des, qdd_des)
+        model, data, rnea, dot = self._model, self._data, pin.rnea, self._k_stacked.dot
+
+        def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+            return rnea(model, data, q, qd, ff[k] - dot(x))
+
+        return law
+
+
+class PDGravity(_LinearFeedback):
+    """PD control with gravity compensation, τ = K_p e + K_v ė + G(θ) (the classical baseline).
+
+    Args:
+        robot: The controller's model of the arm (used for G only).
+        kp: Stiffnesses K_p [N·m/rad], scalar or ``(nq,)``.
+        kv: Dampings K_v [N·m·s/rad], scalar or ``(nq,)``.
+
+    Raises:
+        ValueError: A gain of the wrong shape, negative or not finite (the message names it).
+    """
+
+    def __init__(self, robot: Robot, kp, kv) -> None:
+        super().__init__(robot, kp, kv, "N·m/rad", "N·m·s/rad")
+
+    @classmethod
+    def from_natural_frequency(cls, robot: Robot, omega_n, damping: float = 1.0, q=None) -> PDGravity:
+        """Inertia-matched gains ``K_p = diag D(θ₀) ω_n²``, ``K_v = 2ζ diag D(θ₀) ω_n``.
+
+        The PD counterpart of :meth:`ComputedTorque.from_natural_frequency`: the same nominal poles at ``θ₀`` if
+        the joints were decoupled and the inertia constant (neither holds, which is the paper's point).
+
+        Args:
+            robot: The controller's model.
+            omega_n: Natural frequency [rad/s], scalar or ``(nq,)``.
+            damping: Damping ratio ζ.
+            q: Configuration θ₀ [rad] whose inertia scales the gains; default ``robot.home``.
+        """
+        kp, kv = critically_damped_gains(omega_n, robot.nq, damping)
+        q0 = robot.home if q is None else robot.check_configuration(q, "q", within_limits=False)
+        inertia = np.diag(robot.mass_matrix(q0)).copy()
+        return cls(robot, inertia * kp, inertia * kv)
+
+    def _torque(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
+        g = pin.computeGeneralizedGravity(self._model, self._data, q)
+        return self._kp * (q_des - q) + self._kv * (qd_des - qd) + g
+
+    def bind(self, q_des, qd_des, qdd_des) -> ControlLaw:
+        """Fast law: ``f_k − [K_p K_v] x + G(q)`` with ``f = K_p θ_d + K_v θ̇_d`` precomputed."""
+        ff = self._feedforward(q_des, qd_des, np.zeros_like(np.asarray(q_des, dtype=float)))
+        model, data, gravity, dot = self._model, self._data, pin.computeGeneralizedGravity, self._k_stacked.dot
+
+        def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+            return ff[k] - dot(x) + gravity(model, data, q)
+
+        return law
