@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from scipy.optimize import nnls
 
 from .certify import Certificate, certify, sample_distances
 from .errors import PlanningError
@@ -160,7 +161,11 @@ def _windows_for(encounters: list[_Encounter], duration: float, period: float | 
 
 
 _LIMIT_MARGIN = 1e-3  # [rad] kept from the joint limits by the optimised deviation
-_MAX_STEP = 0.5  # [rad] largest Gauss–Newton step on an amplitude vector
+_VELOCITY_MARGIN = 1e-3  # relative margin kept from the velocity limits by the optimised deviation
+_CONSTRAINT_BAND = 5e-3  # [m] local distance minima this far above the band are constraints of the SQP too
+_PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest one are constraints too
+_CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
+_MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iteration
 _GRID = 33  # samples per window in the amplitude optimisation
 
 
@@ -180,8 +185,8 @@ class _WindowProblem:
         self.evaluations = 0
         # joint limits are cheap to check: a fine grid of their own
         fine = np.linspace(t_s, t_s + period, 1001)
-        self.q_fine, _, _ = nominal(fine)
-        self.b_fine, _, _ = bump((fine - t_s) / period, bump_kind)
+        self.q_fine, self.qd_fine, _ = nominal(fine)
+        self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
 
     def _set_times(self, t: np.ndarray) -> None:
         self.t = t
@@ -199,8 +204,14 @@ class _WindowProblem:
         b, _, _ = bump((t - self.t_s) / self.period, self.bump_kind)
         return q_nom + float(b) * a, float(b)
 
-    def minima(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Per obstacle: minimum distance over the window [m], its time [s], configuration and bump value."""
+    def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[tuple[int, float, np.ndarray, float, bool]]]:
+        """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
+
+        Returns:
+            ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
+            ``(obstacle, distance [m], configuration, bump value, is the window minimum)``. Several local minima of one obstacle become
+            several constraints, so that the optimiser does not oscillate between them.
+        """
         q = self.q_nom + np.outer(self.b, a)
         n_obs = self.checker.n_obstacles
         D = np.empty((len(q), n_obs))
@@ -208,95 +219,144 @@ class _WindowProblem:
         for k in range(len(q)):
             into(q[k], D[k])
         self.evaluations += len(q)
-        ks = D.argmin(axis=0)
-        mins = D[ks, np.arange(n_obs)]
-        times = self.t[ks].copy()
-        configs = q[ks].copy()
-        bumps = self.b[ks].copy()
+        mins = D.min(axis=0)
+        candidates = []
         row = np.empty(n_obs)
-        for o, k in enumerate(ks):
-            if 0 < k < len(self.t) - 1:
-                t0, t1, t2 = self.t[k - 1 : k + 2]
-                d0, d1, d2 = D[k - 1 : k + 2, o]
-                denom = (t1 - t0) * (d1 - d2) - (t1 - t2) * (d1 - d0)
-                if denom != 0.0:
-                    tv = t1 - 0.5 * ((t1 - t0) ** 2 * (d1 - d2) - (t1 - t2) ** 2 * (d1 - d0)) / denom
-                    if t0 < tv < t2:
-                        qv, bv = self._q(tv, a)
-                        into(qv, row)
-                        self.evaluations += 1
-                        if row[o] < mins[o]:
-                            mins[o], times[o], configs[o], bumps[o] = row[o], tv, qv, bv
-        return mins, times, configs, bumps
+        last = len(self.t) - 1
+        for o in range(n_obs):
+            d = D[:, o]
+            is_min = np.ones(len(d), dtype=bool)
+            is_min[1:] &= d[1:] <= d[:-1]
+            is_min[:-1] &= d[:-1] < d[1:]
+            keep = is_min & (d < threshold)
+            k_min = int(np.argmin(d))
+            keep[k_min] = True  # the window minimum is always a candidate
+            for k in np.flatnonzero(keep):
+                best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min)
+                if 0 < k < last:
+                    t0, t1, t2 = self.t[k - 1 : k + 2]
+                    d0, d1, d2 = d[k - 1 : k + 2]
+                    denom = (t1 - t0) * (d1 - d2) - (t1 - t2) * (d1 - d0)
+                    if denom != 0.0:
+                        tv = t1 - 0.5 * ((t1 - t0) ** 2 * (d1 - d2) - (t1 - t2) ** 2 * (d1 - d0)) / denom
+                        if t0 < tv < t2:
+                            qv, bv = self._q(tv, a)
+                            into(qv, row)
+                            self.evaluations += 1
+                            if row[o] < best[1]:
+                                best = (o, float(row[o]), qv, bv, best[4])
+                mins[o] = min(mins[o], best[1])
+                candidates.append(best)
+        return mins, candidates
 
-    def gradient(self, q: np.ndarray, o: int) -> np.ndarray:
-        return self.checker.closest(q, self.scene.names, True)[o].gradient
 
-    def limit_violation(self, a: np.ndarray) -> np.ndarray:
-        """Per joint: the worst position-limit excess over the grid [rad] (margin included)."""
-        q = self.q_fine + np.outer(self.b_fine, a)
-        # a small margin covers the peaks between grid samples
-        lower, upper = self.robot.lower + _LIMIT_MARGIN, self.robot.upper - _LIMIT_MARGIN
-        return np.maximum(q - upper, lower - q).max(axis=0)
+def _amplitude_box(problem: _WindowProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint position and velocity limits.
+
+    Both limits are linear in a: ``q_nom(t) + b(t) a`` and ``q̇_nom(t) + b'(t)/T' a``, so on the fine grid they become
+    a box per joint (with a small margin for what happens between grid samples).
+    """
+    robot = problem.robot
+    b, q = problem.b_fine, problem.q_fine
+    c, v = problem.db_fine / problem.period, problem.qd_fine
+    upper, lower = robot.upper - _LIMIT_MARGIN, robot.lower + _LIMIT_MARGIN
+    vmax = robot.velocity_limit * (1.0 - _VELOCITY_MARGIN)
+    lb = np.full(robot.nq, -np.inf)
+    ub = np.full(robot.nq, np.inf)
+    pos = b > 1e-9
+    if pos.any():
+        ub = np.minimum(ub, ((upper - q[pos]) / b[pos, None]).min(axis=0))
+        lb = np.maximum(lb, ((lower - q[pos]) / b[pos, None]).max(axis=0))
+    for sign in (1.0, -1.0):
+        rows = sign * c > 1e-9
+        if rows.any():
+            hi = (vmax - v[rows]) / c[rows, None]
+            lo = (-vmax - v[rows]) / c[rows, None]
+            if sign > 0:
+                ub, lb = np.minimum(ub, hi.min(axis=0)), np.maximum(lb, lo.max(axis=0))
+            else:
+                ub, lb = np.minimum(ub, lo.min(axis=0)), np.maximum(lb, hi.max(axis=0))
+    return lb, ub
+
+
+def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """argmin ‖a‖² subject to ``G a >= r`` and ``lb <= a <= ub``, through its dual (a non-negative least squares).
+
+    With all constraints as ``A a >= c`` the solution is ``a = Aᵀλ`` with λ >= 0 minimising ``½ λᵀ A Aᵀ λ − cᵀλ``;
+    writing ``A Aᵀ = L Lᵀ`` that is ``min ‖Lᵀλ − L⁻¹c‖`` over λ >= 0. An infeasible problem returns the dual's best
+    effort; callers check feasibility.
+    """
+    nq = G.shape[1]
+    eye = np.eye(nq)
+    finite_lb, finite_ub = np.isfinite(lb), np.isfinite(ub)
+    A = np.vstack([G, eye[finite_lb], -eye[finite_ub]])
+    c = np.concatenate([r, lb[finite_lb], -ub[finite_ub]])
+    H = A @ A.T
+    H += 1e-12 * max(np.trace(H), 1e-12) * np.eye(len(c))
+    L = np.linalg.cholesky(H)
+    lam, _ = nnls(L.T, np.linalg.solve(L, c), maxiter=50 * len(c))
+    return A.T @ lam
 
 
 def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float, low: float, high: float,
-                     names: tuple[str, ...], max_iterations: int = 25) -> tuple[np.ndarray, set[int]]:
-    """Smallest-deviation amplitude vector for which every served obstacle's window minimum lies in [low, high].
+                     names: tuple[str, ...], max_iterations: int = 30) -> tuple[np.ndarray, set[int]]:
+    """Smallest amplitude vector for which every served obstacle's window minimum is >= ``low`` and the binding ones
+    lie in ``[low, high]``, within the joint position and velocity limits.
 
-    Gauss–Newton on the constraints ``min_t d_o(t; a) = target`` with minimum-norm steps; the gradient of each
-    window minimum with respect to a is ``b(s*) ∂d/∂q`` at the minimising time (envelope theorem). Obstacles that
-    the deviation brings closer than ``low`` join the served set. Joints that reach a position limit are clamped
-    there and frozen.
+    Sequential quadratic programming: each iteration linearises every served obstacle's window minimum
+    ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem), and
+    solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`_min_norm`). Obstacles that
+    the deviation brings closer than ``low`` join the served set.
     """
     nq = problem.robot.nq
+    lb, ub = _amplitude_box(problem)
     a = np.zeros(nq)
     target = 0.5 * (low + high)
-    frozen = np.zeros(nq, dtype=bool)
     best: tuple[float, np.ndarray] | None = None
     mins = np.zeros(0)
     for _ in range(max_iterations):
-        mins, _, configs, bumps = problem.minima(a)
-        pos_excess = problem.limit_violation(a)
+        mins, candidates = problem.minima(a, high + _CONSTRAINT_BAND)
         served |= {int(o) for o in np.flatnonzero(mins < low)}
-        feasible = pos_excess.max() <= 1e-9
-        if feasible and all(mins[o] >= low for o in served):
-            excess = max((mins[o] - high for o in served), default=0.0)
-            if best is None or excess < best[0]:
-                best = (excess, a.copy())
+        active = sorted(served)
+        if all(mins[o] >= low for o in active):
+            # feasible: the constraints that hold the amplitude (those near the band) must be inside it
+            excess = max((mins[o] - high for o in active), default=0.0)
+            if best is None or np.linalg.norm(a) < best[0] - 1e-12 or (excess <= 0.0):
+                best = (float(np.linalg.norm(a)), a.copy())
             if excess <= 0.0:
                 return a, served
-        if not feasible:
-            over = pos_excess > 1e-9
-            frozen |= over
-            inside = problem.b_fine > 1e-9
-            b_in, q_in = problem.b_fine[inside], problem.q_fine[inside]
-            for j in np.flatnonzero(over):
-                room_hi = np.min((problem.robot.upper[j] - _LIMIT_MARGIN - q_in[:, j]) / b_in)
-                room_lo = np.min((q_in[:, j] - problem.robot.lower[j] - _LIMIT_MARGIN) / b_in)
-                a[j] = min(max(a[j], -room_lo), room_hi) * (1.0 - 1e-9)
-            continue
-        active = sorted(served)
-        G = np.array([problem.gradient(configs[o], o) * bumps[o] for o in active])
-        G[:, frozen] = 0.0
-        r = mins[active] - target
-        gram = G @ G.T
-        lam = 1e-9 * max(np.trace(gram), 1e-12)
-        step = -G.T @ np.linalg.solve(gram + lam * np.eye(len(active)), r)
-        if not np.isfinite(step).all() or np.linalg.norm(step) < 1e-12:
+        grads, dists, closest_rows = [], [], []
+        for o, _, q_c, b_c, is_window_min in candidates:
+            if o in served:
+                pairs = problem.checker.near_pairs(q_c, o, _PAIR_BAND)
+                closest_rows.append((len(grads) + int(np.argmin([p[0] for p in pairs])), is_window_min))
+                for d_pair, g_pair in pairs:
+                    grads.append(g_pair * b_c)
+                    dists.append(d_pair)
+        G, d = np.array(grads), np.array(dists)
+        if d.min() > target - _CORRECTION_BAND:
+            # close to the band: a Gauss–Newton correction of each near-binding local minimum from the current
+            # amplitude (re-solving the minimum-norm problem would oscillate as the witness points move)
+            rows = [k for k, is_window_min in closest_rows if is_window_min or d[k] < high + _CONSTRAINT_BAND]
+            Gn = G[rows]
+            a_new = a + Gn.T @ np.linalg.lstsq(Gn @ Gn.T, target - d[rows], rcond=1e-12)[0]
+        else:
+            # far from it: the minimum-norm amplitude meeting every near pair's linearised constraint and the box
+            a_new = _min_norm(G, target - d + G @ a, lb, ub)
+        step = a_new - a
+        norm = float(np.linalg.norm(step))
+        if not np.isfinite(step).all() or norm < 1e-10:
             break
-        # limit the step so that a poor linearisation cannot throw the arm across the workspace
-        norm = np.linalg.norm(step)
-        if norm > _MAX_STEP:
+        if norm > _MAX_STEP:  # a poor linearisation must not throw the arm across the workspace
             step *= _MAX_STEP / norm
-        a = a + step
+        a = np.clip(a + step, lb, ub)
     if best is not None:
         return best[1], served
     worst = min(served, key=lambda o: mins[o]) if served else int(np.argmin(mins))
     raise PlanningError(
         f"obstacle {names[worst]!r} cannot be avoided with clearance {clearance:.4g} m by a deviation in the window "
-        f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint limits: best distance "
-        f"{mins[worst]:.4g} m, short by {clearance - mins[worst]:.3g} m",
+        f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint position and velocity limits: "
+        f"best distance {mins[worst]:.4g} m, short by {clearance - mins[worst]:.3g} m",
         constraint="clearance",
         obstacle=names[worst],
         amount=float(clearance - mins[worst]),

@@ -27,8 +27,9 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     [controller]                 # optional
     type = "ctc"                 # ctc (computed torque, Eq. 16) | pd (PD + gravity)
     # omega = 20.0               # rad/s natural frequency of the default critically damped gains
-    # kp = 400.0                 # 1/s², scalar or per joint
-    # kv = 40.0                  # 1/s, scalar or per joint
+    # kp = 400.0                 # scalar or per joint: ctc 1/s² (per unit inertia), pd N·m/rad
+    # kv = 40.0                  # scalar or per joint: ctc 1/s, pd N·m·s/rad
+    #                            # pd without kp and kv: inertia-matched gains from omega (default 20 rad/s)
 
     [plant]                      # optional model mismatch of the simulated arm
     # payload = 0.5              # kg at the tool
@@ -342,8 +343,6 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
             if np.any(np.asarray(gain) < 0.0):
                 raise ScenarioError(f"controller.{key}", f"gains must be >= 0, got {value!r}")
             controller[key] = gain
-    if ctype == "pd" and not {"kp", "kv"} <= set(controller) and "omega" not in controller:
-        controller["omega"] = 20.0
 
     plant_value = data.get("plant", {})
     if not isinstance(plant_value, dict):

@@ -300,6 +300,39 @@ class _Checker:
         self.distances_into(q, out)
         return out
 
+    def near_pairs(self, q: np.ndarray, o: int, band: float) -> list[tuple[float, np.ndarray]]:
+        """Distance and ∂d/∂q of every robot geometry within ``band`` [m] of obstacle ``o``'s closest one.
+
+        The distance to an obstacle is a minimum over robot geometries, so it has kinks where the closest geometry
+        changes; an optimiser that sees all the near ones at once does not oscillate between them.
+        """
+        model, data = self.robot.model, self.data
+        gmodel, gdata, results = self._jobs[o]
+        pin.computeDistances(model, data, gmodel, gdata, q)
+        pin.computeJointJacobians(model, data, q)
+        d = np.array([r.min_distance for r in results])
+        out = []
+        for p in np.flatnonzero(d <= d.min() + band):
+            res = results[p]
+            go = gmodel.geometryObjects[gmodel.collisionPairs[int(p)].first]
+            out.append((float(res.min_distance), self._gradient(res, go.parentJoint)))
+        return out
+
+    def _gradient(self, res, joint: int) -> np.ndarray:
+        model, data = self.robot.model, self.data
+        p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
+        gap = p2 - p1
+        norm = float(np.linalg.norm(gap))
+        if norm > 1e-9:
+            normal = gap / norm if res.min_distance >= 0.0 else -gap / norm
+        else:
+            normal = np.array(res.normal, dtype=float)
+        if joint == 0:
+            return np.zeros(model.nv)
+        J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        r = p1 - data.oMi[joint].translation
+        return -normal @ (J[:3] - _skew(r) @ J[3:])
+
     def closest(self, q: np.ndarray, names: Sequence[str], gradient: bool) -> list[ObstacleDistance]:
         model, data = self.robot.model, self.data
         if gradient:
@@ -316,14 +349,7 @@ class _Checker:
             else:
                 normal = np.array(res.normal, dtype=float)
             go = gmodel.geometryObjects[gmodel.collisionPairs[p].first]
-            grad = None
-            if gradient:
-                grad = np.zeros(model.nv)
-                j = go.parentJoint
-                if j > 0:
-                    J = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                    r = p1 - data.oMi[j].translation
-                    grad = -normal @ (J[:3] - _skew(r) @ J[3:])
+            grad = self._gradient(res, go.parentJoint) if gradient else None
             out.append(ObstacleDistance(names[o], float(res.min_distance), go.name, p1, p2, normal, grad))
         return out
 

@@ -1,0 +1,117 @@
+"""Plain-data reports of a plan and its rollout: JSON-ready dictionaries and CSV tables (no printing, no files
+other than those asked for)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .planner import Plan
+from .simulate import Rollout
+
+__all__ = ["plan_report", "rollout_report", "trajectory_table", "rollout_table", "write_csv", "write_json"]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, (np.floating, float)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def plan_report(plan: Plan) -> dict[str, Any]:
+    """The plan's numbers: mode, duration, clearance, certificate, windows, acceleration jumps [SI units]."""
+    cert = plan.certificate
+    return _jsonable(
+        {
+            "robot": plan.robot.name,
+            "joint_names": list(plan.robot.joint_names),
+            "mode": plan.mode,
+            "duration_s": plan.duration,
+            "clearance_m": plan.clearance,
+            "start_rad": plan.start,
+            "goal_rad": plan.goal,
+            "planning_time_s": plan.planning_time,
+            "min_clearance_certified_m": plan.min_clearance,
+            "min_clearance_time_s": plan.min_clearance_time,
+            "obstacle_min_sampled_m": plan.obstacle_clearance,
+            "certificate_samples": None if cert is None else cert.samples,
+            "obstacles": list(plan.scene.names),
+            "windows": [
+                {
+                    "obstacles": list(w.obstacles),
+                    "t_start_s": w.t_start,
+                    "period_s": w.period,
+                    "amplitude_rad": w.amplitude,
+                    "bump": w.bump,
+                    "acceleration_jump_rad_s2": w.acceleration_jump,
+                }
+                for w in plan.windows
+            ],
+        }
+    )
+
+
+def rollout_report(rollout: Rollout) -> dict[str, Any]:
+    """Every rollout metric (see :class:`cfpath.RolloutMetrics` for units) plus controller and plant names."""
+    metrics = {f.name: getattr(rollout.metrics, f.name) for f in dataclasses.fields(rollout.metrics)}
+    return _jsonable(
+        {
+            "controller": rollout.controller.name,
+            "model": rollout.controller.robot.name,
+            "plant": rollout.plant.name,
+            "dt_s": rollout.dt,
+            "integrator": rollout.integrator,
+            "hold": rollout.hold,
+            "metrics": metrics,
+        }
+    )
+
+
+def trajectory_table(plan: Plan, dt: float) -> tuple[list[str], np.ndarray]:
+    """Header ``t, q_<joint>…, qd_<joint>…, qdd_<joint>…`` and one row per control step ``(n, 1 + 3 nq)``."""
+    t, q, qd, qdd = plan.trajectory.sample(dt)
+    names = plan.robot.joint_names
+    header = ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in names]
+    return header, np.column_stack([t, q, qd, qdd])
+
+
+def rollout_table(rollout: Rollout) -> tuple[list[str], np.ndarray]:
+    """Header and rows of the simulated rollout: t, θ, θ̇, θ̈, τ, θ_d, θ̇_d, power per joint."""
+    names = rollout.plant.joint_names
+    columns = {"q": rollout.q, "qd": rollout.qd, "qdd": rollout.qdd, "tau": rollout.tau, "q_des": rollout.q_des,
+               "qd_des": rollout.qd_des, "power": rollout.power}
+    header = ["t"] + [f"{p}_{n}" for p in columns for n in names]
+    return header, np.column_stack([rollout.t, *columns.values()])
+
+
+def write_csv(path: Path, header: list[str], rows: np.ndarray) -> Path:
+    """Write a CSV with a header line; numbers with 12 significant digits."""
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([f"{x:.12g}" for x in row])
+    return path
+
+
+def write_json(path: Path, payload: dict[str, Any]) -> Path:
+    """Write JSON (non-finite numbers become null)."""
+    path.write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
+    return path
