@@ -91,3 +91,23 @@ def test_unreadable_and_malformed_files(tmp_path):
         load_scenario(tmp_path / "missing.toml")
     with pytest.raises(cfpath.ScenarioError, match="not valid TOML"):
         load_scenario(write(tmp_path, "robot = [1,"))
+
+
+@pytest.mark.parametrize("label", ["paper_fixed", "paper_optimised", "three_obstacles"])
+def test_demo_scenarios_equal_the_example_files(label):
+    from cfpath.demo import demo_scenarios
+
+    demo, example = demo_scenarios()[label], load_scenario(EXAMPLES / f"{label}.toml")
+    robot = example.load_robot()
+    a, b = demo.plan_arguments(robot), example.plan_arguments(robot)
+    for key in a:
+        if a[key] is None or isinstance(a[key], str):
+            assert a[key] == b[key], key
+        else:
+            np.testing.assert_allclose(a[key], b[key], err_msg=key)
+    assert demo.controller == example.controller and demo.dt == example.dt
+    assert len(demo.obstacles) == len(example.obstacles)
+    for x, y in zip(demo.obstacles, example.obstacles):
+        assert type(x) is type(y) and x.name == y.name
+        np.testing.assert_allclose(x.placement().homogeneous, y.placement().homogeneous, atol=1e-12)
+        np.testing.assert_allclose(x.shape().computeVolume(), y.shape().computeVolume())
