@@ -45,6 +45,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from ._validate import per_joint
 from .robot import Robot
 
 __all__ = [
@@ -66,21 +67,8 @@ ControlLaw = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 def _gain(value, nq: int, what: str, unit: str) -> np.ndarray:
-    """A gain as a read-only ``(nq,)`` vector; scalars are broadcast."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number or {nq} numbers [{unit}], got {value!r}") from None
-    if arr.ndim == 0:
-        arr = np.full(nq, float(arr))
-    if arr.shape != (nq,):
-        raise ValueError(f"{what} must be a scalar or have shape ({nq},) [{unit}], got shape {arr.shape}")
-    bad = ~np.isfinite(arr) | (arr < 0.0)
-    if bad.any():
-        j = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"{what}[{j}] = {arr[j]} [{unit}]; gains must be finite and >= 0")
-    arr.setflags(write=False)
-    return arr
+    """A gain as a read-only ``(nq,)`` vector, finite and >= 0; scalars are broadcast."""
+    return per_joint(value, nq, what, unit, nonnegative=True)
 
 
 def critically_damped_gains(omega_n, nq: int, damping: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

@@ -119,20 +119,24 @@ class Box(_Base):
 
 
 @dataclass(frozen=True)
-class Cylinder(_Base):
-    """A cylinder along its local z axis. Attributes: center [m], radius [m], length [m], rpy [rad], name."""
-
+class _Elongated(_Base):
     center: np.ndarray
     radius: float
     length: float
     rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
     name: str | None = None
-    kind = "cylinder"
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "radius", _positive(self.radius, "cylinder.radius [m]"))
-        object.__setattr__(self, "length", _positive(self.length, "cylinder.length [m]"))
+        object.__setattr__(self, "radius", _positive(self.radius, f"{self.kind}.radius [m]"))
+        object.__setattr__(self, "length", _positive(self.length, f"{self.kind}.length [m]"))
+
+
+@dataclass(frozen=True)
+class Cylinder(_Elongated):
+    """A cylinder along its local z axis. Attributes: center [m], radius [m], length [m], rpy [rad], name."""
+
+    kind = "cylinder"
 
     def shape(self) -> coal.CollisionGeometry:
         """The Coal geometry."""
@@ -140,20 +144,10 @@ class Cylinder(_Base):
 
 
 @dataclass(frozen=True)
-class Capsule(_Base):
-    """A capsule (cylinder of ``length`` along local z capped by hemispheres). Attributes as :class:`Cylinder`."""
+class Capsule(_Elongated):
+    """A capsule: a cylinder of ``length`` along local z capped by hemispheres. Attributes as :class:`Cylinder`."""
 
-    center: np.ndarray
-    radius: float
-    length: float
-    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
-    name: str | None = None
     kind = "capsule"
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        object.__setattr__(self, "radius", _positive(self.radius, "capsule.radius [m]"))
-        object.__setattr__(self, "length", _positive(self.length, "capsule.length [m]"))
 
     def shape(self) -> coal.CollisionGeometry:
         """The Coal geometry."""

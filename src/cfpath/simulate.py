@@ -63,6 +63,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import pinocchio as pin
 
+from ._validate import per_joint
 from .control import Controller
 from .errors import SimulationDiverged
 from .robot import Robot
@@ -246,23 +247,6 @@ class Rollout:
 
 
 # -- inputs ------------------------------------------------------------------------------------------------------
-
-
-def _per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number or {nq} numbers [{unit}], got {value!r}") from None
-    if arr.ndim == 0:
-        arr = np.full(nq, float(arr))
-    if arr.shape != (nq,):
-        raise ValueError(f"{what} must be a scalar or have shape ({nq},) [{unit}], got shape {arr.shape}")
-    bad = ~np.isfinite(arr) | ((arr < 0.0) if nonnegative else False)
-    if np.any(bad):
-        j = int(np.flatnonzero(bad)[0])
-        need = "finite and >= 0" if nonnegative else "finite"
-        raise ValueError(f"{what}[{j}] = {arr[j]} [{unit}]; must be {need}")
-    return arr
 
 
 def _positive_time(value, what: str) -> float:
@@ -613,8 +597,8 @@ def simulate(
     if scene is not None and not isinstance(scene, Scene):
         raise TypeError(f"scene must be a cfpath.Scene, got {type(scene).__name__}")
     nq = plant.nq
-    q_std = _per_joint(q_noise, nq, "q_noise", "rad", nonnegative=True)
-    qd_std = _per_joint(qd_noise, nq, "qd_noise", "rad/s", nonnegative=True)
+    q_std = per_joint(q_noise, nq, "q_noise", "rad", nonnegative=True)
+    qd_std = per_joint(qd_noise, nq, "qd_noise", "rad/s", nonnegative=True)
     noisy = bool(q_std.any() or qd_std.any())
     if noisy and seed is None:
         raise ValueError("measurement noise needs an explicit seed (pass seed=<int>) so rollouts are reproducible")
@@ -628,8 +612,8 @@ def simulate(
         ref = trajectory(t)
         q_des, qd_des, qdd_des = ref
     law = controller.bind(*ref)
-    q0 = q_des[0] + (0.0 if q0_offset is None else _per_joint(q0_offset, nq, "q0_offset", "rad"))
-    qd0 = qd_des[0] + (0.0 if qd0_offset is None else _per_joint(qd0_offset, nq, "qd0_offset", "rad/s"))
+    q0 = q_des[0] + (0.0 if q0_offset is None else per_joint(q0_offset, nq, "q0_offset", "rad"))
+    qd0 = qd_des[0] + (0.0 if qd0_offset is None else per_joint(qd0_offset, nq, "qd0_offset", "rad/s"))
     noise = None
     if noisy:
         rng = np.random.default_rng(seed)

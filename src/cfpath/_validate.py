@@ -1,0 +1,30 @@
+"""Argument checks shared by the modules: one message format for every per-joint vector."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["per_joint"]
+
+
+def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False) -> np.ndarray:
+    """A scalar or ``(nq,)`` value as a read-only finite ``(nq,)`` vector (scalars are broadcast).
+
+    Raises:
+        ValueError: Naming ``what``, the offending entry and its unit.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number or {nq} numbers [{unit}], got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(nq, float(arr))
+    if arr.shape != (nq,):
+        raise ValueError(f"{what} must be a scalar or have shape ({nq},) [{unit}], got shape {arr.shape}")
+    bad = ~np.isfinite(arr) | ((arr < 0.0) if nonnegative else False)
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        need = "finite and >= 0" if nonnegative else "finite"
+        raise ValueError(f"{what}[{j}] = {arr[j]} [{unit}]; must be {need}")
+    arr.setflags(write=False)
+    return arr
