@@ -13,7 +13,9 @@ cfpath bounds the motion between samples instead:
 
 Intervals whose bound is not good enough are bisected (conservative advancement in time): far from obstacles the
 intervals stay long, near them they shrink until the bound is within ``tolerance`` of the sampled minimum. The result
-is a guaranteed lower bound on the minimum distance over the whole continuous trajectory.
+is a guaranteed lower bound on the minimum distance over the whole continuous trajectory. At the new samples, an
+obstacle whose distance the neighbouring samples already guarantee to be far above the level is not queried: the
+guaranteed lower bound stands in for it, which keeps every bound valid and makes far obstacles nearly free.
 """
 
 from __future__ import annotations
@@ -26,19 +28,27 @@ from .trajectory import Trajectory
 
 __all__ = ["Certificate", "certify", "DistanceSamples", "sample_distances"]
 
+#: [m] obstacles guaranteed farther than this above the refinement's reference level are bounded, not queried
+_LAZY_MARGIN = 5e-3
+#: most pieces a failing interval is split into in one refinement round
+_MAX_PIECES = 32
+
 
 class DistanceSamples(NamedTuple):
     """Distances at sample times.
 
     Attributes:
         t: Sample times ``(n,)`` [s], increasing.
-        distances: Distance to each obstacle ``(n, n_obstacles)`` [m].
+        distances: Distance to each obstacle ``(n, n_obstacles)`` [m], exact where ``exact`` is true and a
+            guaranteed lower bound elsewhere.
         speed_bound: ``L_k`` for each interval ``(n − 1,)`` [m/s].
+        exact: Which entries of ``distances`` were computed ``(n, n_obstacles)``; far obstacles are only bounded.
     """
 
     t: np.ndarray
     distances: np.ndarray
     speed_bound: np.ndarray
+    exact: np.ndarray
 
 
 class Certificate(NamedTuple):
@@ -61,12 +71,20 @@ class Certificate(NamedTuple):
     samples: int
 
 
-def _evaluate(checker, trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray | None = None,
+              need: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Distances at times ``t``; where ``need`` is false, the lower bound ``bound`` is kept instead (no query)."""
     q, qd, _ = trajectory(t)
-    distances = np.empty((len(t), checker.n_obstacles))
-    into = checker.distances_into
-    for k in range(len(t)):
-        into(q[k], distances[k])
+    if need is None or need.all():
+        distances = np.empty((len(t), checker.n_obstacles))
+        into = checker.distances_into
+        for k in range(len(t)):
+            into(q[k], distances[k])
+    else:
+        distances = bound.copy()
+        some = checker.distances_some
+        for k in np.flatnonzero(need.any(axis=1)):
+            some(q[k], distances[k], np.flatnonzero(need[k]))
     return distances, np.abs(qd)
 
 
@@ -134,27 +152,46 @@ def sample_distances(
     n_obstacles = checker.n_obstacles
     t = np.linspace(t_start, t_end, max(2, int(initial_samples)))
     if n_obstacles == 0:
-        return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1))
+        return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach
     acc = trajectory.acceleration_bound()
     d, speed = _evaluate(checker, trajectory, t)
+    exact = np.ones(d.shape, dtype=bool)
     while True:
         dmin = d.min(axis=1)
         h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
-        target = (dmin.min() if level is None else level) - tolerance
+        sampled = np.where(exact, d, np.inf).min()
+        reference = sampled if level is None else level
+        target = reference - tolerance
         fail = lower[:, 0] < target
         if level is not None:
             fail &= ~((dmin[:-1] < level) & (dmin[1:] < level))
         fail &= h > min_step
         if not fail.any() or len(t) >= max_samples:
-            return DistanceSamples(t, d, lipschitz)
+            return DistanceSamples(t, d, lipschitz, exact)
         idx = np.flatnonzero(fail)
-        t_new = t[idx] + 0.5 * h[idx]
-        d_new, speed_new = _evaluate(checker, trajectory, t_new)
+        # split each failing interval into as many pieces as its Lipschitz bound says it needs (at least 2), so
+        # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target
+        slack = 0.5 * (dmin[idx] + dmin[idx + 1]) - target
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pieces = np.where(slack > 0.0, np.ceil(h[idx] * lipschitz[idx] / (2.0 * slack)), 2.0)
+        pieces = np.clip(pieces, 2, _MAX_PIECES).astype(int)
+        if min_step > 0.0:
+            pieces = np.minimum(pieces, np.maximum(2, (h[idx] / min_step).astype(int)))
+        owner = np.repeat(idx, pieces - 1)
+        frac = np.concatenate([np.arange(1, p) / p for p in pieces])
+        t_new = t[owner] + frac * h[owner]
+        # an obstacle whose distance is guaranteed to stay well above the reference there is only bounded
+        reach_a = frac * h[owner]
+        reach_b = (1.0 - frac) * h[owner]
+        bound = np.maximum(d[owner] - (lipschitz[owner] * reach_a)[:, None], d[owner + 1] - (lipschitz[owner] * reach_b)[:, None])
+        need = bound < reference + _LAZY_MARGIN
+        d_new, speed_new = _evaluate(checker, trajectory, t_new, bound, need)
         t = np.concatenate([t, t_new])
         order = np.argsort(t, kind="stable")
         t = t[order]
         d = np.concatenate([d, d_new])[order]
+        exact = np.concatenate([exact, need])[order]
         speed = np.concatenate([speed, speed_new])[order]
 
 
@@ -166,13 +203,14 @@ def certificate_from(samples: DistanceSamples, checker, trajectory: Trajectory) 
     h = np.diff(t)
     lower = 0.5 * (d[:-1] + d[1:] - (samples.speed_bound * h)[:, None])
     per_obstacle_lower = np.minimum(lower.min(axis=0), d.min(axis=0))
-    dmin = d.min(axis=1)
+    d_exact = np.where(samples.exact, d, np.inf)
+    dmin = d_exact.min(axis=1)
     k = int(np.argmin(dmin))
     return Certificate(
         lower_bound=float(per_obstacle_lower.min()),
         sampled_min=float(dmin[k]),
         t_min=float(t[k]),
         obstacle_lower_bound=per_obstacle_lower,
-        obstacle_sampled_min=d.min(axis=0),
+        obstacle_sampled_min=d_exact.min(axis=0),
         samples=len(t),
     )

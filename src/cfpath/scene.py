@@ -288,6 +288,14 @@ class _Checker:
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
             out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
 
+    def distances_some(self, q: np.ndarray, out: np.ndarray, obstacles) -> None:
+        """Like :meth:`distances_into` for the listed obstacle indices only; the other entries are left as they are."""
+        model, data, jobs = self.robot.model, self.data, self._jobs
+        compute = pin.computeDistances
+        for o in obstacles:
+            gmodel, gdata, results = jobs[o]
+            out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
+
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Minimum signed distance to each obstacle ``(n_obstacles,)`` [m]."""
         out = np.empty(self.n_obstacles)
