@@ -77,8 +77,8 @@ class SampledTrajectory(cfpath.Trajectory):
     switches by up to 50 %. Outside ``[0, duration]`` the end configuration is held at rest, as for
     :class:`cfpath.Trajectory`.
 
-    It subclasses :class:`cfpath.Trajectory` only so that :func:`cfpath.simulate` (which checks the type) accepts it:
-    the inherited ``waypoints``/``times`` are the samples, ``windows`` is empty, and the rigorous bounds
+    It subclasses :class:`cfpath.Trajectory` so that it is a drop-in for code expecting one (:func:`cfpath.simulate`
+    needs only the call, ``duration`` and ``nq``): the inherited ``waypoints``/``times`` are the samples, ``windows`` is empty, and the rigorous bounds
     (:meth:`acceleration_bound`, :meth:`velocity_bound`), which only hold for quintic segments, raise.
 
     Args:

@@ -306,7 +306,7 @@ def test_bad_arguments_are_named(arm6, move, kwargs, error, match):
 def test_plant_must_match_the_model(arm6, ur5, move):
     with pytest.raises(ValueError, match="does not match the controller's model"):
         simulate(move, ComputedTorque(arm6), ur5)
-    with pytest.raises(TypeError, match="Plan or a cfpath.Trajectory"):
+    with pytest.raises(TypeError, match="cfpath.Plan, a cfpath.Trajectory or an object with its interface"):
         simulate("plan", ComputedTorque(arm6))
 
 

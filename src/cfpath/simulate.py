@@ -259,12 +259,20 @@ def _positive_time(value, what: str) -> float:
     return x
 
 
+def _is_trajectory(obj) -> bool:
+    """A cfpath.Trajectory, or any object with its interface: ``obj(t) -> (q, qd, qdd)``, ``.duration``, ``.nq``."""
+    return isinstance(obj, Trajectory) or (callable(obj) and hasattr(obj, "duration") and hasattr(obj, "nq"))
+
+
 def _unpack(plan) -> tuple[Trajectory, Scene | None]:
-    if isinstance(plan, Trajectory):
+    if _is_trajectory(plan) and not hasattr(plan, "trajectory"):
         return plan, None
     trajectory = getattr(plan, "trajectory", None)
-    if not isinstance(trajectory, Trajectory):
-        raise TypeError(f"plan must be a cfpath.Plan or a cfpath.Trajectory, got {type(plan).__name__}")
+    if not _is_trajectory(trajectory):
+        raise TypeError(
+            f"plan must be a cfpath.Plan, a cfpath.Trajectory or an object with its interface "
+            f"(__call__(t) -> (q, qd, qdd), duration, nq), got {type(plan).__name__}"
+        )
     scene = getattr(plan, "scene", None)
     return trajectory, scene if isinstance(scene, Scene) else None
 
