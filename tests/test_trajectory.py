@@ -89,11 +89,17 @@ def test_literal_scalar_amplitude_only_slides_along_the_joint_space_line():
     np.testing.assert_allclose(q[:, 2], 0.5)
 
 
-def test_bounds_dominate_dense_samples():
-    traj = Trajectory.quintic([0.0, 0.5], [1.0, -0.5], 3.0).with_windows([Window(0.5, 1.5, np.array([0.2, 0.3]))])
+@pytest.mark.parametrize("kind", ["cosine", "smooth"])
+def test_bounds_dominate_dense_samples_and_are_tight_for_a_lone_bump(kind):
+    traj = Trajectory.quintic([0.0, 0.5], [1.0, -0.5], 3.0).with_windows([Window(0.5, 1.5, np.array([0.2, 0.3]), kind)])
     _, qd, qdd = traj(np.linspace(0, 3, 30001))
     assert np.all(np.abs(qd).max(axis=0) <= traj.velocity_bound() + 1e-12)
     assert np.all(np.abs(qdd).max(axis=0) <= traj.acceleration_bound() + 1e-12)
+    # a bump on a joint that does not move: the bounds are its exact maxima
+    lone = Trajectory.quintic([0.0], [0.0], 3.0).with_windows([Window(0.5, 1.5, np.array([0.2]), kind)])
+    _, qd, qdd = lone(np.linspace(0.5, 2.0, 300001))
+    np.testing.assert_allclose(np.abs(qd).max(), lone.velocity_bound()[0], rtol=1e-6)
+    np.testing.assert_allclose(np.abs(qdd).max(), lone.acceleration_bound()[0], rtol=1e-6)
 
 
 def test_through_via_points_and_sampling():

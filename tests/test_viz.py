@@ -159,6 +159,73 @@ def test_scene_html_frames_the_camera(arm6_plan):
         viz.scene_html(arm6_plan, camera_target=[0.0, 0.0])
 
 
+def _camera(cmds: list[dict]) -> tuple[np.ndarray, np.ndarray, float]:
+    """Orbit target, camera position (base frame [m]) and vertical field of view [deg] of a page's commands."""
+    transforms = by_type(cmds, "set_transform")
+    target = -np.array(transforms["/meshcat"]["matrix"]).reshape(4, 4).T[:3, 3]
+    props = {
+        c["property"]: c["value"]
+        for c in cmds
+        if c["type"] == "set_property" and c["path"] == "/Cameras/default/rotated/<object>"
+    }
+    x, y, z = props["position"]  # MeshCat's y-up camera frame: (x, z, -y) of the base frame
+    return target, target + np.array([x, -z, y]), float(props.get("fov", 75.0))
+
+
+def _scene_points(plan: cfpath.Plan) -> np.ndarray:
+    """Obstacles, tool paths and the robot's joints over the motion, base frame [m]."""
+    t = np.linspace(0.0, plan.duration, 60)
+    robot = plan.robot
+    points = [viz._obstacle_points(o) for o in plan.scene.obstacles]
+    for traj in (plan.nominal, plan.trajectory):
+        points.append(np.array([robot.tool_position(q) for q in traj(t)[0]]))
+    data = robot.model.createData()
+    import pinocchio as pin
+
+    for q in plan.trajectory(t)[0]:
+        pin.forwardKinematics(robot.model, data, q)
+        points.append(np.array([data.oMi[j].translation for j in range(robot.model.njoints)]))
+    return np.concatenate(points)
+
+
+@pytest.mark.parametrize("name", ["arm6_plan", "ur5_plan"])
+def test_default_camera_frames_the_whole_scene_from_above(name, request):
+    plan = request.getfixturevalue(name)
+    cmds = commands(viz.scene_html(plan))
+    target, position, fov = _camera(cmds)
+    transforms = by_type(cmds, "set_transform")
+    shift = np.array(transforms["/meshcat"]["matrix"]).reshape(4, 4).T
+    # The grid and the axes move with the scene: in the base frame the grid lies in the z = 0 plane, under the robot.
+    for node in ("/Grid", "/Axes"):
+        np.testing.assert_allclose(np.array(transforms[node]["matrix"]).reshape(4, 4).T, shift)
+    grid = by_type(cmds, "set_object")["/Grid"]["object"]
+    vertices = np.frombuffer(grid["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32)
+    vertices = vertices.reshape(-1, 3)
+    assert np.all(vertices[:, 2] == 0.0)
+    points = _scene_points(plan)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    assert (vertices[:, :2].min(axis=0) < lo[:2]).all() and (vertices[:, :2].max(axis=0) > hi[:2]).all()
+    # A raised view: the camera is above the ground and looks down on the scene by 20-40°.
+    offset = position - target
+    elevation = math.degrees(math.asin(offset[2] / np.linalg.norm(offset)))
+    assert position[2] > hi[2] and 20.0 <= elevation <= 40.0, (position, elevation)
+    # Every point is inside the view frustum (for any window at least 4:3 wide), with a margin, and fills a fair
+    # part of it; a narrow field of view and a distant camera keep the perspective distortion small.
+    assert fov <= 45.0
+    forward = -offset / np.linalg.norm(offset)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = points - position
+    depth = rel @ forward
+    half = math.tan(math.radians(fov) / 2.0)
+    x, y = (rel @ right) / (depth * half * 4.0 / 3.0), (rel @ up) / (depth * half)  # in [-1, 1] on screen
+    assert depth.min() > 0.5 * np.linalg.norm(offset)
+    assert np.abs(x).max() < 0.95 and np.abs(y).max() < 0.95, (np.abs(x).max(), np.abs(y).max())
+    assert y.max() < 0.75  # below the caption at the top left
+    assert max(np.ptp(x), np.ptp(y)) > 0.8
+
+
 def test_ur5_meshes_load_whole(ur5_plan, ur5_html):
     """example-robot-data .dae meshes become vertex-coloured triangle meshes (MeshCat drops multi-material ones)."""
     objects = by_type(commands(ur5_html), "set_object")

@@ -11,8 +11,12 @@ plus, during each avoidance :class:`Window` ``[t_s, t_s + T']``, a joint-space d
   edges, but the acceleration jumps by ``4π² |a| / T'²`` there (``b''(0) = 4π²``).
 * ``"smooth"``: ``b(s) = 128 s³ (1 − s)³`` — same peak value 2 at ``s = 1/2`` (so an amplitude means the same peak
   deviation ``2|a|``), zero value, velocity *and* acceleration at the edges (C² path, finite jerk), at the price of a
-  larger peak acceleration (``max |b''| = 32`` vs ``4π² ≈ 39.5`` for the cosine's edge jump, but reached mid-window)
-  and a slightly narrower deviation profile.
+  larger peak acceleration (``max |b''| = 48`` at mid-window vs ``4π² ≈ 39.5`` for the cosine, whose maximum is the
+  jump at its edges) and a narrower deviation profile (``max |b'| = 384/(25√5) ≈ 6.87`` vs ``2π``).
+
+With the cosine, a window that starts at ``t = 0`` or ends at ``t = T`` (an obstacle close to the start or goal) gives
+``q̈(0)`` or ``q̈(T)`` = ``4π² a / T'²`` instead of the rest-to-rest 0 of Eq. 2: the same jump as at any other window
+edge, reported by :attr:`Window.acceleration_jump`. Use the smooth bump where that matters.
 
 The paper's literal amplitude is ``a = A (θ_f − θ_i)`` (see :func:`paper_amplitude`): with one scalar A every joint is
 scaled alike, so the arm only slides along its straight joint-space line and joints with ``θ_f = θ_i`` never deviate.
@@ -39,8 +43,9 @@ Bump = Literal["cosine", "smooth"]
 QUINTIC_MAX_VEL = 1.875
 QUINTIC_MAX_ACC = 10.0 / math.sqrt(3.0)
 #: max over s ∈ [0, 1] of |b'(s)| and |b''(s)| for each bump.
-BUMP_MAX_VEL = {"cosine": 2.0 * math.pi, "smooth": 128.0 * 0.1875 * 0.5}
-BUMP_MAX_ACC = {"cosine": 4.0 * math.pi**2, "smooth": 128.0 * 0.25}
+#: (smooth: b' = 384 s²(1−s)²(1−2s) peaks at 1 − 2s = 1/√5; b'' = 768 s(1−s)(1 − 5s + 5s²) peaks at s = 1/2.)
+BUMP_MAX_VEL = {"cosine": 2.0 * math.pi, "smooth": 384.0 / (25.0 * math.sqrt(5.0))}
+BUMP_MAX_ACC = {"cosine": 4.0 * math.pi**2, "smooth": 48.0}
 
 
 def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

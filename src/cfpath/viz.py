@@ -9,7 +9,9 @@ What is drawn (all in the robot's base frame, metres):
 * the tool path of the nominal trajectory (grey), of the collision-free trajectory (blue) and, when a replayed path is
   given (e.g. a simulated rollout), of that path (orange), drawn as thin tubes;
 * the closest approach of the plan (green): small spheres on both witness points and a segment between them;
-* the motion as a MeshCat ``Animation`` (one keyframe per frame at ``fps``), with a tool marker.
+* the motion as a MeshCat ``Animation`` (one keyframe per frame at ``fps``), with a tool marker;
+* a ground grid of 0.1 m cells in the base's z = 0 plane (instead of MeshCat's 20 m grid of 0.5 m cells), under a
+  camera looking down on the whole scene from a raised three-quarter view.
 
 :func:`scene_html` builds the page without any server: the MeshCat commands are recorded in the scene tree a MeshCat
 server would keep and written, with the viewer's JavaScript, into one HTML file that opens in any browser from
@@ -82,7 +84,21 @@ BACKGROUND_TOP = (1.0, 1.0, 1.0)
 BACKGROUND_BOTTOM = (0.80, 0.84, 0.90)
 
 _PATH_SAMPLES = 400
-_VERTICAL_FOV = math.radians(75.0)  # MeshCat's default PerspectiveCamera
+#: Default view: MeshCat's perspective camera (75° vertical field of view by default) narrowed to 35° for little
+#: perspective distortion, raised 30° above the ground, turned ±45° from the direction of the scene centre.
+_CAMERA_FOV = math.radians(35.0)
+_CAMERA_ELEVATION = math.radians(30.0)
+_CAMERA_AZIMUTH_OFFSET = math.radians(45.0)
+#: Framing: fraction of the half-width, of the upper and of the lower half-height the scene may fill (the caption sits
+#: at the top left), for windows at least this wide for their height; padding around each framed point [m].
+_FRAME_WIDTH = 0.85
+_FRAME_TOP = 0.6
+_FRAME_BOTTOM = 0.8
+_ASSUMED_ASPECT = 1.35
+_FRAME_PAD = 0.02
+_GRID_AXIS_RGB = (0.35, 0.35, 0.38)
+_GRID_MAJOR_RGB = (0.55, 0.56, 0.60)
+_GRID_MINOR_RGB = (0.74, 0.76, 0.80)
 
 
 # -- geometry helpers ------------------------------------------------------------------------------------------------
@@ -453,25 +469,108 @@ def _closest_approach(plan: Plan) -> ObstacleDistance | None:
     return min(per_obstacle, key=lambda c: c.distance) if per_obstacle else None
 
 
-def _default_camera(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A camera target and position framing ``points`` from a raised three-quarter view, base frame [m]."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    target = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.2)
-    # Look across the workspace the scene occupies: from the side of the scene centre (seen from the base), turned
-    # by 60° for a three-quarter view, raised by 25°.
-    horizontal = target[:2].copy()
-    azimuth = math.atan2(horizontal[1], horizontal[0]) if np.linalg.norm(horizontal) > 1e-3 else 0.0
-    azimuth -= math.radians(60.0)
-    elevation = math.radians(25.0)
-    direction = np.array(
+def _local_boxes(geometry_model: pin.GeometryModel) -> list[tuple[int, np.ndarray]]:
+    """(index, the 8 corners (8, 3) of its bounding box in its own frame) of each geometry object that has one [m]."""
+    out = []
+    for k, go in enumerate(geometry_model.geometryObjects):
+        try:
+            go.geometry.computeLocalAABB()
+            lo, hi = np.asarray(go.geometry.aabb_local.min_), np.asarray(go.geometry.aabb_local.max_)
+        except Exception:  # a geometry without a bounding box: framed by its joint origin only
+            continue
+        if lo.shape == (3,) and np.isfinite(lo).all() and np.isfinite(hi).all() and (hi >= lo).all():
+            corners = [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            out.append((k, np.array(corners, dtype=float)))
+    return out
+
+
+def _view_axes(azimuth: float, elevation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Right, up and forward unit vectors (base frame, z up) of a camera looking from ``azimuth``/``elevation``."""
+    back = np.array(
         [math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth), math.sin(elevation)]
     )
-    distance = 1.1 * radius / math.tan(_VERTICAL_FOV / 2.0)
-    return target, target + distance * direction
+    forward = -back
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    return right, up, forward
+
+
+def _frame(points: np.ndarray, azimuth: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Orbit target, camera position and distance [m] framing ``points`` (base frame) from ``azimuth``.
+
+    The camera is raised by :data:`_CAMERA_ELEVATION` and has the :data:`_CAMERA_FOV` vertical field of view. Its
+    distance and aim are the smallest that keep every point (padded by :data:`_FRAME_PAD`) inside the central part of
+    the view (:data:`_FRAME_WIDTH`, :data:`_FRAME_TOP`, :data:`_FRAME_BOTTOM`), which leaves the top left to the
+    page's caption: a small linear programme in the camera's offset along its right, up and forward axes, solved in
+    closed form.
+    """
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    center = 0.5 * (lo + hi)
+    size = max(float(np.linalg.norm(hi - lo)), 0.4)
+    right, up, forward = _view_axes(azimuth, _CAMERA_ELEVATION)
+    pad = _FRAME_PAD * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)])
+    padded = (points[:, None, :] + pad[None, :, :]).reshape(-1, 3) - center
+    x, y, z = padded @ right, padded @ up, padded @ forward
+    half = math.tan(_CAMERA_FOV / 2.0)
+    kx = _FRAME_WIDTH * _ASSUMED_ASPECT * half  # |x| <= kx * depth
+    kt, kb = _FRAME_TOP * half, _FRAME_BOTTOM * half  # -kb * depth <= y <= kt * depth
+    # Camera at center + a*right + b*up - s*forward: a point's depth is z + s, its offsets x - a and y - b.
+    A, B = float(np.max(x / kx - z)), float(np.max(-x / kx - z))
+    C, E = float(np.max(y / kt - z)), float(np.max(-y / kb - z))
+    s_h = 0.5 * (A + B)
+    s_v = C - (C - E) / (1.0 + kt / kb)
+    s = max(s_h, s_v, float(np.max(-z)) + 0.1 * size, 0.5 * size)
+    a = 0.5 * kx * (A - B)  # middle of the admissible interval [kx (A - s), kx (s - B)]
+    b = 0.5 * ((C - s) * kt + (s - E) * kb)  # middle of [kt (C - s), kb (s - E)]
+    aim = center + a * right + b * up
+    return aim, aim - s * forward, s
+
+
+def _default_camera(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A camera target and position framing ``points`` from a raised three-quarter view, base frame [m].
+
+    The camera looks across the workspace the scene occupies, from the direction of the scene centre (seen from the
+    base) turned by ±:data:`_CAMERA_AZIMUTH_OFFSET`: of the two, the side that shows the scene larger (it is spread
+    across the view rather than along it).
+    """
+    pts = np.asarray(points, dtype=float)
+    center = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    azimuth = math.atan2(center[1], center[0]) if np.linalg.norm(center[:2]) > 1e-3 else 0.0
+    views = [_frame(pts, azimuth + sign * _CAMERA_AZIMUTH_OFFSET) for sign in (1.0, -1.0)]
+    target, position, _ = min(views, key=lambda view: view[2])
+    return target, position
 
 
 # -- drawing ---------------------------------------------------------------------------------------------------------
+
+
+def _grid(points: np.ndarray) -> tuple[mg.LineSegments, float]:
+    """A ground grid in the base's z = 0 plane reaching well past the scene, and its cell size [m].
+
+    Cells are 0.1 m (0.5 m, 1 m, 5 m, … for large scenes), every fifth line darker, the base's x and y axes darkest.
+    Every line is cut into cell-long segments: a renderer that drops line segments crossing the camera plane (headless
+    Chromium's SwiftShader does: MeshCat's own 20 m grid then shows only its far lines) loses only the cells behind
+    the camera.
+    """
+    reach = float(np.max(np.abs(points[:, :2]))) if len(points) else 0.5
+    half = 1.5 * reach + 0.6
+    cell = next((c * 10.0**e for e in range(-1, 6) for c in (1.0, 5.0) if half / (c * 10.0**e) <= 40.0), 1e6)
+    n = int(math.ceil(half / cell))
+    ticks = cell * np.arange(-n, n + 1)
+    index = np.arange(-n, n + 1)
+    shade = np.where(
+        (index == 0)[:, None], _GRID_AXIS_RGB, np.where((index % 5 == 0)[:, None], _GRID_MAJOR_RGB, _GRID_MINOR_RGB)
+    )
+    across, along = np.meshgrid(np.arange(2 * n + 1), np.arange(2 * n), indexing="ij")  # line k, segment j
+    k, j = across.ravel(), along.ravel()
+    zeros = np.zeros(k.size)
+    x_lines = np.stack([ticks[j], ticks[k], zeros, ticks[j + 1], ticks[k], zeros], axis=1)  # parallel to x
+    y_lines = np.stack([ticks[k], ticks[j], zeros, ticks[k], ticks[j + 1], zeros], axis=1)  # parallel to y
+    vertices = np.concatenate([x_lines, y_lines]).reshape(-1, 3)
+    colours = np.repeat(np.concatenate([shade[k], shade[k]]), 2, axis=0)
+    geometry = mg.PointsGeometry(vertices.T.astype(np.float32), colours.T.astype(np.float32))
+    return mg.LineSegments(geometry, mg.LineBasicMaterial(vertexColors=True)), cell
 
 
 def draw_plan(
@@ -497,8 +596,10 @@ def draw_plan(
         fps: Animation frame rate [frames/s]; the animation plays in real time.
         play: Start playing as soon as the scene loads.
         collision: Also show the robot's collision geometry (semi-transparent green).
-        camera_target: Point the camera orbits around, base frame [m]; default: centre of the scene.
-        camera_position: Camera position, base frame [m]; default: a raised three-quarter view framing the scene.
+        camera_target: Point the camera orbits around, base frame [m]; default: near the centre of the scene.
+        camera_position: Camera position, base frame [m]; default: a raised three-quarter view (30° above the ground,
+            35° vertical field of view) from the distance at which the robot over the whole motion, the obstacles and
+            the tool paths fit in the view with a margin, below the page's caption.
 
     Returns:
         The Pinocchio MeshcatVisualizer bound to ``viewer`` (use ``display(q)`` to pose the robot).
@@ -550,13 +651,20 @@ def draw_plan(
         paths["replayed"] = (tool_frames, REPLAY_COLOR)
     scene_points += [nominal, planned, tool_frames]
 
-    # Robot extent over the replay (joint origins), to frame the camera.
+    # Robot extent over the replay (joint origins), to size the tubes, and its bodies, to frame the camera.
     model, data = pviz.model, pviz.data
+    boxes = _local_boxes(pviz.visual_model)
+    body_points = []
     for q in frames[:: max(1, len(frames) // 40)]:
         pin.forwardKinematics(model, data, q)
         scene_points.append(np.array([data.oMi[j].translation for j in range(model.njoints)]))
+        pin.updateGeometryPlacements(model, data, pviz.visual_model, pviz.visual_data)
+        for k, corners in boxes:
+            placement = pviz.visual_data.oMg[k]
+            body_points.append(corners @ placement.rotation.T + placement.translation)
     points = np.concatenate(scene_points, axis=0)
     size = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    framed = np.concatenate([points, *body_points], axis=0)
     tube_radius = max(0.002, 0.003 * size)
 
     # Radius factor and opacity of each tube. A replayed path usually lies on the planned one: it is drawn as an
@@ -589,18 +697,22 @@ def draw_plan(
     viewer["markers"]["tool"].set_transform(_translation(tool_frames[0]))
 
     # Camera.
-    default_target, default_position = _default_camera(points)
+    default_target, default_position = _default_camera(framed)
     target = default_target if target is None else target
     position = default_position if position is None else position
     # MeshCat's orbit controls always orbit (and look at) the world origin, so the scene is shifted to put the
     # target there: everything cfpath draws lives under /meshcat, which is translated by -target, and so are the grid
     # and the axes (they stay at the robot's base).
     shift = _translation(-target)
+    grid, _ = _grid(framed)
+    viewer["/Grid"].set_object(grid)  # replaces MeshCat's 20 m grid of 0.5 m cells
     for node in (viewer, viewer["/Grid"], viewer["/Axes"]):
         node.set_transform(shift)
     offset = position - target
+    camera = viewer["/Cameras/default/rotated/<object>"]
+    camera.set_property("fov", math.degrees(_CAMERA_FOV))
     # The camera lives in a y-up frame rotated by +90° about x: world (x, y, z) is (x, z, -y) there.
-    viewer["/Cameras/default/rotated/<object>"].set_property(
+    camera.set_property(
         "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
     )
 
