@@ -118,3 +118,39 @@ def test_bad_files_give_one_line_and_exit_code_2(tmp_path, edit, message):
     assert lines[-1].startswith("cfpath: error:") and message in lines[-1], lines
     assert "Traceback" not in result.stderr
     assert not (tmp_path / "never").exists() and not list(tmp_path.glob(".never.*"))
+
+
+def test_an_existing_folder_cfpath_did_not_write_is_never_replaced(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(BASE)
+    (tmp_path / "precious").mkdir()
+    (tmp_path / "precious" / "notes.txt").write_text("keep me")
+    for out in ("precious", ".", str(tmp_path)):
+        result = cfpath("plan", str(scenario), "--out", out, cwd=tmp_path)
+        assert result.returncode == 2, result.stderr
+        assert "refusing" in result.stderr or "not written by cfpath" in result.stderr, result.stderr
+    assert (tmp_path / "precious" / "notes.txt").read_text() == "keep me" and scenario.is_file()
+    # an earlier cfpath output is replaced
+    assert cfpath("plan", str(scenario), "--out", "run", cwd=tmp_path).returncode == 0
+    assert cfpath("plan", str(scenario), "--out", "run", cwd=tmp_path).returncode == 0
+    assert (tmp_path / "run" / "report.json").is_file()
+
+
+def test_more_bad_inputs_exit_2_without_traceback(tmp_path):
+    (tmp_path / "junk.stl").write_text("not a mesh")
+    cases = [
+        BASE.replace("duration = 10.0", "via = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]\nduration = 10.0"),
+        BASE + '\n[[obstacles]]\ntype = "mesh"\npath = "junk.stl"\n',
+    ]
+    for k, text in enumerate(cases):
+        path = tmp_path / f"bad{k}.toml"
+        path.write_text(text)
+        result = cfpath("plan", str(path), "--out", f"o{k}", cwd=tmp_path)
+        assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+        assert result.stderr.strip().splitlines()[-1].startswith("cfpath: error:")
+
+
+def test_view_serves_on_localhost_and_stops(tmp_path):
+    result = cfpath("view", str(EXAMPLES / "paper_optimised.toml"), "--seconds", "1", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "http://127.0.0.1:" in result.stdout

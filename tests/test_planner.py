@@ -187,3 +187,27 @@ def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
         assert cert.lower_bound <= dense.min() + 1e-9
         assert cert.lower_bound >= dense.min() - 2e-4 - 1e-6
         assert np.all(cert.obstacle_lower_bound <= dense.min(axis=0) + 1e-9)
+
+
+def test_fixed_amplitude_beyond_the_joint_limits_is_refused(arm6):
+    q_mid = cfpath.Trajectory.quintic(arm6.home, ARM6_GOAL, 10.0)(5.0)[0]
+    scene = cfpath.Scene([cfpath.Sphere(arm6.tool_position(q_mid) + [0.0, 0.0, -0.12], 0.02)])
+    amplitude = np.array([0.0, 0.0, 0.0, 0.0, 1.5, 0.0])  # joint 5 would peak at 0.5 + 3 rad > π/2
+    with pytest.raises(cfpath.PlanningError) as err:
+        cfpath.plan(arm6, scene, arm6.home, ARM6_GOAL, 10.0, 0.13, amplitude=amplitude, period=4.0)
+    assert err.value.constraint == "joint_limit" and err.value.amount > 1.0
+
+
+def test_smooth_bump_plans_are_rest_to_rest_and_certified(arm6):
+    plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0, bump_kind="smooth")
+    assert plan.windows and all(w.bump == "smooth" for w in plan.windows)
+    for t in (0.0, 10.0):
+        q, qd, qdd = plan.trajectory(t)
+        np.testing.assert_allclose(qd, 0.0, atol=1e-12)
+        np.testing.assert_allclose(qdd, 0.0, atol=1e-12)
+    assert_reaches_clearance(plan, D0, ["ball"])
+
+
+def test_period_longer_than_the_duration_is_an_error(arm6):
+    with pytest.raises(ValueError, match="longer than the duration"):
+        cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0, period=20.0)

@@ -175,6 +175,14 @@ def test_bad_specs_name_what_was_asked_and_what_exists(tmp_path):
         cfpath.load_robot("arm6", tool_frame="nope")
 
 
+def test_a_urdf_file_named_like_a_preset_is_just_a_file(tmp_path, arm6):
+    for stem in ("panda", "ur_arm"):
+        path = tmp_path / f"{stem}.urdf"
+        path.write_text(ARM6_URDF_PATH.read_text())
+        robot = cfpath.load_robot(path, tool_frame="tool")
+        assert robot.nq == 6 and np.all(robot.lower <= robot.home) and np.all(robot.home <= robot.upper)
+
+
 def test_load_by_urdf_path_and_bad_vectors(arm6):
     robot = cfpath.load_robot(ARM6_URDF_PATH, tool_frame="tool")
     q = arm6.home
@@ -185,3 +193,27 @@ def test_load_by_urdf_path_and_bad_vectors(arm6):
         arm6.check_configuration(np.zeros(6))
     with pytest.raises(ValueError, match="not a finite number"):
         arm6.check_configuration([0, 0, np.nan, 0, 0, 0])
+
+
+def test_arm6_collision_shapes_enclose_its_tubes(arm6):
+    """Every point of the DH skeleton (computed here) lies inside the collision geometry, a tube radius deep."""
+    from cfpath.dh import ARM6_DH
+
+    probe = 1e-3
+    for q in random_configurations(arm6, 4, seed=13):
+        points, depths = [], []
+        T = np.eye(4)
+        for theta, (alpha, a, d, _), row in zip(q, TABLE1, ARM6_DH):
+            p0 = T[:3, 3]
+            mid = T @ dh_matrix(theta, d / 1000, 0.0, 0.0)
+            T = T @ dh_matrix(theta, d / 1000, a / 1000, math.radians(alpha))
+            for start, end in ((p0, mid[:3, 3]), (mid[:3, 3], T[:3, 3])):
+                if np.linalg.norm(end - start) < 1e-9:
+                    continue
+                for s in np.linspace(0.1, 0.9, 9):
+                    points.append(start + s * (end - start))
+                    depths.append(row.tube_radius)
+        scene = cfpath.Scene([cfpath.Sphere(p, probe) for p in points])
+        d = scene.distances(arm6, q)
+        # a probe sphere at depth h inside a convex shape reports about −(h + probe)
+        assert np.all(d <= -(np.array(depths) + probe) + 1e-6), d.max()

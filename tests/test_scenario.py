@@ -111,3 +111,26 @@ def test_demo_scenarios_equal_the_example_files(label):
         assert type(x) is type(y) and x.name == y.name
         np.testing.assert_allclose(x.placement().homogeneous, y.placement().homogeneous, atol=1e-12)
         np.testing.assert_allclose(x.shape().computeVolume(), y.shape().computeVolume())
+
+
+@pytest.mark.parametrize(
+    "controller, field",
+    [
+        ('type = "pd"\nkp = 5.0', "controller.kv"),
+        ('type = "ctc"\nomega = 10.0\nkp = 100.0', "controller.omega"),
+    ],
+)
+def test_controller_fields_are_never_silently_dropped(tmp_path, controller, field):
+    with pytest.raises(cfpath.ScenarioError) as err:
+        load_scenario(write(tmp_path, BASE + f"\n[controller]\n{controller}\n"))
+    assert err.value.field == field
+
+
+def test_plant_payload_com_needs_a_payload_and_via_must_be_inside_the_limits(tmp_path):
+    with pytest.raises(cfpath.ScenarioError) as err:
+        load_scenario(write(tmp_path, BASE + "\n[plant]\npayload_com = [0.0, 0.0, 0.1]\n"))
+    assert err.value.field == "plant.payload_com"
+    text = BASE.replace("duration = 10.0", "via = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]\nduration = 10.0")
+    with pytest.raises(cfpath.ScenarioError) as err:
+        load_scenario(write(tmp_path, text)).load_robot()
+    assert err.value.field == "via[0]" and "outside the joint limits" in str(err.value)

@@ -109,6 +109,7 @@ def test_closest_reports_witness_points_and_link(pendulum):
     scene = cfpath.Scene([cfpath.Sphere([0.6, 0.0, 0.0], 0.1, name="ball")])
     (od,) = scene.closest(pendulum, [0.0])
     assert od.obstacle == "ball" and od.distance == pytest.approx(0.15)
+    assert od.link == "arm" and od.geometry.startswith("arm")
     np.testing.assert_allclose(od.robot_point, [0.35, 0, 0], atol=1e-9)
     np.testing.assert_allclose(od.obstacle_point, [0.5, 0, 0], atol=1e-9)
     np.testing.assert_allclose(od.normal, [1, 0, 0], atol=1e-9)

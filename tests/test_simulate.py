@@ -339,3 +339,12 @@ def test_compare_runs_every_plan_through_the_same_controller(arm6, move, scene):
         result.ratio("energy", "other", "fixed")
     with pytest.raises(ValueError, match="non-empty mapping"):
         compare({}, ctc)
+
+
+def test_exact_model_tracks_a_real_optimised_plan_to_1e_6(arm6):
+    sphere = cfpath.Sphere([0.35, 0.25, 0.40], 0.05)
+    plan = cfpath.plan(arm6, cfpath.Scene([sphere]), arm6.home, [1.2, 0.4, 1.9, 0.0, 0.5, 0.0], 10.0, 0.05)
+    assert plan.windows, "the plan has an avoidance window (acceleration jumps at its edges)"
+    rollout = simulate(plan, ComputedTorque(arm6), hold="continuous")
+    assert rollout.metrics.tracking_error_max < 1e-6
+    assert rollout.metrics.min_clearance >= 0.05 - 1e-6

@@ -25,10 +25,35 @@ def _progress(message: str) -> None:
     print(f"cfpath: {message}", file=sys.stderr, flush=True)
 
 
+_MARKER = ".cfpath-output"
+
+
+def _check_replaceable(out: Path, protect: list[Path]) -> None:
+    """Refuse to replace a folder cfpath did not write, the working folder, or a folder holding an input."""
+    cwd = Path.cwd().resolve()
+    if out == cwd or out in cwd.parents:
+        raise CfpathError(f"--out {out}: refusing to replace the current folder or one of its parents")
+    for path in protect:
+        if out == path or out in path.parents:
+            raise CfpathError(f"--out {out}: refusing to replace a folder that holds the input {path}")
+    if out.exists():
+        if not out.is_dir():
+            raise CfpathError(f"--out {out}: exists and is not a folder")
+        if any(out.iterdir()) and not (out / _MARKER).exists():
+            raise CfpathError(
+                f"--out {out}: exists, is not empty and was not written by cfpath (no {_MARKER} in it); "
+                "choose another folder or remove it"
+            )
+
+
 @contextlib.contextmanager
-def _atomic_output(out: Path) -> Iterator[Path]:
-    """A temporary folder next to ``out``, moved into place only if the block succeeds (else removed)."""
+def _atomic_output(out: Path, protect: list[Path] | None = None) -> Iterator[Path]:
+    """A temporary folder next to ``out``, moved into place only if the block succeeds (else removed).
+
+    An existing ``out`` is replaced only if it is empty or an earlier cfpath output (it has the marker file).
+    """
     out = out.expanduser().resolve()
+    _check_replaceable(out, [p.expanduser().resolve() for p in (protect or [])])
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     umask = os.umask(0)
@@ -36,6 +61,7 @@ def _atomic_output(out: Path) -> Iterator[Path]:
     tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; the result is an ordinary folder
     try:
         yield tmp
+        (tmp / _MARKER).write_text("written by cfpath; the next run with this --out may replace this folder\n")
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -46,6 +72,20 @@ def _atomic_output(out: Path) -> Iterator[Path]:
     tmp.rename(out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _warn_about(label: str, run) -> None:
+    """What a user must not miss: saturation, limits left, executed clearance below the requested one."""
+    m = run.rollout.metrics
+    if m.saturated:
+        joints = [run.plant.joint_names[j] for j in np.flatnonzero(m.saturation_steps)]
+        _progress(f"warning: {label}: torque saturated at the effort limits from t = {m.saturation_time:.3f} s "
+                  f"({', '.join(joints)}); tracking error up to {m.tracking_error_max:.3g} rad")
+    if m.position_limit_violation > 0.0:
+        _progress(f"warning: {label}: the simulated arm left its joint limits by up to {m.position_limit_violation:.3g} rad")
+    if m.min_clearance is not None and m.min_clearance < run.plan.clearance:
+        _progress(f"warning: {label}: executed clearance {m.min_clearance:.4g} m at t = {m.min_clearance_time:.3f} s "
+                  f"({m.min_clearance_obstacle}) is below the planned clearance {run.plan.clearance:.4g} m")
 
 
 def _load(path: str):
@@ -89,6 +129,7 @@ def _summary_rows(runs: dict) -> list[dict]:
                 "peak |tau| [N·m]": float(np.max(m.peak_torque)),
                 "peak power [W]": m.peak_total_power,
                 "max error [rad]": m.tracking_error_max,
+                "saturated": "yes" if m.saturated else "no",
             }
         )
     return rows
@@ -116,6 +157,7 @@ def _demo(args: argparse.Namespace) -> int:
         for label, scenario in scenarios.items():
             _progress(f"{label}: planning and simulating ({scenario.duration:g} s at dt = {scenario.dt:g} s)")
             runs[label] = run(scenario)
+            _warn_about(label, runs[label])
         for label, r in runs.items():
             _progress(f"{label}: writing CSV, report, figures and scene.html")
             _write_run(r, tmp / label, f"cfpath demo — {label}")
@@ -148,8 +190,9 @@ def _plan(args: argparse.Namespace) -> int:
     scenario, robot = _load(args.scenario)
     out = Path(args.out) if args.out else Path(Path(args.scenario).stem + "-out")
     _progress(f"planning and simulating {args.scenario}")
-    with _atomic_output(out) as tmp:
+    with _atomic_output(out, protect=[Path(args.scenario)]) as tmp:
         result = run(scenario, robot)
+        _warn_about(Path(args.scenario).stem, result)
         _progress("writing CSV, report, figures and scene.html")
         _write_run(result, tmp, f"cfpath — {Path(args.scenario).stem}")
     print(_format_rows(_summary_rows({Path(args.scenario).stem: result})))
@@ -218,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except CfpathError as exc:
+    except (CfpathError, ValueError, OSError) as exc:
+        # bad input of any kind: one line, no traceback (ValueError covers numpy/Pinocchio argument errors)
         print(f"cfpath: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -59,7 +59,7 @@ def solve_ik(
     finite_lower = np.where(np.isfinite(lower), lower, -np.pi)
     finite_upper = np.where(np.isfinite(upper), upper, np.pi)
     rng = np.random.default_rng(seed)
-    best_err = np.inf
+    best_err, best_rot = np.inf, np.inf
     solutions = []
     guesses = [np.clip(np.asarray(q_init, dtype=float), lower, upper)]
     guesses += [rng.uniform(finite_lower, finite_upper) for _ in range(restarts)]
@@ -76,13 +76,14 @@ def solve_ik(
             J = pin.Jlog6(err_se3) @ J
             step = -J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), err)
             q = np.clip(q + step, lower, upper)
-        best_err = min(best_err, float(np.linalg.norm(err[:3])))
+        if float(np.linalg.norm(err[:3])) + float(np.linalg.norm(err[3:])) < best_err + best_rot:
+            best_err, best_rot = float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
         if solutions and attempt == 0:
             return solutions[0]
     if not solutions:
         raise PlanningError(
-            f"goal pose unreachable within the joint limits: best position error {best_err:.3g} m after "
-            f"{len(guesses)} attempts",
+            f"goal pose unreachable within the joint limits: best attempt misses it by {best_err:.3g} m in position "
+            f"and {best_rot:.3g} rad in orientation after {len(guesses)} attempts",
             constraint="ik",
             amount=best_err,
         )

@@ -404,6 +404,30 @@ def _limits_check(robot: Robot, traj: Trajectory, what: str) -> None:
         )
 
 
+def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
+                   clearance: float, low: float, high: float) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
+    """One window per span: the user's amplitude (fixed mode) or the optimised one."""
+    names = scene.names
+    windows: list[Window] = []
+    problems: list[tuple[_WindowProblem, set[int]]] = []
+    for t0, T, obstacles, t_closest in spans:
+        served = set(obstacles)
+        if mode == "fixed":
+            if np.ndim(amplitude) == 0:
+                k = int(np.clip(np.searchsorted(nominal.times, t_closest) - 1, 0, len(nominal.times) - 2))
+                a = paper_amplitude(float(amplitude), nominal.waypoints[k], nominal.waypoints[k + 1])
+            else:
+                a = np.asarray(amplitude, dtype=float)
+                if a.shape != (robot.nq,):
+                    raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
+        else:
+            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID)
+            a, served = _optimise_window(problem, served, clearance, low, high, names)
+            problems.append((problem, served))
+        windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
+    return windows, problems
+
+
 def plan(
     robot: Robot,
     scene: Scene,
@@ -468,10 +492,19 @@ def plan(
     tolerance = _check_positive(tolerance, "tolerance [m]")
     certificate_tolerance = _check_positive(certificate_tolerance, "certificate_tolerance [m]")
     if certificate_tolerance >= 0.5 * tolerance:
-        raise ValueError(f"certificate_tolerance must be < tolerance / 2, got {certificate_tolerance} vs {tolerance}")
+        raise ValueError(
+            f"tolerance must exceed twice certificate_tolerance: got tolerance = {tolerance} m and "
+            f"certificate_tolerance = {certificate_tolerance} m (lower the latter, default 2.5e-4 m)"
+        )
     window_scale = _check_positive(window_scale, "window_scale")
     if period is not None:
         period = _check_positive(period, "period [s]")
+        if period > duration:
+            raise ValueError(f"period T' = {period} s is longer than the duration {duration} s")
+    if amplitude is not None:
+        amp = np.asarray(amplitude, dtype=float)
+        if amp.ndim > 1 or not np.isfinite(amp).all():
+            raise ValueError(f"amplitude must be a finite scalar A or a vector of finite numbers [rad], got {amplitude!r}")
     if bump_kind not in ("cosine", "smooth"):
         raise ValueError(f"bump_kind must be 'cosine' or 'smooth', got {bump_kind!r}")
     q_start = robot.check_configuration(start, "start")
@@ -506,29 +539,24 @@ def plan(
 
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
                             min_step=duration / 4000.0, initial_samples=65)
-    spans = _windows_for(_encounters(scan, clearance), duration, period, window_scale)
-
+    encounters = _encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
-    windows: list[Window] = []
-    problems: list[tuple[_WindowProblem, set[int]]] = []
-    for t0, T, obstacles, t_closest in spans:
-        served = set(obstacles)
-        if mode == "fixed":
-            if np.ndim(amplitude) == 0:
-                k = int(np.clip(np.searchsorted(nominal.times, t_closest) - 1, 0, len(nominal.times) - 2))
-                a = paper_amplitude(float(amplitude), nominal.waypoints[k], nominal.waypoints[k + 1])
-            else:
-                a = np.asarray(amplitude, dtype=float)
-                if a.shape != (robot.nq,) or not np.isfinite(a).all():
-                    raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
-        else:
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID)
-            a, served = _optimise_window(problem, served, clearance, low, high, names)
-            problems.append((problem, served))
-        windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
+    # optimised windows that cannot reach the clearance are retried longer (a longer bump deviates more gently)
+    scales = [window_scale] if (period is not None or mode == "fixed") else [window_scale * 1.5**k for k in range(3)]
+    for attempt, scale in enumerate(scales):
+        spans = _windows_for(encounters, duration, period, scale)
+        try:
+            windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
+                                               low, high)
+            break
+        except PlanningError as exc:
+            if exc.constraint != "clearance" or attempt == len(scales) - 1:
+                raise
 
     traj = nominal.with_windows(windows)
+    if mode == "fixed":
+        _limits_check(robot, traj, "the fixed trajectory")
     cert = certify(checker, traj, tolerance=certificate_tolerance)
     for _ in range(3):
         if mode == "fixed" or cert.lower_bound >= clearance:

@@ -74,6 +74,8 @@ def rollout_report(rollout: Rollout) -> dict[str, Any]:
     return _jsonable(
         {
             "controller": rollout.controller.name,
+            "kp": getattr(rollout.controller, "kp", None),
+            "kv": getattr(rollout.controller, "kv", None),
             "model": rollout.controller.robot.name,
             "plant": rollout.plant.name,
             "dt_s": rollout.dt,

@@ -351,6 +351,7 @@ def load_robot(spec: str | Path, tool_frame: str | None = None, *, convex_hulls:
     locked: tuple[str, ...] = ()
     home: np.ndarray | None = None
     package_dirs: list[str] = []
+    preset: _Preset | None = None  # set only when spec is a preset name, never for a file path
     if name == "arm6":
         urdf, default_tool, home = ARM6_URDF_PATH, "tool", ARM6_HOME
     elif name in _PRESETS:
@@ -381,12 +382,13 @@ def load_robot(spec: str | Path, tool_frame: str | None = None, *, convex_hulls:
         q_ref = pin.neutral(model)
         ids = [model.getJointId(j) for j in locked]
         model, (collision_model, visual_model) = pin.buildReducedModel(model, [collision_model, visual_model], ids, q_ref)
-    if name in _PRESETS:
-        preset = _PRESETS[name]
+    if preset is not None:
         if preset.srdf is not None and preset.home_state is not None:
             home = _home_from_srdf(model, share / "example-robot-data" / "robots" / preset.srdf, preset.home_state)
+        if home is None and preset.tool_frame == "tool0":
+            home = _UR_HOME
     if home is None:
-        home = _UR_HOME if name.startswith("ur") and model.nq == 6 else _default_home(model)
+        home = _default_home(model)
 
     tool = tool_frame if tool_frame is not None else default_tool
     if tool is None:

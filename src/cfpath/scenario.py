@@ -132,6 +132,11 @@ class Scenario:
                     raise ScenarioError(name, str(exc)) from exc
         if self.via.size and self.via.shape[1] != robot.nq:
             raise ScenarioError("via", f"rows have {self.via.shape[1]} values but robot {robot.name!r} has {robot.nq} joints")
+        for k, row in enumerate(self.via):
+            try:
+                robot.check_configuration(row, f"via[{k}]")
+            except ValueError as exc:
+                raise ScenarioError(f"via[{k}]", str(exc)) from exc
         if isinstance(self.amplitude, np.ndarray) and self.amplitude.shape != (robot.nq,):
             raise ScenarioError("amplitude", f"has {self.amplitude.size} values but robot {robot.name!r} has {robot.nq} joints")
         if self.paper_A is not None and self.paper_A.ndim == 1 and self.paper_A.shape != (robot.nq,):
@@ -333,6 +338,12 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     ctype = controller_value.get("type", "ctc")
     if ctype not in ("ctc", "pd"):
         raise ScenarioError("controller.type", f'must be "ctc" or "pd", got {ctype!r}')
+    given = set(controller_value) - {"type"}
+    if "omega" in given and given & {"kp", "kv"}:
+        raise ScenarioError("controller.omega", "give either omega or kp/kv, not both")
+    if ctype == "pd" and len(given & {"kp", "kv"}) == 1:
+        missing = ({"kp", "kv"} - given).pop()
+        raise ScenarioError(f"controller.{missing}", "missing: a pd controller needs both kp and kv (or omega alone)")
     controller: dict[str, Any] = {"type": ctype}
     if "omega" in controller_value:
         controller["omega"] = _number(controller_value["omega"], "controller.omega", positive=True)
@@ -353,6 +364,8 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
         plant["payload"] = _number(plant_value["payload"], "plant.payload", nonnegative=True)
     if "payload_com" in plant_value:
         plant["payload_com"] = _vector(plant_value["payload_com"], "plant.payload_com", 3)
+    if "payload_com" in plant and "payload" not in plant:
+        raise ScenarioError("plant.payload_com", "given without plant.payload (the payload mass [kg])")
     if "mass_scale" in plant_value:
         plant["mass_scale"] = _number(plant_value["mass_scale"], "plant.mass_scale", positive=True)
 

@@ -50,7 +50,19 @@ def _vector(value, n: int, what: str) -> np.ndarray:
     return arr
 
 
+def _cpp_message(exc: Exception) -> str:
+    """The message of a Coal/Pinocchio C++ exception without its file/function/line preamble."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    for i, line in enumerate(lines):
+        if line.startswith("message:"):
+            rest = [line[len("message:"):].strip(), *lines[i + 1 : i + 2]]
+            return " ".join(r for r in rest if r and not r.startswith("Hint"))
+    return lines[-1] if lines else str(exc)
+
+
 def _positive(value, what: str) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{what} must be a number > 0, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -63,6 +75,9 @@ def _positive(value, what: str) -> float:
 @dataclass(frozen=True)
 class _Base:
     def __post_init__(self) -> None:
+        name = getattr(self, "name", None)
+        if name is not None and (not isinstance(name, str) or not name):
+            raise ValueError(f"{self.kind}.name must be a non-empty string or None, got {name!r}")
         object.__setattr__(self, "center", _vector(self.center, 3, f"{self.kind}.center [m]"))
         if hasattr(self, "rpy"):
             object.__setattr__(self, "rpy", _vector(self.rpy, 3, f"{self.kind}.rpy [rad]"))
@@ -180,17 +195,26 @@ class Mesh(_Base):
             raise ValueError(f"mesh.path: no such file {str(path)!r}")
         object.__setattr__(self, "path", path)
         object.__setattr__(self, "scale", _positive(self.scale, "mesh.scale"))
+        object.__setattr__(self, "_hull", self._build_hull())  # read now: a bad file fails here, not mid-plan
 
-    def shape(self) -> coal.CollisionGeometry:
-        """The convex hull of the mesh as a Coal ``Convex``."""
+    def _build_hull(self) -> coal.CollisionGeometry:
         try:
             bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
         except Exception as exc:
-            raise ValueError(f"mesh.path: cannot read {str(self.path)!r}: {exc}") from exc
+            raise ValueError(f"mesh.path: cannot read {str(self.path)!r} as a mesh: {_cpp_message(exc)}") from exc
         if bvh.num_vertices < 4:
             raise ValueError(f"mesh.path: {str(self.path)!r} has {bvh.num_vertices} vertices, need >= 4 for a hull")
-        bvh.buildConvexHull(True, "Qt")
+        try:
+            bvh.buildConvexHull(True, "Qt")
+        except Exception as exc:
+            raise ValueError(
+                f"mesh.path: no convex hull for {str(self.path)!r} (flat or degenerate?): {_cpp_message(exc)}"
+            ) from exc
         return bvh.convex
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The convex hull of the mesh as a Coal ``Convex`` (built once, on construction)."""
+        return self._hull
 
 
 Obstacle = Union[Sphere, Box, Cylinder, Capsule, Mesh]
@@ -202,11 +226,12 @@ class ObstacleDistance(NamedTuple):
     Attributes:
         obstacle: Obstacle name.
         distance: Minimum signed distance [m] (negative when penetrating).
-        link: Name of the robot geometry that is closest.
+        link: Name of the robot link (body frame) that is closest.
         robot_point: Witness point on the robot, base frame ``(3,)`` [m].
         obstacle_point: Witness point on the obstacle, base frame ``(3,)`` [m].
         normal: Unit vector from the robot witness point towards the obstacle ``(3,)``.
         gradient: ∂distance/∂q ``(nq,)`` [m/rad], or ``None`` when not requested.
+        geometry: Name of the closest robot collision geometry (a link may have several).
     """
 
     obstacle: str
@@ -216,6 +241,7 @@ class ObstacleDistance(NamedTuple):
     obstacle_point: np.ndarray
     normal: np.ndarray
     gradient: np.ndarray | None
+    geometry: str = ""
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -236,7 +262,8 @@ class _Checker:
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], names: Sequence[str]) -> None:
-        self.robot = robot
+        # the Pinocchio model, not the Robot: the scene's cache is keyed weakly by Robot and must not keep it alive
+        self.model = robot.model
         base = robot.collision_model.copy()
         base.removeAllCollisionPairs()
         n_robot = len(base.geometryObjects)
@@ -267,7 +294,7 @@ class _Checker:
         Configuration-independent (triangle inequality along the kinematic chain), so that the speed of every robot
         point is at most Σ_j R_j |q̇_j| (revolute) — 1 per unit of q̇_j for prismatic joints.
         """
-        model = self.robot.model
+        model = self.model
         reach = np.zeros(model.nv)
         for k in self.robot_geometry:
             go = self.base_model.geometryObjects[k]
@@ -283,14 +310,14 @@ class _Checker:
 
     def distances_into(self, q: np.ndarray, out: np.ndarray) -> None:
         """Write the minimum signed distance to each obstacle into ``out`` ``(n_obstacles,)`` [m] (hot path)."""
-        model, data = self.robot.model, self.data
+        model, data = self.model, self.data
         compute = pin.computeDistances
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
             out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
 
     def distances_some(self, q: np.ndarray, out: np.ndarray, obstacles) -> None:
         """Like :meth:`distances_into` for the listed obstacle indices only; the other entries are left as they are."""
-        model, data, jobs = self.robot.model, self.data, self._jobs
+        model, data, jobs = self.model, self.data, self._jobs
         compute = pin.computeDistances
         for o in obstacles:
             gmodel, gdata, results = jobs[o]
@@ -308,7 +335,7 @@ class _Checker:
         The distance to an obstacle is a minimum over robot geometries, so it has kinks where the closest geometry
         changes; an optimiser that sees all the near ones at once does not oscillate between them.
         """
-        model, data = self.robot.model, self.data
+        model, data = self.model, self.data
         gmodel, gdata, results = self._jobs[o]
         pin.computeDistances(model, data, gmodel, gdata, q)
         pin.computeJointJacobians(model, data, q)
@@ -321,7 +348,7 @@ class _Checker:
         return out
 
     def _gradient(self, res, joint: int) -> np.ndarray:
-        model, data = self.robot.model, self.data
+        model, data = self.model, self.data
         p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
         gap = p2 - p1
         norm = float(np.linalg.norm(gap))
@@ -336,7 +363,7 @@ class _Checker:
         return -normal @ (J[:3] - _skew(r) @ J[3:])
 
     def closest(self, q: np.ndarray, names: Sequence[str], gradient: bool) -> list[ObstacleDistance]:
-        model, data = self.robot.model, self.data
+        model, data = self.model, self.data
         if gradient:
             pin.computeJointJacobians(model, data, q)
         out = []
@@ -352,7 +379,9 @@ class _Checker:
                 normal = np.array(res.normal, dtype=float)
             go = gmodel.geometryObjects[gmodel.collisionPairs[p].first]
             grad = self._gradient(res, go.parentJoint) if gradient else None
-            out.append(ObstacleDistance(names[o], float(res.min_distance), go.name, p1, p2, normal, grad))
+            frame = go.parentFrame if go.parentFrame < len(model.frames) else None
+            link = model.frames[frame].name if frame is not None else model.names[go.parentJoint]
+            out.append(ObstacleDistance(names[o], float(res.min_distance), link, p1, p2, normal, grad, go.name))
         return out
 
 
