@@ -23,7 +23,7 @@ def test_optimised_uses_less_energy_than_fixed_on_the_demo_scene():
     assert optimised.min_clearance >= 0.05 and fixed.min_clearance >= optimised.min_clearance
     comparison = cfpath.compare({"fixed": fixed, "optimised": optimised}, cfpath.ComputedTorque(fixed.robot))
     ratio = comparison.ratio("energy", "optimised", "fixed")
-    # measured 0.69 when written (4.8 J vs 7.0 J): the smaller deviation needs less joint motion and torque
+    # measured 0.67 (4.71 J vs 7.00 J): the smaller deviation needs less joint motion and torque
     assert ratio < 1.0, f"optimised/fixed energy ratio {ratio:.3f}\n{comparison.format(reference='fixed')}"
     for label in ("fixed", "optimised"):
         assert comparison.table[label]["tracking_error_rms"] < 1e-3
