@@ -217,3 +217,12 @@ def test_arm6_collision_shapes_enclose_its_tubes(arm6):
         d = scene.distances(arm6, q)
         # a probe sphere at depth h inside a convex shape reports about −(h + probe)
         assert np.all(d <= -(np.array(depths) + probe) + 1e-6), d.max()
+
+
+def test_with_gravity_removes_or_changes_the_gravity_load(arm6):
+    q = random_configurations(arm6, 1, seed=14)[0]
+    np.testing.assert_allclose(arm6.with_gravity().gravity(q), 0.0, atol=1e-12)
+    lunar = arm6.with_gravity((0.0, 0.0, -1.62))
+    np.testing.assert_allclose(lunar.gravity(q), arm6.gravity(q) * 1.62 / 9.81, atol=1e-9)
+    with pytest.raises(ValueError, match="gravity"):
+        arm6.with_gravity((0.0, 0.0))

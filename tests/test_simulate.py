@@ -43,17 +43,7 @@ def make_plan(robot, trajectory, scene, mode="fixed"):
 
 
 def zero_gravity(robot: cfpath.Robot) -> cfpath.Robot:
-    model = pin.Model(robot.model)
-    model.gravity = pin.Motion.Zero()
-    return cfpath.Robot(
-        model,
-        robot.collision_model,
-        robot.visual_model,
-        name=f"{robot.name}-0g",
-        tool_frame=robot.tool_frame,
-        home=robot.home,
-        urdf_path=robot.urdf_path,
-    )
+    return robot.with_gravity((0.0, 0.0, 0.0))
 
 
 class ZeroTorque(Controller):

@@ -281,6 +281,19 @@ class Robot:
         model.inertias[joint] = model.inertias[joint] + pin.Inertia(mass, lever, np.zeros((3, 3)))
         return self._derived(model, f"+{mass:g}kg")
 
+    def with_gravity(self, gravity: Sequence[float] = (0.0, 0.0, 0.0)) -> Robot:
+        """A new Robot under another gravity vector (default: none, e.g. an arm on an orbiting spacecraft).
+
+        Args:
+            gravity: Gravitational acceleration in the base frame [m/s²] (Earth: ``(0, 0, -9.81)``).
+        """
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.isfinite(g).all():
+            raise ValueError(f"gravity must be 3 finite numbers [m/s²] in the base frame, got {gravity!r}")
+        model = pin.Model(self.model)
+        model.gravity = pin.Motion(g, np.zeros(3))
+        return self._derived(model, "-0g" if not g.any() else f"-g{np.linalg.norm(g):.3g}")
+
     def with_mass_scale(self, factor: float) -> Robot:
         """A new Robot whose link masses and inertias are all multiplied by ``factor`` (centres of mass unchanged).
 

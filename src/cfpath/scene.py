@@ -347,8 +347,13 @@ class _Checker:
             out.append((float(res.min_distance), self._gradient(res, go.parentJoint)))
         return out
 
-    def _gradient(self, res, joint: int) -> np.ndarray:
-        model, data = self.model, self.data
+    @staticmethod
+    def _witness(res) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Witness points on the robot and the obstacle, and the unit normal from the robot towards the obstacle.
+
+        From the witness points (Coal's ``normal`` is unreliable for some pairs), falling back on ``normal`` only
+        when the points coincide.
+        """
         p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
         gap = p2 - p1
         norm = float(np.linalg.norm(gap))
@@ -356,6 +361,12 @@ class _Checker:
             normal = gap / norm if res.min_distance >= 0.0 else -gap / norm
         else:
             normal = np.array(res.normal, dtype=float)
+        return p1, p2, normal
+
+    def _gradient(self, res, joint: int) -> np.ndarray:
+        """∂d/∂q = −nᵀ (J_lin − [r]ₓ J_ang) at the robot's witness point (needs ``computeJointJacobians``)."""
+        model, data = self.model, self.data
+        p1, _, normal = self._witness(res)
         if joint == 0:
             return np.zeros(model.nv)
         J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -370,13 +381,7 @@ class _Checker:
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
             p = pin.computeDistances(model, data, gmodel, gdata, q)
             res = results[p]
-            p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
-            gap = p2 - p1
-            norm = float(np.linalg.norm(gap))
-            if norm > 1e-9:
-                normal = gap / norm if res.min_distance >= 0.0 else -gap / norm
-            else:
-                normal = np.array(res.normal, dtype=float)
+            p1, p2, normal = self._witness(res)
             go = gmodel.geometryObjects[gmodel.collisionPairs[p].first]
             grad = self._gradient(res, go.parentJoint) if gradient else None
             frame = go.parentFrame if go.parentFrame < len(model.frames) else None
