@@ -179,7 +179,9 @@ def sample_distances(
         if min_step > 0.0:
             pieces = np.minimum(pieces, np.maximum(2, (h[idx] / min_step).astype(int)))
         owner = np.repeat(idx, pieces - 1)
-        frac = np.concatenate([np.arange(1, p) / p for p in pieces])
+        # fractions 1/p, 2/p, …, (p−1)/p of each owner interval, vectorised
+        first = np.repeat(np.cumsum(pieces - 1) - (pieces - 1), pieces - 1)
+        frac = (np.arange(len(owner)) - first + 1) / np.repeat(pieces, pieces - 1)
         t_new = t[owner] + frac * h[owner]
         # an obstacle whose distance is guaranteed to stay well above the reference there is only bounded
         reach_a = frac * h[owner]

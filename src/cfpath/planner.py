@@ -184,7 +184,7 @@ class _WindowProblem:
         self._set_times(np.linspace(t_s, t_s + period, n_grid))
         self.evaluations = 0
         # joint limits are cheap to check: a fine grid of their own
-        fine = np.linspace(t_s, t_s + period, 1001)
+        fine = np.linspace(t_s, t_s + period, 257)
         self.q_fine, self.qd_fine, _ = nominal(fine)
         self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
 

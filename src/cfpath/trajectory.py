@@ -230,23 +230,40 @@ class Trajectory:
         """
         t_arr = np.asarray(t, dtype=float)
         scalar = t_arr.ndim == 0
-        tt = np.atleast_1d(t_arr)
+        tt = t_arr.reshape(1) if scalar else t_arr
         if tt.ndim != 1:
             raise ValueError(f"t must be a scalar or a 1-D array of times [s], got shape {t_arr.shape}")
-        k = np.clip(np.searchsorted(self.times, tt, side="right") - 1, 0, len(self.times) - 2)
-        t0 = self.times[k]
-        T = self.times[k + 1] - t0
-        p, dp, ddp = quintic((tt - t0) / T)
-        delta = self.waypoints[k + 1] - self.waypoints[k]
-        q = self.waypoints[k] + delta * p[:, None]
-        inside = ((tt >= 0.0) & (tt <= self.duration))[:, None]
-        qd = np.where(inside, delta * (dp / T)[:, None], 0.0)
-        qdd = np.where(inside, delta * (ddp / T**2)[:, None], 0.0)
+        times, waypoints = self.times, self.waypoints
+        if len(times) == 2:  # one segment: no search
+            t0, T = times[0], times[1] - times[0]
+            start, delta = waypoints[0], (waypoints[1] - waypoints[0])[None, :]
+        else:
+            k = np.searchsorted(times, tt, side="right") - 1
+            k = np.minimum(np.maximum(k, 0), len(times) - 2)
+            t0 = times[k]
+            T = times[k + 1] - t0
+            start, delta = waypoints[k], waypoints[k + 1] - waypoints[k]
+            T = T[:, None]
+            t0 = t0[:, None]
+        tau = (tt[:, None] - t0) / T
+        np.minimum(np.maximum(tau, 0.0, out=tau), 1.0, out=tau)
+        one_minus = 1.0 - tau
+        tau2 = tau * tau
+        q = start + delta * (tau2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)))
+        qd = delta * ((30.0 / T) * tau2 * one_minus * one_minus)
+        qdd = delta * ((60.0 / T**2) * tau * one_minus * (1.0 - 2.0 * tau))
+        outside = (tt < 0.0) | (tt > self.duration)
+        if outside.any():
+            qd[outside] = 0.0
+            qdd[outside] = 0.0
         for w in self.windows:
-            b, db, ddb = bump((tt - w.t_start) / w.period, w.bump)
-            q = q + np.outer(b, w.amplitude)
-            qd = qd + np.outer(db / w.period, w.amplitude)
-            qdd = qdd + np.outer(ddb / w.period**2, w.amplitude)
+            active = (tt >= w.t_start) & (tt <= w.t_end)
+            if not active.any():
+                continue
+            b, db, ddb = bump((tt[active] - w.t_start) / w.period, w.bump)
+            q[active] += np.outer(b, w.amplitude)
+            qd[active] += np.outer(db / w.period, w.amplitude)
+            qdd[active] += np.outer(ddb / w.period**2, w.amplitude)
         if scalar:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
