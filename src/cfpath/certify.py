@@ -82,9 +82,10 @@ def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray 
             into(q[k], distances[k])
     else:
         distances = bound.copy()
-        some = checker.distances_some
-        for k in np.flatnonzero(need.any(axis=1)):
-            some(q[k], distances[k], np.flatnonzero(need[k]))
+        column = checker.distance_column
+        for o in np.flatnonzero(need.any(axis=0)):
+            rows = np.flatnonzero(need[:, o])
+            distances[rows, o] = column(q[rows], o)
     return distances, np.abs(qd)
 
 

@@ -110,6 +110,17 @@ def _encounters(samples, clearance: float) -> list[_Encounter]:
     return out
 
 
+def _span_lower_bounds(samples, t0: float, t1: float) -> np.ndarray:
+    """Guaranteed lower bound of each obstacle's distance along the scanned trajectory over ``[t0, t1]`` [m]."""
+    t, d = samples.t, samples.distances
+    h = np.diff(t)
+    lower = 0.5 * (d[:-1] + d[1:] - (samples.speed_bound * h)[:, None])
+    overlap = (t[1:] >= t0) & (t[:-1] <= t1)
+    if not overlap.any():
+        return np.full(d.shape[1], -np.inf)
+    return lower[overlap].min(axis=0)
+
+
 def _windows_for(encounters: list[_Encounter], duration: float, period: float | None, scale: float):
     """Window spans ``(t_start, period, obstacles, t_closest)`` for the encounters.
 
@@ -177,8 +188,12 @@ class _WindowProblem:
     """
 
     def __init__(self, robot: Robot, scene: Scene, nominal: Trajectory, t_s: float, period: float, bump_kind: str,
-                 n_grid: int) -> None:
+                 n_grid: int, nominal_lower: np.ndarray | None = None) -> None:
         self.robot, self.scene, self.checker = robot, scene, scene.checker(robot)
+        n_obs = self.checker.n_obstacles
+        # guaranteed lower bound of each obstacle's distance along the nominal over the window (from the scan): a
+        # deviation a moves any robot point by at most 2 Σ_j R_j |a_j|, so far obstacles need no query
+        self.nominal_lower = np.full(n_obs, -np.inf) if nominal_lower is None else nominal_lower
         self.nominal, self.bump_kind = nominal, bump_kind
         self.t_s, self.period = t_s, period
         self._set_times(np.linspace(t_s, t_s + period, n_grid))
@@ -214,16 +229,24 @@ class _WindowProblem:
         """
         q = self.q_nom + np.outer(self.b, a)
         n_obs = self.checker.n_obstacles
+        shift = 2.0 * float(self.checker.reach @ np.abs(a))
+        floor = self.nominal_lower - shift  # guaranteed lower bound of each obstacle's distance in the window
+        near = floor < threshold + _CONSTRAINT_BAND
         D = np.empty((len(q), n_obs))
-        into = self.checker.distances_into
-        for k in range(len(q)):
-            into(q[k], D[k])
-        self.evaluations += len(q)
+        if near.all():
+            into = self.checker.distances_into
+            for k in range(len(q)):
+                into(q[k], D[k])
+        else:
+            D[:] = floor  # valid lower bounds, far above every threshold
+            for o in np.flatnonzero(near):
+                D[:, o] = self.checker.distance_column(q, o)
+        self.evaluations += len(q) * int(near.sum())
         mins = D.min(axis=0)
         candidates = []
         row = np.empty(n_obs)
         last = len(self.t) - 1
-        for o in range(n_obs):
+        for o in np.flatnonzero(near):
             d = D[:, o]
             is_min = np.ones(len(d), dtype=bool)
             is_min[1:] &= d[1:] <= d[:-1]
@@ -241,7 +264,7 @@ class _WindowProblem:
                         tv = t1 - 0.5 * ((t1 - t0) ** 2 * (d1 - d2) - (t1 - t2) ** 2 * (d1 - d0)) / denom
                         if t0 < tv < t2:
                             qv, bv = self._q(tv, a)
-                            into(qv, row)
+                            row[o] = self.checker.distance_column(qv[None, :], o)[0]
                             self.evaluations += 1
                             if row[o] < best[1]:
                                 best = (o, float(row[o]), qv, bv, best[4])
@@ -405,7 +428,7 @@ def _limits_check(robot: Robot, traj: Trajectory, what: str) -> None:
 
 
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
-                   clearance: float, low: float, high: float) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
+                   clearance: float, low: float, high: float, scan) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one."""
     names = scene.names
     windows: list[Window] = []
@@ -421,7 +444,7 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID)
+            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID, _span_lower_bounds(scan, t0, t0 + T))
             a, served = _optimise_window(problem, served, clearance, low, high, names)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
@@ -548,7 +571,7 @@ def plan(
         spans = _windows_for(encounters, duration, period, scale)
         try:
             windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
-                                               low, high)
+                                               low, high, scan)
             break
         except PlanningError as exc:
             if exc.constraint != "clearance" or attempt == len(scales) - 1:

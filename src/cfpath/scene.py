@@ -315,13 +315,12 @@ class _Checker:
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
             out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
 
-    def distances_some(self, q: np.ndarray, out: np.ndarray, obstacles) -> None:
-        """Like :meth:`distances_into` for the listed obstacle indices only; the other entries are left as they are."""
-        model, data, jobs = self.model, self.data, self._jobs
+    def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:
+        """Minimum signed distance to obstacle ``o`` at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]."""
+        model, data = self.model, self.data
+        gmodel, gdata, results = self._jobs[o]
         compute = pin.computeDistances
-        for o in obstacles:
-            gmodel, gdata, results = jobs[o]
-            out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
+        return np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Minimum signed distance to each obstacle ``(n_obstacles,)`` [m]."""
