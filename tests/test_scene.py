@@ -148,3 +148,34 @@ def test_scene_names_are_unique_and_defaulted():
         cfpath.Scene([cfpath.Sphere([0, 0, 1], 0.1, name="a"), cfpath.Sphere([0, 0, 2], 0.1, name="a")])
     with pytest.raises(TypeError, match="obstacles"):
         cfpath.Scene(["not an obstacle"])
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
+def test_reach_bounds_the_speed_of_every_robot_point(name, request):
+    """|ṗ| <= Σ_j R_j |q̇_j| for points of every collision geometry (corners of its local box), by finite differences."""
+    import itertools
+
+    import pinocchio as pin
+
+    robot = request.getfixturevalue(name)
+    reach = cfpath.Scene([cfpath.Sphere([2.0, 2.0, 2.0], 0.1)]).checker(robot).reach
+    model, data = robot.model, robot.model.createData()
+    gmodel = robot.collision_model
+    gdata = gmodel.createData()
+    rng = np.random.default_rng(15)
+    h = 1e-6
+    for q in random_configurations(robot, 10, seed=15):
+        v = rng.normal(size=robot.nq)
+        bound = float(reach @ np.abs(v))
+        corners = []
+        for sign in (1.0, -1.0):
+            pin.updateGeometryPlacements(model, data, gmodel, gdata, q + sign * h * v)
+            pts = []
+            for g, go in enumerate(gmodel.geometryObjects):
+                go.geometry.computeLocalAABB()
+                lo, hi = np.array(go.geometry.aabb_local.min_), np.array(go.geometry.aabb_local.max_)
+                for c in itertools.product(*zip(lo, hi)):
+                    pts.append(gdata.oMg[g].act(np.array(c)))
+            corners.append(np.array(pts))
+        speed = np.linalg.norm(corners[0] - corners[1], axis=1) / (2 * h)
+        assert speed.max() <= bound * (1 + 1e-6) + 1e-9, (speed.max(), bound)

@@ -291,21 +291,44 @@ class _Checker:
     def _reach(self) -> np.ndarray:
         """Per joint j, a bound R_j on the distance from joint j's axis to any point of any geometry it moves [m].
 
-        Configuration-independent (triangle inequality along the kinematic chain), so that the speed of every robot
-        point is at most Σ_j R_j |q̇_j| (revolute) — 1 per unit of q̇_j for prismatic joints.
+        Configuration-independent, so that the speed of every robot point is at most Σ_j R_j |q̇_j| (revolute; 1 per
+        unit of q̇_j for prismatic joints). Along the chain from joint j to a geometry, the first offset (joint j to
+        its child, fixed in joint j's frame) counts only by its distance from j's axis, the rest by their lengths
+        (triangle inequality).
         """
         model = self.model
+        data = model.createData()
+        q0 = pin.neutral(model)
+        axes = {}
+        for j in range(1, model.njoints):
+            J = pin.computeJointJacobian(model, data, q0, j)  # LOCAL: the joint's own axis in its frame
+            w = J[3:, model.joints[j].idx_v]
+            axes[j] = w / np.linalg.norm(w) if np.linalg.norm(w) > 1e-12 else None
+
+        def off_axis(j: int, p: np.ndarray) -> float:
+            u = axes[j]
+            return float(np.linalg.norm(p - (p @ u) * u)) if u is not None else float(np.linalg.norm(p))
+
         reach = np.zeros(model.nv)
         for k in self.robot_geometry:
             go = self.base_model.geometryObjects[k]
-            chain = float(np.linalg.norm(go.placement.translation)) + _geometry_radius(go.geometry)
+            go.geometry.computeLocalAABB()
+            centre = go.placement.act(np.array(go.geometry.aabb_center))
+            radius = float(go.geometry.aabb_radius)
             joint = go.parentJoint
+            tail = float(np.linalg.norm(centre)) + radius  # bound on |p − o_joint| for the points p of the geometry
+            near = off_axis(joint, centre) + radius  # bound on their distance from the joint's axis
             while joint > 0:
                 idx = model.joints[joint].idx_v
                 is_prismatic = model.joints[joint].shortname().startswith("JointModelP")
-                reach[idx] = max(reach[idx], 1.0 if is_prismatic else chain)
-                chain += float(np.linalg.norm(model.jointPlacements[joint].translation))
-                joint = model.parents[joint]
+                reach[idx] = max(reach[idx], 1.0 if is_prismatic else near)
+                parent = model.parents[joint]
+                if parent == 0:
+                    break
+                offset = np.array(model.jointPlacements[joint].translation)
+                near = off_axis(parent, offset) + tail
+                tail += float(np.linalg.norm(offset))
+                joint = parent
         return reach
 
     def distances_into(self, q: np.ndarray, out: np.ndarray) -> None:
