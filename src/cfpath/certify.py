@@ -106,6 +106,7 @@ def certify(
     t_end: float | None = None,
     initial_samples: int = 33,
     max_samples: int = 200_000,
+    seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Certificate:
     """Certify a lower bound on the robot–obstacle distance over a time interval of a trajectory.
 
@@ -117,13 +118,16 @@ def certify(
         t_end: Interval end [s] (default: the trajectory's duration).
         initial_samples: Uniform samples to start from.
         max_samples: Stop bisecting after this many evaluations (the bound stays valid, only looser).
+        seed: Distances already known on *this* trajectory, ``(t (n,), distances (n, n_obstacles), exact (n,
+            n_obstacles))``: exact values where ``exact``, guaranteed lower bounds elsewhere. They replace the
+            initial uniform samples (the interval ends are added if missing).
 
     Returns:
         The certificate.
     """
     samples = sample_distances(
         checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end,
-        initial_samples=initial_samples, max_samples=max_samples,
+        initial_samples=initial_samples, max_samples=max_samples, seed=seed,
     )
     return certificate_from(samples, checker, trajectory)
 
@@ -139,6 +143,7 @@ def sample_distances(
     initial_samples: int = 33,
     max_samples: int = 200_000,
     min_step: float = 0.0,
+    seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> DistanceSamples:
     """Adaptive distance samples whose interval bounds are all within ``tolerance`` of a level.
 
@@ -156,8 +161,23 @@ def sample_distances(
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach
     acc = trajectory.acceleration_bound()
-    d, speed = _evaluate(checker, trajectory, t)
-    exact = np.ones(d.shape, dtype=bool)
+    if seed is None:
+        d, speed = _evaluate(checker, trajectory, t)
+        exact = np.ones(d.shape, dtype=bool)
+    else:
+        t_seed, d_seed, exact_seed = (np.asarray(x) for x in seed)
+        keep = (t_seed >= t_start) & (t_seed <= t_end)
+        t_seed, d_seed, exact_seed = t_seed[keep], d_seed[keep], exact_seed[keep]
+        ends = np.array([x for x in (t_start, t_end) if not np.any(np.abs(t_seed - x) <= 1e-12)])
+        d_ends, _ = _evaluate(checker, trajectory, ends) if ends.size else (np.zeros((0, n_obstacles)), None)
+        t = np.concatenate([t_seed, ends])
+        order = np.argsort(t, kind="stable")
+        t = t[order]
+        d = np.concatenate([d_seed, d_ends])[order]
+        exact = np.concatenate([exact_seed, np.ones(d_ends.shape, dtype=bool)])[order]
+        unique = np.concatenate([[True], np.diff(t) > 1e-12])
+        t, d, exact = t[unique], d[unique], exact[unique]
+        speed = np.abs(trajectory(t)[1])
     while True:
         dmin = d.min(axis=1)
         h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)

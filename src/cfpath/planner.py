@@ -242,6 +242,9 @@ class _WindowProblem:
             for o in np.flatnonzero(near):
                 D[:, o] = self.checker.distance_column(q, o)
         self.evaluations += len(q) * int(near.sum())
+        # these samples are exact (or, for far obstacles, guaranteed lower bounds) on the trajectory with this a:
+        # the certificate can start from them
+        self.last = (a.copy(), self.t.copy(), D.copy(), np.broadcast_to(near, D.shape).copy())
         mins = D.min(axis=0)
         candidates = []
         row = np.empty(n_obs)
@@ -427,6 +430,25 @@ def _limits_check(robot: Robot, traj: Trajectory, what: str) -> None:
         )
 
 
+def _certificate_seed(scan, windows: list[Window], problems) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances already known on the final trajectory: the scan outside every window (the path is the nominal
+    there) and each optimised window's last grid evaluation (if it was made with the window's final amplitude)."""
+    outside = np.ones(len(scan.t), dtype=bool)
+    for w in windows:
+        outside &= (scan.t <= w.t_start) | (scan.t >= w.t_end)
+    parts_t, parts_d, parts_e = [scan.t[outside]], [scan.distances[outside]], [scan.exact[outside]]
+    for problem, _ in problems:
+        last = getattr(problem, "last", None)
+        if last is None:
+            continue
+        a, t, D, exact = last
+        if any(np.array_equal(a, w.amplitude) and w.t_start == problem.t_s for w in windows):
+            parts_t.append(t)
+            parts_d.append(D)
+            parts_e.append(exact)
+    return np.concatenate(parts_t), np.concatenate(parts_d), np.concatenate(parts_e)
+
+
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
                    clearance: float, low: float, high: float, scan) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one."""
@@ -580,7 +602,7 @@ def plan(
     traj = nominal.with_windows(windows)
     if mode == "fixed":
         _limits_check(robot, traj, "the fixed trajectory")
-    cert = certify(checker, traj, tolerance=certificate_tolerance)
+    cert = certify(checker, traj, tolerance=certificate_tolerance, seed=_certificate_seed(scan, windows, problems))
     for _ in range(3):
         if mode == "fixed" or cert.lower_bound >= clearance:
             break
@@ -592,7 +614,7 @@ def plan(
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
         traj = nominal.with_windows(windows)
-        cert = certify(checker, traj, tolerance=certificate_tolerance)
+        cert = certify(checker, traj, tolerance=certificate_tolerance, seed=_certificate_seed(scan, windows, problems))
 
     if cert.lower_bound < clearance:
         o = int(np.argmin(cert.obstacle_lower_bound))
