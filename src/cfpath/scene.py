@@ -301,8 +301,8 @@ class _Checker:
         q0 = pin.neutral(model)
         axes = {}
         for j in range(1, model.njoints):
-            J = pin.computeJointJacobian(model, data, q0, j)  # LOCAL: the joint's own axis in its frame
-            w = J[3:, model.joints[j].idx_v]
+            J = np.asarray(pin.computeJointJacobian(model, data, q0, j)).reshape(6, model.nv)  # LOCAL frame
+            w = J[3:, model.joints[j].idx_v]  # the joint's own axis in its frame
             axes[j] = w / np.linalg.norm(w) if np.linalg.norm(w) > 1e-12 else None
 
         def off_axis(j: int, p: np.ndarray) -> float:
