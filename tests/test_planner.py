@@ -211,3 +211,23 @@ def test_smooth_bump_plans_are_rest_to_rest_and_certified(arm6):
 def test_period_longer_than_the_duration_is_an_error(arm6):
     with pytest.raises(ValueError, match="longer than the duration"):
         cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0, period=20.0)
+
+
+def test_windows_shifted_to_keep_the_users_period_do_not_break_the_certificate(arm6):
+    """A window at the start, shifted inside [0, T] to keep its period, overlapped its neighbour: the certificate
+    was seeded with samples that had seen only one of the two deviations (found by an audit)."""
+    start, goal, via = arm6.home.copy(), arm6.home.copy(), arm6.home.copy()
+    start[0], goal[0] = -2.5, 2.5
+    nominal = cfpath.Trajectory.through(np.array([start, via, goal]), 10.0)
+    obstacles = []
+    for name, tc in (("a", 2.0), ("b", 8.5)):  # below the tool, 2 cm into it
+        q = nominal(tc)[0]
+        probe = cfpath.Sphere(arm6.tool_position(q) - [0, 0, 0.2], 0.05)
+        gap = cfpath.Scene([probe]).distances(arm6, q)[0]
+        obstacles.append(cfpath.Sphere(probe.center + [0, 0, gap + 0.02], 0.05, name=name))
+    probe = cfpath.Sphere(arm6.tool_position(via) + [0, 0, 0.2], 0.03)
+    gap = cfpath.Scene([probe]).distances(arm6, via)[0]
+    obstacles.append(cfpath.Sphere(probe.center + [0, 0, 0.06 - gap], 0.03, name="c"))
+    plan = cfpath.plan(arm6, cfpath.Scene(obstacles), start, goal, 10.0, 0.03, period=6.0, via=[via])
+    dense = dense_check(plan, 8001).min()
+    assert plan.min_clearance <= dense + 1e-9 and dense >= 0.03 - 1e-9

@@ -121,7 +121,8 @@ def _span_lower_bounds(samples, t0: float, t1: float) -> np.ndarray:
     return lower[overlap].min(axis=0)
 
 
-def _windows_for(encounters: list[_Encounter], duration: float, period: float | None, scale: float):
+def _windows_for(encounters: list[_Encounter], duration: float, period: float | None, scale: float,
+                 merge_shifted: bool = True):
     """Window spans ``(t_start, period, obstacles, t_closest)`` for the encounters.
 
     Encounters whose too-close intervals overlap are grouped and share one window. A window is centred on its
@@ -168,6 +169,18 @@ def _windows_for(encounters: list[_Encounter], duration: float, period: float | 
             t0 = min(max(tc - 0.5 * length, 0.0), duration - length)
             t1 = t0 + length
         out.append((t0, t1 - t0, obstacles, tc))
+    if merge_shifted:
+        # shifting a window inside [0, T] to keep the user's period can make it overlap its neighbour: windows are
+        # optimised one at a time, so overlapping ones are merged (that window is then longer than the period)
+        joined: list[tuple[float, float, frozenset[int], float]] = []
+        for t0, length, obstacles, tc in out:
+            if joined and t0 < joined[-1][0] + joined[-1][1] - 1e-12:
+                p0, plen, pobs, _ = joined[-1]
+                end = max(p0 + plen, t0 + length)
+                joined[-1] = (p0, end - p0, pobs | obstacles, 0.5 * (p0 + end))
+            else:
+                joined.append((t0, length, obstacles, tc))
+        out = joined
     return out
 
 
@@ -442,10 +455,17 @@ def _certificate_seed(scan, windows: list[Window], problems) -> tuple[np.ndarray
         if last is None:
             continue
         a, t, D, exact = last
-        if any(np.array_equal(a, w.amplitude) and w.t_start == problem.t_s for w in windows):
-            parts_t.append(t)
-            parts_d.append(D)
-            parts_e.append(exact)
+        mine = [w for w in windows if np.array_equal(a, w.amplitude) and w.t_start == problem.t_s]
+        if not mine:
+            continue
+        # the grid saw this window's deviation only: keep its samples where no other window is active
+        alone = np.ones(len(t), dtype=bool)
+        for w in windows:
+            if w is not mine[0]:
+                alone &= (t <= w.t_start) | (t >= w.t_end)
+        parts_t.append(t[alone])
+        parts_d.append(D[alone])
+        parts_e.append(exact[alone])
     return np.concatenate(parts_t), np.concatenate(parts_d), np.concatenate(parts_e)
 
 
@@ -590,7 +610,7 @@ def plan(
     # optimised windows that cannot reach the clearance are retried longer (a longer bump deviates more gently)
     scales = [window_scale] if (period is not None or mode == "fixed") else [window_scale * 1.5**k for k in range(3)]
     for attempt, scale in enumerate(scales):
-        spans = _windows_for(encounters, duration, period, scale)
+        spans = _windows_for(encounters, duration, period, scale, merge_shifted=(mode == "optimised"))
         try:
             windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
                                                low, high, scan)
