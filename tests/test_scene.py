@@ -150,7 +150,40 @@ def test_scene_names_are_unique_and_defaulted():
         cfpath.Scene(["not an obstacle"])
 
 
-@pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
+SLIDER = """<?xml version="1.0"?>
+<robot name="slider">
+  <link name="base"/>
+  <link name="l1">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0.05"/><geometry><cylinder radius="0.04" length="0.1"/></geometry></collision>
+  </link>
+  <link name="l2">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0"/><geometry><box size="0.06 0.06 0.06"/></geometry></collision>
+  </link>
+  <link name="l3">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.1 0 0"/><geometry><sphere radius="0.03"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" velocity="3" effort="100"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.1"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.8" velocity="1" effort="100"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0 0 0" rpy="0.3 0.2 0.1"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-3" upper="3" velocity="3" effort="100"/></joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def slider(tmp_path_factory):
+    """Revolute – prismatic – revolute (unaligned axis): the slide's travel extends the first joint's reach."""
+    path = tmp_path_factory.mktemp("urdf") / "slider.urdf"
+    path.write_text(SLIDER)
+    return cfpath.load_robot(path)
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda", "slider"])
 def test_reach_bounds_the_speed_of_every_robot_point(name, request):
     """|ṗ| <= Σ_j R_j |q̇_j| for points of every collision geometry (corners of its local box), by finite differences."""
     import itertools

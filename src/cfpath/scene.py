@@ -294,7 +294,8 @@ class _Checker:
         Configuration-independent, so that the speed of every robot point is at most Σ_j R_j |q̇_j| (revolute; 1 per
         unit of q̇_j for prismatic joints). Along the chain from joint j to a geometry, the first offset (joint j to
         its child, fixed in joint j's frame) counts only by its distance from j's axis, the rest by their lengths
-        (triangle inequality).
+        (triangle inequality); a prismatic joint adds its travel (the larger of its |limits|) to every chain
+        through it.
         """
         model = self.model
         data = model.createData()
@@ -322,6 +323,9 @@ class _Checker:
                 idx = model.joints[joint].idx_v
                 is_prismatic = model.joints[joint].shortname().startswith("JointModelP")
                 reach[idx] = max(reach[idx], 1.0 if is_prismatic else near)
+                if is_prismatic:  # a slide moves everything beyond it by up to its travel
+                    iq = model.joints[joint].idx_q
+                    tail += max(abs(float(model.lowerPositionLimit[iq])), abs(float(model.upperPositionLimit[iq])))
                 parent = model.parents[joint]
                 if parent == 0:
                     break
