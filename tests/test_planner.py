@@ -185,7 +185,7 @@ def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
         cert = cfpath.certify(checker, traj, tolerance=2e-4)
         dense = dense_distances(arm6, scene, traj(np.linspace(0, 3.0, 6001))[0])
         assert cert.lower_bound <= dense.min() + 1e-9
-        assert cert.lower_bound >= dense.min() - 2e-4 - 1e-6
+        assert cert.lower_bound >= dense.min() - 2e-4 - 3e-6  # tolerance + the 2 µm GJK allowance
         assert np.all(cert.obstacle_lower_bound <= dense.min(axis=0) + 1e-9)
 
 

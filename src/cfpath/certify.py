@@ -30,6 +30,8 @@ __all__ = ["Certificate", "certify", "DistanceSamples", "sample_distances"]
 
 #: [m] obstacles guaranteed farther than this above the refinement's reference level are bounded, not queried
 _LAZY_MARGIN = 5e-3
+#: [m] subtracted from certified bounds: the accuracy of Coal's iterative (GJK/EPA) distances
+_DISTANCE_ACCURACY = 2e-6
 #: most pieces a failing interval is split into in one refinement round
 _MAX_PIECES = 32
 
@@ -191,6 +193,17 @@ def sample_distances(
         if not fail.any() or len(t) >= max_samples:
             return DistanceSamples(t, d, lipschitz, exact)
         idx = np.flatnonzero(fail)
+        # an interval may fail only because an end holds a lower bound instead of a distance: compute those
+        # exactly first (bisecting could never fix them, the bounds would stay)
+        ends = np.unique(np.concatenate([idx, idx + 1]))
+        loose = ends[~exact[ends].all(axis=1)]
+        if loose.size:
+            q_loose = trajectory(t[loose])[0]
+            for o in np.flatnonzero((~exact[loose]).any(axis=0)):
+                rows = loose[~exact[loose, o]]
+                d[rows, o] = checker.distance_column(q_loose[np.searchsorted(loose, rows)], o)
+                exact[rows, o] = True
+            continue
         # split each failing interval into as many pieces as its Lipschitz bound says it needs (at least 2), so
         # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target
         slack = 0.5 * (dmin[idx] + dmin[idx + 1]) - target
@@ -229,6 +242,8 @@ def certificate_from(samples: DistanceSamples, checker, trajectory: Trajectory) 
     d_exact = np.where(samples.exact, d, np.inf)
     dmin = d_exact.min(axis=1)
     k = int(np.argmin(dmin))
+    # Coal's GJK/EPA pairs (boxes, cylinders, hulls) are accurate to ~1e-6 m (measured up to 1.05e-6 m too large)
+    per_obstacle_lower = per_obstacle_lower - _DISTANCE_ACCURACY
     return Certificate(
         lower_bound=float(per_obstacle_lower.min()),
         sampled_min=float(dmin[k]),
