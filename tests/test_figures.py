@@ -12,7 +12,8 @@ from matplotlib.figure import Figure
 
 import cfpath
 from cfpath import figures
-from cfpath.trajectory import Window
+
+from .conftest import window_plan
 
 ARM6_GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
 
@@ -37,19 +38,7 @@ def fake_rollout(robot: cfpath.Robot, trajectory: cfpath.Trajectory, dt: float =
     return FakeRollout(t, q + error, qd, qdd, tau, q, qd)
 
 
-def make_plan(robot: cfpath.Robot, scene: cfpath.Scene, goal: np.ndarray, amplitude: np.ndarray | None, mode: str):
-    nominal = cfpath.Trajectory.quintic(robot.home, goal, 5.0)
-    trajectory = nominal if amplitude is None else nominal.with_windows([Window(1.5, 2.0, amplitude)])
-    return cfpath.Plan(
-        robot=robot,
-        scene=scene,
-        trajectory=trajectory,
-        nominal=nominal,
-        clearance=0.05,
-        mode=mode,  # type: ignore[arg-type]
-        min_clearance=0.05,
-        min_clearance_time=2.5,
-    )
+make_plan = window_plan
 
 
 @pytest.fixture(scope="module")

@@ -22,25 +22,14 @@ import umsgpack
 
 import cfpath
 from cfpath import viz
-from cfpath.trajectory import Window
+
+from .conftest import window_plan
 
 ARM6_GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
 FPS = 30.0
 
 
-def make_plan(robot: cfpath.Robot, scene: cfpath.Scene, goal, amplitude=None) -> cfpath.Plan:
-    nominal = cfpath.Trajectory.quintic(robot.home, goal, 5.0)
-    trajectory = nominal if amplitude is None else nominal.with_windows([Window(1.5, 2.0, np.asarray(amplitude))])
-    return cfpath.Plan(
-        robot=robot,
-        scene=scene,
-        trajectory=trajectory,
-        nominal=nominal,
-        clearance=0.05,
-        mode="fixed",
-        min_clearance=0.05,
-        min_clearance_time=2.5,
-    )
+make_plan = window_plan
 
 
 @pytest.fixture(scope="module")
