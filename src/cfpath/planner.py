@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import nnls
 
 from .certify import Certificate, certify, sample_distances
 from .errors import PlanningError
@@ -325,6 +324,8 @@ def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> n
     writing ``A Aᵀ = L Lᵀ`` that is ``min ‖Lᵀλ − L⁻¹c‖`` over λ >= 0. An infeasible problem returns the dual's best
     effort; callers check feasibility.
     """
+    from scipy.optimize import nnls  # imported on first use: `import cfpath` need not pay scipy.optimize's ~0.3 s
+
     nq = G.shape[1]
     eye = np.eye(nq)
     finite_lb, finite_ub = np.isfinite(lb), np.isfinite(ub)
