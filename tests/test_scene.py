@@ -27,11 +27,15 @@ PENDULUM = """<?xml version="1.0"?>
 """
 
 
+def load_urdf_text(tmp_path_factory, name: str, text: str) -> cfpath.Robot:
+    path = tmp_path_factory.mktemp("urdf") / f"{name}.urdf"
+    path.write_text(text)
+    return cfpath.load_robot(path)
+
+
 @pytest.fixture(scope="module")
 def pendulum(tmp_path_factory):
-    path = tmp_path_factory.mktemp("urdf") / "pendulum.urdf"
-    path.write_text(PENDULUM)
-    return cfpath.load_robot(path)
+    return load_urdf_text(tmp_path_factory, "pendulum", PENDULUM)
 
 
 def sphere_centre(theta: float) -> np.ndarray:
@@ -178,9 +182,7 @@ SLIDER = """<?xml version="1.0"?>
 @pytest.fixture(scope="module")
 def slider(tmp_path_factory):
     """Revolute – prismatic – revolute (unaligned axis): the slide's travel extends the first joint's reach."""
-    path = tmp_path_factory.mktemp("urdf") / "slider.urdf"
-    path.write_text(SLIDER)
-    return cfpath.load_robot(path)
+    return load_urdf_text(tmp_path_factory, "slider", SLIDER)
 
 
 @pytest.mark.parametrize("name", ["arm6", "ur5", "panda", "slider"])

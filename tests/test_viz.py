@@ -435,12 +435,17 @@ def _distinct_colours(img: np.ndarray) -> int:
     return int(np.unique(packed).size)
 
 
-def test_browser_renders_arm6_and_obstacle(browser, arm6_html, tmp_path):
+def _render_page(browser, html: str, tmp_path, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Screenshots of the page with and without the scene (saved for a look), and where they differ."""
     page = tmp_path / "scene.html"
-    page.write_text(arm6_html, encoding="utf-8")
+    page.write_text(html, encoding="utf-8")
     full, empty = _render(browser, page)
-    mpimg.imsave(tmp_path / "arm6.png", full)
-    changed = np.abs(full - empty).max(axis=2) > 0.1
+    mpimg.imsave(tmp_path / f"{name}.png", full)
+    return full, empty, np.abs(full - empty).max(axis=2) > 0.1
+
+
+def test_browser_renders_arm6_and_obstacle(browser, arm6_html, tmp_path):
+    full, empty, changed = _render_page(browser, arm6_html, tmp_path, "arm6")
     assert _fraction(changed) > 0.03, "the scene barely differs from the empty canvas"
     assert _distinct_colours(full) > 1000
     assert _fraction(_red(full)) > 0.002 and _fraction(_red(empty)) < 0.0005  # the obstacle
@@ -450,11 +455,7 @@ def test_browser_renders_arm6_and_obstacle(browser, arm6_html, tmp_path):
 
 
 def test_browser_renders_ur5_meshes(browser, ur5_html, tmp_path):
-    page = tmp_path / "scene.html"
-    page.write_text(ur5_html, encoding="utf-8")
-    full, empty = _render(browser, page)
-    mpimg.imsave(tmp_path / "ur5.png", full)
-    changed = np.abs(full - empty).max(axis=2) > 0.1
+    full, empty, changed = _render_page(browser, ur5_html, tmp_path, "ur5")
     assert _fraction(changed) > 0.03
     assert _fraction(_red(full)) > 0.002
     dark = (full < 0.3).all(axis=2) & changed  # the UR5's black and blue-grey housings

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["per_joint"]
+__all__ = ["per_joint", "positive"]
 
 
 def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False) -> np.ndarray:
@@ -28,3 +30,22 @@ def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False
         raise ValueError(f"{what}[{j}] = {arr[j]} [{unit}]; must be {need}")
     arr.setflags(write=False)
     return arr
+
+
+def positive(value, what: str, unit: str = "", *, allow_zero: bool = False) -> float:
+    """A finite number > 0 (or >= 0 with ``allow_zero``) as a float; booleans are not numbers here.
+
+    Raises:
+        ValueError: Naming ``what``, the bound, the unit and the value.
+    """
+    op = ">=" if allow_zero else ">"
+    suffix = f" [{unit}]" if unit else ""
+    if isinstance(value, bool):
+        raise ValueError(f"{what} must be a number {op} 0{suffix}, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number {op} 0{suffix}, got {value!r}") from None
+    if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
+        raise ValueError(f"{what} must be a finite number {op} 0{suffix}, got {value!r}")
+    return x

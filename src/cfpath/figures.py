@@ -190,8 +190,10 @@ def _grid_shape(nq: int) -> tuple[int, int]:
     return math.ceil(nq / ncols), ncols
 
 
-def _joint_axes(fig: Figure, nq: int) -> list[Any]:
+def _joint_axes(nq: int) -> tuple[Figure, list[Any]]:
+    """A new figure with one subplot per joint, sized for the grid."""
     nrows, ncols = _grid_shape(nq)
+    fig = _new_figure(4.0 * ncols, 2.6 * nrows + 0.9)
     axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False).ravel()
     for ax in axes[nq:]:
         ax.set_visible(False)
@@ -200,7 +202,7 @@ def _joint_axes(fig: Figure, nq: int) -> list[Any]:
         if k >= nq - ncols:
             ax.set_xlabel("time [s]")
             ax.tick_params(labelbottom=True)
-    return list(axes[:nq])
+    return fig, list(axes[:nq])
 
 
 def _joint_label(plan: Plan, j: int, quantity: str) -> str:
@@ -237,9 +239,7 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     simulated = None
     if rollout is not None:
         simulated = np.asarray((rollout.q, rollout.qd, rollout.qdd)[index[quantity]])
-    nrows, ncols = _grid_shape(nq)
-    fig = _new_figure(4.0 * ncols, 2.6 * nrows + 0.9)
-    axes = _joint_axes(fig, nq)
+    fig, axes = _joint_axes(nq)
     names = plan.robot.joint_names
     for j, ax in enumerate(axes):
         _shade_windows(ax, plan)
@@ -291,9 +291,7 @@ def torque_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     tau_nom = _inverse_dynamics(plan, *plan.nominal(t_nom))
     limits = plan.robot.effort_limit
     style = ROLLOUT_STYLE if rollout is not None else PLANNED_STYLE
-    nrows, ncols = _grid_shape(nq)
-    fig = _new_figure(4.0 * ncols, 2.6 * nrows + 0.9)
-    axes = _joint_axes(fig, nq)
+    fig, axes = _joint_axes(nq)
     names = plan.robot.joint_names
     for j, ax in enumerate(axes):
         _shade_windows(ax, plan)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
+from ._validate import positive
 from .certify import Certificate, certify, sample_distances
 from .errors import PlanningError
 from .ik import solve_ik
@@ -80,16 +80,6 @@ class _Encounter:
     t_enter: float
     t_exit: float
     t_closest: float
-
-
-def _check_positive(value, what: str, *, allow_zero: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
-        raise ValueError(f"{what} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
-    return x
 
 
 def _encounters(samples, clearance: float) -> list[_Encounter]:
@@ -553,18 +543,18 @@ def plan(
         ValueError: Malformed arguments (shapes, non-finite numbers, non-positive duration...).
     """
     t_begin = time.perf_counter()
-    duration = _check_positive(duration, "duration [s]")
-    clearance = _check_positive(clearance, "clearance [m]", allow_zero=True)
-    tolerance = _check_positive(tolerance, "tolerance [m]")
-    certificate_tolerance = _check_positive(certificate_tolerance, "certificate_tolerance [m]")
+    duration = positive(duration, "duration", "s")
+    clearance = positive(clearance, "clearance", "m", allow_zero=True)
+    tolerance = positive(tolerance, "tolerance", "m")
+    certificate_tolerance = positive(certificate_tolerance, "certificate_tolerance", "m")
     if certificate_tolerance >= 0.5 * tolerance:
         raise ValueError(
             f"tolerance must exceed twice certificate_tolerance: got tolerance = {tolerance} m and "
             f"certificate_tolerance = {certificate_tolerance} m (lower the latter, default 2.5e-4 m)"
         )
-    window_scale = _check_positive(window_scale, "window_scale")
+    window_scale = positive(window_scale, "window_scale")
     if period is not None:
-        period = _check_positive(period, "period [s]")
+        period = positive(period, "period", "s")
         if period > duration:
             raise ValueError(f"period T' = {period} s is longer than the duration {duration} s")
     if amplitude is not None:

@@ -23,6 +23,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ._validate import positive
 from .robot import Robot
 
 __all__ = [
@@ -60,18 +61,6 @@ def _cpp_message(exc: Exception) -> str:
     return lines[-1] if lines else str(exc)
 
 
-def _positive(value, what: str) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{what} must be a number > 0, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number > 0, got {value!r}") from None
-    if not (math.isfinite(x) and x > 0.0):
-        raise ValueError(f"{what} must be a finite number > 0, got {value!r}")
-    return x
-
-
 @dataclass(frozen=True)
 class _Base:
     def __post_init__(self) -> None:
@@ -104,7 +93,7 @@ class Sphere(_Base):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "radius", _positive(self.radius, "sphere.radius [m]"))
+        object.__setattr__(self, "radius", positive(self.radius, "sphere.radius", "m"))
 
     def shape(self) -> coal.CollisionGeometry:
         """The Coal geometry."""
@@ -143,8 +132,8 @@ class _Elongated(_Base):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "radius", _positive(self.radius, f"{self.kind}.radius [m]"))
-        object.__setattr__(self, "length", _positive(self.length, f"{self.kind}.length [m]"))
+        object.__setattr__(self, "radius", positive(self.radius, f"{self.kind}.radius", "m"))
+        object.__setattr__(self, "length", positive(self.length, f"{self.kind}.length", "m"))
 
 
 @dataclass(frozen=True)
@@ -194,7 +183,7 @@ class Mesh(_Base):
         if not path.is_file():
             raise ValueError(f"mesh.path: no such file {str(path)!r}")
         object.__setattr__(self, "path", path)
-        object.__setattr__(self, "scale", _positive(self.scale, "mesh.scale"))
+        object.__setattr__(self, "scale", positive(self.scale, "mesh.scale"))
         object.__setattr__(self, "_hull", self._build_hull())  # read now: a bad file fails here, not mid-plan
 
     def _build_hull(self) -> coal.CollisionGeometry:

@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import pinocchio as pin
 
-from ._validate import per_joint
+from ._validate import per_joint, positive
 from .control import Controller
 from .errors import SimulationDiverged
 from .robot import Robot
@@ -247,16 +247,6 @@ class Rollout:
 
 
 # -- inputs ------------------------------------------------------------------------------------------------------
-
-
-def _positive_time(value, what: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number > 0 [s], got {value!r}") from None
-    if not (math.isfinite(x) and x > 0.0):
-        raise ValueError(f"{what} must be a finite number > 0 [s], got {value!r}")
-    return x
 
 
 def _is_trajectory(obj) -> bool:
@@ -593,14 +583,14 @@ def simulate(
         raise ValueError(
             "hold='continuous' needs the multi-stage integrator 'rk4' (with 'euler' it is the zero-order hold)"
         )
-    dt = _positive_time(dt, "dt")
-    horizon = trajectory.duration if duration is None else _positive_time(duration, "duration")
+    dt = positive(dt, "dt", "s")
+    horizon = trajectory.duration if duration is None else positive(duration, "duration", "s")
     n_steps = max(1, math.ceil(horizon / dt - 1e-9))
     if n_steps > MAX_STEPS:
         raise ValueError(
             f"duration / dt = {horizon:g} s / {dt:g} s = {n_steps} steps, more than the {MAX_STEPS} allowed"
         )
-    clearance_stride = max(1, round(_positive_time(clearance_dt, "clearance_dt") / dt))
+    clearance_stride = max(1, round(positive(clearance_dt, "clearance_dt", "s") / dt))
     scene = plan_scene if scene is None else scene
     if scene is not None and not isinstance(scene, Scene):
         raise TypeError(f"scene must be a cfpath.Scene, got {type(scene).__name__}")
