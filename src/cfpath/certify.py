@@ -131,7 +131,7 @@ def certify(
         checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end,
         initial_samples=initial_samples, max_samples=max_samples, seed=seed,
     )
-    return certificate_from(samples, checker, trajectory)
+    return certificate_from(samples)
 
 
 def sample_distances(
@@ -231,7 +231,7 @@ def sample_distances(
         speed = np.concatenate([speed, speed_new])[order]
 
 
-def certificate_from(samples: DistanceSamples, checker, trajectory: Trajectory) -> Certificate:
+def certificate_from(samples: DistanceSamples) -> Certificate:
     """Turn adaptive samples into a certificate (valid whatever the sampling; tight if the sampling was)."""
     t, d = samples.t, samples.distances
     if d.shape[1] == 0:

@@ -199,7 +199,6 @@ class _WindowProblem:
         self.nominal, self.bump_kind = nominal, bump_kind
         self.t_s, self.period = t_s, period
         self._set_times(np.linspace(t_s, t_s + period, n_grid))
-        self.evaluations = 0
         # joint limits are cheap to check: a fine grid of their own
         fine = np.linspace(t_s, t_s + period, 257)
         self.q_fine, self.qd_fine, _ = nominal(fine)
@@ -243,7 +242,6 @@ class _WindowProblem:
             D[:] = floor  # valid lower bounds, far above every threshold
             for o in np.flatnonzero(near):
                 D[:, o] = self.checker.distance_column(q, o)
-        self.evaluations += len(q) * int(near.sum())
         # these samples are exact (or, for far obstacles, guaranteed lower bounds) on the trajectory with this a:
         # the certificate can start from them
         self.last = (a.copy(), self.t.copy(), D.copy(), np.broadcast_to(near, D.shape).copy())
@@ -270,7 +268,6 @@ class _WindowProblem:
                         if t0 < tv < t2:
                             qv, bv = self._q(tv, a)
                             row[o] = self.checker.distance_column(qv[None, :], o)[0]
-                            self.evaluations += 1
                             if row[o] < best[1]:
                                 best = (o, float(row[o]), qv, bv, best[4])
                 mins[o] = min(mins[o], best[1])
