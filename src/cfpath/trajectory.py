@@ -84,6 +84,19 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
     return np.where(inside, b, 0.0), np.where(inside, db, 0.0), np.where(inside, ddb, 0.0)
 
 
+def _bump_inside(s: np.ndarray, kind: Bump) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bump` with ``s`` clipped to [0, 1]: exact inside the window; outside it ``b = 0``, ``b' ≈ 0`` (to
+    round-off) and, for the cosine, ``b'' ≠ 0`` — callers mask ``b'`` and ``b''``."""
+    u = np.clip(s, 0.0, 1.0)
+    if kind == "cosine":
+        w = 2.0 * math.pi
+        c = np.cos(w * u)
+        return 1.0 - c, w * np.sin(w * u), (w * w) * c
+    v = 1.0 - u
+    uv = u * v
+    return 128.0 * uv**3, 384.0 * uv * uv * (v - u), 768.0 * uv * (u * u - 3.0 * uv + v * v)
+
+
 def paper_amplitude(A: float | np.ndarray, q_start: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
     """The paper's literal amplitude vector ``A ⊙ (θ_f − θ_i)`` [rad] (Eq. 11): a scalar or per-joint A."""
     return np.asarray(A, dtype=float) * (np.asarray(q_goal, dtype=float) - np.asarray(q_start, dtype=float))
@@ -173,6 +186,13 @@ class Trajectory:
         object.__setattr__(self, "waypoints", wp)
         object.__setattr__(self, "times", ts)
         object.__setattr__(self, "windows", windows)
+        # evaluation caches (not fields): per-segment displacement and 1 / duration
+        deltas = np.diff(wp, axis=0)
+        inv_durations = 1.0 / np.diff(ts)
+        for arr in (deltas, inv_durations):
+            arr.setflags(write=False)
+        object.__setattr__(self, "_deltas", deltas)
+        object.__setattr__(self, "_inv_durations", inv_durations)
 
     @classmethod
     def quintic(cls, start, goal, duration: float) -> Trajectory:
@@ -234,36 +254,35 @@ class Trajectory:
         if tt.ndim != 1:
             raise ValueError(f"t must be a scalar or a 1-D array of times [s], got shape {t_arr.shape}")
         times, waypoints = self.times, self.waypoints
+        # τ clipped to [0, 1]: before the start and after the end P' = P'' = 0, so the arm rests at the end points
         if len(times) == 2:  # one segment: no search
-            t0, T = times[0], times[1] - times[0]
-            start, delta = waypoints[0], (waypoints[1] - waypoints[0])[None, :]
+            inv_T = self._inv_durations[0]
+            tau = tt * inv_T
+            start, delta = waypoints[0], self._deltas[0]
         else:
             k = np.searchsorted(times, tt, side="right") - 1
-            k = np.minimum(np.maximum(k, 0), len(times) - 2)
-            t0 = times[k]
-            T = times[k + 1] - t0
-            start, delta = waypoints[k], waypoints[k + 1] - waypoints[k]
-            T = T[:, None]
-            t0 = t0[:, None]
-        tau = (tt[:, None] - t0) / T
-        np.minimum(np.maximum(tau, 0.0, out=tau), 1.0, out=tau)
+            np.clip(k, 0, len(times) - 2, out=k)
+            inv_T = self._inv_durations[k]
+            tau = (tt - times[k]) * inv_T
+            start, delta = waypoints[k], self._deltas[k]
+            inv_T = inv_T[:, None]
+        np.clip(tau, 0.0, 1.0, out=tau)
         one_minus = 1.0 - tau
         tau2 = tau * tau
-        q = start + delta * (tau2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)))
-        qd = delta * ((30.0 / T) * tau2 * one_minus * one_minus)
-        qdd = delta * ((60.0 / T**2) * tau * one_minus * (1.0 - 2.0 * tau))
-        outside = (tt < 0.0) | (tt > self.duration)
-        if outside.any():
-            qd[outside] = 0.0
-            qdd[outside] = 0.0
+        p = tau2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+        dp = 30.0 * tau2 * one_minus * one_minus
+        ddp = 60.0 * tau * one_minus * (1.0 - 2.0 * tau)
+        q = start + p[:, None] * delta
+        qd = (dp[:, None] * inv_T) * delta
+        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta
         for w in self.windows:
-            active = (tt >= w.t_start) & (tt <= w.t_end)
-            if not active.any():
-                continue
-            b, db, ddb = bump((tt[active] - w.t_start) / w.period, w.bump)
-            q[active] += np.outer(b, w.amplitude)
-            qd[active] += np.outer(db / w.period, w.amplitude)
-            qdd[active] += np.outer(ddb / w.period**2, w.amplitude)
+            inside = (tt >= w.t_start) & (tt <= w.t_end)
+            b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump)
+            mask = inside.astype(float)  # outside the window b = b' = 0 already; b'' of the cosine is not
+            amp = w.amplitude
+            q += b[:, None] * amp
+            qd += (db * mask * (1.0 / w.period))[:, None] * amp
+            qdd += (ddb * mask * (1.0 / w.period**2))[:, None] * amp
         if scalar:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
