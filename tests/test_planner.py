@@ -189,6 +189,27 @@ def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
         assert np.all(cert.obstacle_lower_bound <= dense.min(axis=0) + 1e-9)
 
 
+def test_a_sufficient_level_loosens_the_certificate_only_down_to_it(arm6):
+    """``sufficient``: a bound need only reach min(sampled − tolerance, sufficient), never looser than max_gap."""
+    rng = np.random.default_rng(5)
+    lower = np.maximum(arm6.lower, -np.pi)
+    upper = np.minimum(arm6.upper, np.pi)
+    scene = cfpath.Scene(THREE)
+    checker = scene.checker(arm6)
+    tol, gap = 2e-4, 3e-3
+    for _ in range(5):
+        a, b = rng.uniform(lower, upper, size=(2, arm6.nq))
+        traj = cfpath.Trajectory.quintic(a, b, 3.0).with_windows([cfpath.Window(0.5, 2.0, rng.normal(scale=0.2, size=6))])
+        dense = dense_distances(arm6, scene, traj(np.linspace(0, 3.0, 6001))[0]).min()
+        tight = cfpath.certify(checker, traj, tolerance=tol)
+        for sufficient in (dense - 1e-3, dense - 5e-3, dense + 1e-3):
+            cert = cfpath.certify(checker, traj, tolerance=tol, sufficient=sufficient, max_gap=gap)
+            assert cert.lower_bound <= dense + 1e-9
+            expected = max(dense - gap, min(dense - tol, sufficient))  # what the bound must reach, dense ≈ sampled
+            assert cert.lower_bound >= expected - 3e-6
+        assert cfpath.certify(checker, traj, tolerance=tol, sufficient=dense - 1e-3, max_gap=gap).samples < tight.samples
+
+
 def test_fixed_amplitude_beyond_the_joint_limits_is_refused(arm6):
     q_mid = cfpath.Trajectory.quintic(arm6.home, ARM6_GOAL, 10.0)(5.0)[0]
     scene = cfpath.Scene([cfpath.Sphere(arm6.tool_position(q_mid) + [0.0, 0.0, -0.12], 0.02)])

@@ -109,6 +109,8 @@ def certify(
     initial_samples: int = 33,
     max_samples: int = 200_000,
     seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    sufficient: float = -np.inf,
+    max_gap: float | None = None,
 ) -> Certificate:
     """Certify a lower bound on the robot–obstacle distance over a time interval of a trajectory.
 
@@ -116,6 +118,13 @@ def certify(
         checker: The scene's distance checker for the robot (``scene.checker(robot)``).
         trajectory: The trajectory.
         tolerance: Bisect until the bound is within this of the sampled minimum [m].
+        sufficient: A bound this high is enough [m]: refinement stops once every interval's bound reaches
+            ``max(sampled − max_gap, min(sampled − tolerance, sufficient))``, i.e. a bound need not be tighter than
+            ``tolerance`` nor, once it is ``>= sufficient``, tighter than ``max_gap``. The planner proves
+            ``>= clearance`` this way with far fewer samples where the path runs just above the clearance.
+            Default: no such level, every bound within ``tolerance``.
+        max_gap: The loosest gap from the sampled minimum a bound may keep [m], >= ``tolerance`` (default
+            ``tolerance``).
         t_start: Interval start [s].
         t_end: Interval end [s] (default: the trajectory's duration).
         initial_samples: Uniform samples to start from.
@@ -129,7 +138,7 @@ def certify(
     """
     samples = sample_distances(
         checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end,
-        initial_samples=initial_samples, max_samples=max_samples, seed=seed,
+        initial_samples=initial_samples, max_samples=max_samples, seed=seed, sufficient=sufficient, max_gap=max_gap,
     )
     return certificate_from(samples)
 
@@ -146,17 +155,22 @@ def sample_distances(
     max_samples: int = 200_000,
     min_step: float = 0.0,
     seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    sufficient: float = -np.inf,
+    max_gap: float | None = None,
 ) -> DistanceSamples:
     """Adaptive distance samples whose interval bounds are all within ``tolerance`` of a level.
 
     Intervals are bisected while their lower bound is below ``level − tolerance`` (``level`` defaults to the sampled
-    minimum, giving a tight certificate), except intervals whose two ends are both already below ``level`` or that are
-    shorter than ``min_step``.
+    minimum, giving a tight certificate), except intervals shorter than ``min_step`` and, with a ``level``, intervals
+    with an end below it: those lie in a stretch that is too close anyway, which the samples locate to within one
+    interval (refining where the distance crosses the level would only pin the crossing down, at ~2 tolerance / L
+    per step). Without a ``level``, ``sufficient`` and ``max_gap`` loosen the target as in :func:`certify`.
 
     Returns:
         The samples.
     """
     t_end = trajectory.duration if t_end is None else float(t_end)
+    gap = tolerance if max_gap is None else max(float(max_gap), tolerance)
     n_obstacles = checker.n_obstacles
     t = np.linspace(t_start, t_end, max(2, int(initial_samples)))
     if n_obstacles == 0:
@@ -186,9 +200,11 @@ def sample_distances(
         sampled = np.where(exact, d, np.inf).min()
         reference = sampled if level is None else level
         target = reference - tolerance
+        if level is None:  # see certify(): bounds need reach ``sufficient`` only, within ``max_gap``
+            target = max(sampled - gap, min(target, sufficient + _DISTANCE_ACCURACY))
         fail = lower[:, 0] < target
         if level is not None:
-            fail &= ~((dmin[:-1] < level) & (dmin[1:] < level))
+            fail &= (dmin[:-1] >= level) & (dmin[1:] >= level)
         fail &= h > min_step
         if not fail.any() or len(t) >= max_samples:
             return DistanceSamples(t, d, lipschitz, exact)

@@ -208,6 +208,7 @@ class _WindowProblem:
         self.t = t
         self.q_nom, self.qd_nom, _ = self.nominal(t)
         self.b, self.db, _ = bump((t - self.t_s) / self.period, self.bump_kind)
+        self._previous: tuple[np.ndarray, np.ndarray] | None = None  # (a, distances) of the last call on this grid
 
     def add_times(self, times) -> None:
         times = np.asarray(times, dtype=float)
@@ -229,25 +230,37 @@ class _WindowProblem:
             several constraints, so that the optimiser does not oscillate between them.
         """
         q = self.q_nom + np.outer(self.b, a)
-        n_obs = self.checker.n_obstacles
-        shift = 2.0 * float(self.checker.reach @ np.abs(a))
+        reach = self.checker.reach
+        shift = 2.0 * float(reach @ np.abs(a))
         floor = self.nominal_lower - shift  # guaranteed lower bound of each obstacle's distance in the window
         near = floor < threshold + _CONSTRAINT_BAND
-        D = np.empty((len(q), n_obs))
-        if near.all():
+        D = np.empty((len(q), len(near)))
+        D[:] = floor  # valid lower bounds everywhere; the entries that matter are computed below
+        need = np.broadcast_to(near, D.shape).copy()
+        if self._previous is not None:
+            # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
+            # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
+            a_prev, D_prev = self._previous
+            bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
+            np.maximum(D, bound, out=D)
+            need &= D < threshold + _CONSTRAINT_BAND
+        if need.all():
             into = self.checker.distances_into
             for k in range(len(q)):
                 into(q[k], D[k])
         else:
-            D[:] = floor  # valid lower bounds, far above every threshold
-            for o in np.flatnonzero(near):
-                D[:, o] = self.checker.distance_column(q, o)
-        # these samples are exact (or, for far obstacles, guaranteed lower bounds) on the trajectory with this a:
-        # the certificate can start from them
-        self.last = (a.copy(), self.t.copy(), D.copy(), np.broadcast_to(near, D.shape).copy())
+            column = self.checker.distance_column
+            for o in np.flatnonzero(need.any(axis=0)):
+                rows = np.flatnonzero(need[:, o])
+                D[rows, o] = column(q[rows], o)
+        a = a.copy()
+        self._previous = (a, D)
+        # these samples are exact (or guaranteed lower bounds where not ``need``) on the trajectory with this a:
+        # the certificate can start from them (never written to again)
+        self.last = (a, self.t, D, need)
         mins = D.min(axis=0)
         candidates = []
-        row = np.empty(n_obs)
+        row = np.empty(len(near))
         last = len(self.t) - 1
         for o in np.flatnonzero(near):
             d = D[:, o]
@@ -257,9 +270,10 @@ class _WindowProblem:
             keep = is_min & (d < threshold)
             k_min = int(np.argmin(d))
             keep[k_min] = True  # the window minimum is always a candidate
+            exact = need[:, o]
             for k in np.flatnonzero(keep):
                 best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min)
-                if 0 < k < last:
+                if 0 < k < last and exact[k - 1 : k + 2].all():
                     t0, t1, t2 = self.t[k - 1 : k + 2]
                     d0, d1, d2 = d[k - 1 : k + 2]
                     denom = (t1 - t0) * (d1 - d2) - (t1 - t2) * (d1 - d0)
@@ -513,7 +527,10 @@ def plan(
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
     The result is certified: ``plan.min_clearance`` is a guaranteed lower bound of the distance over the whole
-    continuous trajectory (see :mod:`cfpath.certify`), and it is at least ``clearance``.
+    continuous trajectory (see :mod:`cfpath.certify`), and it is at least ``clearance``. The certificate is refined
+    until its bound is within ``certificate_tolerance`` of the sampled minimum, or is at least ``clearance`` and
+    within ``tolerance`` of it (whichever needs fewer samples: where an optimised path runs just above the clearance,
+    proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima.
 
     Args:
         robot: The robot.
@@ -527,7 +544,8 @@ def plan(
         period: Window period T' [s]; default from the encounter's length.
         bump_kind: ``"cosine"`` (Eq. 12) or ``"smooth"`` (C², see :mod:`cfpath.trajectory`).
         tolerance: Optimised mode: the window minimum lands in ``[clearance, clearance + tolerance]`` [m].
-        certificate_tolerance: Certificate tightness [m].
+        certificate_tolerance: Certificate tightness [m] (see above); optimised windows keep their sampled minimum
+            this far above ``clearance`` so that the certificate can prove it between samples.
         window_scale: Window length over the encounter's length.
         ik_seed: Seed of the inverse kinematics restarts (pose goals).
 
@@ -610,7 +628,8 @@ def plan(
     traj = nominal.with_windows(windows)
     if mode == "fixed":
         _limits_check(robot, traj, "the fixed trajectory")
-    cert = certify(checker, traj, tolerance=certificate_tolerance, seed=_certificate_seed(scan, windows, problems))
+    cert = certify(checker, traj, tolerance=certificate_tolerance, seed=_certificate_seed(scan, windows, problems),
+                   sufficient=clearance, max_gap=tolerance)
     for _ in range(3):
         if mode == "fixed" or cert.lower_bound >= clearance:
             break
@@ -622,7 +641,8 @@ def plan(
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
         traj = nominal.with_windows(windows)
-        cert = certify(checker, traj, tolerance=certificate_tolerance, seed=_certificate_seed(scan, windows, problems))
+        cert = certify(checker, traj, tolerance=certificate_tolerance,
+                       seed=_certificate_seed(scan, windows, problems), sufficient=clearance, max_gap=tolerance)
 
     if cert.lower_bound < clearance:
         o = int(np.argmin(cert.obstacle_lower_bound))
