@@ -252,3 +252,28 @@ def test_windows_shifted_to_keep_the_users_period_do_not_break_the_certificate(a
     plan = cfpath.plan(arm6, cfpath.Scene(obstacles), start, goal, 10.0, 0.03, period=6.0, via=[via])
     dense = dense_check(plan, 8001).min()
     assert plan.min_clearance <= dense + 1e-9 and dense >= 0.03 - 1e-9
+
+
+def test_minimum_norm_step_matches_a_general_qp_solver():
+    """The SQP step min ‖a‖² s.t. G a >= r, lb <= a <= ub (fast KKT path and dual NNLS) against SLSQP."""
+    from scipy.optimize import minimize
+
+    from cfpath.planner import _min_norm
+
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        m = int(rng.integers(1, 4))
+        G = rng.normal(size=(m, 6))
+        r = rng.normal(scale=0.5, size=m) + 0.3
+        half = rng.uniform(0.05, 2.0, size=6) if trial % 2 else np.full(6, np.inf)  # odd trials: a binding box
+        lb, ub = -half, half
+        a = _min_norm(G, r, lb, ub)
+        finite = np.isfinite(half)
+        ref = minimize(lambda x: x @ x, np.zeros(6), jac=lambda x: 2 * x, method="SLSQP",
+                       bounds=[(lo if f else None, hi if f else None) for lo, hi, f in zip(lb, ub, finite)],
+                       constraints=[{"type": "ineq", "fun": lambda x: G @ x - r, "jac": lambda x: G}],
+                       options={"ftol": 1e-12, "maxiter": 500})
+        if not ref.success or np.any(G @ ref.x < r - 1e-7):
+            continue  # infeasible: the planner checks feasibility itself
+        assert np.all(G @ a >= r - 1e-7) and np.all(a >= lb - 1e-9) and np.all(a <= ub + 1e-9)
+        np.testing.assert_allclose(a @ a, ref.x @ ref.x, rtol=1e-6, atol=1e-9)

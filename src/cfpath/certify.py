@@ -34,6 +34,8 @@ _LAZY_MARGIN = 5e-3
 _DISTANCE_ACCURACY = 2e-6
 #: most pieces a failing interval is split into in one refinement round
 _MAX_PIECES = 32
+#: more pieces than the end values say are needed, to save refinement rounds
+_SPLIT_SAFETY = 1.5
 
 
 class DistanceSamples(NamedTuple):
@@ -221,10 +223,11 @@ def sample_distances(
                 exact[rows, o] = True
             continue
         # split each failing interval into as many pieces as its Lipschitz bound says it needs (at least 2), so
-        # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target
+        # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target, with a safety factor as
+        # the distance inside is usually lower than at the ends (a round costs the bookkeeping of ~60 queries)
         slack = 0.5 * (dmin[idx] + dmin[idx + 1]) - target
         with np.errstate(divide="ignore", invalid="ignore"):
-            pieces = np.where(slack > 0.0, np.ceil(h[idx] * lipschitz[idx] / (2.0 * slack)), 2.0)
+            pieces = np.where(slack > 0.0, np.ceil(_SPLIT_SAFETY * h[idx] * lipschitz[idx] / (2.0 * slack)), 2.0)
         pieces = np.clip(pieces, 2, _MAX_PIECES).astype(int)
         if min_step > 0.0:
             pieces = np.minimum(pieces, np.maximum(2, (h[idx] / min_step).astype(int)))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -180,6 +181,7 @@ _PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest on
 _CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
 _MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iteration
 _GRID = 33  # samples per window in the amplitude optimisation
+_FINE_STRIDE = 8  # the joint-limit grid is this many times finer (257 samples per window)
 
 
 class _WindowProblem:
@@ -198,16 +200,17 @@ class _WindowProblem:
         self.nominal_lower = np.full(n_obs, -np.inf) if nominal_lower is None else nominal_lower
         self.nominal, self.bump_kind = nominal, bump_kind
         self.t_s, self.period = t_s, period
-        self._set_times(np.linspace(t_s, t_s + period, n_grid))
-        # joint limits are cheap to check: a fine grid of their own
-        fine = np.linspace(t_s, t_s + period, 257)
+        # joint limits are cheap to check: a fine grid of their own, which contains the distance grid
+        stride = _FINE_STRIDE
+        fine = np.linspace(t_s, t_s + period, stride * (n_grid - 1) + 1)
         self.q_fine, self.qd_fine, _ = nominal(fine)
         self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
+        self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride])
 
-    def _set_times(self, t: np.ndarray) -> None:
+    def _set_times(self, t: np.ndarray, q_nom: np.ndarray | None = None, b: np.ndarray | None = None) -> None:
         self.t = t
-        self.q_nom, self.qd_nom, _ = self.nominal(t)
-        self.b, self.db, _ = bump((t - self.t_s) / self.period, self.bump_kind)
+        self.q_nom = self.nominal(t)[0] if q_nom is None else q_nom
+        self.b = bump((t - self.t_s) / self.period, self.bump_kind)[0] if b is None else b
         self._previous: tuple[np.ndarray, np.ndarray] | None = None  # (a, distances) of the last call on this grid
 
     def add_times(self, times) -> None:
@@ -217,9 +220,12 @@ class _WindowProblem:
             self._set_times(np.unique(np.concatenate([self.t, extra])))
 
     def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
-        q_nom, _, _ = self.nominal(t)
-        b, _, _ = bump((t - self.t_s) / self.period, self.bump_kind)
-        return q_nom + float(b) * a, float(b)
+        u = min(max((t - self.t_s) / self.period, 0.0), 1.0)
+        if self.bump_kind == "cosine":
+            b = 1.0 - math.cos(2.0 * math.pi * u)
+        else:
+            b = 128.0 * (u * (1.0 - u)) ** 3
+        return self.nominal(t)[0] + b * a, b
 
     def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[tuple[int, float, np.ndarray, float, bool]]]:
         """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
@@ -325,6 +331,19 @@ def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> n
     writing ``A Aᵀ = L Lᵀ`` that is ``min ‖Lᵀλ − L⁻¹c‖`` over λ >= 0. An infeasible problem returns the dual's best
     effort; callers check feasibility.
     """
+    # usually the constraints with r > 0 are all active and the box is not: a = Gₛᵀ (Gₛ Gₛᵀ)⁻¹ rₛ then satisfies the
+    # KKT conditions (λ >= 0, every constraint and bound met) and is the optimum, without the dual NNLS
+    rows = r > 0.0
+    if rows.any():
+        Gs = G[rows]
+        try:
+            lam_s = np.linalg.solve(Gs @ Gs.T, r[rows])
+        except np.linalg.LinAlgError:
+            lam_s = None
+        if lam_s is not None and np.all(lam_s >= 0.0):
+            a = Gs.T @ lam_s
+            if np.all(G @ a >= r - 1e-12 * (1.0 + np.abs(r))) and np.all(a >= lb) and np.all(a <= ub):
+                return a
     from scipy.optimize import nnls  # imported on first use: `import cfpath` need not pay scipy.optimize's ~0.3 s
 
     nq = G.shape[1]
