@@ -100,15 +100,15 @@ def _encounters(samples, clearance: float) -> list[_Encounter]:
     return out
 
 
-def _span_lower_bounds(samples, t0: float, t1: float) -> np.ndarray:
-    """Guaranteed lower bound of each obstacle's distance along the scanned trajectory over ``[t0, t1]`` [m]."""
-    t, d = samples.t, samples.distances
-    h = np.diff(t)
-    lower = 0.5 * (d[:-1] + d[1:] - (samples.speed_bound * h)[:, None])
-    overlap = (t[1:] >= t0) & (t[:-1] <= t1)
-    if not overlap.any():
-        return np.full(d.shape[1], -np.inf)
-    return lower[overlap].min(axis=0)
+def _lower_bounds_at(samples, t: np.ndarray) -> np.ndarray:
+    """Guaranteed lower bound of each obstacle's distance along the scanned trajectory at times ``t`` ``(n,)`` →
+    ``(n, n_obstacles)`` [m]: from both ends of the scan interval holding each time, with its speed bound."""
+    ts, d, speed = samples.t, samples.distances, samples.speed_bound
+    k = np.clip(np.searchsorted(ts, t, side="right"), 1, len(ts) - 1)  # t in [ts[k − 1], ts[k]]
+    lipschitz = speed[k - 1]
+    from_a = d[k - 1] - (lipschitz * np.maximum(t - ts[k - 1], 0.0))[:, None]
+    from_b = d[k] - (lipschitz * np.maximum(ts[k] - t, 0.0))[:, None]
+    return np.maximum(from_a, from_b)
 
 
 def _windows_for(encounters: list[_Encounter], duration: float, period: float | None, scale: float,
@@ -192,12 +192,11 @@ class _WindowProblem:
     """
 
     def __init__(self, robot: Robot, scene: Scene, nominal: Trajectory, t_s: float, period: float, bump_kind: str,
-                 n_grid: int, nominal_lower: np.ndarray | None = None) -> None:
+                 n_grid: int, scan=None) -> None:
         self.robot, self.scene, self.checker = robot, scene, scene.checker(robot)
-        n_obs = self.checker.n_obstacles
-        # guaranteed lower bound of each obstacle's distance along the nominal over the window (from the scan): a
-        # deviation a moves any robot point by at most 2 Σ_j R_j |a_j|, so far obstacles need no query
-        self.nominal_lower = np.full(n_obs, -np.inf) if nominal_lower is None else nominal_lower
+        # the scan of the nominal bounds its distances at any time; the deviation b(t) a moves any robot point by
+        # at most b(t) Σ_j R_j |a_j|, so grid entries far from every threshold need no query
+        self.scan = scan
         self.nominal, self.bump_kind = nominal, bump_kind
         self.t_s, self.period = t_s, period
         # joint limits are cheap to check: a fine grid of their own, which contains the distance grid
@@ -211,6 +210,8 @@ class _WindowProblem:
         self.t = t
         self.q_nom = self.nominal(t)[0] if q_nom is None else q_nom
         self.b = bump((t - self.t_s) / self.period, self.bump_kind)[0] if b is None else b
+        n_obs = self.checker.n_obstacles
+        self.nominal_lower = np.full((len(t), n_obs), -np.inf) if self.scan is None else _lower_bounds_at(self.scan, t)
         self._previous: tuple[np.ndarray, np.ndarray] | None = None  # (a, distances) of the last call on this grid
 
     def add_times(self, times) -> None:
@@ -237,19 +238,16 @@ class _WindowProblem:
         """
         q = self.q_nom + np.outer(self.b, a)
         reach = self.checker.reach
-        shift = 2.0 * float(reach @ np.abs(a))
-        floor = self.nominal_lower - shift  # guaranteed lower bound of each obstacle's distance in the window
-        near = floor < threshold + _CONSTRAINT_BAND
-        D = np.empty((len(q), len(near)))
-        D[:] = floor  # valid lower bounds everywhere; the entries that matter are computed below
-        need = np.broadcast_to(near, D.shape).copy()
+        # guaranteed lower bounds everywhere; the entries that may matter are computed below
+        D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
         if self._previous is not None:
             # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
             # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
             a_prev, D_prev = self._previous
             bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
             np.maximum(D, bound, out=D)
-            need &= D < threshold + _CONSTRAINT_BAND
+        need = D < threshold + _CONSTRAINT_BAND
+        near = need.any(axis=0)
         if need.all():
             into = self.checker.distances_into
             for k in range(len(q)):
@@ -270,13 +268,13 @@ class _WindowProblem:
         last = len(self.t) - 1
         for o in np.flatnonzero(near):
             d = D[:, o]
-            is_min = np.ones(len(d), dtype=bool)
+            exact = need[:, o]
+            is_min = exact.copy()
             is_min[1:] &= d[1:] <= d[:-1]
             is_min[:-1] &= d[:-1] < d[1:]
             keep = is_min & (d < threshold)
-            k_min = int(np.argmin(d))
-            keep[k_min] = True  # the window minimum is always a candidate
-            exact = need[:, o]
+            k_min = int(np.argmin(np.where(exact, d, np.inf)))
+            keep[k_min] = True  # the window minimum (of the computed entries) is always a candidate
             for k in np.flatnonzero(keep):
                 best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min)
                 if 0 < k < last and exact[k - 1 : k + 2].all():
@@ -507,7 +505,7 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID, _span_lower_bounds(scan, t0, t0 + T))
+            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID, scan)
             a, served = _optimise_window(problem, served, clearance, low, high, names)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
