@@ -45,8 +45,8 @@ def evaluation_rows() -> list[dict]:
         ref = rng.normal(scale=0.1, size=(3, 16, n)) + np.stack([q, v, a])[:, None, :]
         ctc = ComputedTorque(robot)
         law = ctc.bind(*ref)
-        x = np.concatenate([q, v])
-        xq, xv = x[:n], x[n:]
+        x = np.concatenate([q, v, [1.0]])  # the homogeneous measured state [q; qd; 1] the simulator passes
+        xq, xv = x[:n], x[n : 2 * n]
         q_d, v_d, a_d = ref[:, 7]
 
         cases = {

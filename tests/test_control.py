@@ -59,13 +59,14 @@ def test_pd_gravity_equals_its_formula(arm6):
     "make", [lambda r: ComputedTorque(r, 150.0, [10, 20, 30, 5, 5, 5]), lambda r: PDGravity(r, 20.0, 2.0)]
 )
 def test_bound_law_equals_checked_torque(arm6, make):
+    """The law gets the homogeneous measured state x = [q; qd; 1] and views of its q, qd parts."""
     controller = make(arm6)
     q, qd, q_des, qd_des, qdd_des = random_states(arm6, 25, seed=4)
     law = controller.bind(q_des, qd_des, qdd_des)
     for k in range(len(q)):
-        x = np.concatenate([q[k], qd[k]])
+        x = np.concatenate([q[k], qd[k], [1.0]])
         expected = controller.torque(q[k], qd[k], q_des[k], qd_des[k], qdd_des[k])
-        np.testing.assert_allclose(law(k, x, x[: arm6.nq], x[arm6.nq :]), expected, atol=1e-10)
+        np.testing.assert_allclose(law(k, x, x[: arm6.nq], x[arm6.nq : 2 * arm6.nq]), expected, atol=1e-10)
 
 
 def test_default_gains_are_critically_damped_from_one_natural_frequency(arm6):
@@ -137,4 +138,4 @@ def test_custom_controller_through_the_base_class(arm6):
             return np.full(self.robot.nq, 0.5)
 
     law = Hold(arm6).bind(np.zeros((3, 6)), np.zeros((3, 6)), np.zeros((3, 6)))
-    np.testing.assert_array_equal(law(2, np.zeros(12), np.zeros(6), np.zeros(6)), 0.5)
+    np.testing.assert_array_equal(law(2, np.r_[np.zeros(12), 1.0], np.zeros(6), np.zeros(6)), 0.5)

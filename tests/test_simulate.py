@@ -218,6 +218,66 @@ def test_no_saturation_when_within_limits(arm6, move):
     assert m.torque_ratio.max() < 1.0
 
 
+# -- what the law is handed ----------------------------------------------------------------------------------------
+
+
+class Recorder(Controller):
+    """Zero torque; its bound law records what the simulator hands it: (k, x, q and qd are views of x, q, qd)."""
+
+    def __init__(self, robot: cfpath.Robot) -> None:
+        super().__init__(robot)
+        self.calls: list = []
+
+    def _torque(self, q, qd, q_des, qd_des, qdd_des):
+        return np.zeros(self.robot.nq)
+
+    def bind(self, q_des, qd_des, qdd_des):
+        calls, nq = self.calls, self.robot.nq
+
+        def law(k, x, q, qd):
+            views = np.shares_memory(q, x) and np.shares_memory(qd, x)
+            calls.append((k, x.copy(), views, q.copy(), qd.copy()))
+            return np.zeros(nq)
+
+        return law
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"integrator": "euler"},
+        {"hold": "continuous"},
+        {"q_noise": 1e-3, "qd_noise": 1e-2, "seed": 3},
+        {"hold": "continuous", "q_noise": 1e-3, "qd_noise": 1e-2, "seed": 3},
+    ],
+    ids=["zoh", "euler", "continuous", "zoh noisy", "continuous noisy"],
+)
+def test_the_law_gets_the_homogeneous_measured_state(arm6, move, kwargs):
+    recorder = Recorder(arm6)
+    rollout = simulate(move, recorder, duration=0.05, **kwargs)
+    nq, n = arm6.nq, len(rollout.t)
+    continuous, noisy = kwargs.get("hold") == "continuous", "seed" in kwargs
+    calls = recorder.calls[1:]  # the first is the shape probe
+    assert len(calls) == (n + 3 * (n - 1) if continuous else n)
+    for k, x, views, q, qd in recorder.calls:
+        assert x.shape == (2 * nq + 1,) and x[-1] == 1.0  # exactly: noise never touches the homogeneous entry
+        assert views
+        np.testing.assert_array_equal(q, x[:nq])
+        np.testing.assert_array_equal(qd, x[nq : 2 * nq])
+    at_samples = calls[::4] if continuous else calls
+    assert [c[0] for c in at_samples] == [(2 if continuous else 1) * i for i in range(n)]
+    measured = np.array([c[1][: 2 * nq] for c in at_samples])
+    plant_state = np.hstack([rollout.q, rollout.qd])
+    if noisy:
+        noise = measured - plant_state
+        assert 2e-4 < np.abs(noise[:, :nq]).max() < 1e-2 and 2e-3 < np.abs(noise[:, nq:]).max() < 1e-1
+    else:
+        np.testing.assert_array_equal(measured, plant_state)
+    if continuous:  # stages at t_k + dt/2 (twice) and t_k + dt use the reference indices 2k + 1, 2k + 1, 2k + 2
+        assert [c[0] for c in calls[1:4]] == [1, 1, 2]
+
+
 # -- noise, clearance, records -------------------------------------------------------------------------------------
 
 

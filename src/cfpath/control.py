@@ -33,6 +33,12 @@ small on light distal joints: on arm6's wrist (D₅₅ ≈ 0.009 kg·m²) the de
 unmodelled 0.5 kg payload makes the wrist sag by ~0.2 rad (there is no integral action). Raise ω_n, model the
 payload (``robot.with_payload``), or compare with :class:`PDGravity` to see how much worse the baseline is.
 
+**Bound laws** (:meth:`Controller.bind`). The simulator binds a controller to the sampled reference once and then
+calls ``law(k, x, q, qd)`` at every control step with the *homogeneous* measured state ``x = [θ; θ̇; 1]``
+``(2 nq + 1,)`` (see :data:`ControlLaw`). Both controllers here precompute the feedforward
+``f_k = θ̈_d,k + K_p θ_d,k + K_v θ̇_d,k`` (computed torque) or ``f_k = K_p θ_d,k + K_v θ̇_d,k`` (PD + gravity) and
+apply the feedback as ``f_k − [K_p K_v 0] x``.
+
 Each controller owns a private ``pinocchio.Data``, so one controller must not be used from several threads at once.
 """
 
@@ -60,9 +66,11 @@ __all__ = [
 #: Natural frequency ω_n [rad/s] of the default computed-torque gains (K_p = ω_n², K_v = 2ω_n).
 DEFAULT_NATURAL_FREQUENCY = 20.0
 
-#: A controller bound to a sampled reference: ``law(k, x, q, qd) -> tau`` with ``k`` the reference sample index,
-#: ``x`` the measured state ``[q; qd]`` ``(2 nq,)`` and ``q``, ``qd`` its two halves (views of ``x``). Unchecked and
-#: allocation-light: the simulator's inner loop calls it at every control step.
+#: A controller bound to a sampled reference: ``law(k, x, q, qd) -> tau`` [N·m] with ``k`` the reference sample index,
+#: ``x`` the homogeneous measured state ``[q; qd; 1]`` ``(2 nq + 1,)`` ([rad], [rad/s], then the constant 1) and
+#: ``q``, ``qd`` its first two parts (views of ``x``). The constant entry lets a law apply feedback and feedforward
+#: as one matrix-vector product; a law may ignore ``x`` and use ``q``, ``qd`` alone. Unchecked and allocation-light:
+#: the simulator's inner loop calls it at every control step.
 ControlLaw = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -170,8 +178,9 @@ class Controller(ABC):
             qdd_des: Desired accelerations ``(n, nq)`` [rad/s²].
 
         Returns:
-            ``law(k, x, q, qd) -> tau``: the torque ``(nq,)`` [N·m] for reference sample ``k`` and measured state
-            ``x = [q; qd]`` (see :data:`ControlLaw`). No input checks.
+            ``law(k, x, q, qd) -> tau``: the torque ``(nq,)`` [N·m] for reference sample ``k`` and the homogeneous
+            measured state ``x = [q; qd; 1]`` (see :data:`ControlLaw`; this default law uses only ``q`` and ``qd``).
+            No input checks.
         """
         torque = self._torque
 
@@ -188,8 +197,8 @@ class _LinearFeedback(Controller):
         super().__init__(robot)
         self._kp = _gain(kp, self._nq, "kp", kp_unit)
         self._kv = _gain(kv, self._nq, "kv", kv_unit)
-        # [K_p K_v] acting on the stacked state [q; qd], for the bound law's single matrix-vector product.
-        self._k_stacked = np.hstack([np.diag(self._kp), np.diag(self._kv)])
+        # [K_p K_v 0] acting on the homogeneous state [q; qd; 1], for the bound law's single matrix-vector product.
+        self._k_stacked = np.hstack([np.diag(self._kp), np.diag(self._kv), np.zeros((self._nq, 1))])
 
     @property
     def kp(self) -> np.ndarray:
@@ -202,7 +211,7 @@ class _LinearFeedback(Controller):
         return self._kv
 
     def _feedforward(self, q_des, qd_des, base) -> np.ndarray:
-        """``base + K_p θ_d + K_v θ̇_d`` on the whole reference: the law then only subtracts ``[K_p K_v] x``."""
+        """``base + K_p θ_d + K_v θ̇_d`` on the whole reference: the law then only subtracts ``[K_p K_v 0] x``."""
         q_des, qd_des, base = (np.asarray(a, dtype=float) for a in (q_des, qd_des, base))
         for what, arr in (("q_des", q_des), ("qd_des", qd_des), ("reference", base)):
             if arr.ndim != 2 or arr.shape[1] != self._nq:
@@ -265,7 +274,7 @@ class ComputedTorque(_LinearFeedback):
         return pin.rnea(self._model, self._data, q, qd, a)
 
     def bind(self, q_des, qd_des, qdd_des) -> ControlLaw:
-        """Fast law: ``rnea(q, qd, f_k − [K_p K_v] x)`` with ``f = θ̈_d + K_p θ_d + K_v θ̇_d`` precomputed."""
+        """Fast law: ``rnea(q, qd, f_k − [K_p K_v 0] x)``, ``f = θ̈_d + K_p θ_d + K_v θ̇_d``, ``x = [q; qd; 1]``."""
         ff = self._feedforward(q_des, qd_des, qdd_des)
         model, data, rnea, dot = self._model, self._data, pin.rnea, self._k_stacked.dot
 
@@ -313,7 +322,7 @@ class PDGravity(_LinearFeedback):
         return self._kp * (q_des - q) + self._kv * (qd_des - qd) + g
 
     def bind(self, q_des, qd_des, qdd_des) -> ControlLaw:
-        """Fast law: ``f_k − [K_p K_v] x + G(q)`` with ``f = K_p θ_d + K_v θ̇_d`` precomputed."""
+        """Fast law: ``f_k − [K_p K_v 0] x + G(q)``, ``f = K_p θ_d + K_v θ̇_d`` precomputed, ``x = [q; qd; 1]``."""
         ff = self._feedforward(q_des, qd_des, np.zeros_like(np.asarray(q_des, dtype=float)))
         model, data, gravity, dot = self._model, self._data, pin.computeGeneralizedGravity, self._k_stacked.dot
 

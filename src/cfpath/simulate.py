@@ -292,20 +292,25 @@ def _check_plant(controller: Controller, plant: Robot, trajectory: Trajectory, s
 
 
 def _stage_matrices(h: float, integrator: Integrator) -> tuple[np.ndarray, ...]:
-    """Matrices mapping the work array ``Y = [q; qd; a1; a2; a3; a4]`` ``(6, nq)`` to stage and next states.
+    """Matrices mapping the work array ``Y = [q; qd; 1; a1; a2; a3; a4]`` ``(7, nq)`` to stage and next states.
 
     Runge–Kutta–Nyström form of classical RK4 on ``(q, qd)``: stage 2 is ``(q + h/2 qd, qd + h/2 a1)``, stage 3
     ``(q + h/2 qd + h²/4 a1, qd + h/2 a2)``, stage 4 ``(q + h qd + h²/2 a2, qd + h a3)``, and the step
     ``q⁺ = q + h qd + h²/6 (a1 + a2 + a3)``, ``qd⁺ = qd + h/6 (a1 + 2a2 + 2a3 + a4)`` — algebraically identical to
     RK4 on the first-order system, with one small matrix product per stage.
+
+    Row 2 of ``Y`` is all ones, so ``Y.reshape(-1)[: 2 nq + 1]`` is the homogeneous state ``[q; qd; 1]`` the control
+    law takes. The stage matrices ``(3, 7)`` copy that row as their third output row (a stage state ``S`` ``(3, nq)``
+    then flattens to a homogeneous ``[q_s; qd_s; 1; …]`` too); the step matrix ``(2, 7)`` writes ``q⁺, qd⁺`` only.
     """
     h2, hh = 0.5 * h, h * h
+    ones = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
     if integrator == "euler":  # semi-implicit: qd⁺ = qd + h a1, q⁺ = q + h qd⁺
-        return (np.array([[1.0, h, hh, 0, 0, 0], [0.0, 1.0, h, 0, 0, 0]]),)
-    m2 = np.array([[1.0, h2, 0, 0, 0, 0], [0.0, 1.0, h2, 0, 0, 0]])
-    m3 = np.array([[1.0, h2, hh / 4, 0, 0, 0], [0.0, 1.0, 0, h2, 0, 0]])
-    m4 = np.array([[1.0, h, 0, hh / 2, 0, 0], [0.0, 1.0, 0, 0, h, 0]])
-    mf = np.array([[1.0, h, hh / 6, hh / 6, hh / 6, 0], [0.0, 1.0, h / 6, h / 3, h / 3, h / 6]])
+        return (np.array([[1.0, h, 0, hh, 0, 0, 0], [0.0, 1.0, 0, h, 0, 0, 0]]),)
+    m2 = np.array([[1.0, h2, 0, 0, 0, 0, 0], [0.0, 1.0, 0, h2, 0, 0, 0], ones])
+    m3 = np.array([[1.0, h2, 0, hh / 4, 0, 0, 0], [0.0, 1.0, 0, 0, h2, 0, 0], ones])
+    m4 = np.array([[1.0, h, 0, 0, hh / 2, 0, 0], [0.0, 1.0, 0, 0, 0, h, 0], ones])
+    mf = np.array([[1.0, h, 0, hh / 6, hh / 6, hh / 6, 0], [0.0, 1.0, 0, h / 6, h / 3, h / 3, h / 6]])
     return m2, m3, m4, mf
 
 
@@ -322,11 +327,14 @@ def _integrate(
     upper: np.ndarray | None,
     noise: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Run the closed loop. Returns records ``(n+1, 3, nq)`` of (q, qd, qdd), applied and commanded torques.
+    """Run the closed loop. Returns records ``(n+1, 4, nq)`` of (q, qd, 1, qdd), applied and commanded torques.
 
-    With ``continuous`` the law's reference index is ``2k`` at ``t_k`` and ``2k + 1`` at ``t_k + dt/2``.
+    The law gets the homogeneous measured state ``x = [q; qd; 1]`` (:data:`~cfpath.control.ControlLaw`), a view of
+    the work array. ``noise`` ``(n+1, 2 nq + 1)`` is added to it (its last column is 0). With ``continuous`` the
+    law's reference index is ``2k`` at ``t_k`` and ``2k + 1`` at ``t_k + dt/2``.
     """
     nq = plant.nq
+    n1, n2 = 2 * nq + 1, 2 * nq
     model, data = plant.model, plant.model.createData()
     aba, minimum, maximum, isfinite = pin.aba, np.minimum, np.maximum, np.isfinite
     mats = _stage_matrices(dt, integrator)
@@ -335,22 +343,26 @@ def _integrate(
         m2, m3, m4, mf = (m.dot for m in mats)
     else:
         (mf,) = (m.dot for m in mats)
-    work = np.zeros((6, nq))  # rows: q, qd, a1, a2, a3, a4
-    work[0], work[1] = q0, qd0
-    x = work.reshape(-1)[: 2 * nq]  # persistent views of the live state
+    work = np.zeros((7, nq))  # rows: q, qd, 1, a1, a2, a3, a4
+    work[0], work[1], work[2] = q0, qd0, 1.0
+    x = work.reshape(-1)[:n1]  # persistent views of the live state: x = [q; qd; 1]
     q, qd = work[0], work[1]
-    states = np.empty((n_steps + 1, 3, nq))
+    states = np.empty((n_steps + 1, 4, nq))  # rows of work[:4]: q, qd, 1, a1 = qdd
     tau_rec = np.empty((n_steps + 1, nq))
     cmd_rec = np.empty((n_steps + 1, nq))
     saturate = lower is not None
     stride = 2 if continuous else 1
 
-    def control(j: int, xs: np.ndarray, qs: np.ndarray, qds: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        if noise is not None:
+    def stage(j: int, s: np.ndarray, k: int) -> np.ndarray:
+        """Acceleration at the stage state ``s`` ``(3, nq)`` (rows q, qd, 1) under the law at reference index ``j``."""
+        qs, qds = s[0], s[1]
+        xs = s.reshape(-1)[:n1]
+        if noise is None:
+            cmd = law(j, xs, qs, qds)
+        else:
             xs = xs + noise[k]
-            qs, qds = xs[:nq], xs[nq:]
-        cmd = law(j, xs, qs, qds)
-        return cmd, (minimum(maximum(cmd, lower), upper) if saturate else cmd)
+            cmd = law(j, xs, xs[:nq], xs[nq:n2])
+        return aba(model, data, qs, qds, minimum(maximum(cmd, lower), upper) if saturate else cmd)
 
     probe = np.asarray(law(0, x, q, qd))
     if probe.shape != (nq,):
@@ -371,31 +383,28 @@ def _integrate(
                 cmd = law(stride * k, x, q, qd)
             else:
                 xm = x + noise[k]
-                cmd = law(stride * k, xm, xm[:nq], xm[nq:])
+                cmd = law(stride * k, xm, xm[:nq], xm[nq:n2])
             tau = minimum(maximum(cmd, lower), upper) if saturate else cmd
             cmd_rec[k] = cmd
             tau_rec[k] = tau
-            work[2] = aba(model, data, q, qd, tau)
-            states[k] = work[:3]
+            work[3] = aba(model, data, q, qd, tau)
+            states[k] = work[:4]
             if k == n_steps:
                 break
             if rk4:
                 if continuous:
                     j = 2 * k + 1
-                    s = m2(work)
-                    work[3] = aba(model, data, s[0], s[1], control(j, s.reshape(-1), s[0], s[1], k)[1])
-                    s = m3(work)
-                    work[4] = aba(model, data, s[0], s[1], control(j, s.reshape(-1), s[0], s[1], k)[1])
-                    s = m4(work)
-                    work[5] = aba(model, data, s[0], s[1], control(j + 1, s.reshape(-1), s[0], s[1], k)[1])
+                    work[4] = stage(j, m2(work), k)
+                    work[5] = stage(j, m3(work), k)
+                    work[6] = stage(j + 1, m4(work), k)
                 else:
                     s = m2(work)
-                    work[3] = aba(model, data, s[0], s[1], tau)
-                    s = m3(work)
                     work[4] = aba(model, data, s[0], s[1], tau)
-                    s = m4(work)
+                    s = m3(work)
                     work[5] = aba(model, data, s[0], s[1], tau)
-            work[:2] = mf(work)
+                    s = m4(work)
+                    work[6] = aba(model, data, s[0], s[1], tau)
+            work[:2] = mf(work)  # rows q, qd only: the ones row stays 1
             if not (k & (_CHECK_EVERY - 1)) and not isfinite(x).all():
                 raise diverged(k)
     if not (isfinite(states).all() and isfinite(tau_rec).all()):
@@ -615,14 +624,15 @@ def simulate(
     noise = None
     if noisy:
         rng = np.random.default_rng(seed)
-        noise = rng.standard_normal((n_steps + 1, 2 * nq)) * np.concatenate([q_std, qd_std])
+        noise = np.zeros((n_steps + 1, 2 * nq + 1))  # added to x = [q; qd; 1]: 0 on the homogeneous entry
+        noise[:, :-1] = rng.standard_normal((n_steps + 1, 2 * nq)) * np.concatenate([q_std, qd_std])
     lower = upper = None
     if saturate:
         upper = np.array(plant.effort_limit, dtype=float)
         lower = -upper
 
     states, tau, cmd = _integrate(law, plant, q0, qd0, n_steps, dt, integrator, continuous, lower, upper, noise)
-    q, qd, qdd = (np.ascontiguousarray(states[:, i]) for i in range(3))
+    q, qd, qdd = (np.ascontiguousarray(states[:, i]) for i in (0, 1, 3))
 
     tool = _tool_positions(plant, q)
     tool_des = _tool_positions(plant, q_des)
