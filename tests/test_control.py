@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from cfpath import control
 from cfpath.control import (
     DEFAULT_NATURAL_FREQUENCY,
     ComputedTorque,
@@ -55,18 +56,75 @@ def test_pd_gravity_equals_its_formula(arm6):
         np.testing.assert_allclose(pd.torque(q, qd, q_des, qd_des, qdd_des), expected, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize(
-    "make", [lambda r: ComputedTorque(r, 150.0, [10, 20, 30, 5, 5, 5]), lambda r: PDGravity(r, 20.0, 2.0)]
-)
-def test_bound_law_equals_checked_torque(arm6, make):
-    """The law gets the homogeneous measured state x = [q; qd; 1] and views of its q, qd parts."""
-    controller = make(arm6)
-    q, qd, q_des, qd_des, qdd_des = random_states(arm6, 25, seed=4)
+CONTROLLERS = {
+    "computed torque": lambda r: ComputedTorque(r, np.linspace(50.0, 400.0, r.nq), np.linspace(5.0, 40.0, r.nq)),
+    "pd gravity": lambda r: PDGravity(r, np.linspace(5.0, 60.0, r.nq), np.linspace(0.5, 6.0, r.nq)),
+}
+
+
+def explicit_torque(controller, q, qd, q_des, qd_des, qdd_des):
+    """The control law from crba, the Coriolis matrix and the gravity vector (never RNEA)."""
+    model = controller.robot.model
+    G = pin.computeGeneralizedGravity(model, model.createData(), q)
+    e, ed = q_des - q, qd_des - qd
+    if isinstance(controller, PDGravity):
+        return controller.kp * e + controller.kv * ed + G
+    D = pin.crba(model, model.createData(), q)
+    D = np.triu(D) + np.triu(D, 1).T
+    C = pin.computeCoriolisMatrix(model, model.createData(), q, qd)
+    return D @ (qdd_des + controller.kv * ed + controller.kp * e) + C @ qd + G
+
+
+def homogeneous(q, qd):
+    """The measured state the simulator hands a bound law: x = [q; qd; 1], and its q, qd views."""
+    nq = len(q)
+    x = np.concatenate([q, qd, [1.0]])
+    return x, x[:nq], x[nq : 2 * nq]
+
+
+def uses_table(controller, q_des, qd_des, qdd_des) -> bool:
+    return controller._feedback(q_des, qd_des, qdd_des)[0] is not None
+
+
+@pytest.mark.parametrize("table", [True, False], ids=["table", "stacked gains"])
+@pytest.mark.parametrize("make", CONTROLLERS.values(), ids=CONTROLLERS.keys())
+def test_bound_law_equals_checked_torque_and_the_explicit_form(any_robot, make, table, monkeypatch):
+    if not table:
+        monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", 0)
+    controller = make(any_robot)
+    q, qd, q_des, qd_des, qdd_des = random_states(any_robot, 25, seed=4)
+    assert uses_table(controller, q_des, qd_des, qdd_des) == table
     law = controller.bind(q_des, qd_des, qdd_des)
+    for k in np.random.default_rng(5).permutation(len(q)):  # any sample, in any order
+        tau = law(int(k), *homogeneous(q[k], qd[k]))
+        checked = controller.torque(q[k], qd[k], q_des[k], qd_des[k], qdd_des[k])
+        np.testing.assert_allclose(tau, checked, rtol=1e-12, atol=1e-10)
+        expected = explicit_torque(controller, q[k], qd[k], q_des[k], qd_des[k], qdd_des[k])
+        np.testing.assert_allclose(tau, expected, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("make", CONTROLLERS.values(), ids=CONTROLLERS.keys())
+def test_table_and_stacked_gain_laws_agree_at_the_budget_edge(panda, make, monkeypatch):
+    controller = make(panda)
+    q, qd, *ref = random_states(panda, 40, seed=6)
+    nq = panda.nq
+    table_bytes = len(q) * (8 * nq * (2 * nq + 1) + 200)  # the documented size of the table
+    monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", table_bytes)
+    assert uses_table(controller, *ref)
+    fast = controller.bind(*ref)
+    monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", table_bytes - 1)
+    assert not uses_table(controller, *ref)
+    slow = controller.bind(*ref)
     for k in range(len(q)):
-        x = np.concatenate([q[k], qd[k], [1.0]])
-        expected = controller.torque(q[k], qd[k], q_des[k], qd_des[k], qdd_des[k])
-        np.testing.assert_allclose(law(k, x, x[: arm6.nq], x[arm6.nq : 2 * arm6.nq]), expected, atol=1e-10)
+        x = homogeneous(q[k], qd[k])
+        np.testing.assert_allclose(fast(k, *x), slow(k, *x), rtol=1e-13, atol=1e-12)
+
+
+def test_default_budget_holds_a_10_s_continuous_hold_reference_on_7_joints(panda):
+    n = 2 * 10_000 + 1  # 10 s at 1 kHz, reference at every half step
+    ref = np.zeros((3, n, panda.nq))
+    assert uses_table(ComputedTorque(panda), *ref)
+    assert not uses_table(ComputedTorque(panda), *np.zeros((3, 4 * n, panda.nq)))
 
 
 def test_default_gains_are_critically_damped_from_one_natural_frequency(arm6):
@@ -138,4 +196,4 @@ def test_custom_controller_through_the_base_class(arm6):
             return np.full(self.robot.nq, 0.5)
 
     law = Hold(arm6).bind(np.zeros((3, 6)), np.zeros((3, 6)), np.zeros((3, 6)))
-    np.testing.assert_array_equal(law(2, np.r_[np.zeros(12), 1.0], np.zeros(6), np.zeros(6)), 0.5)
+    np.testing.assert_array_equal(law(2, *homogeneous(np.zeros(6), np.zeros(6))), 0.5)

@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 import cfpath
+from cfpath import control
 from cfpath.compare import COLUMNS, Comparison, compare
 from cfpath.control import ComputedTorque, Controller, PDGravity
 from cfpath.simulate import Rollout, SimulationDiverged, simulate
@@ -276,6 +277,17 @@ def test_the_law_gets_the_homogeneous_measured_state(arm6, move, kwargs):
         np.testing.assert_array_equal(measured, plant_state)
     if continuous:  # stages at t_k + dt/2 (twice) and t_k + dt use the reference indices 2k + 1, 2k + 1, 2k + 2
         assert [c[0] for c in calls[1:4]] == [1, 1, 2]
+
+
+@pytest.mark.parametrize("hold", ["zoh", "continuous"])
+def test_rollout_is_the_same_with_the_feedback_table_or_the_stacked_gains(arm6, move, hold, monkeypatch):
+    for controller in (ComputedTorque(arm6), PDGravity.from_natural_frequency(arm6, 10.0)):
+        table = simulate(move, controller, arm6.with_payload(0.3), hold=hold, duration=0.5)
+        monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", 0)
+        stacked = simulate(move, controller, arm6.with_payload(0.3), hold=hold, duration=0.5)
+        monkeypatch.undo()
+        np.testing.assert_allclose(table.tau_command, stacked.tau_command, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(table.q, stacked.q, rtol=0.0, atol=1e-12)
 
 
 # -- noise, clearance, records -------------------------------------------------------------------------------------

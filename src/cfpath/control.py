@@ -35,9 +35,13 @@ payload (``robot.with_payload``), or compare with :class:`PDGravity` to see how 
 
 **Bound laws** (:meth:`Controller.bind`). The simulator binds a controller to the sampled reference once and then
 calls ``law(k, x, q, qd)`` at every control step with the *homogeneous* measured state ``x = [θ; θ̇; 1]``
-``(2 nq + 1,)`` (see :data:`ControlLaw`). Both controllers here precompute the feedforward
-``f_k = θ̈_d,k + K_p θ_d,k + K_v θ̇_d,k`` (computed torque) or ``f_k = K_p θ_d,k + K_v θ̇_d,k`` (PD + gravity) and
-apply the feedback as ``f_k − [K_p K_v 0] x``.
+``(2 nq + 1,)`` (see :data:`ControlLaw`). Both controllers here precompute, per reference sample ``k``, the
+``nq × (2 nq + 1)`` matrix ``M_k = [−K_p  −K_v  f_k]`` with the feedforward ``f_k = θ̈_d,k + K_p θ_d,k + K_v θ̇_d,k``
+(computed torque) or ``f_k = K_p θ_d,k + K_v θ̇_d,k`` (PD + gravity), so that feedback plus feedforward is one
+matrix-vector product ``M_k x``: computed torque is ``rnea(θ, θ̇, M_k x)``, PD + gravity ``M_k x + G(θ)``. The table
+costs ``8 nq (2 nq + 1)`` bytes per sample (624 B for 6 joints, 840 B for 7) plus about 200 B of Python objects.
+Above :data:`FEEDBACK_TABLE_BUDGET` (64 MiB; 10 s at 1 kHz on 7 joints with ``hold="continuous"`` needs 21 MB) the
+law falls back to ``f_k − [K_p K_v 0] x``: the same torques, two more numpy operations per call.
 
 Each controller owns a private ``pinocchio.Data``, so one controller must not be used from several threads at once.
 """
@@ -56,6 +60,7 @@ from .robot import Robot
 
 __all__ = [
     "DEFAULT_NATURAL_FREQUENCY",
+    "FEEDBACK_TABLE_BUDGET",
     "ComputedTorque",
     "ControlLaw",
     "Controller",
@@ -65,6 +70,14 @@ __all__ = [
 
 #: Natural frequency ω_n [rad/s] of the default computed-torque gains (K_p = ω_n², K_v = 2ω_n).
 DEFAULT_NATURAL_FREQUENCY = 20.0
+
+#: Largest per-reference feedback table [bytes] a bound law of :class:`ComputedTorque` or :class:`PDGravity` builds:
+#: ``n_ref · (8 nq (2 nq + 1) + 200)`` (the matrices ``M_k`` and the Python objects that index them). Above it the law
+#: uses the stacked gains instead (same torques, ~0.4 µs more per call).
+FEEDBACK_TABLE_BUDGET = 64 * 2**20
+
+#: Python objects per reference sample of the feedback table [bytes]: a view of ``M_k`` and its bound ``dot``.
+_TABLE_OVERHEAD_PER_SAMPLE = 200
 
 #: A controller bound to a sampled reference: ``law(k, x, q, qd) -> tau`` [N·m] with ``k`` the reference sample index,
 #: ``x`` the homogeneous measured state ``[q; qd; 1]`` ``(2 nq + 1,)`` ([rad], [rad/s], then the constant 1) and
@@ -197,7 +210,7 @@ class _LinearFeedback(Controller):
         super().__init__(robot)
         self._kp = _gain(kp, self._nq, "kp", kp_unit)
         self._kv = _gain(kv, self._nq, "kv", kv_unit)
-        # [K_p K_v 0] acting on the homogeneous state [q; qd; 1], for the bound law's single matrix-vector product.
+        # [K_p K_v 0] acting on the homogeneous state [q; qd; 1]: the bound law's feedback when the table is too big.
         self._k_stacked = np.hstack([np.diag(self._kp), np.diag(self._kv), np.zeros((self._nq, 1))])
 
     @property
@@ -210,13 +223,33 @@ class _LinearFeedback(Controller):
         """Derivative gains ``(nq,)``."""
         return self._kv
 
-    def _feedforward(self, q_des, qd_des, base) -> np.ndarray:
-        """``base + K_p θ_d + K_v θ̇_d`` on the whole reference: the law then only subtracts ``[K_p K_v 0] x``."""
+    def _feedback(
+        self, q_des, qd_des, base
+    ) -> tuple[list[Callable[[np.ndarray], np.ndarray]] | None, np.ndarray | None]:
+        """The bound law's feedback plus feedforward ``f_k − K_p q − K_v qd``, ``f = base + K_p θ_d + K_v θ̇_d``.
+
+        Args:
+            q_des: Desired positions ``(n, nq)`` [rad].
+            qd_des: Desired velocities ``(n, nq)`` [rad/s].
+            base: The rest of the feedforward ``(n, nq)`` (θ̈_d [rad/s²] for computed torque, zeros for PD).
+
+        Returns:
+            ``(dots, ff)``. Within :data:`FEEDBACK_TABLE_BUDGET`: ``dots[k](x) = M_k x`` with
+            ``M_k = [−K_p −K_v f_k]`` stored as one ``(n, nq, 2 nq + 1)`` array, and ``ff`` is ``None``. Above it:
+            ``dots`` is ``None`` and ``ff`` the ``(n, nq)`` feedforward ``f``, for ``ff[k] − [K_p K_v 0] x``.
+        """
         q_des, qd_des, base = (np.asarray(a, dtype=float) for a in (q_des, qd_des, base))
         for what, arr in (("q_des", q_des), ("qd_des", qd_des), ("reference", base)):
             if arr.ndim != 2 or arr.shape[1] != self._nq:
                 raise ValueError(f"{what} must be shaped (n, {self._nq}), got {arr.shape}")
-        return np.ascontiguousarray(base + self._kp * q_des + self._kv * qd_des)
+        ff = base + self._kp * q_des + self._kv * qd_des
+        n, nq = ff.shape
+        if n * (8 * nq * (2 * nq + 1) + _TABLE_OVERHEAD_PER_SAMPLE) > FEEDBACK_TABLE_BUDGET:
+            return None, np.ascontiguousarray(ff)
+        table = np.empty((n, nq, 2 * nq + 1))
+        table[:, :, :-1] = -self._k_stacked[:, :-1]
+        table[:, :, -1] = ff
+        return [m.dot for m in table], None
 
 
 class ComputedTorque(_LinearFeedback):
@@ -274,14 +307,25 @@ class ComputedTorque(_LinearFeedback):
         return pin.rnea(self._model, self._data, q, qd, a)
 
     def bind(self, q_des, qd_des, qdd_des) -> ControlLaw:
-        """Fast law: ``rnea(q, qd, f_k − [K_p K_v 0] x)``, ``f = θ̈_d + K_p θ_d + K_v θ̇_d``, ``x = [q; qd; 1]``."""
-        ff = self._feedforward(q_des, qd_des, qdd_des)
-        model, data, rnea, dot = self._model, self._data, pin.rnea, self._k_stacked.dot
+        """Fast law: ``rnea(q, qd, M_k x)`` with ``M_k = [−K_p −K_v f_k]``, ``f = θ̈_d + K_p θ_d + K_v θ̇_d``.
 
-        def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        ``x = [q; qd; 1]`` is the homogeneous measured state (:data:`ControlLaw`). Above
+        :data:`FEEDBACK_TABLE_BUDGET` the law is ``rnea(q, qd, f_k − [K_p K_v 0] x)`` (same torques).
+        """
+        dots, ff = self._feedback(q_des, qd_des, qdd_des)
+        model, data, rnea = self._model, self._data, pin.rnea
+        if dots is not None:
+
+            def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+                return rnea(model, data, q, qd, dots[k](x))
+
+            return law
+        dot = self._k_stacked.dot
+
+        def stacked_law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
             return rnea(model, data, q, qd, ff[k] - dot(x))
 
-        return law
+        return stacked_law
 
 
 class PDGravity(_LinearFeedback):
@@ -322,11 +366,22 @@ class PDGravity(_LinearFeedback):
         return self._kp * (q_des - q) + self._kv * (qd_des - qd) + g
 
     def bind(self, q_des, qd_des, qdd_des) -> ControlLaw:
-        """Fast law: ``f_k − [K_p K_v 0] x + G(q)``, ``f = K_p θ_d + K_v θ̇_d`` precomputed, ``x = [q; qd; 1]``."""
-        ff = self._feedforward(q_des, qd_des, np.zeros_like(np.asarray(q_des, dtype=float)))
-        model, data, gravity, dot = self._model, self._data, pin.computeGeneralizedGravity, self._k_stacked.dot
+        """Fast law: ``M_k x + G(q)`` with ``M_k = [−K_p −K_v f_k]``, ``f = K_p θ_d + K_v θ̇_d``.
 
-        def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        ``x = [q; qd; 1]`` is the homogeneous measured state (:data:`ControlLaw`). Above
+        :data:`FEEDBACK_TABLE_BUDGET` the law is ``f_k − [K_p K_v 0] x + G(q)`` (same torques).
+        """
+        dots, ff = self._feedback(q_des, qd_des, np.zeros_like(np.asarray(q_des, dtype=float)))
+        model, data, gravity = self._model, self._data, pin.computeGeneralizedGravity
+        if dots is not None:
+
+            def law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+                return dots[k](x) + gravity(model, data, q)
+
+            return law
+        dot = self._k_stacked.dot
+
+        def stacked_law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
             return ff[k] - dot(x) + gravity(model, data, q)
 
-        return law
+        return stacked_law
