@@ -88,7 +88,8 @@ Integrator = Literal["rk4", "euler"]
 
 #: Default spacing [s] of the samples on which the executed clearance is computed.
 DEFAULT_CLEARANCE_DT = 0.01
-#: Longest rollout accepted, in steps (memory guard: ~1 GB of records for a 7-joint arm).
+#: Longest rollout accepted, in steps (memory guard: a 7-joint Rollout keeps 600 B per step, 6 GB at this limit,
+#: and the loop's records take another 336 B per step while it runs).
 MAX_STEPS = 10_000_000
 #: The state is checked for finiteness every this many steps.
 _CHECK_EVERY = 256
