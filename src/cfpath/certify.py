@@ -221,7 +221,17 @@ def sample_distances(
                 rows = loose[~exact[loose, o]]
                 d[rows, o] = checker.distance_column(q_loose[np.searchsorted(loose, rows)], o)
                 exact[rows, o] = True
-            continue
+            # the exact values only raise these intervals' bounds (and may lower the sampled minimum, hence the
+            # target): re-assess the failing ones in place rather than in a whole new round
+            dmin[loose] = d[loose].min(axis=1)
+            sampled = np.where(exact, d, np.inf).min()
+            reference = sampled if level is None else level
+            target = reference - tolerance
+            if level is None:
+                target = max(sampled - gap, min(target, sufficient + _DISTANCE_ACCURACY))
+            idx = idx[0.5 * (dmin[idx] + dmin[idx + 1] - lipschitz[idx] * h[idx]) < target]
+            if not idx.size:
+                continue
         # split each failing interval into as many pieces as its Lipschitz bound says it needs (at least 2), so
         # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target, with a safety factor as
         # the distance inside is usually lower than at the ends (a round costs the bookkeeping of ~60 queries)

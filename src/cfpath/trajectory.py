@@ -305,11 +305,17 @@ class Trajectory:
         """A rigorous bound on |q̈_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s²].
 
         The maximum of every segment's quintic term plus every window's bump term (triangle inequality).
+        Computed once per trajectory (read-only).
         """
-        seg = np.abs(np.diff(self.waypoints, axis=0)) * QUINTIC_MAX_ACC / np.diff(self.times)[:, None] ** 2
+        cached = self.__dict__.get("_acceleration_bound")
+        if cached is not None:
+            return cached
+        seg = np.abs(self._deltas) * QUINTIC_MAX_ACC * self._inv_durations[:, None] ** 2
         bound = seg.max(axis=0)
         for w in self.windows:
             bound = bound + np.abs(w.amplitude) * BUMP_MAX_ACC[w.bump] / w.period**2
+        bound.setflags(write=False)
+        object.__setattr__(self, "_acceleration_bound", bound)
         return bound
 
     def velocity_bound(self) -> np.ndarray:
