@@ -121,3 +121,21 @@ def test_invalid_inputs_are_rejected_with_context():
         Trajectory.quintic([0.0, 0.0], [1.0, 1.0], 1.0).with_windows([Window(0.1, 0.5, np.zeros(3))])
     with pytest.raises(ValueError, match="bump"):
         Window(0.0, 1.0, np.zeros(1), "square")
+
+
+def test_scalar_position_is_the_same_as_the_vectorised_evaluation():
+    rng = np.random.default_rng(8)
+    for _ in range(50):
+        m = int(rng.integers(1, 4))
+        waypoints = rng.normal(size=(m + 1, 6))
+        times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, size=m))])
+        windows = []
+        for _ in range(int(rng.integers(0, 3))):
+            t0 = rng.uniform(0.0, 0.7 * times[-1])
+            windows.append(Window(t0, rng.uniform(0.1, times[-1] - t0), rng.normal(size=6),
+                                         str(rng.choice(["cosine", "smooth"]))))
+        traj = Trajectory(waypoints, times, tuple(windows))
+        probes = [*rng.uniform(-1.0, times[-1] + 1.0, size=20), *times, *(w.t_start for w in windows),
+                  *(w.t_end for w in windows)]
+        for t in probes:
+            np.testing.assert_allclose(traj.position(t), traj(t)[0], rtol=1e-12, atol=1e-12)

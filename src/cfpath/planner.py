@@ -226,7 +226,7 @@ class _WindowProblem:
             b = 1.0 - math.cos(2.0 * math.pi * u)
         else:
             b = 128.0 * (u * (1.0 - u)) ** 3
-        return self.nominal(t)[0] + b * a, b
+        return self.nominal.position(t) + b * a, b
 
     def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[tuple[int, float, np.ndarray, float, bool]]]:
         """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.

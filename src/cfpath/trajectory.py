@@ -29,6 +29,7 @@ end configuration at rest.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -286,6 +287,20 @@ class Trajectory:
         if scalar:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
+
+    def position(self, t: float) -> np.ndarray:
+        """Joint positions at one time ``t`` [s] → ``(nq,)`` [rad]; the same as ``self(t)[0]``, several times faster."""
+        times = self.times
+        t = float(t)
+        k = 0 if len(times) == 2 else min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
+        tau = min(max((t - times[k]) * self._inv_durations[k], 0.0), 1.0)
+        q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
+        for w in self.windows:
+            if w.t_start <= t <= w.t_end:
+                u = min(max((t - w.t_start) / w.period, 0.0), 1.0)
+                b = 1.0 - math.cos(2.0 * math.pi * u) if w.bump == "cosine" else 128.0 * (u * (1.0 - u)) ** 3
+                q = q + b * w.amplitude
+        return q
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Sample on a uniform grid ``0, dt, 2dt, …`` up to and including the duration.
