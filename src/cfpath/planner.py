@@ -181,7 +181,7 @@ _PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest on
 _CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
 _MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iteration
 _GRID = 33  # samples per window in the amplitude optimisation
-_FINE_STRIDE = 8  # the joint-limit grid is this many times finer (257 samples per window)
+_FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
 
 
 class _WindowProblem:
