@@ -212,15 +212,19 @@ def sample_distances(
             return DistanceSamples(t, d, lipschitz, exact)
         idx = np.flatnonzero(fail)
         # an interval may fail only because an end holds a lower bound instead of a distance: compute those
-        # exactly first (bisecting could never fix them, the bounds would stay)
+        # exactly first (bisecting could never fix them, the bounds would stay). Only a bound at or below the
+        # end's smallest computed distance can be what holds the interval down.
         ends = np.unique(np.concatenate([idx, idx + 1]))
-        loose = ends[~exact[ends].all(axis=1)]
+        d_ends, exact_ends = d[ends], exact[ends]
+        holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
+        loose = ends[holding.any(axis=1)]
         if loose.size:
+            holding = holding[holding.any(axis=1)]
             q_loose = trajectory(t[loose])[0]
-            for o in np.flatnonzero((~exact[loose]).any(axis=0)):
-                rows = loose[~exact[loose, o]]
-                d[rows, o] = checker.distance_column(q_loose[np.searchsorted(loose, rows)], o)
-                exact[rows, o] = True
+            for o in np.flatnonzero(holding.any(axis=0)):
+                rows = np.flatnonzero(holding[:, o])
+                d[loose[rows], o] = checker.distance_column(q_loose[rows], o)
+                exact[loose[rows], o] = True
             # the exact values only raise these intervals' bounds (and may lower the sampled minimum, hence the
             # target): re-assess the failing ones in place rather than in a whole new round
             dmin[loose] = d[loose].min(axis=1)
