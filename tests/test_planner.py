@@ -277,3 +277,19 @@ def test_minimum_norm_step_matches_a_general_qp_solver():
             continue  # infeasible: the planner checks feasibility itself
         assert np.all(G @ a >= r - 1e-7) and np.all(a >= lb - 1e-9) and np.all(a <= ub + 1e-9)
         np.testing.assert_allclose(a @ a, ref.x @ ref.x, rtol=1e-6, atol=1e-9)
+
+
+def test_window_limit_check_bounds_the_dense_excess(arm6):
+    """The limit check inside optimised windows (from the windows' own grids) bounds the densely sampled excess."""
+    from cfpath.planner import _WindowProblem, _window_limit_excess
+
+    plan = cfpath.plan(arm6, cfpath.Scene(THREE), arm6.home, ARM6_GOAL, 10.0, D0)
+    problems = [(_WindowProblem(arm6, plan.scene, plan.nominal, w.t_start, w.period, w.bump, 17), set())
+                for w in plan.windows]
+    pos, vel = _window_limit_excess(arm6, plan.trajectory, problems)
+    t = np.concatenate([np.linspace(w.t_start, w.t_end, 20001) for w in plan.windows])
+    q, qd, _ = plan.trajectory(t)
+    dense_pos = np.maximum(q.max(axis=0) - arm6.upper, arm6.lower - q.min(axis=0))
+    dense_vel = np.abs(qd).max(axis=0) - arm6.velocity_limit
+    assert np.all(pos >= dense_pos - 1e-12) and np.all(vel >= dense_vel - 1e-12)
+    assert np.all(vel <= dense_vel + 0.05 * arm6.velocity_limit)  # and not uselessly loose

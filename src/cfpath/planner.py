@@ -436,13 +436,41 @@ def _limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndar
     return pos, vel
 
 
-def _limits_check(robot: Robot, traj: Trajectory, what: str) -> None:
-    """Raise PlanningError if the trajectory may leave the joint or velocity limits (bounds between samples)."""
+def _window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`_limit_excess` inside the windows only, from their problems' fine grids (no trajectory evaluation).
+
+    Valid when the windows are disjoint and each has its problem (optimised mode): outside the windows the path
+    is the nominal, checked exactly before. ``None`` otherwise.
+    """
+    windows = traj.windows
+    if len(problems) != len(windows) or any(w1.t_end > w2.t_start + 1e-12 for w1, w2 in zip(windows, windows[1:])):
+        return None
+    acc = traj.acceleration_bound()
+    pos = np.full(robot.nq, -np.inf)
+    vel = np.full(robot.nq, -np.inf)
+    for (problem, _), w in zip(problems, windows):
+        if problem.t_s != w.t_start or problem.period != w.period:
+            return None
+        a = w.amplitude
+        q = problem.q_fine + problem.b_fine[:, None] * a
+        qd = problem.qd_fine + (problem.db_fine / w.period)[:, None] * a
+        h = w.period / (len(problem.b_fine) - 1)
+        pos = np.maximum(pos, np.maximum(q.max(axis=0) - robot.upper, robot.lower - q.min(axis=0)) + acc * h * h / 8.0)
+        vel = np.maximum(vel, np.abs(qd).max(axis=0) - robot.velocity_limit + acc * h / 2.0)
+    return pos, vel
+
+
+def _limits_check(robot: Robot, traj: Trajectory, what: str, problems=()) -> None:
+    """Raise PlanningError if the trajectory may leave the joint or velocity limits (bounds between samples).
+
+    ``problems``: the optimised windows' problems, if any, whose grids give the check inside the windows.
+    """
     if not traj.windows:
         pos = np.zeros(robot.nq) - 1.0  # quintic segments stay between their end points, checked on input
         vel = traj.velocity_bound() - robot.velocity_limit  # exact maximum of each quintic segment
     else:
-        pos, vel = _limit_excess(robot, traj, 257)
+        fast = _window_limit_excess(robot, traj, problems) if problems else None
+        pos, vel = fast if fast is not None else _limit_excess(robot, traj, 257)
         if pos.max() > 0.0 or vel.max() > 0.0:
             pos, vel = _limit_excess(robot, traj, 8193)
     j = int(np.argmax(vel))
@@ -671,7 +699,7 @@ def plan(
             obstacle=names[o],
             amount=float(clearance - cert.lower_bound),
         )
-    _limits_check(robot, traj, f"the {mode} trajectory")
+    _limits_check(robot, traj, f"the {mode} trajectory", problems)
     per_obstacle = {names[o]: float(cert.obstacle_sampled_min[o]) for o in range(len(names))}
     return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
                 time.perf_counter() - t_begin, cert)
