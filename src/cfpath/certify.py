@@ -94,7 +94,7 @@ def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray 
 
 
 def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray):
-    h = np.diff(t)
+    h = t[1:] - t[:-1]
     vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
     lipschitz = vmax @ reach
     lower = 0.5 * (d[:-1] + d[1:] - (lipschitz * h)[:, None])
@@ -193,7 +193,7 @@ def sample_distances(
         t = t[order]
         d = np.concatenate([d_seed, d_ends])[order]
         exact = np.concatenate([exact_seed, np.ones(d_ends.shape, dtype=bool)])[order]
-        unique = np.concatenate([[True], np.diff(t) > 1e-12])
+        unique = np.concatenate([[True], (t[1:] - t[:-1]) > 1e-12])
         t, d, exact = t[unique], d[unique], exact[unique]
         speed = np.abs(trajectory(t)[1])
     while True:
@@ -269,7 +269,7 @@ def certificate_from(samples: DistanceSamples) -> Certificate:
     t, d = samples.t, samples.distances
     if d.shape[1] == 0:
         return Certificate(np.inf, np.inf, 0.0, np.zeros(0), np.zeros(0), 0)
-    h = np.diff(t)
+    h = t[1:] - t[:-1]
     lower = 0.5 * (d[:-1] + d[1:] - (samples.speed_bound * h)[:, None])
     per_obstacle_lower = np.minimum(lower.min(axis=0), d.min(axis=0))
     d_exact = np.where(samples.exact, d, np.inf)

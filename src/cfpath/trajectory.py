@@ -172,7 +172,8 @@ class Trajectory:
             raise ValueError(f"times must have shape ({wp.shape[0]},) to match the waypoints, got {ts.shape}")
         if not (np.isfinite(wp).all() and np.isfinite(ts).all()):
             raise ValueError("waypoints and times must be finite numbers")
-        if ts[0] != 0.0 or np.any(np.diff(ts) <= 0.0):
+        durations = ts[1:] - ts[:-1]
+        if ts[0] != 0.0 or (durations <= 0.0).any():
             raise ValueError(f"times must start at 0 s and strictly increase, got {ts.tolist()}")
         windows = tuple(self.windows)
         for k, w in enumerate(windows):
@@ -188,8 +189,8 @@ class Trajectory:
         object.__setattr__(self, "times", ts)
         object.__setattr__(self, "windows", windows)
         # evaluation caches (not fields): per-segment displacement and 1 / duration
-        deltas = np.diff(wp, axis=0)
-        inv_durations = 1.0 / np.diff(ts)
+        deltas = wp[1:] - wp[:-1]
+        inv_durations = 1.0 / durations
         for arr in (deltas, inv_durations):
             arr.setflags(write=False)
         object.__setattr__(self, "_deltas", deltas)
@@ -335,7 +336,7 @@ class Trajectory:
 
     def velocity_bound(self) -> np.ndarray:
         """A rigorous bound on |q̇_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s]."""
-        seg = np.abs(np.diff(self.waypoints, axis=0)) * QUINTIC_MAX_VEL / np.diff(self.times)[:, None]
+        seg = np.abs(self._deltas) * QUINTIC_MAX_VEL * self._inv_durations[:, None]
         bound = seg.max(axis=0)
         for w in self.windows:
             bound = bound + np.abs(w.amplitude) * BUMP_MAX_VEL[w.bump] / w.period
