@@ -214,7 +214,10 @@ def sample_distances(
         # an interval may fail only because an end holds a lower bound instead of a distance: compute those
         # exactly first (bisecting could never fix them, the bounds would stay). Only a bound at or below the
         # end's smallest computed distance can be what holds the interval down.
-        ends = np.unique(np.concatenate([idx, idx + 1]))
+        is_end = np.zeros(len(t), dtype=bool)
+        is_end[idx] = True
+        is_end[idx + 1] = True
+        ends = np.flatnonzero(is_end)
         d_ends, exact_ends = d[ends], exact[ends]
         holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
         loose = ends[holding.any(axis=1)]
@@ -240,9 +243,8 @@ def sample_distances(
         # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target, with a safety factor as
         # the distance inside is usually lower than at the ends (a round costs the bookkeeping of ~60 queries)
         slack = 0.5 * (dmin[idx] + dmin[idx + 1]) - target
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pieces = np.where(slack > 0.0, np.ceil(_SPLIT_SAFETY * h[idx] * lipschitz[idx] / (2.0 * slack)), 2.0)
-        pieces = np.clip(pieces, 2, _MAX_PIECES).astype(int)
+        needed = np.ceil(_SPLIT_SAFETY * h[idx] * lipschitz[idx] / (2.0 * np.maximum(slack, 1e-300)))
+        pieces = np.minimum(np.where(slack > 0.0, np.maximum(needed, 2.0), 2.0), _MAX_PIECES).astype(int)
         if min_step > 0.0:
             pieces = np.minimum(pieces, np.maximum(2, (h[idx] / min_step).astype(int)))
         owner = np.repeat(idx, pieces - 1)

@@ -236,7 +236,7 @@ class _WindowProblem:
             ``(obstacle, distance [m], configuration, bump value, is the window minimum)``. Several local minima of one obstacle become
             several constraints, so that the optimiser does not oscillate between them.
         """
-        q = self.q_nom + np.outer(self.b, a)
+        q = self.q_nom + self.b[:, None] * a
         reach = self.checker.reach
         # guaranteed lower bounds everywhere; the entries that may matter are computed below
         D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
@@ -322,6 +322,17 @@ def _amplitude_box(problem: _WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     return lb, ub
 
 
+def _solve_gram(H: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``H⁻¹ r`` for a Gram matrix ``H = G Gᵀ``; least squares (rank-revealing) if it is singular or ill-conditioned."""
+    try:
+        x = np.linalg.solve(H, r)
+        if np.all(np.abs(H @ x - r) <= 1e-9 * (1.0 + np.abs(r))):
+            return x
+    except np.linalg.LinAlgError:
+        pass
+    return np.linalg.lstsq(H, r, rcond=1e-12)[0]
+
+
 def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     """argmin ‖a‖² subject to ``G a >= r`` and ``lb <= a <= ub``, through its dual (a non-negative least squares).
 
@@ -379,8 +390,9 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
         if all(mins[o] >= low for o in active):
             # feasible: the constraints that hold the amplitude (those near the band) must be inside it
             excess = max((mins[o] - high for o in active), default=0.0)
-            if best is None or np.linalg.norm(a) < best[0] - 1e-12 or (excess <= 0.0):
-                best = (float(np.linalg.norm(a)), a.copy())
+            norm_a = math.sqrt(float(a @ a))
+            if best is None or norm_a < best[0] - 1e-12 or (excess <= 0.0):
+                best = (norm_a, a.copy())
             if excess <= 0.0:
                 return a, served
         grads, dists, closest_rows = [], [], []
@@ -397,17 +409,17 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
             # amplitude (re-solving the minimum-norm problem would oscillate as the witness points move)
             rows = [k for k, is_window_min in closest_rows if is_window_min or d[k] < high + _CONSTRAINT_BAND]
             Gn = G[rows]
-            a_new = a + Gn.T @ np.linalg.lstsq(Gn @ Gn.T, target - d[rows], rcond=1e-12)[0]
+            a_new = a + Gn.T @ _solve_gram(Gn @ Gn.T, target - d[rows])
         else:
             # far from it: the minimum-norm amplitude meeting every near pair's linearised constraint and the box
             a_new = _min_norm(G, target - d + G @ a, lb, ub)
         step = a_new - a
-        norm = float(np.linalg.norm(step))
+        norm = math.sqrt(float(step @ step))
         if not np.isfinite(step).all() or norm < 1e-10:
             break
         if norm > _MAX_STEP:  # a poor linearisation must not throw the arm across the workspace
             step *= _MAX_STEP / norm
-        a = np.clip(a + step, lb, ub)
+        a = np.minimum(np.maximum(a + step, lb), ub)
     if best is not None:
         return best[1], served
     worst = min(served, key=lambda o: mins[o]) if served else int(np.argmin(mins))
