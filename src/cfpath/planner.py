@@ -104,7 +104,7 @@ def _lower_bounds_at(samples, t: np.ndarray) -> np.ndarray:
     """Guaranteed lower bound of each obstacle's distance along the scanned trajectory at times ``t`` ``(n,)`` →
     ``(n, n_obstacles)`` [m]: from both ends of the scan interval holding each time, with its speed bound."""
     ts, d, speed = samples.t, samples.distances, samples.speed_bound
-    k = np.clip(np.searchsorted(ts, t, side="right"), 1, len(ts) - 1)  # t in [ts[k − 1], ts[k]]
+    k = np.minimum(np.maximum(np.searchsorted(ts, t, side="right"), 1), len(ts) - 1)  # t in [ts[k − 1], ts[k]]
     lipschitz = speed[k - 1]
     from_a = d[k - 1] - (lipschitz * np.maximum(t - ts[k - 1], 0.0))[:, None]
     from_b = d[k] - (lipschitz * np.maximum(ts[k] - t, 0.0))[:, None]
@@ -201,7 +201,8 @@ class _WindowProblem:
         self.t_s, self.period = t_s, period
         # joint limits are cheap to check: a fine grid of their own, which contains the distance grid
         stride = _FINE_STRIDE
-        fine = np.linspace(t_s, t_s + period, stride * (n_grid - 1) + 1)
+        n_fine = stride * (n_grid - 1) + 1
+        fine = t_s + period * (np.arange(n_fine) / (n_fine - 1))  # np.linspace costs ~10 µs
         self.q_fine, self.qd_fine, _ = nominal(fine)
         self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
         self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride])
@@ -514,7 +515,7 @@ def _certificate_seed(scan, windows: list[Window], problems) -> tuple[np.ndarray
         if last is None:
             continue
         a, t, D, exact = last
-        mine = [w for w in windows if np.array_equal(a, w.amplitude) and w.t_start == problem.t_s]
+        mine = [w for w in windows if w.t_start == problem.t_s and np.array_equal(a, w.amplitude)]
         if not mine:
             continue
         # the grid saw this window's deviation only: keep its samples where no other window is active

@@ -233,10 +233,6 @@ class ObstacleDistance(NamedTuple):
     geometry: str = ""
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-
-
 def _geometry_radius(geometry: coal.CollisionGeometry) -> float:
     """Largest distance from a geometry's own origin to any of its points [m] (from its local AABB)."""
     geometry.computeLocalAABB()
@@ -272,6 +268,7 @@ class _Checker:
             self.gdatas.append(gdata)
             self.results.append([gdata.distanceResults[p] for p in range(len(gmodel.collisionPairs))])
         self.base_model = base
+        self._geometry_joint = [go.parentJoint for go in base.geometryObjects]  # = pair p's robot geometry's joint
         self.data = robot.model.createData()
         self.n_obstacles = len(self.gmodels)
         self._jobs = list(zip(self.gmodels, self.gdatas, self.results))
@@ -354,13 +351,10 @@ class _Checker:
         gmodel, gdata, results = self._jobs[o]
         pin.computeDistances(model, data, gmodel, gdata, q)
         pin.computeJointJacobians(model, data, q)
-        d = np.array([r.min_distance for r in results])
-        out = []
-        for p in np.flatnonzero(d <= d.min() + band):
-            res = results[p]
-            go = gmodel.geometryObjects[gmodel.collisionPairs[int(p)].first]
-            out.append((float(res.min_distance), self._gradient(res, go.parentJoint)))
-        return out
+        d = [r.min_distance for r in results]
+        near = min(d) + band
+        joints = self._geometry_joint  # pair p is (robot geometry p, the obstacle)
+        return [(d[p], self._gradient(results[p], joints[p])) for p in range(len(d)) if d[p] <= near]
 
     @staticmethod
     def _witness(res) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -371,7 +365,7 @@ class _Checker:
         """
         p1, p2 = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
         gap = p2 - p1
-        norm = float(np.linalg.norm(gap))
+        norm = math.sqrt(float(gap @ gap))
         if norm > 1e-9:
             normal = gap / norm if res.min_distance >= 0.0 else -gap / norm
         else:
@@ -385,8 +379,10 @@ class _Checker:
         if joint == 0:
             return np.zeros(model.nv)
         J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        r = p1 - data.oMi[joint].translation
-        return -normal @ (J[:3] - _skew(r) @ J[3:])
+        rx, ry, rz = (p1 - data.oMi[joint].translation).tolist()
+        nx, ny, nz = normal.tolist()
+        # −nᵀ (J_lin − [r]ₓ J_ang), with nᵀ [r]ₓ = (n × r)ᵀ
+        return np.array([ny * rz - nz * ry, nz * rx - nx * rz, nx * ry - ny * rx]) @ J[3:] - normal @ J[:3]
 
     def closest(self, q: np.ndarray, names: Sequence[str], gradient: bool) -> list[ObstacleDistance]:
         model, data = self.model, self.data

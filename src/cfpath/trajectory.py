@@ -88,7 +88,7 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
 def _bump_inside(s: np.ndarray, kind: Bump) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`bump` with ``s`` clipped to [0, 1]: exact inside the window; outside it ``b = 0``, ``b' ≈ 0`` (to
     round-off) and, for the cosine, ``b'' ≠ 0`` — callers mask ``b'`` and ``b''``."""
-    u = np.clip(s, 0.0, 1.0)
+    u = np.minimum(np.maximum(s, 0.0), 1.0)
     if kind == "cosine":
         w = 2.0 * math.pi
         c = np.cos(w * u)
@@ -263,12 +263,12 @@ class Trajectory:
             start, delta = waypoints[0], self._deltas[0]
         else:
             k = np.searchsorted(times, tt, side="right") - 1
-            np.clip(k, 0, len(times) - 2, out=k)
+            np.minimum(np.maximum(k, 0, out=k), len(times) - 2, out=k)
             inv_T = self._inv_durations[k]
             tau = (tt - times[k]) * inv_T
             start, delta = waypoints[k], self._deltas[k]
             inv_T = inv_T[:, None]
-        np.clip(tau, 0.0, 1.0, out=tau)
+        np.minimum(np.maximum(tau, 0.0, out=tau), 1.0, out=tau)
         one_minus = 1.0 - tau
         tau2 = tau * tau
         p = tau2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
