@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -181,6 +182,7 @@ _PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest on
 _CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
 _MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iteration
 _GRID = 33  # samples per window in the amplitude optimisation
+_ACTIVE_SET_ENUMERATION = 3  # SQP steps with at most this many constraints try their active sets before the NNLS
 _FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
 
 
@@ -341,19 +343,24 @@ def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> n
     writing ``A Aᵀ = L Lᵀ`` that is ``min ‖Lᵀλ − L⁻¹c‖`` over λ >= 0. An infeasible problem returns the dual's best
     effort; callers check feasibility.
     """
-    # usually the constraints with r > 0 are all active and the box is not: a = Gₛᵀ (Gₛ Gₛᵀ)⁻¹ rₛ then satisfies the
-    # KKT conditions (λ >= 0, every constraint and bound met) and is the optimum, without the dual NNLS
-    rows = r > 0.0
-    if rows.any():
-        Gs = G[rows]
-        try:
-            lam_s = np.linalg.solve(Gs @ Gs.T, r[rows])
-        except np.linalg.LinAlgError:
-            lam_s = None
-        if lam_s is not None and np.all(lam_s >= 0.0):
-            a = Gs.T @ lam_s
-            if np.all(G @ a >= r - 1e-12 * (1.0 + np.abs(r))) and np.all(a >= lb) and np.all(a <= ub):
-                return a
+    # with a few constraints and the box inactive (the usual case), try the active sets in turn: the first whose
+    # equality solution a = Gₛᵀ (Gₛ Gₛᵀ)⁻¹ rₛ meets the KKT conditions (λ >= 0, every constraint and bound met) is
+    # the optimum of this strictly convex problem, found without the dual NNLS
+    m = len(r)
+    if m <= _ACTIVE_SET_ENUMERATION:
+        tol = 1e-12 * (1.0 + np.abs(r))
+        for size in range(1, m + 1):
+            for subset in itertools.combinations(range(m), size):
+                Gs = G[list(subset)]
+                try:
+                    lam = np.linalg.solve(Gs @ Gs.T, r[list(subset)])
+                except np.linalg.LinAlgError:
+                    continue
+                if np.any(lam < 0.0):
+                    continue
+                a = Gs.T @ lam
+                if np.all(G @ a >= r - tol) and np.all(a >= lb) and np.all(a <= ub):
+                    return a
     from scipy.optimize import nnls  # imported on first use: `import cfpath` need not pay scipy.optimize's ~0.3 s
 
     nq = G.shape[1]
