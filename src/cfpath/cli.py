@@ -144,11 +144,19 @@ def _format_rows(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _load_planner_dependencies() -> None:
+    """Import what the planner loads on first use (scipy.optimize, ~0.3 s), so that the planning times the
+    commands print are planning, not a one-off import."""
+    import scipy.optimize  # noqa: F401
+
+
 def _demo(args: argparse.Namespace) -> int:
     from . import figures
     from .demo import DEMO_SCENARIOS, demo_scenarios
     from .pipeline import run
     from .report import write_json
+
+    _load_planner_dependencies()
 
     scenarios = demo_scenarios()
     out = Path(args.out)
@@ -186,6 +194,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     from .pipeline import run
+
+    _load_planner_dependencies()
 
     scenario, robot = _load(args.scenario)
     out = Path(args.out) if args.out else Path(Path(args.scenario).stem + "-out")
