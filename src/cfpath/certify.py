@@ -196,14 +196,19 @@ def sample_distances(
         unique = np.concatenate([[True], (t[1:] - t[:-1]) > 1e-12])
         t, d, exact = t[unique], d[unique], exact[unique]
         speed = np.abs(trajectory(t)[1])
-    while True:
-        dmin = d.min(axis=1)
-        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
-        sampled = np.where(exact, d, np.inf).min()
+
+    def goal(sampled: float) -> tuple[float, float]:
+        """The reference level and the target every interval's bound must reach."""
         reference = sampled if level is None else level
         target = reference - tolerance
         if level is None:  # see certify(): bounds need reach ``sufficient`` only, within ``max_gap``
             target = max(sampled - gap, min(target, sufficient + _DISTANCE_ACCURACY))
+        return reference, target
+
+    while True:
+        dmin = d.min(axis=1)
+        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
+        reference, target = goal(np.where(exact, d, np.inf).min())
         fail = lower[:, 0] < target
         if level is not None:
             fail &= (dmin[:-1] >= level) & (dmin[1:] >= level)
@@ -231,11 +236,7 @@ def sample_distances(
             # the exact values only raise these intervals' bounds (and may lower the sampled minimum, hence the
             # target): re-assess the failing ones in place rather than in a whole new round
             dmin[loose] = d[loose].min(axis=1)
-            sampled = np.where(exact, d, np.inf).min()
-            reference = sampled if level is None else level
-            target = reference - tolerance
-            if level is None:
-                target = max(sampled - gap, min(target, sufficient + _DISTANCE_ACCURACY))
+            reference, target = goal(np.where(exact, d, np.inf).min())
             idx = idx[0.5 * (dmin[idx] + dmin[idx + 1] - lipschitz[idx] * h[idx]) < target]
             if not idx.size:
                 continue
