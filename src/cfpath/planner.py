@@ -337,7 +337,8 @@ def _solve_gram(H: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
-    """argmin ‖a‖² subject to ``G a >= r`` and ``lb <= a <= ub``, through its dual (a non-negative least squares).
+    """argmin ‖a‖² subject to ``G a >= r`` and ``lb <= a <= ub``: by active sets for a few constraints, else
+    through its dual (a non-negative least squares).
 
     With all constraints as ``A a >= c`` the solution is ``a = Aᵀλ`` with λ >= 0 minimising ``½ λᵀ A Aᵀ λ − cᵀλ``;
     writing ``A Aᵀ = L Lᵀ`` that is ``min ‖Lᵀλ − L⁻¹c‖`` over λ >= 0. An infeasible problem returns the dual's best
