@@ -293,3 +293,32 @@ def test_window_limit_check_bounds_the_dense_excess(arm6):
     dense_vel = np.abs(qd).max(axis=0) - arm6.velocity_limit
     assert np.all(pos >= dense_pos - 1e-12) and np.all(vel >= dense_vel - 1e-12)
     assert np.all(vel <= dense_vel + 0.05 * arm6.velocity_limit)  # and not uselessly loose
+
+
+def test_a_loose_seeded_bound_does_not_loosen_the_certificate(arm6):
+    """A seed entry that is only a (valid, loose) lower bound must be computed when it would set the certificate
+    (found by an audit: it became the certificate, 10 mm below the documented tightness)."""
+    traj = cfpath.Trajectory.quintic(arm6.home, ARM6_GOAL, 10.0)
+    scene = cfpath.Scene([cfpath.Sphere([0.35, 0.25, 0.55], 0.05)])
+    checker = scene.checker(arm6)
+    t = np.linspace(0.0, 10.0, 401)
+    d = np.array([checker.distances(q) for q in traj(t)[0]])
+    exact = np.ones_like(d, dtype=bool)
+    k = int(np.argmax(d[:, 0]))
+    d[k, 0] = d.min() - 0.01  # a valid lower bound where the sphere is farthest
+    exact[k, 0] = False
+    cert = cfpath.certify(checker, traj, tolerance=2.5e-4, seed=(t, d, exact))
+    dense = dense_distances(arm6, scene, traj(np.linspace(0.0, 10.0, 20001))[0]).min()
+    assert dense - 2.5e-4 - 3e-6 <= cert.lower_bound <= dense + 1e-9
+
+
+def test_a_users_period_is_centred_on_the_whole_group_of_encounters():
+    """Overlapping encounters share a window; with a user period it was centred on the first one's closest approach
+    and could leave the second one's too-close stretch outside (found by an audit)."""
+    from cfpath.planner import _Encounter, _windows_for
+
+    first = _Encounter(frozenset([0]), 2.0, 3.0, 2.2)
+    second = _Encounter(frozenset([1]), 2.8, 4.6, 4.4)
+    ((t0, length, obstacles, _),) = _windows_for([first, second], 10.0, 3.0, 2.0)
+    assert obstacles == {0, 1} and length == pytest.approx(3.0)
+    assert t0 <= 2.0 and t0 + length >= 4.6  # the whole too-close stretch [2.0, 4.6] lies in the window

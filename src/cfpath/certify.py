@@ -209,6 +209,16 @@ def sample_distances(
         dmin = d.min(axis=1)
         h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
         reference, target = goal(np.where(exact, d, np.inf).min())
+        # a bound (not a distance) below the target is itself what the certificate would report: compute it
+        stray = ~exact & (d < target)
+        if stray.any():
+            rows_any = np.flatnonzero(stray.any(axis=1))
+            q_stray = trajectory(t[rows_any])[0]
+            for o in np.flatnonzero(stray.any(axis=0)):
+                rows = np.flatnonzero(stray[rows_any, o])
+                d[rows_any[rows], o] = checker.distance_column(q_stray[rows], o)
+                exact[rows_any[rows], o] = True
+            continue
         fail = lower[:, 0] < target
         if level is not None:
             fail &= (dmin[:-1] >= level) & (dmin[1:] >= level)

@@ -109,7 +109,9 @@ def _lower_bounds_at(samples, t: np.ndarray) -> np.ndarray:
     lipschitz = speed[k - 1]
     from_a = d[k - 1] - (lipschitz * np.maximum(t - ts[k - 1], 0.0))[:, None]
     from_b = d[k] - (lipschitz * np.maximum(ts[k] - t, 0.0))[:, None]
-    return np.maximum(from_a, from_b)
+    bound = np.maximum(from_a, from_b)
+    bound[(t < ts[0]) | (t > ts[-1])] = -np.inf  # the scan says nothing outside its span
+    return bound
 
 
 def _windows_for(encounters: list[_Encounter], duration: float, period: float | None, scale: float,
@@ -135,7 +137,7 @@ def _windows_for(encounters: list[_Encounter], duration: float, period: float | 
     for i, (t_in, t_out, obstacles, encs) in enumerate(groups):
         tc = min(encs, key=lambda e: e.t_closest).t_closest if len(encs) == 1 else 0.5 * (t_in + t_out)
         if period is not None:
-            t0, t1 = encs[0].t_closest - 0.5 * period, encs[0].t_closest + 0.5 * period
+            t0, t1 = tc - 0.5 * period, tc + 0.5 * period  # on the closest approach, or the group's middle
         else:
             mid, half = 0.5 * (t_in + t_out), 0.5 * max(t_out - t_in, 1e-3 * duration) * scale
             t0, t1 = mid - half, mid + half
