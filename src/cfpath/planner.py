@@ -79,14 +79,31 @@ class Plan:
 @dataclass(frozen=True)
 class _Encounter:
     obstacles: frozenset[int]
-    t_enter: float
+    t_enter: float  # where the distance crosses the clearance (interpolated between samples)
     t_exit: float
     t_closest: float
+    bracket: tuple[float, float] | None = None  # the samples around the too-close run (default: the crossings)
+
+    @property
+    def outer(self) -> tuple[float, float]:
+        """The too-close stretch as the samples bound it (at least as long as the crossings say)."""
+        return self.bracket if self.bracket is not None else (self.t_enter, self.t_exit)
 
 
 def _encounters(samples, clearance: float) -> list[_Encounter]:
-    """Time intervals where the sampled distance to some obstacle is below the clearance."""
+    """Time intervals where the sampled distance to some obstacle is below the clearance.
+
+    The scan does not refine where the distance crosses the clearance, so each end is where the straight line
+    between the two samples around it crosses (the windows built on the encounters then barely depend on the
+    sampling).
+    """
     t, d = samples.t, samples.distances
+    n = len(t)
+
+    def crossing(i: int, j: int, o: int) -> float:  # d[i, o] >= clearance > d[j, o]
+        da, db = d[i, o], d[j, o]
+        return float(t[i] + (t[j] - t[i]) * (da - clearance) / (da - db)) if da > db else float(t[i])
+
     out = []
     for o in range(d.shape[1]):
         below = d[:, o] < clearance
@@ -97,7 +114,10 @@ def _encounters(samples, clearance: float) -> list[_Encounter]:
         for run in runs:
             first, last = int(run[0]), int(run[-1])
             k = int(run[np.argmin(d[run, o])])
-            out.append(_Encounter(frozenset([o]), float(t[max(first - 1, 0)]), float(t[min(last + 1, len(t) - 1)]), float(t[k])))
+            t_in = crossing(first - 1, first, o) if first > 0 else float(t[0])
+            t_out = crossing(last + 1, last, o) if last + 1 < n else float(t[-1])
+            bracket = (float(t[max(first - 1, 0)]), float(t[min(last + 1, n - 1)]))
+            out.append(_Encounter(frozenset([o]), t_in, t_out, float(t[k]), bracket))
     return out
 
 
@@ -119,9 +139,10 @@ def _windows_for(encounters: list[_Encounter], duration: float, period: float | 
     """Window spans ``(t_start, period, obstacles, t_closest)`` for the encounters.
 
     Encounters whose too-close intervals overlap are grouped and share one window. A window is centred on its
-    group's too-close interval and ``scale`` times as long (or ``period`` long, centred on the closest approach);
-    where neighbouring windows would overlap they are cut half-way between the groups (never inside a group's
-    too-close interval), and merged only if they still overlap.
+    group's too-close interval and ``scale`` times as long as the samples bracketing it (the crossings are only
+    interpolated; a too short window cannot deviate within the velocity limits) — or ``period`` long, centred on
+    the closest approach; where neighbouring windows would overlap they are cut half-way between the groups (never
+    inside a group's too-close interval), and merged only if they still overlap.
     """
     groups: list[list] = []
     for enc in sorted(encounters, key=lambda e: e.t_enter):
@@ -135,11 +156,12 @@ def _windows_for(encounters: list[_Encounter], duration: float, period: float | 
 
     spans = []
     for i, (t_in, t_out, obstacles, encs) in enumerate(groups):
+        extent = max(e.outer[1] for e in encs) - min(e.outer[0] for e in encs)
         tc = min(encs, key=lambda e: e.t_closest).t_closest if len(encs) == 1 else 0.5 * (t_in + t_out)
         if period is not None:
             t0, t1 = tc - 0.5 * period, tc + 0.5 * period  # on the closest approach, or the group's middle
         else:
-            mid, half = 0.5 * (t_in + t_out), 0.5 * max(t_out - t_in, 1e-3 * duration) * scale
+            mid, half = 0.5 * (t_in + t_out), 0.5 * max(extent, 1e-3 * duration) * scale
             t0, t1 = mid - half, mid + half
             if i > 0:
                 t0 = max(t0, min(t_in, 0.5 * (groups[i - 1][1] + t_in)))
@@ -393,11 +415,14 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     a = np.zeros(nq)
     target = 0.5 * (low + high)
     best: tuple[float, np.ndarray] | None = None
-    mins = np.zeros(0)
+    closest: tuple[float, np.ndarray, int] | None = None  # the iterate whose worst served minimum is the largest
     for _ in range(max_iterations):
         mins, candidates = problem.minima(a, high + _CONSTRAINT_BAND)
         served |= {int(o) for o in np.flatnonzero(mins < low)}
         active = sorted(served)
+        worst = min(active, key=lambda o: mins[o]) if active else int(np.argmin(mins))
+        if closest is None or mins[worst] > closest[0]:
+            closest = (float(mins[worst]), a.copy(), worst)
         if all(mins[o] >= low for o in active):
             # feasible: the constraints that hold the amplitude (those near the band) must be inside it
             excess = max((mins[o] - high for o in active), default=0.0)
@@ -433,14 +458,18 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
         a = np.minimum(np.maximum(a + step, lb), ub)
     if best is not None:
         return best[1], served
-    worst = min(served, key=lambda o: mins[o]) if served else int(np.argmin(mins))
+    assert closest is not None
+    distance, a_closest, worst = closest
+    if distance >= clearance:
+        # clear of the clearance at the samples, short of the margin the certificate wants: let it decide
+        return a_closest, served
     raise PlanningError(
         f"obstacle {names[worst]!r} cannot be avoided with clearance {clearance:.4g} m by a deviation in the window "
         f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint position and velocity limits: "
-        f"best distance {mins[worst]:.4g} m, short by {clearance - mins[worst]:.3g} m",
+        f"best distance {distance:.4g} m, short by {clearance - distance:.3g} m",
         constraint="clearance",
         obstacle=names[worst],
-        amount=float(clearance - mins[worst]),
+        amount=float(clearance - distance),
     )
 
 
