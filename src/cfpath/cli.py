@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import os
 import shutil
 import sys
@@ -148,7 +149,7 @@ def _format_rows(rows: list[dict]) -> str:
 def _load_planner_dependencies() -> None:
     """Import what the planner loads on first use (scipy.optimize, ~0.3 s), so that the planning times the
     commands print are planning, not a one-off import."""
-    import scipy.optimize  # noqa: F401
+    importlib.import_module("scipy.optimize")
 
 
 def _demo(args: argparse.Namespace) -> int:
