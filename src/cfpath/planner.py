@@ -16,7 +16,7 @@ from .errors import PlanningError
 from .ik import solve_ik
 from .robot import Robot
 from .scene import Scene
-from .trajectory import Bump, Trajectory, Window, bump, paper_amplitude
+from .trajectory import Bump, Trajectory, Window, _bump_value, bump, paper_amplitude
 
 __all__ = ["Plan", "plan"]
 
@@ -248,11 +248,7 @@ class _WindowProblem:
             self._set_times(np.unique(np.concatenate([self.t, extra])))
 
     def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
-        u = min(max((t - self.t_s) / self.period, 0.0), 1.0)
-        if self.bump_kind == "cosine":
-            b = 1.0 - math.cos(2.0 * math.pi * u)
-        else:
-            b = 128.0 * (u * (1.0 - u)) ** 3
+        b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
 
     def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[tuple[int, float, np.ndarray, float, bool]]]:

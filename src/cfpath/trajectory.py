@@ -51,12 +51,12 @@ BUMP_MAX_ACC = {"cosine": 4.0 * math.pi**2, "smooth": 48.0}
 
 def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """P(τ) = 6τ⁵ − 15τ⁴ + 10τ³ and its first two derivatives with respect to τ (τ clipped to [0, 1])."""
-    s = np.clip(tau, 0.0, 1.0)
+    s = np.minimum(np.maximum(tau, 0.0), 1.0)
+    one_minus = 1.0 - s
     s2 = s * s
-    s3 = s2 * s
-    p = s3 * (10.0 + s * (-15.0 + 6.0 * s))
-    dp = 30.0 * s2 * (1.0 - s) ** 2
-    ddp = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+    p = s2 * s * (10.0 + s * (-15.0 + 6.0 * s))
+    dp = 30.0 * s2 * one_minus * one_minus
+    ddp = 60.0 * s * one_minus * (1.0 - 2.0 * s)
     return p, dp, ddp
 
 
@@ -67,21 +67,11 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
         s: Normalised window time.
         kind: ``"cosine"`` (1 − cos 2πs, Eq. 12) or ``"smooth"`` (128 s³(1 − s)³).
     """
+    if kind not in ("cosine", "smooth"):
+        raise ValueError(f"bump kind must be 'cosine' or 'smooth', got {kind!r}")
     s = np.asarray(s, dtype=float)
     inside = (s >= 0.0) & (s <= 1.0)
-    u = np.where(inside, s, 0.0)
-    if kind == "cosine":
-        w = 2.0 * math.pi
-        b = 1.0 - np.cos(w * u)
-        db = w * np.sin(w * u)
-        ddb = w * w * np.cos(w * u)
-    elif kind == "smooth":
-        v = 1.0 - u
-        b = 128.0 * u**3 * v**3
-        db = 384.0 * u**2 * v**2 * (v - u)
-        ddb = 768.0 * u * v * (u * u - 3.0 * u * v + v * v)
-    else:
-        raise ValueError(f"bump kind must be 'cosine' or 'smooth', got {kind!r}")
+    b, db, ddb = _bump_inside(s, kind)
     return np.where(inside, b, 0.0), np.where(inside, db, 0.0), np.where(inside, ddb, 0.0)
 
 
@@ -96,6 +86,12 @@ def _bump_inside(s: np.ndarray, kind: Bump) -> tuple[np.ndarray, np.ndarray, np.
     v = 1.0 - u
     uv = u * v
     return 128.0 * uv**3, 384.0 * uv * uv * (v - u), 768.0 * uv * (u * u - 3.0 * uv + v * v)
+
+
+def _bump_value(s: float, kind: Bump) -> float:
+    """b(s) for one ``s`` (clipped to [0, 1]), with scalar math: the bump of :func:`bump` without numpy's overhead."""
+    u = min(max(s, 0.0), 1.0)
+    return 1.0 - math.cos(2.0 * math.pi * u) if kind == "cosine" else 128.0 * (u * (1.0 - u)) ** 3
 
 
 def paper_amplitude(A: float | np.ndarray, q_start: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
@@ -256,7 +252,8 @@ class Trajectory:
         if tt.ndim != 1:
             raise ValueError(f"t must be a scalar or a 1-D array of times [s], got shape {t_arr.shape}")
         times, waypoints = self.times, self.waypoints
-        # τ clipped to [0, 1]: before the start and after the end P' = P'' = 0, so the arm rests at the end points
+        # τ is clipped to [0, 1] (in quintic): before the start and after the end P' = P'' = 0, so the arm rests at
+        # the end points
         if len(times) == 2:  # one segment: no search
             inv_T = self._inv_durations[0]
             tau = tt * inv_T
@@ -268,12 +265,7 @@ class Trajectory:
             tau = (tt - times[k]) * inv_T
             start, delta = waypoints[k], self._deltas[k]
             inv_T = inv_T[:, None]
-        np.minimum(np.maximum(tau, 0.0, out=tau), 1.0, out=tau)
-        one_minus = 1.0 - tau
-        tau2 = tau * tau
-        p = tau2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
-        dp = 30.0 * tau2 * one_minus * one_minus
-        ddp = 60.0 * tau * one_minus * (1.0 - 2.0 * tau)
+        p, dp, ddp = quintic(tau)
         q = start + p[:, None] * delta
         qd = (dp[:, None] * inv_T) * delta
         qdd = (ddp[:, None] * (inv_T * inv_T)) * delta
@@ -298,9 +290,7 @@ class Trajectory:
         q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
         for w in self.windows:
             if w.t_start <= t <= w.t_end:
-                u = min(max((t - w.t_start) / w.period, 0.0), 1.0)
-                b = 1.0 - math.cos(2.0 * math.pi * u) if w.bump == "cosine" else 128.0 * (u * (1.0 - u)) ** 3
-                q = q + b * w.amplitude
+                q = q + _bump_value((t - w.t_start) / w.period, w.bump) * w.amplitude
         return q
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
