@@ -79,18 +79,18 @@ def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray 
               need: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances at times ``t``; where ``need`` is false, the lower bound ``bound`` is kept instead (no query)."""
     q, qd, _ = trajectory(t)
-    if need is None or need.all():
-        distances = np.empty((len(t), checker.n_obstacles))
-        into = checker.distances_into
-        for k in range(len(t)):
-            into(q[k], distances[k])
-    else:
-        distances = bound.copy()
-        column = checker.distance_column
-        for o in np.flatnonzero(need.any(axis=0)):
-            rows = np.flatnonzero(need[:, o])
-            distances[rows, o] = column(q[rows], o)
+    distances = np.empty((len(t), checker.n_obstacles)) if need is None else bound.copy()
+    checker.fill(q, distances, need)
     return distances, np.abs(qd)
+
+
+def _compute(checker, trajectory: Trajectory, t: np.ndarray, d: np.ndarray, exact: np.ndarray,
+             rows: np.ndarray, which: np.ndarray) -> None:
+    """Replace the bounds ``d[rows][which]`` by distances (in place) and mark them exact."""
+    block = d[rows]
+    checker.fill(trajectory(t[rows])[0], block, which)
+    d[rows] = block
+    exact[rows] |= which
 
 
 def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray):
@@ -212,12 +212,8 @@ def sample_distances(
         # a bound (not a distance) below the target is itself what the certificate would report: compute it
         stray = ~exact & (d < target)
         if stray.any():
-            rows_any = np.flatnonzero(stray.any(axis=1))
-            q_stray = trajectory(t[rows_any])[0]
-            for o in np.flatnonzero(stray.any(axis=0)):
-                rows = np.flatnonzero(stray[rows_any, o])
-                d[rows_any[rows], o] = checker.distance_column(q_stray[rows], o)
-                exact[rows_any[rows], o] = True
+            rows = np.flatnonzero(stray.any(axis=1))
+            _compute(checker, trajectory, t, d, exact, rows, stray[rows])
             continue
         fail = lower[:, 0] < target
         if level is not None:
@@ -237,12 +233,7 @@ def sample_distances(
         holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
         loose = ends[holding.any(axis=1)]
         if loose.size:
-            holding = holding[holding.any(axis=1)]
-            q_loose = trajectory(t[loose])[0]
-            for o in np.flatnonzero(holding.any(axis=0)):
-                rows = np.flatnonzero(holding[:, o])
-                d[loose[rows], o] = checker.distance_column(q_loose[rows], o)
-                exact[loose[rows], o] = True
+            _compute(checker, trajectory, t, d, exact, loose, holding[holding.any(axis=1)])
             # the exact values only raise these intervals' bounds (and may lower the sampled minimum, hence the
             # target): re-assess the failing ones in place rather than in a whole new round
             dmin[loose] = d[loose].min(axis=1)

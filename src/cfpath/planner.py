@@ -271,15 +271,7 @@ class _WindowProblem:
             np.maximum(D, bound, out=D)
         need = D < threshold + _CONSTRAINT_BAND
         near = need.any(axis=0)
-        if need.all():
-            into = self.checker.distances_into
-            for k in range(len(q)):
-                into(q[k], D[k])
-        else:
-            column = self.checker.distance_column
-            for o in np.flatnonzero(need.any(axis=0)):
-                rows = np.flatnonzero(need[:, o])
-                D[rows, o] = column(q[rows], o)
+        self.checker.fill(q, D, need)
         a = a.copy()
         self._previous = (a, D)
         # these samples are exact (or guaranteed lower bounds where not ``need``) on the trajectory with this a:

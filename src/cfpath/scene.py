@@ -328,6 +328,19 @@ class _Checker:
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
             out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
 
+    def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None) -> None:
+        """Write the distance to obstacle ``o`` at ``qs[k]`` into ``out[k, o]`` wherever ``need[k, o]`` (everywhere
+        when ``need`` is None); the other entries of ``out`` are left as they are (hot path)."""
+        if need is None or need.all():
+            into = self.distances_into
+            for k in range(len(qs)):
+                into(qs[k], out[k])
+            return
+        column = self.distance_column
+        for o in np.flatnonzero(need.any(axis=0)):
+            rows = np.flatnonzero(need[:, o])
+            out[rows, o] = column(qs[rows], o)
+
     def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:
         """Minimum signed distance to obstacle ``o`` at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]."""
         model, data = self.model, self.data
