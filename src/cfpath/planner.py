@@ -469,8 +469,12 @@ def _limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndar
     """
     t = np.linspace(0.0, traj.duration, samples)
     q, qd, _ = traj(t)
-    h = t[1] - t[0]
-    acc = traj.acceleration_bound()
+    return _sampled_excess(robot, q, qd, t[1] - t[0], traj.acceleration_bound())
+
+
+def _sampled_excess(robot: Robot, q: np.ndarray, qd: np.ndarray, h: float, acc: np.ndarray):
+    """The limit excess bounds of :func:`_limit_excess` from samples ``q``, ``qd`` ``(n, nq)`` spaced ``h`` [s] apart
+    on a path whose accelerations are bounded by ``acc`` ``(nq,)``."""
     pos = np.maximum(q.max(axis=0) - robot.upper, robot.lower - q.min(axis=0)) + acc * h * h / 8.0
     vel = np.abs(qd).max(axis=0) - robot.velocity_limit + acc * h / 2.0
     return pos, vel
@@ -494,9 +498,8 @@ def _window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
         a = w.amplitude
         q = problem.q_fine + problem.b_fine[:, None] * a
         qd = problem.qd_fine + (problem.db_fine / w.period)[:, None] * a
-        h = w.period / (len(problem.b_fine) - 1)
-        pos = np.maximum(pos, np.maximum(q.max(axis=0) - robot.upper, robot.lower - q.min(axis=0)) + acc * h * h / 8.0)
-        vel = np.maximum(vel, np.abs(qd).max(axis=0) - robot.velocity_limit + acc * h / 2.0)
+        pos_w, vel_w = _sampled_excess(robot, q, qd, w.period / (len(problem.b_fine) - 1), acc)
+        pos, vel = np.maximum(pos, pos_w), np.maximum(vel, vel_w)
     return pos, vel
 
 
