@@ -173,15 +173,21 @@ def test_bad_arguments(arm6, kwargs, match):
         cfpath.plan(arm6, cfpath.Scene([SPHERE]), args["start"], args["goal"], args["duration"], args["clearance"])
 
 
+def random_windowed_trajectories(robot, seed: int, n: int = 5):
+    """``n`` seeded 3 s quintics between random configurations, each with one random cosine window."""
+    rng = np.random.default_rng(seed)
+    lower = np.maximum(robot.lower, -np.pi)
+    upper = np.minimum(robot.upper, np.pi)
+    for _ in range(n):
+        a, b = rng.uniform(lower, upper, size=(2, robot.nq))
+        window = cfpath.Window(0.5, 2.0, rng.normal(scale=0.2, size=robot.nq))
+        yield cfpath.Trajectory.quintic(a, b, 3.0).with_windows([window])
+
+
 def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
-    rng = np.random.default_rng(21)
-    lower = np.maximum(arm6.lower, -np.pi)
-    upper = np.minimum(arm6.upper, np.pi)
     scene = cfpath.Scene(THREE)
     checker = scene.checker(arm6)
-    for _ in range(5):
-        a, b = rng.uniform(lower, upper, size=(2, arm6.nq))
-        traj = cfpath.Trajectory.quintic(a, b, 3.0).with_windows([cfpath.Window(0.5, 2.0, rng.normal(scale=0.2, size=6))])
+    for traj in random_windowed_trajectories(arm6, 21):
         cert = cfpath.certify(checker, traj, tolerance=2e-4)
         dense = dense_distances(arm6, scene, traj(np.linspace(0, 3.0, 6001))[0])
         assert cert.lower_bound <= dense.min() + 1e-9
@@ -191,15 +197,10 @@ def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
 
 def test_a_sufficient_level_loosens_the_certificate_only_down_to_it(arm6):
     """``sufficient``: a bound need only reach min(sampled − tolerance, sufficient), never looser than max_gap."""
-    rng = np.random.default_rng(5)
-    lower = np.maximum(arm6.lower, -np.pi)
-    upper = np.minimum(arm6.upper, np.pi)
     scene = cfpath.Scene(THREE)
     checker = scene.checker(arm6)
     tol, gap = 2e-4, 3e-3
-    for _ in range(5):
-        a, b = rng.uniform(lower, upper, size=(2, arm6.nq))
-        traj = cfpath.Trajectory.quintic(a, b, 3.0).with_windows([cfpath.Window(0.5, 2.0, rng.normal(scale=0.2, size=6))])
+    for traj in random_windowed_trajectories(arm6, 5):
         dense = dense_distances(arm6, scene, traj(np.linspace(0, 3.0, 6001))[0]).min()
         tight = cfpath.certify(checker, traj, tolerance=tol)
         for sufficient in (dense - 1e-3, dense - 5e-3, dense + 1e-3):
