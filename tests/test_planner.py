@@ -88,6 +88,31 @@ def test_same_on_ur5_and_panda(name, request):
     assert_reaches_clearance(plan, 0.02, ["sphere0"])
 
 
+def test_window_minimum_at_the_window_edge(panda, monkeypatch):
+    """The benchmark's Panda query: its window is clipped at t = 0, and an iterate clears the sphere everywhere but
+    at the window's first samples, where the bump is ~0 and the gradient says nothing about the interior dip. The
+    optimiser must interpolate back towards the band rather than follow that gradient across the workspace."""
+    from cfpath import planner
+
+    start = panda.home.copy()
+    goal = start.copy()
+    goal[0] += 1.2
+    goal[3] += 0.5
+    scene = cfpath.Scene([cfpath.Sphere(panda.tool_position(0.5 * (start + goal)), 0.05)])
+    calls = []
+    minima = planner._WindowProblem.minima
+
+    def counted(self, a, threshold):
+        calls.append(float(np.linalg.norm(a)))
+        return minima(self, a, threshold)
+
+    monkeypatch.setattr(planner._WindowProblem, "minima", counted)
+    plan = cfpath.plan(panda, scene, start, goal, 5.0, 0.02)
+    assert plan.windows[0].t_start == 0.0
+    assert_reaches_clearance(plan, 0.02, ["sphere0"])
+    assert len(calls) <= 6 and max(calls) < 0.2, f"amplitude norms of the iterates: {calls}"
+
+
 def test_fixed_mode_reproduces_the_hand_computed_bump(arm6):
     A = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0])  # per-joint A of the literal form A (θ_f − θ_i)
     start, goal = arm6.home, ARM6_GOAL

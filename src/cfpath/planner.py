@@ -208,6 +208,7 @@ _MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iterat
 _GRID = 33  # samples per window in the amplitude optimisation
 _ACTIVE_SET_ENUMERATION = 3  # SQP steps with at most this many constraints try their active sets before the NNLS
 _FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
+_EDGE_BUMP = 0.25  # a window minimum where the bump is below this fraction of its peak sits at the window's edge
 
 
 class _WindowProblem:
@@ -396,7 +397,9 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     Sequential quadratic programming: each iteration linearises every served obstacle's window minimum
     ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem), and
     solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`_min_norm`). Obstacles that
-    the deviation brings closer than ``low`` join the served set.
+    the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
+    minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
+    back towards the last iterate short of the band.
     """
     nq = problem.robot.nq
     lb, ub = _amplitude_box(problem)
@@ -404,6 +407,8 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     target = 0.5 * (low + high)
     best: tuple[float, np.ndarray] | None = None
     closest: tuple[float, np.ndarray, int] | None = None  # the iterate whose worst served minimum is the largest
+    short: tuple[float, np.ndarray] | None = None  # the last iterate with a served minimum below ``low``
+    edge = _EDGE_BUMP * float(problem.b.max())
     for _ in range(max_iterations):
         mins, candidates = problem.minima(a, high + _CONSTRAINT_BAND)
         served |= {int(o) for o in np.flatnonzero(mins < low)}
@@ -419,6 +424,19 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
                 best = (norm_a, a.copy())
             if excess <= 0.0:
                 return a, served
+            if short is not None and mins[worst] > high and all(
+                b_c < edge for o, _, _, b_c, is_window_min in candidates if is_window_min and o == worst
+            ):
+                # every served minimum is above the band, the worst one at a window edge, where the deviation
+                # barely moves it: its gradient would send a far off (the minimum would jump to the window's
+                # interior). Between the last iterate short of the band and this one the worst minimum crosses
+                # the target: interpolate linearly for the crossing (regula falsi)
+                m_short, a_short = short
+                s = (target - m_short) / (float(mins[worst]) - m_short)
+                a = a_short + s * (a - a_short)
+                continue
+        else:
+            short = (float(mins[worst]), a.copy())
         grads, dists, closest_rows = [], [], []
         for o, _, q_c, b_c, is_window_min in candidates:
             if o in served:
