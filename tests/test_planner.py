@@ -220,6 +220,32 @@ def test_certificate_bounds_the_dense_minimum_on_random_trajectories(arm6):
         assert np.all(cert.obstacle_lower_bound <= dense.min(axis=0) + 1e-9)
 
 
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_certificate_with_the_box_reach_bounds_the_dense_minimum(name, request):
+    """Moves of the first joints with small deviations, past a sphere by the tool: the certificate uses the reach
+    over the configurations visited (much tighter than the configuration-independent one) and stays a lower bound
+    of a dense independent re-check, within its tolerance."""
+    from cfpath.certify import _box_reach
+
+    robot = request.getfixturevalue(name)
+    rng = np.random.default_rng(31)
+    for _ in range(4):
+        start = robot.home + rng.uniform(-0.3, 0.3, robot.nq)
+        goal = start.copy()
+        goal[: 2] += rng.uniform(-1.0, 1.0, 2)
+        traj = cfpath.Trajectory.quintic(start, goal, 3.0).with_windows(
+            [cfpath.Window(0.5, 2.0, rng.normal(scale=0.05, size=robot.nq))]
+        )
+        q_mid = traj(1.5)[0]
+        scene = cfpath.Scene([cfpath.Sphere(robot.tool_position(q_mid) + rng.normal(scale=0.05, size=3), 0.05)])
+        checker = scene.checker(robot)
+        assert _box_reach(checker, traj, 0.0, 3.0) is not None, "the box reach is used on these moves"
+        cert = cfpath.certify(checker, traj, tolerance=2e-4)
+        dense = dense_distances(robot, scene, traj(np.linspace(0, 3.0, 6001))[0])
+        assert cert.lower_bound <= dense.min() + 1e-9
+        assert cert.lower_bound >= dense.min() - 2e-4 - 3e-6
+
+
 def test_a_sufficient_level_loosens_the_certificate_only_down_to_it(arm6):
     """``sufficient``: a bound need only reach min(sampled − tolerance, sufficient), never looser than max_gap."""
     scene = cfpath.Scene(THREE)

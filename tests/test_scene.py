@@ -214,3 +214,64 @@ def test_reach_bounds_the_speed_of_every_robot_point(name, request):
             corners.append(np.array(pts))
         speed = np.linalg.norm(corners[0] - corners[1], axis=1) / (2 * h)
         assert speed.max() <= bound * (1 + 1e-6) + 1e-9, (speed.max(), bound)
+
+
+def geometry_points(geometry, rng) -> np.ndarray:
+    """Points of a collision geometry in its own frame: a convex hull's vertices, a box's corners, and samples of the
+    surfaces of spheres, cylinders (rims) and capsules (caps)."""
+    import coal
+
+    u = rng.normal(size=(64, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    if isinstance(geometry, coal.ConvexBase):
+        return np.array(geometry.points())
+    if isinstance(geometry, coal.Box):
+        half = np.array(geometry.halfSide)
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    if isinstance(geometry, coal.Sphere):
+        return geometry.radius * u
+    if isinstance(geometry, coal.Capsule):
+        ends = np.array([[0.0, 0.0, -geometry.halfLength], [0.0, 0.0, geometry.halfLength]])
+        return np.concatenate([end + geometry.radius * u for end in ends])
+    if isinstance(geometry, coal.Cylinder):
+        angle = np.linspace(0.0, 2.0 * np.pi, 33)
+        rim = np.stack([geometry.radius * np.cos(angle), geometry.radius * np.sin(angle), np.zeros_like(angle)], 1)
+        return np.concatenate([rim + [0.0, 0.0, z] for z in (-geometry.halfLength, geometry.halfLength)])
+    raise AssertionError(f"no point sampler for {type(geometry).__name__}")
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda", "slider"])
+def test_reach_within_a_box_bounds_the_speed_of_every_robot_point(name, request):
+    """|ṗ| <= Σ_j ρ_j |q̇_j| with ρ = reach_within(box) anywhere in the box, for points of every collision geometry
+    (by finite differences), one joint at a time and all together; ρ is never above the configuration-independent
+    reach, and tighter than it somewhere on the real arms."""
+    import pinocchio as pin
+
+    robot = request.getfixturevalue(name)
+    checker = cfpath.Scene([cfpath.Sphere([2.0, 2.0, 2.0], 0.1)]).checker(robot)
+    model, data = robot.model, robot.model.createData()
+    gmodel = robot.collision_model
+    gdata = gmodel.createData()
+    rng = np.random.default_rng(16)
+    local = [geometry_points(go.geometry, rng) for go in gmodel.geometryObjects]
+    h = 1e-6
+    tightened = 0
+    for k, centre in enumerate(random_configurations(robot, 12, seed=16)):
+        half = rng.uniform(0.0, [0.02, 0.2, 1.0][k % 3], robot.nq)
+        lower = np.maximum(centre - half, robot.lower)
+        upper = np.minimum(centre + half, robot.upper)
+        rho = checker.reach_within(lower, upper)
+        assert np.all(rho <= checker.reach + 1e-12)
+        tightened += int(np.any(rho < 0.9 * checker.reach))
+        for q in [0.5 * (lower + upper), lower, upper, *rng.uniform(lower, upper, (3, robot.nq))]:
+            for v in [*np.eye(robot.nq), rng.normal(size=robot.nq)]:
+                moved = []
+                for sign in (1.0, -1.0):
+                    pin.updateGeometryPlacements(model, data, gmodel, gdata, q + sign * h * v)
+                    placed = [gdata.oMg[g] for g in range(len(local))]
+                    moved.append(np.concatenate([pts @ M.rotation.T + M.translation for M, pts in zip(placed, local)]))
+                speed = np.linalg.norm(moved[0] - moved[1], axis=1) / (2 * h)
+                bound = float(rho @ np.abs(v))
+                assert speed.max() <= bound * (1 + 1e-6) + 1e-9, (speed.max(), bound, rho)
+    if name != "slider":
+        assert tightened > 0, "real arms: the box reach is tighter somewhere"

@@ -139,3 +139,24 @@ def test_scalar_position_is_the_same_as_the_vectorised_evaluation():
                   *(w.t_end for w in windows)]
         for t in probes:
             np.testing.assert_allclose(traj.position(t), traj(t)[0], rtol=1e-12, atol=1e-12)
+
+
+def test_position_range_contains_dense_samples_and_is_tight_without_windows():
+    rng = np.random.default_rng(9)
+    for _ in range(40):
+        m = int(rng.integers(1, 4))
+        waypoints = rng.normal(size=(m + 1, 4))
+        times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, size=m))])
+        windows = []
+        for _ in range(int(rng.integers(0, 3))):
+            t0 = rng.uniform(0.0, 0.7 * times[-1])
+            windows.append(Window(t0, rng.uniform(0.1, times[-1] - t0), rng.normal(size=4),
+                                  str(rng.choice(["cosine", "smooth"]))))
+        traj = Trajectory(waypoints, times, tuple(windows))
+        for t_start, t_end in [(0.0, times[-1]), tuple(np.sort(rng.uniform(-0.5, times[-1] + 0.5, 2)))]:
+            lower, upper = traj.position_range(t_start, t_end)
+            q = traj(np.linspace(t_start, t_end, 20001))[0]
+            assert np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12)
+            if not windows:  # monotone segments: the range is attained
+                np.testing.assert_allclose(lower, q.min(axis=0), atol=1e-12)
+                np.testing.assert_allclose(upper, q.max(axis=0), atol=1e-12)

@@ -5,7 +5,11 @@ cfpath bounds the motion between samples instead:
 
 * every point of a geometry moved by joints ``j`` moves at speed ``|ṗ| <= Σ_j R_j |q̇_j|`` where ``R_j`` bounds the
   distance from joint j to any point it moves (configuration-independent, from the kinematic chain and the geometry
-  extents; 1 for prismatic joints);
+  extents; 1 for prismatic joints). :func:`certify` tightens it to the box of configurations the trajectory stays
+  in (:meth:`Trajectory.position_range`): at the box's centre each revolute joint's distance to every geometry's
+  bounding sphere is computed, plus how far the joints below it can move those spheres within the box. For real
+  arms, whose configuration-independent bound assumes the arm stretched out, that is often 1.5–2× tighter (it is
+  used when it lowers the speed bound by 10 % or more);
 * on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound),
   ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``;
 * the signed distance is 1-Lipschitz in the points' motion, so ``|ḋ| <= L_k = Σ_j R_j (…)`` on the interval, and
@@ -36,6 +40,8 @@ _DISTANCE_ACCURACY = 2e-6
 _MAX_PIECES = 32
 #: more pieces than the end values say are needed, to save refinement rounds
 _SPLIT_SAFETY = 1.5
+#: the box reach (see the module docstring) is used when it lowers the speed bound by at least this fraction
+_BOX_REACH_GAIN = 0.1
 
 
 class DistanceSamples(NamedTuple):
@@ -138,11 +144,23 @@ def certify(
     Returns:
         The certificate.
     """
+    t_end = trajectory.duration if t_end is None else float(t_end)
     samples = sample_distances(
         checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end,
         initial_samples=initial_samples, max_samples=max_samples, seed=seed, sufficient=sufficient, max_gap=max_gap,
+        reach=_box_reach(checker, trajectory, t_start, t_end),
     )
     return certificate_from(samples)
+
+
+def _box_reach(checker, trajectory: Trajectory, t_start: float, t_end: float) -> np.ndarray | None:
+    """The reach over the box of configurations the trajectory visits on ``[t_start, t_end]``, if it lowers the
+    speed bound Σ_j R_j max|q̇_j| by at least ``_BOX_REACH_GAIN`` (a slightly tighter bound saves no samples)."""
+    if checker.n_obstacles == 0:
+        return None
+    reach = checker.reach_within(*trajectory.position_range(t_start, t_end))
+    speed = trajectory.velocity_bound()
+    return reach if float(reach @ speed) < (1.0 - _BOX_REACH_GAIN) * float(checker.reach @ speed) else None
 
 
 def sample_distances(
@@ -159,6 +177,7 @@ def sample_distances(
     seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     sufficient: float = -np.inf,
     max_gap: float | None = None,
+    reach: np.ndarray | None = None,
 ) -> DistanceSamples:
     """Adaptive distance samples whose interval bounds are all within ``tolerance`` of a level.
 
@@ -167,6 +186,8 @@ def sample_distances(
     with an end below it: those lie in a stretch that is too close anyway, which the samples locate to within one
     interval (refining where the distance crosses the level would only pin the crossing down, at ~2 tolerance / L
     per step). Without a ``level``, ``sufficient`` and ``max_gap`` loosen the target as in :func:`certify`.
+    ``reach`` replaces ``checker.reach`` (it must bound the reach over the configurations the trajectory visits
+    between ``t_start`` and ``t_end``, as ``checker.reach_within(*trajectory.position_range(t_start, t_end))``).
 
     Returns:
         The samples.
@@ -177,7 +198,7 @@ def sample_distances(
     t = np.linspace(t_start, t_end, max(2, int(initial_samples)))
     if n_obstacles == 0:
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
-    reach = checker.reach
+    reach = checker.reach if reach is None else reach
     acc = trajectory.acceleration_bound()
     if seed is None:
         d, speed = _evaluate(checker, trajectory, t)
@@ -212,7 +233,7 @@ def sample_distances(
         # a bound (not a distance) below the target is itself what the certificate would report: compute it
         stray = ~exact & (d < target)
         if stray.any():
-            rows = np.flatnonzero(stray.any(axis=1))
+            rows = stray.any(axis=1).nonzero()[0]
             _compute(checker, trajectory, t, d, exact, rows, stray[rows])
             continue
         fail = lower[:, 0] < target
@@ -221,14 +242,14 @@ def sample_distances(
         fail &= h > min_step
         if not fail.any() or len(t) >= max_samples:
             return DistanceSamples(t, d, lipschitz, exact)
-        idx = np.flatnonzero(fail)
+        idx = fail.nonzero()[0]
         # an interval may fail only because an end holds a lower bound instead of a distance: compute those
         # exactly first (bisecting could never fix them, the bounds would stay). Only a bound at or below the
         # end's smallest computed distance can be what holds the interval down.
         is_end = np.zeros(len(t), dtype=bool)
         is_end[idx] = True
         is_end[idx + 1] = True
-        ends = np.flatnonzero(is_end)
+        ends = is_end.nonzero()[0]
         d_ends, exact_ends = d[ends], exact[ends]
         holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
         loose = ends[holding.any(axis=1)]

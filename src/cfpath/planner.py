@@ -282,7 +282,7 @@ class _WindowProblem:
         candidates = []
         row = np.empty(len(near))
         last = len(self.t) - 1
-        for o in np.flatnonzero(near):
+        for o in near.nonzero()[0].tolist():
             d = D[:, o]
             exact = need[:, o]
             is_min = exact.copy()
@@ -291,7 +291,7 @@ class _WindowProblem:
             keep = is_min & (d < threshold)
             k_min = int(np.argmin(np.where(exact, d, np.inf)))
             keep[k_min] = True  # the window minimum (of the computed entries) is always a candidate
-            for k in np.flatnonzero(keep):
+            for k in keep.nonzero()[0].tolist():
                 best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min)
                 if 0 < k < last and exact[k - 1 : k + 2].all():
                     t0, t1, t2 = self.t[k - 1 : k + 2]
@@ -411,7 +411,7 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     edge = _EDGE_BUMP * float(problem.b.max())
     for _ in range(max_iterations):
         mins, candidates = problem.minima(a, high + _CONSTRAINT_BAND)
-        served |= {int(o) for o in np.flatnonzero(mins < low)}
+        served |= set((mins < low).nonzero()[0].tolist())
         active = sorted(served)
         worst = min(active, key=lambda o: mins[o]) if active else int(np.argmin(mins))
         if closest is None or mins[worst] > closest[0]:

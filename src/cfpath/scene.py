@@ -273,6 +273,7 @@ class _Checker:
         self.n_obstacles = len(self.gmodels)
         self._jobs = list(zip(self.gmodels, self.gdatas, self.results))
         self.reach = self._reach()
+        self._prepare_box_reach()
 
     def _reach(self) -> np.ndarray:
         """Per joint j, a bound R_j on the distance from joint j's axis to any point of any geometry it moves [m].
@@ -321,6 +322,74 @@ class _Checker:
                 joint = parent
         return reach
 
+    def _prepare_box_reach(self) -> None:
+        """What :meth:`reach_within` needs: every moving geometry's bounding sphere (centre in its joint's frame,
+        radius), which joints move it, each revolute joint's axis in its own frame, and which joints descend from
+        which."""
+        model = self.model
+        nv = model.nv
+        self._box_data = model.createData()
+        self._box_centres = np.zeros((len(self.robot_geometry), 3))
+        self._box_radii = np.zeros(len(self.robot_geometry))
+        self._box_parents = np.zeros(len(self.robot_geometry), dtype=int)
+        moves = np.zeros((nv, len(self.robot_geometry)), dtype=bool)
+        for g, k in enumerate(self.robot_geometry):
+            go = self.base_model.geometryObjects[k]
+            go.geometry.computeLocalAABB()
+            self._box_centres[g] = go.placement.act(np.array(go.geometry.aabb_center))
+            self._box_radii[g] = float(go.geometry.aabb_radius)
+            self._box_parents[g] = go.parentJoint
+            joint = go.parentJoint
+            while joint > 0:
+                moves[model.joints[joint].idx_v, g] = True
+                joint = model.parents[joint]
+        self._box_moves = moves
+        descendant = np.zeros((nv, nv), dtype=bool)  # [j, k]: joint k lies below joint j
+        self._box_joint = np.zeros(nv, dtype=int)  # joint index of each velocity index
+        self._box_axis = np.zeros((nv, 3))  # the revolute joints' axes in their own frames (zero: not revolute)
+        data = model.createData()
+        q0 = pin.neutral(model)
+        for j in range(1, model.njoints):
+            v = model.joints[j].idx_v
+            self._box_joint[v] = j
+            if not model.joints[j].shortname().startswith("JointModelP"):
+                J = np.asarray(pin.computeJointJacobian(model, data, q0, j)).reshape(6, nv)
+                w = J[3:, v]
+                if np.linalg.norm(w) > 1e-12:
+                    self._box_axis[v] = w / np.linalg.norm(w)
+            parent = model.parents[j]
+            while parent > 0:
+                descendant[model.joints[parent].idx_v, v] = True
+                parent = model.parents[parent]
+        # a joint k below j moves every point it moves by at most R_k |Δq_k| relative to joint j's axis
+        self._box_spread = descendant * self.reach[None, :]
+        self._box_revolute = np.abs(self._box_axis).sum(axis=1) > 0.0
+
+    def reach_within(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """A per-joint reach bound (as :attr:`reach`) valid for every configuration in the box ``[lower, upper]``
+        ``(nq,)`` [rad], usually much tighter than the configuration-independent one for real arms.
+
+        At the box's centre q_c, the distance of revolute joint j's axis from each geometry's bounding sphere is
+        computed; anywhere in the box a point moves, relative to joint j's axis, by at most Σ_k R_k Δ_k over the
+        joints k below j (Δ: the box's half-widths), so ``min(R_j, ρ_j(q_c) + Σ_k R_k Δ_k)`` bounds joint j's reach
+        there. Prismatic joints keep 1.
+        """
+        centre = 0.5 * (lower + upper)
+        half = 0.5 * (upper - lower)
+        model, data = self.model, self._box_data
+        pin.forwardKinematics(model, data, centre)
+        oMi = data.oMi
+        placements = np.array([oMi[j].homogeneous for j in range(model.njoints)])  # (njoints, 4, 4)
+        parents = placements[self._box_parents]
+        centres = (parents[:, :3, :3] @ self._box_centres[:, :, None])[:, :, 0] + parents[:, :3, 3]  # (G, 3) world
+        joints = placements[self._box_joint]
+        axes = (joints[:, :3, :3] @ self._box_axis[:, :, None])[:, :, 0]  # (nv, 3) world; zero if not revolute
+        offset = centres[None, :, :] - joints[:, None, :3, 3]  # (nv, G, 3)
+        along = offset @ axes[:, :, None]  # (nv, G, 1)
+        off_axis = np.sqrt(np.maximum((offset * offset).sum(axis=2) - along[:, :, 0] ** 2, 0.0))
+        rho = np.where(self._box_moves, off_axis + self._box_radii, 0.0).max(axis=1)
+        return np.where(self._box_revolute, np.minimum(self.reach, rho + self._box_spread @ half), self.reach)
+
     def distances_into(self, q: np.ndarray, out: np.ndarray) -> None:
         """Write the minimum signed distance to each obstacle into ``out`` ``(n_obstacles,)`` [m] (hot path)."""
         model, data = self.model, self.data
@@ -337,8 +406,8 @@ class _Checker:
                 into(qs[k], out[k])
             return
         column = self.distance_column
-        for o in np.flatnonzero(need.any(axis=0)):
-            rows = np.flatnonzero(need[:, o])
+        for o in need.any(axis=0).nonzero()[0].tolist():
+            rows = need[:, o].nonzero()[0]
             out[rows, o] = column(qs[rows], o)
 
     def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:

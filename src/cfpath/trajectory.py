@@ -307,6 +307,32 @@ class Trajectory:
             t = np.append(t, self.duration)
         return (t, *self(t))
 
+    def position_range(self, t_start: float = 0.0, t_end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rigorous bounds ``lower <= q(t) <= upper`` over ``[t_start, t_end]`` (default: the whole trajectory),
+        per joint ``(nq,)`` [rad].
+
+        Every quintic segment is monotone between its end points, so the segments give the positions at the
+        interval's ends and at the via times inside it; every window overlapping the interval adds its deviation
+        range ``[0, 2] · a`` (both bumps lie in [0, 2]).
+        """
+        t_end = self.duration if t_end is None else float(t_end)
+        times = self.times
+        if t_start <= 0.0 and t_end >= times[-1]:
+            q = self.waypoints
+        else:
+            inner = times[(times > t_start) & (times < t_end)]
+            ts = np.concatenate(([float(t_start), t_end], inner))
+            k = np.searchsorted(times, ts, side="right") - 1
+            np.minimum(np.maximum(k, 0, out=k), len(times) - 2, out=k)
+            q = self.waypoints[k] + quintic((ts - times[k]) * self._inv_durations[k])[0][:, None] * self._deltas[k]
+        lower, upper = q.min(axis=0), q.max(axis=0)
+        for w in self.windows:
+            if w.t_start <= t_end and w.t_end >= t_start:
+                deviation = 2.0 * w.amplitude
+                lower = lower + np.minimum(deviation, 0.0)
+                upper = upper + np.maximum(deviation, 0.0)
+        return lower, upper
+
     def acceleration_bound(self) -> np.ndarray:
         """A rigorous bound on |q̈_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s²].
 
