@@ -429,11 +429,14 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
             ):
                 # every served minimum is above the band, the worst one at a window edge, where the deviation
                 # barely moves it: its gradient would send a far off (the minimum would jump to the window's
-                # interior). Between the last iterate short of the band and this one the worst minimum crosses
+                # interior). Between the last iterate short of the band and this one the interior minimum crosses
                 # the target: interpolate linearly for the crossing (regula falsi)
                 m_short, a_short = short
-                s = (target - m_short) / (float(mins[worst]) - m_short)
-                a = a_short + s * (a - a_short)
+                _, _, D, need = problem.last
+                inner = need[:, worst] & (problem.b >= edge)
+                m_now = float(D[inner, worst].min()) if inner.any() else float(mins[worst])
+                aim = 0.5 * (target + high)  # the crossing is usually nearer the short end: aim above the middle
+                a = a_short + ((aim - m_short) / (m_now - m_short)) * (a - a_short)
                 continue
         else:
             short = (float(mins[worst]), a.copy())
