@@ -123,7 +123,7 @@ def test_invalid_inputs_are_rejected_with_context():
         Window(0.0, 1.0, np.zeros(1), "square")
 
 
-def test_scalar_position_is_the_same_as_the_vectorised_evaluation():
+def test_scalar_position_and_positions_velocities_are_the_same_as_the_vectorised_evaluation():
     rng = np.random.default_rng(8)
     for _ in range(50):
         m = int(rng.integers(1, 4))
@@ -139,6 +139,10 @@ def test_scalar_position_is_the_same_as_the_vectorised_evaluation():
                   *(w.t_end for w in windows)]
         for t in probes:
             np.testing.assert_allclose(traj.position(t), traj(t)[0], rtol=1e-12, atol=1e-12)
+        q, qd, _ = traj(np.array(probes))
+        q2, qd2 = traj.positions_velocities(np.array(probes))
+        np.testing.assert_array_equal(q, q2)
+        np.testing.assert_array_equal(qd, qd2)
 
 
 def test_position_range_contains_dense_samples_and_is_tight_without_windows():

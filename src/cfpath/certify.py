@@ -84,7 +84,7 @@ class Certificate(NamedTuple):
 def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray | None = None,
               need: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances at times ``t``; where ``need`` is false, the lower bound ``bound`` is kept instead (no query)."""
-    q, qd, _ = trajectory(t)
+    q, qd = trajectory.positions_velocities(t)
     distances = np.empty((len(t), checker.n_obstacles)) if need is None else bound.copy()
     checker.fill(q, distances, need)
     return distances, np.abs(qd)
@@ -216,7 +216,7 @@ def sample_distances(
         exact = np.concatenate([exact_seed, np.ones(d_ends.shape, dtype=bool)])[order]
         unique = np.concatenate([[True], (t[1:] - t[:-1]) > 1e-12])
         t, d, exact = t[unique], d[unique], exact[unique]
-        speed = np.abs(trajectory(t)[1])
+        speed = np.abs(trajectory.positions_velocities(t)[1])
 
     def goal(sampled: float) -> tuple[float, float]:
         """The reference level and the target every interval's bound must reach."""

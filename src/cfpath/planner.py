@@ -230,7 +230,7 @@ class _WindowProblem:
         stride = _FINE_STRIDE
         n_fine = stride * (n_grid - 1) + 1
         fine = t_s + period * (np.arange(n_fine) / (n_fine - 1))  # np.linspace costs ~10 µs
-        self.q_fine, self.qd_fine, _ = nominal(fine)
+        self.q_fine, self.qd_fine = nominal.positions_velocities(fine)
         self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
         self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride])
 
@@ -489,7 +489,7 @@ def _limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndar
     with A the trajectory's analytic acceleration bound and h the sample spacing.
     """
     t = np.linspace(0.0, traj.duration, samples)
-    q, qd, _ = traj(t)
+    q, qd = traj.positions_velocities(t)
     return _sampled_excess(robot, q, qd, t[1] - t[0], traj.acceleration_bound())
 
 

@@ -251,6 +251,18 @@ class Trajectory:
         tt = t_arr.reshape(1) if scalar else t_arr
         if tt.ndim != 1:
             raise ValueError(f"t must be a scalar or a 1-D array of times [s], got shape {t_arr.shape}")
+        q, qd, qdd = self._evaluate(tt, True)
+        if scalar:
+            return q[0], qd[0], qdd[0]
+        return q, qd, qdd
+
+    def positions_velocities(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qd)`` at the times of a 1-D array ``t`` [s], each ``(len(t), nq)``: ``self(t)[:2]`` without
+        computing the accelerations (the certificate's hot path)."""
+        q, qd, _ = self._evaluate(np.asarray(t, dtype=float), False)
+        return q, qd
+
+    def _evaluate(self, tt: np.ndarray, acceleration: bool):
         times, waypoints = self.times, self.waypoints
         # τ is clipped to [0, 1] (in quintic): before the start and after the end P' = P'' = 0, so the arm rests at
         # the end points
@@ -268,7 +280,7 @@ class Trajectory:
         p, dp, ddp = quintic(tau)
         q = start + p[:, None] * delta
         qd = (dp[:, None] * inv_T) * delta
-        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta
+        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if acceleration else None
         for w in self.windows:
             inside = (tt >= w.t_start) & (tt <= w.t_end)
             b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump)
@@ -276,9 +288,8 @@ class Trajectory:
             amp = w.amplitude
             q += b[:, None] * amp
             qd += (db * mask * (1.0 / w.period))[:, None] * amp
-            qdd += (ddb * mask * (1.0 / w.period**2))[:, None] * amp
-        if scalar:
-            return q[0], qd[0], qdd[0]
+            if acceleration:
+                qdd += (ddb * mask * (1.0 / w.period**2))[:, None] * amp
         return q, qd, qdd
 
     def position(self, t: float) -> np.ndarray:
