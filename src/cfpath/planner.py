@@ -324,17 +324,16 @@ def _amplitude_box(problem: _WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     ub = np.full(robot.nq, np.inf)
     pos = b > 1e-9
     if pos.any():
-        ub = np.minimum(ub, ((upper - q[pos]) / b[pos, None]).min(axis=0))
-        lb = np.maximum(lb, ((lower - q[pos]) / b[pos, None]).max(axis=0))
-    for sign in (1.0, -1.0):
-        rows = sign * c > 1e-9
-        if rows.any():
-            hi = (vmax - v[rows]) / c[rows, None]
-            lo = (-vmax - v[rows]) / c[rows, None]
-            if sign > 0:
-                ub, lb = np.minimum(ub, hi.min(axis=0)), np.maximum(lb, lo.max(axis=0))
-            else:
-                ub, lb = np.minimum(ub, lo.min(axis=0)), np.maximum(lb, hi.max(axis=0))
+        bp, qp = b[pos, None], q[pos]
+        ub = np.minimum(ub, ((upper - qp) / bp).min(axis=0))
+        lb = np.maximum(lb, ((lower - qp) / bp).max(axis=0))
+    moving = np.abs(c) > 1e-9
+    if moving.any():
+        # |q̇_nom + c a| <= vmax: a between (−vmax − v)/c and (vmax − v)/c, in either order as c's sign says
+        cm, vm = c[moving, None], v[moving]
+        hi, lo = (vmax - vm) / cm, (-vmax - vm) / cm
+        ub = np.minimum(ub, np.maximum(hi, lo).min(axis=0))
+        lb = np.maximum(lb, np.minimum(hi, lo).max(axis=0))
     return lb, ub
 
 
