@@ -233,12 +233,6 @@ class ObstacleDistance(NamedTuple):
     geometry: str = ""
 
 
-def _geometry_radius(geometry: coal.CollisionGeometry) -> float:
-    """Largest distance from a geometry's own origin to any of its points [m] (from its local AABB)."""
-    geometry.computeLocalAABB()
-    return float(np.linalg.norm(geometry.aabb_center) + geometry.aabb_radius)
-
-
 class _Checker:
     """Robot geometries and obstacles as Pinocchio GeometryModels, one per obstacle with the pairs robot × obstacle.
 
@@ -272,8 +266,27 @@ class _Checker:
         self.data = robot.model.createData()
         self.n_obstacles = len(self.gmodels)
         self._jobs = list(zip(self.gmodels, self.gdatas, self.results))
+        self._axes = self._joint_axes()
         self.reach = self._reach()
         self._prepare_box_reach()
+
+    def _joint_axes(self) -> dict[int, np.ndarray | None]:
+        """Each joint's rotation axis in its own frame (unit), None for prismatic joints."""
+        model = self.model
+        data = model.createData()
+        q0 = pin.neutral(model)
+        axes: dict[int, np.ndarray | None] = {}
+        for j in range(1, model.njoints):
+            J = np.asarray(pin.computeJointJacobian(model, data, q0, j)).reshape(6, model.nv)  # LOCAL frame
+            w = J[3:, model.joints[j].idx_v]
+            axes[j] = w / np.linalg.norm(w) if np.linalg.norm(w) > 1e-12 else None
+        return axes
+
+    def _bounding_sphere(self, k: int) -> tuple[np.ndarray, float]:
+        """Centre (in its joint's frame) and radius of a sphere containing robot geometry ``k`` [m]."""
+        go = self.base_model.geometryObjects[k]
+        go.geometry.computeLocalAABB()
+        return go.placement.act(np.array(go.geometry.aabb_center)), float(go.geometry.aabb_radius)
 
     def _reach(self) -> np.ndarray:
         """Per joint j, a bound R_j on the distance from joint j's axis to any point of any geometry it moves [m].
@@ -285,13 +298,7 @@ class _Checker:
         through it.
         """
         model = self.model
-        data = model.createData()
-        q0 = pin.neutral(model)
-        axes = {}
-        for j in range(1, model.njoints):
-            J = np.asarray(pin.computeJointJacobian(model, data, q0, j)).reshape(6, model.nv)  # LOCAL frame
-            w = J[3:, model.joints[j].idx_v]  # the joint's own axis in its frame
-            axes[j] = w / np.linalg.norm(w) if np.linalg.norm(w) > 1e-12 else None
+        axes = self._axes
 
         def off_axis(j: int, p: np.ndarray) -> float:
             u = axes[j]
@@ -299,11 +306,8 @@ class _Checker:
 
         reach = np.zeros(model.nv)
         for k in self.robot_geometry:
-            go = self.base_model.geometryObjects[k]
-            go.geometry.computeLocalAABB()
-            centre = go.placement.act(np.array(go.geometry.aabb_center))
-            radius = float(go.geometry.aabb_radius)
-            joint = go.parentJoint
+            centre, radius = self._bounding_sphere(k)
+            joint = self.base_model.geometryObjects[k].parentJoint
             tail = float(np.linalg.norm(centre)) + radius  # bound on |p − o_joint| for the points p of the geometry
             near = off_axis(joint, centre) + radius  # bound on their distance from the joint's axis
             while joint > 0:
@@ -334,12 +338,8 @@ class _Checker:
         self._box_parents = np.zeros(len(self.robot_geometry), dtype=int)
         moves = np.zeros((nv, len(self.robot_geometry)), dtype=bool)
         for g, k in enumerate(self.robot_geometry):
-            go = self.base_model.geometryObjects[k]
-            go.geometry.computeLocalAABB()
-            self._box_centres[g] = go.placement.act(np.array(go.geometry.aabb_center))
-            self._box_radii[g] = float(go.geometry.aabb_radius)
-            self._box_parents[g] = go.parentJoint
-            joint = go.parentJoint
+            self._box_centres[g], self._box_radii[g] = self._bounding_sphere(k)
+            joint = self._box_parents[g] = self.base_model.geometryObjects[k].parentJoint
             while joint > 0:
                 moves[model.joints[joint].idx_v, g] = True
                 joint = model.parents[joint]
@@ -347,16 +347,12 @@ class _Checker:
         descendant = np.zeros((nv, nv), dtype=bool)  # [j, k]: joint k lies below joint j
         self._box_joint = np.zeros(nv, dtype=int)  # joint index of each velocity index
         self._box_axis = np.zeros((nv, 3))  # the revolute joints' axes in their own frames (zero: not revolute)
-        data = model.createData()
-        q0 = pin.neutral(model)
         for j in range(1, model.njoints):
             v = model.joints[j].idx_v
             self._box_joint[v] = j
-            if not model.joints[j].shortname().startswith("JointModelP"):
-                J = np.asarray(pin.computeJointJacobian(model, data, q0, j)).reshape(6, nv)
-                w = J[3:, v]
-                if np.linalg.norm(w) > 1e-12:
-                    self._box_axis[v] = w / np.linalg.norm(w)
+            axis = self._axes[j]
+            if axis is not None:
+                self._box_axis[v] = axis
             parent = model.parents[j]
             while parent > 0:
                 descendant[model.joints[parent].idx_v, v] = True
