@@ -113,6 +113,54 @@ def test_window_minimum_at_the_window_edge(panda, monkeypatch):
     assert len(calls) <= 6 and max(calls) < 0.2, f"amplitude norms of the iterates: {calls}"
 
 
+def assert_at_clearance(plan, d0: float) -> None:
+    """Dense independent re-check: no closer than d0 anywhere, within 1 mm of it somewhere (the binding obstacle)."""
+    d = dense_check(plan)
+    assert d.min() >= d0 - 1e-9
+    assert d.min() <= d0 + 1e-3
+    assert plan.min_clearance >= d0
+
+
+def test_a_stalled_optimisation_keeps_the_previous_steps_constraints(arm6):
+    """A random query on which the SQP alternated for its 30 iterations between a = 0 and |a| = 0.1: from a = 0 two
+    robot geometries were near, from |a| = 0.1 only one, and its linearisation said a = 0 would do. Once a step
+    makes no progress, the next keeps the previous step's constraints and the geometries near before."""
+    start = np.array([-1.6235033680829747, 0.37210791461153836, 2.079059433321375, 0.5048622065525104,
+                      -0.11264019559047855, -1.0993121647687032])
+    goal = np.array([2.339808391168978, -0.5680344963926318, 2.4830941220978486, 1.0970573047909653,
+                     -0.8322587980627602, 2.7883694920431212])
+    scene = cfpath.Scene([cfpath.Sphere([-0.09638654400859376, 0.2527280786230603, 0.11642898674760833],
+                                        0.050550575391750105)])
+    d0 = 0.009756558987678347
+    plan = cfpath.plan(arm6, scene, start, goal, 8.626481437427085, d0)
+    assert len(plan.windows) == 1
+    assert_at_clearance(plan, d0)
+
+
+def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(arm6):
+    """Three spheres met in turn: the windows cut half-way between the encounters cannot lift the path near the cuts
+    (the bump is ~0 there), at any length; one window over all three can."""
+    start = np.array([1.1866153663649777, 0.6555090042116015, 1.7177582635746806, 2.4125189242981167,
+                      -1.2057132143267557, 1.6943433779618324])
+    goal = np.array([-1.7343081306649681, -0.9033004132246547, 2.5127868310039494, -0.8027671437514852,
+                     -0.7100233981218971, -1.2498690401660326])
+    scene = cfpath.Scene([
+        cfpath.Sphere([0.14378312469645277, -0.12647005586437438, 0.38860533845360107], 0.07152443828151184),
+        cfpath.Sphere([0.24375997839325883, 0.09142216349617001, 0.4375780814982114], 0.011607736601181709),
+        cfpath.Sphere([0.11328945157424374, -0.20178583191396288, 0.2639532086313217], 0.061744068357234894),
+    ])
+    d0 = 0.020821716612638364
+    nominal = cfpath.Trajectory.quintic(start, goal, 9.877550332701059)
+    from cfpath.certify import sample_distances
+    from cfpath.planner import _encounters
+
+    scan = sample_distances(scene.checker(arm6), nominal, level=d0, initial_samples=65)
+    assert len({o for e in _encounters(scan, d0) for o in e.obstacles}) == 3, "three separate encounters"
+    plan = cfpath.plan(arm6, scene, start, goal, 9.877550332701059, d0)
+    assert len(plan.windows) == 1 and set(plan.windows[0].obstacles) == {"sphere0", "sphere1", "sphere2"}
+    assert_at_clearance(plan, d0)
+
+
 def test_fixed_mode_reproduces_the_hand_computed_bump(arm6):
     A = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0])  # per-joint A of the literal form A (θ_f − θ_i)
     start, goal = arm6.home, ARM6_GOAL

@@ -208,6 +208,7 @@ _MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iterat
 _GRID = 33  # samples per window in the amplitude optimisation
 _ACTIVE_SET_ENUMERATION = 3  # SQP steps with at most this many constraints try their active sets before the NNLS
 _FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
+_PROGRESS = 1e-4  # [m] an SQP step that raises the worst served minimum by less than this has stalled
 _EDGE_BUMP = 0.25  # a window minimum where the bump is below this fraction of its peak sits at the window's edge
 
 
@@ -389,7 +390,8 @@ def _min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> n
 
 
 def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float, low: float, high: float,
-                     names: tuple[str, ...], max_iterations: int = 30) -> tuple[np.ndarray, set[int]]:
+                     names: tuple[str, ...], max_iterations: int = 30,
+                     start: np.ndarray | None = None) -> tuple[np.ndarray, set[int]]:
     """Smallest amplitude vector for which every served obstacle's window minimum is >= ``low`` and the binding ones
     lie in ``[low, high]``, within the joint position and velocity limits.
 
@@ -398,15 +400,20 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`_min_norm`). Obstacles that
     the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
-    back towards the last iterate short of the band.
+    back towards the last iterate short of the band. ``start``: the first iterate (default zero).
     """
     nq = problem.robot.nq
     lb, ub = _amplitude_box(problem)
-    a = np.zeros(nq)
+    a = np.zeros(nq) if start is None else np.minimum(np.maximum(start, lb), ub)
     target = 0.5 * (low + high)
     best: tuple[float, np.ndarray] | None = None
     closest: tuple[float, np.ndarray, int] | None = None  # the iterate whose worst served minimum is the largest
     short: tuple[float, np.ndarray] | None = None  # the last iterate with a served minimum below ``low``
+    # per obstacle, the robot geometries that have been near at some iterate: they stay constraints, so that the
+    # step cannot undo what an earlier step did for a geometry that is no longer the closest (a 2-cycle)
+    remembered: dict[int, frozenset[int]] = {}
+    cuts: tuple[np.ndarray, np.ndarray] | None = None  # the previous minimum-norm step's constraints G a >= r
+    previous_worst: float | None = None
     edge = _EDGE_BUMP * float(problem.b.max())
     for _ in range(max_iterations):
         mins, candidates = problem.minima(a, high + _CONSTRAINT_BAND)
@@ -415,7 +422,8 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
         worst = min(active, key=lambda o: mins[o]) if active else int(np.argmin(mins))
         if closest is None or mins[worst] > closest[0]:
             closest = (float(mins[worst]), a.copy(), worst)
-        if all(mins[o] >= low for o in active):
+        feasible = all(mins[o] >= low for o in active)
+        if feasible:
             # feasible: the constraints that hold the amplitude (those near the band) must be inside it
             excess = max((mins[o] - high for o in active), default=0.0)
             norm_a = math.sqrt(float(a @ a))
@@ -439,12 +447,18 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
                 continue
         else:
             short = (float(mins[worst]), a.copy())
+        # short of the band again without progress on the worst served minimum: the linearisations are
+        # alternating, so this step also keeps what earlier iterates saw (below)
+        stalled = not feasible and previous_worst is not None and float(mins[worst]) <= previous_worst + _PROGRESS
+        previous_worst = None if feasible else float(mins[worst])
         grads, dists, closest_rows = [], [], []
         for o, _, q_c, b_c, is_window_min in candidates:
             if o in served:
-                pairs = problem.checker.near_pairs(q_c, o, _PAIR_BAND)
-                closest_rows.append((len(grads) + int(np.argmin([p[0] for p in pairs])), is_window_min))
-                for d_pair, g_pair in pairs:
+                also = remembered.get(o, frozenset()) if stalled else frozenset()
+                pairs = problem.checker.near_pairs(q_c, o, _PAIR_BAND, also)
+                remembered[o] = remembered.get(o, frozenset()) | {p for p, _, _ in pairs}
+                closest_rows.append((len(grads) + int(np.argmin([d_pair for _, d_pair, _ in pairs])), is_window_min))
+                for _, d_pair, g_pair in pairs:
                     grads.append(g_pair * b_c)
                     dists.append(d_pair)
         G, d = np.array(grads), np.array(dists)
@@ -455,8 +469,16 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
             Gn = G[rows]
             a_new = a + Gn.T @ _solve_gram(Gn @ Gn.T, target - d[rows])
         else:
-            # far from it: the minimum-norm amplitude meeting every near pair's linearised constraint and the box
-            a_new = _min_norm(G, target - d + G @ a, lb, ub)
+            # far from it: the minimum-norm amplitude meeting every near pair's linearised constraint and the box.
+            # When stalled, also those of the previous step: the window minimum is a minimum over times and
+            # geometries and each linearisation an outer bound of where it reaches the target, so keeping the last
+            # step's cuts stops the iterates alternating between two linearisations that each undo the other
+            r = target - d + G @ a
+            if stalled and cuts is not None:
+                a_new = _min_norm(np.vstack([G, cuts[0]]), np.concatenate([r, cuts[1]]), lb, ub)
+            else:
+                a_new = _min_norm(G, r, lb, ub)
+            cuts = (G, r)
         step = a_new - a
         norm = math.sqrt(float(step @ step))
         if not np.isfinite(step).all() or norm < 1e-10:
@@ -579,6 +601,24 @@ def _certificate_seed(scan, windows: list[Window], problems) -> tuple[np.ndarray
     return np.concatenate(parts_t), np.concatenate(parts_d), np.concatenate(parts_e)
 
 
+def _layouts(encounters: list[_Encounter], duration: float, period: float | None, scale: float, mode: str):
+    """The window layouts to try in turn: the encounters' windows, then (optimised mode, user period unset) the
+    same 1.5 and 2.25 times longer (a longer bump deviates more gently), one window over all of them (windows cut
+    half-way between neighbouring groups barely move the path near the cut), and one over the whole trajectory."""
+    first = _windows_for(encounters, duration, period, scale, merge_shifted=(mode == "optimised"))
+    yield first
+    if period is not None or mode == "fixed" or not first:
+        return
+    for k in (1, 2):
+        yield _windows_for(encounters, duration, period, scale * 1.5**k)
+    obstacles = frozenset().union(*(span[2] for span in first))
+    t0, t1 = min(span[0] for span in first), max(span[0] + span[1] for span in first)
+    if len(first) > 1:
+        yield [(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))]
+    if t0 > 0.0 or t1 < duration:
+        yield [(0.0, duration, obstacles, 0.5 * duration)]
+
+
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
                    clearance: float, low: float, high: float, scan) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one."""
@@ -630,7 +670,9 @@ def plan(
     * Optimised mode (default): the amplitude vector a is chosen along the distance gradients (so any joint can
       deviate, including joints whose start and goal are equal) with minimum norm such that the minimum distance
       to each served obstacle over the window is ``clearance``, within ``tolerance``: no closer (safe), no
-      farther (least deviation, least power).
+      farther (least deviation, least power). If that is impossible within the joint limits, the windows are
+      retried 1.5 and 2.25 times longer, then as one window over all the encounters, then over the whole
+      trajectory (without a user ``period`` only); the error reports the layout that came closest.
     * Fixed mode (``amplitude`` given; the paper's first round): a scalar ``A`` gives the paper's literal
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
@@ -721,17 +763,22 @@ def plan(
     encounters = _encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
-    # optimised windows that cannot reach the clearance are retried longer (a longer bump deviates more gently)
-    scales = [window_scale] if (period is not None or mode == "fixed") else [window_scale * 1.5**k for k in range(3)]
-    for attempt, scale in enumerate(scales):
-        spans = _windows_for(encounters, duration, period, scale, merge_shifted=(mode == "optimised"))
+    failure: PlanningError | None = None
+    for spans in _layouts(encounters, duration, period, window_scale, mode):
         try:
             windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
                                                low, high, scan)
             break
         except PlanningError as exc:
-            if exc.constraint != "clearance" or attempt == len(scales) - 1:
+            if exc.constraint != "clearance":
                 raise
+            if failure is None or (exc.amount if exc.amount is not None else math.inf) < (
+                failure.amount if failure.amount is not None else math.inf
+            ):
+                failure = exc  # the layout that came closest says best what is missing
+    else:
+        assert failure is not None
+        raise failure
 
     traj = nominal.with_windows(windows)
     if mode == "fixed":
@@ -745,7 +792,7 @@ def plan(
         new_windows = []
         for (problem, served), window in zip(problems, windows):
             problem.add_times([cert.t_min])
-            a, served = _optimise_window(problem, served, clearance, low, high, names)
+            a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
         traj = nominal.with_windows(windows)

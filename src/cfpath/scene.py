@@ -419,11 +419,14 @@ class _Checker:
         self.distances_into(q, out)
         return out
 
-    def near_pairs(self, q: np.ndarray, o: int, band: float) -> list[tuple[float, np.ndarray]]:
-        """Distance and ∂d/∂q of every robot geometry within ``band`` [m] of obstacle ``o``'s closest one.
+    def near_pairs(self, q: np.ndarray, o: int, band: float,
+                   also: frozenset[int] = frozenset()) -> list[tuple[int, float, np.ndarray]]:
+        """Pair index, distance and ∂d/∂q of every robot geometry within ``band`` [m] of obstacle ``o``'s closest
+        one, and of the pairs ``also`` (robot geometry p is pair p).
 
         The distance to an obstacle is a minimum over robot geometries, so it has kinks where the closest geometry
-        changes; an optimiser that sees all the near ones at once does not oscillate between them.
+        changes; an optimiser that sees all the near ones at once (and those that were near at its previous
+        iterates, ``also``) does not oscillate between them.
         """
         model, data = self.model, self.data
         gmodel, gdata, results = self._jobs[o]
@@ -432,7 +435,7 @@ class _Checker:
         d = [r.min_distance for r in results]
         near = min(d) + band
         joints = self._geometry_joint  # pair p is (robot geometry p, the obstacle)
-        return [(d[p], self._gradient(results[p], joints[p])) for p in range(len(d)) if d[p] <= near]
+        return [(p, d[p], self._gradient(results[p], joints[p])) for p in range(len(d)) if d[p] <= near or p in also]
 
     @staticmethod
     def _witness(res) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
