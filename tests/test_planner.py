@@ -161,6 +161,56 @@ def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(a
     assert_at_clearance(plan, d0)
 
 
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
+def test_every_amplitude_in_the_box_passes_the_limit_check(name, request):
+    """The optimiser's amplitude box keeps the between-samples allowance of the final limit check: amplitudes at
+    its corners pass that check, and a dense independent sampling stays within the position and velocity limits."""
+    from cfpath import planner
+
+    robot = request.getfixturevalue(name)
+    rng = np.random.default_rng(41)
+    lower, upper = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    checked = 0
+    for _ in range(12):
+        start, goal = rng.uniform(lower, upper, size=(2, robot.nq))
+        T = float(rng.uniform(2.0, 8.0))
+        nominal = cfpath.Trajectory.quintic(start, goal, T)
+        if np.any(nominal.velocity_bound() > robot.velocity_limit):
+            continue
+        t_s = float(rng.uniform(0.0, 0.6 * T))
+        period = float(rng.uniform(0.3, T - t_s))
+        kind = str(rng.choice(["cosine", "smooth"]))
+        problem = planner._WindowProblem(robot, cfpath.Scene([]), nominal, t_s, period, kind, planner._GRID)
+        lb, ub = planner._amplitude_box(problem)
+        assert np.all(lb <= 0.0) and np.all(ub >= 0.0)
+        for _ in range(4):
+            a = np.where(rng.random(robot.nq) < 0.5, lb, ub)  # a corner of the box
+            traj = nominal.with_windows([cfpath.Window(t_s, period, a, kind)])
+            pos, vel = planner._window_limit_excess(robot, traj, [(problem, set())])
+            assert pos.max() <= 1e-12 and vel.max() <= 1e-12
+            q, qd, _ = traj(np.linspace(0.0, T, 20001))
+            assert np.all(q <= robot.upper + 1e-12) and np.all(q >= robot.lower - 1e-12)
+            assert np.all(np.abs(qd) <= robot.velocity_limit + 1e-12)
+            checked += 1
+    assert checked >= 20
+
+
+def test_refining_a_window_grid_near_a_dip(arm6):
+    """The certificate's re-optimisation samples the window finer around the dip it found: the dip's time and the
+    midpoints to its neighbouring grid samples join the grid (times outside the window are ignored)."""
+    from cfpath import planner
+
+    nominal = cfpath.Trajectory.quintic(arm6.home, ARM6_GOAL, 10.0)
+    problem = planner._WindowProblem(arm6, cfpath.Scene([SPHERE]), nominal, 2.0, 4.0, "cosine", planner._GRID)
+    before = problem.t.copy()
+    problem.refine_near(3.3)
+    left, right = before[before < 3.3].max(), before[before > 3.3].min()
+    np.testing.assert_allclose(np.setdiff1d(problem.t, before), sorted([0.5 * (left + 3.3), 3.3, 0.5 * (3.3 + right)]))
+    assert np.all(np.diff(problem.t) > 0) and problem.q_nom.shape == (len(problem.t), arm6.nq)
+    problem.refine_near(7.5)
+    assert len(problem.t) == len(before) + 3
+
+
 def test_fixed_mode_reproduces_the_hand_computed_bump(arm6):
     A = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0])  # per-joint A of the literal form A (θ_f − θ_i)
     start, goal = arm6.home, ARM6_GOAL

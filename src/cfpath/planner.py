@@ -16,7 +16,7 @@ from .errors import PlanningError
 from .ik import solve_ik
 from .robot import Robot
 from .scene import Scene
-from .trajectory import Bump, Trajectory, Window, _bump_value, bump, paper_amplitude
+from .trajectory import BUMP_MAX_ACC, Bump, Trajectory, Window, _bump_value, bump, paper_amplitude
 
 __all__ = ["Plan", "plan"]
 
@@ -206,6 +206,7 @@ _PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest on
 _CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
 _MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iteration
 _GRID = 33  # samples per window in the amplitude optimisation
+_MAX_GRID = 257  # at most this many in the merged windows of the fallback layouts (see _layouts)
 _ACTIVE_SET_ENUMERATION = 3  # SQP steps with at most this many constraints try their active sets before the NNLS
 _FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
 _PROGRESS = 1e-4  # [m] an SQP step that raises the worst served minimum by less than this has stalled
@@ -248,6 +249,14 @@ class _WindowProblem:
         extra = times[(times > self.t_s) & (times < self.t_s + self.period)]
         if extra.size:
             self._set_times(np.unique(np.concatenate([self.t, extra])))
+
+    def refine_near(self, t: float) -> None:
+        """Add ``t`` and the midpoints between it and its neighbouring grid samples (a dip the grid missed)."""
+        if not self.t_s < t < self.t_s + self.period:
+            return
+        k = int(np.searchsorted(self.t, t))
+        left, right = self.t[max(k - 1, 0)], self.t[min(k, len(self.t) - 1)]
+        self.add_times([t, 0.5 * (left + t), 0.5 * (t + right)])
 
     def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
@@ -310,32 +319,44 @@ class _WindowProblem:
         return mins, candidates
 
 
+def _box_side(value: np.ndarray, slack_up: np.ndarray, slack_down: np.ndarray, slope: np.ndarray,
+              gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the a with ``value + slope a + |a| gain`` <= ``value + slack_up`` and ``value + slope a − |a| gain``
+    >= ``value − slack_down`` at every sample (rows): the interval ``[lb, ub]`` (slopes ``(n, 1)``, the rest
+    ``(n, nq)``). For a >= 0 the binding side is the one the slope pushes towards, ``(|s| + gain) a <= slack``, and
+    where ``gain > |s|`` also the other, ``(gain − |s|) a <= slack``; mirrored for a <= 0."""
+    toward = np.where(slope >= 0.0, slack_up, slack_down)  # the limit a > 0 pushes the value towards
+    away = np.where(slope >= 0.0, slack_down, slack_up)
+    steep = np.abs(slope) + gain
+    ub = (toward / steep).min(axis=0)
+    lb = -(away / steep).min(axis=0)
+    weak = (gain > np.abs(slope))[:, 0]
+    if weak.any():
+        flat = gain - np.abs(slope[weak])
+        ub = np.minimum(ub, (away[weak] / flat).min(axis=0))
+        lb = np.maximum(lb, -(toward[weak] / flat).min(axis=0))
+    return lb, ub
+
+
 def _amplitude_box(problem: _WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint position and velocity limits.
 
     Both limits are linear in a: ``q_nom(t) + b(t) a`` and ``q̇_nom(t) + b'(t)/T' a``, so on the fine grid they become
-    a box per joint (with a small margin for what happens between grid samples).
+    a box per joint. Between grid samples (spacing h) a position can exceed its sampled value by ``A h² / 8`` and a
+    velocity by ``A h / 2``, with ``A = A_nom + |a| β`` the acceleration bound (β = max|b''| / T'²); keeping that
+    allowance too makes every amplitude in the box pass the final limit check (:func:`_window_limit_excess`).
     """
     robot = problem.robot
     b, q = problem.b_fine, problem.q_fine
     c, v = problem.db_fine / problem.period, problem.qd_fine
-    upper, lower = robot.upper - _LIMIT_MARGIN, robot.lower + _LIMIT_MARGIN
-    vmax = robot.velocity_limit * (1.0 - _VELOCITY_MARGIN)
-    lb = np.full(robot.nq, -np.inf)
-    ub = np.full(robot.nq, np.inf)
-    pos = b > 1e-9
-    if pos.any():
-        bp, qp = b[pos, None], q[pos]
-        ub = np.minimum(ub, ((upper - qp) / bp).min(axis=0))
-        lb = np.maximum(lb, ((lower - qp) / bp).max(axis=0))
-    moving = np.abs(c) > 1e-9
-    if moving.any():
-        # |q̇_nom + c a| <= vmax: a between (−vmax − v)/c and (vmax − v)/c, in either order as c's sign says
-        cm, vm = c[moving, None], v[moving]
-        hi, lo = (vmax - vm) / cm, (-vmax - vm) / cm
-        ub = np.minimum(ub, np.maximum(hi, lo).min(axis=0))
-        lb = np.maximum(lb, np.minimum(hi, lo).max(axis=0))
-    return lb, ub
+    h = problem.period / (len(b) - 1)
+    acc = problem.nominal.acceleration_bound()
+    beta = BUMP_MAX_ACC[problem.bump_kind] / problem.period**2
+    p_margin = _LIMIT_MARGIN + acc * h * h / 8.0
+    lb_p, ub_p = _box_side(q, robot.upper - p_margin - q, q - robot.lower - p_margin, b[:, None], beta * h * h / 8.0)
+    v_slack = robot.velocity_limit * (1.0 - _VELOCITY_MARGIN) - acc * h / 2.0
+    lb_v, ub_v = _box_side(v, v_slack - v, v_slack + v, c[:, None], beta * h / 2.0)
+    return np.maximum(lb_p, lb_v), np.minimum(ub_p, ub_v)
 
 
 def _solve_gram(H: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -531,7 +552,6 @@ def _window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
     windows = traj.windows
     if len(problems) != len(windows) or any(w1.t_end > w2.t_start + 1e-12 for w1, w2 in zip(windows, windows[1:])):
         return None
-    acc = traj.acceleration_bound()
     pos = np.full(robot.nq, -np.inf)
     vel = np.full(robot.nq, -np.inf)
     for (problem, _), w in zip(problems, windows):
@@ -540,6 +560,8 @@ def _window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
         a = w.amplitude
         q = problem.q_fine + problem.b_fine[:, None] * a
         qd = problem.qd_fine + (problem.db_fine / w.period)[:, None] * a
+        # inside this window only its own bump adds to the nominal's acceleration (the windows are disjoint)
+        acc = problem.nominal.acceleration_bound() + np.abs(a) * (BUMP_MAX_ACC[w.bump] / w.period**2)
         pos_w, vel_w = _sampled_excess(robot, q, qd, w.period / (len(problem.b_fine) - 1), acc)
         pos, vel = np.maximum(pos, pos_w), np.maximum(vel, vel_w)
     return pos, vel
@@ -606,22 +628,26 @@ def _layouts(encounters: list[_Encounter], duration: float, period: float | None
     same 1.5 and 2.25 times longer (a longer bump deviates more gently), one window over all of them (windows cut
     half-way between neighbouring groups barely move the path near the cut), and one over the whole trajectory."""
     first = _windows_for(encounters, duration, period, scale, merge_shifted=(mode == "optimised"))
-    yield first
+    yield first, None
     if period is not None or mode == "fixed" or not first:
         return
     for k in (1, 2):
-        yield _windows_for(encounters, duration, period, scale * 1.5**k)
+        yield _windows_for(encounters, duration, period, scale * 1.5**k), None
+    # the merged windows keep the first layout's grid spacing, so that each encounter is sampled as finely
+    spacing = min(span[1] for span in first) / (_GRID - 1)
     obstacles = frozenset().union(*(span[2] for span in first))
     t0, t1 = min(span[0] for span in first), max(span[0] + span[1] for span in first)
     if len(first) > 1:
-        yield [(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))]
+        yield [(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))], spacing
     if t0 > 0.0 or t1 < duration:
-        yield [(0.0, duration, obstacles, 0.5 * duration)]
+        yield [(0.0, duration, obstacles, 0.5 * duration)], spacing
 
 
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
-                   clearance: float, low: float, high: float, scan) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
-    """One window per span: the user's amplitude (fixed mode) or the optimised one."""
+                   clearance: float, low: float, high: float, scan,
+                   spacing: float | None = None) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
+    """One window per span: the user's amplitude (fixed mode) or the optimised one (on a grid of ``_GRID`` samples,
+    or as many as ``spacing`` [s] asks, up to ``_MAX_GRID``)."""
     names = scene.names
     windows: list[Window] = []
     problems: list[tuple[_WindowProblem, set[int]]] = []
@@ -636,7 +662,8 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _GRID, scan)
+            n_grid = _GRID if spacing is None else min(_MAX_GRID, max(_GRID, math.ceil(T / spacing) + 1))
+            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, n_grid, scan)
             a, served = _optimise_window(problem, served, clearance, low, high, names)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
@@ -764,10 +791,10 @@ def plan(
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
     failure: PlanningError | None = None
-    for spans in _layouts(encounters, duration, period, window_scale, mode):
+    for spans, spacing in _layouts(encounters, duration, period, window_scale, mode):
         try:
             windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
-                                               low, high, scan)
+                                               low, high, scan, spacing)
             break
         except PlanningError as exc:
             if exc.constraint != "clearance":
@@ -788,10 +815,10 @@ def plan(
     for _ in range(3):
         if mode == "fixed" or cert.lower_bound >= clearance:
             break
-        # a dip between the window's grid samples: add the time of the certified minimum and re-optimise
+        # a dip between the window's grid samples: sample the grid finer around the certified minimum, re-optimise
         new_windows = []
         for (problem, served), window in zip(problems, windows):
-            problem.add_times([cert.t_min])
+            problem.refine_near(cert.t_min)
             a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
