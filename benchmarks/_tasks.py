@@ -103,12 +103,12 @@ def random_obstacles(robot: cfpath.Robot, n: int, seed: int, box=SCALING_BOX) ->
 
 
 def arm6_clutter_task() -> Task:
-    """The paper's query through 10 obstacles packed around its path (a scene where cfpath fails)."""
+    """The paper's query through 10 obstacles packed around its path (a scene cfpath failed on until 2026-12-13)."""
     robot = cfpath.load_robot("arm6")
     obstacles = tuple(random_obstacles(robot, 10, CLUTTER_SEED, CLUTTER_BOX))
     return Task("arm6-clutter", "arm6", robot.home, ARM6_GOAL, obstacles, 10.0,
                 description=f"arm6, same query, the 3 obstacles + 7 random spheres packed around the path "
-                            f"(seed {CLUTTER_SEED}; chosen because cfpath fails on it)")
+                            f"(seed {CLUTTER_SEED}; chosen because cfpath failed on it until its fallback window layouts)")
 
 
 def peer_tasks() -> list[Task]:
