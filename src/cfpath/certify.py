@@ -226,33 +226,41 @@ def sample_distances(
             target = max(sampled - gap, min(target, sufficient + _DISTANCE_ACCURACY))
         return reference, target
 
+    strays = seed is not None
     while True:
         dmin = d.min(axis=1)
         h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
         reference, target = goal(np.where(exact, d, np.inf).min())
-        # a bound (not a distance) below the target is itself what the certificate would report: compute it
-        stray = ~exact & (d < target)
-        if stray.any():
-            rows = stray.any(axis=1).nonzero()[0]
-            _compute(checker, trajectory, t, d, exact, rows, stray[rows])
-            continue
+        if strays:
+            # a bound (not a distance) below the target is itself what the certificate would report: compute it.
+            # Only the seed can hold such bounds: the target never rises (the sampled minimum never does), and
+            # the bounds this loop adds are above the reference
+            stray = ~exact & (d < target)
+            if stray.any():
+                rows = stray.any(axis=1).nonzero()[0]
+                _compute(checker, trajectory, t, d, exact, rows, stray[rows])
+                continue
+            strays = False
         fail = lower[:, 0] < target
         if level is not None:
             fail &= (dmin[:-1] >= level) & (dmin[1:] >= level)
-        fail &= h > min_step
+        if min_step > 0.0:
+            fail &= h > min_step
         if not fail.any() or len(t) >= max_samples:
             return DistanceSamples(t, d, lipschitz, exact)
         idx = fail.nonzero()[0]
         # an interval may fail only because an end holds a lower bound instead of a distance: compute those
         # exactly first (bisecting could never fix them, the bounds would stay). Only a bound at or below the
         # end's smallest computed distance can be what holds the interval down.
-        is_end = np.zeros(len(t), dtype=bool)
-        is_end[idx] = True
-        is_end[idx + 1] = True
-        ends = is_end.nonzero()[0]
-        d_ends, exact_ends = d[ends], exact[ends]
-        holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
-        loose = ends[holding.any(axis=1)]
+        loose = idx[:0]
+        if not (exact[idx].all() and exact[idx + 1].all()):
+            is_end = np.zeros(len(t), dtype=bool)
+            is_end[idx] = True
+            is_end[idx + 1] = True
+            ends = is_end.nonzero()[0]
+            d_ends, exact_ends = d[ends], exact[ends]
+            holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
+            loose = ends[holding.any(axis=1)]
         if loose.size:
             _compute(checker, trajectory, t, d, exact, loose, holding[holding.any(axis=1)])
             # the exact values only raise these intervals' bounds (and may lower the sampled minimum, hence the
