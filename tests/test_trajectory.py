@@ -123,18 +123,24 @@ def test_invalid_inputs_are_rejected_with_context():
         Window(0.0, 1.0, np.zeros(1), "square")
 
 
+def random_trajectory(rng: np.random.Generator, nq: int) -> Trajectory:
+    """1–3 random segments through normal waypoints, with 0–2 random windows of either bump."""
+    m = int(rng.integers(1, 4))
+    waypoints = rng.normal(size=(m + 1, nq))
+    times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, size=m))])
+    windows = []
+    for _ in range(int(rng.integers(0, 3))):
+        t0 = rng.uniform(0.0, 0.7 * times[-1])
+        windows.append(Window(t0, rng.uniform(0.1, times[-1] - t0), rng.normal(size=nq),
+                              str(rng.choice(["cosine", "smooth"]))))
+    return Trajectory(waypoints, times, tuple(windows))
+
+
 def test_scalar_position_and_positions_velocities_are_the_same_as_the_vectorised_evaluation():
     rng = np.random.default_rng(8)
     for _ in range(50):
-        m = int(rng.integers(1, 4))
-        waypoints = rng.normal(size=(m + 1, 6))
-        times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, size=m))])
-        windows = []
-        for _ in range(int(rng.integers(0, 3))):
-            t0 = rng.uniform(0.0, 0.7 * times[-1])
-            windows.append(Window(t0, rng.uniform(0.1, times[-1] - t0), rng.normal(size=6),
-                                         str(rng.choice(["cosine", "smooth"]))))
-        traj = Trajectory(waypoints, times, tuple(windows))
+        traj = random_trajectory(rng, 6)
+        times, windows = traj.times, traj.windows
         probes = [*rng.uniform(-1.0, times[-1] + 1.0, size=20), *times, *(w.t_start for w in windows),
                   *(w.t_end for w in windows)]
         for t in probes:
@@ -148,15 +154,8 @@ def test_scalar_position_and_positions_velocities_are_the_same_as_the_vectorised
 def test_position_range_contains_dense_samples_and_is_tight_without_windows():
     rng = np.random.default_rng(9)
     for _ in range(40):
-        m = int(rng.integers(1, 4))
-        waypoints = rng.normal(size=(m + 1, 4))
-        times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, size=m))])
-        windows = []
-        for _ in range(int(rng.integers(0, 3))):
-            t0 = rng.uniform(0.0, 0.7 * times[-1])
-            windows.append(Window(t0, rng.uniform(0.1, times[-1] - t0), rng.normal(size=4),
-                                  str(rng.choice(["cosine", "smooth"]))))
-        traj = Trajectory(waypoints, times, tuple(windows))
+        traj = random_trajectory(rng, 4)
+        times, windows = traj.times, traj.windows
         for t_start, t_end in [(0.0, times[-1]), tuple(np.sort(rng.uniform(-0.5, times[-1] + 0.5, 2)))]:
             lower, upper = traj.position_range(t_start, t_end)
             q = traj(np.linspace(t_start, t_end, 20001))[0]
