@@ -336,27 +336,24 @@ class _Checker:
         self._box_centres = np.zeros((len(self.robot_geometry), 3))
         self._box_radii = np.zeros(len(self.robot_geometry))
         self._box_parents = np.zeros(len(self.robot_geometry), dtype=int)
-        moves = np.zeros((nv, len(self.robot_geometry)), dtype=bool)
         for g, k in enumerate(self.robot_geometry):
             self._box_centres[g], self._box_radii[g] = self._bounding_sphere(k)
-            joint = self._box_parents[g] = self.base_model.geometryObjects[k].parentJoint
-            while joint > 0:
-                moves[model.joints[joint].idx_v, g] = True
-                joint = model.parents[joint]
-        self._box_moves = moves
-        descendant = np.zeros((nv, nv), dtype=bool)  # [j, k]: joint k lies below joint j
+            self._box_parents[g] = self.base_model.geometryObjects[k].parentJoint
         self._box_joint = np.zeros(nv, dtype=int)  # joint index of each velocity index
         self._box_axis = np.zeros((nv, 3))  # the revolute joints' axes in their own frames (zero: not revolute)
+        moved = np.zeros((nv, model.njoints), dtype=bool)  # [v, j]: joint v is joint j or lies above it
         for j in range(1, model.njoints):
             v = model.joints[j].idx_v
             self._box_joint[v] = j
             axis = self._axes[j]
             if axis is not None:
                 self._box_axis[v] = axis
-            parent = model.parents[j]
-            while parent > 0:
-                descendant[model.joints[parent].idx_v, v] = True
-                parent = model.parents[parent]
+            joint = j
+            while joint > 0:
+                moved[model.joints[joint].idx_v, j] = True
+                joint = model.parents[joint]
+        self._box_moves = moved[:, self._box_parents]  # [v, g]: joint v moves geometry g
+        descendant = moved[:, self._box_joint] & ~np.eye(nv, dtype=bool)  # [v, w]: joint w lies below joint v
         # a joint k below j moves every point it moves by at most R_k |Δq_k| relative to joint j's axis
         self._box_spread = descendant * self.reach[None, :]
         self._box_revolute = np.abs(self._box_axis).sum(axis=1) > 0.0
