@@ -94,7 +94,7 @@ def _compute(checker, trajectory: Trajectory, t: np.ndarray, d: np.ndarray, exac
              rows: np.ndarray, which: np.ndarray) -> None:
     """Replace the bounds ``d[rows][which]`` by distances (in place) and mark them exact."""
     block = d[rows]
-    checker.fill(trajectory(t[rows])[0], block, which)
+    checker.fill(trajectory.positions_velocities(t[rows])[0], block, which)
     d[rows] = block
     exact[rows] |= which
 

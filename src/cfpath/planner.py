@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -561,7 +562,7 @@ def _window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
         q = problem.q_fine + problem.b_fine[:, None] * a
         qd = problem.qd_fine + (problem.db_fine / w.period)[:, None] * a
         # inside this window only its own bump adds to the nominal's acceleration (the windows are disjoint)
-        acc = problem.nominal.acceleration_bound() + np.abs(a) * (BUMP_MAX_ACC[w.bump] / w.period**2)
+        acc = problem.nominal.acceleration_bound() + w.acceleration_bound
         pos_w, vel_w = _sampled_excess(robot, q, qd, w.period / (len(problem.b_fine) - 1), acc)
         pos, vel = np.maximum(pos, pos_w), np.maximum(vel, vel_w)
     return pos, vel
@@ -597,7 +598,7 @@ def _limits_check(robot: Robot, traj: Trajectory, what: str, problems=()) -> Non
         )
 
 
-def _certificate_seed(scan, windows: list[Window], problems) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _certificate_seed(scan, windows: Sequence[Window], problems) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distances already known on the final trajectory: the scan outside every window (the path is the nominal
     there) and each optimised window's last grid evaluation (if it was made with the window's final amplitude)."""
     outside = np.ones(len(scan.t), dtype=bool)
@@ -641,6 +642,11 @@ def _layouts(encounters: list[_Encounter], duration: float, period: float | None
         yield [(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))], spacing
     if t0 > 0.0 or t1 < duration:
         yield [(0.0, duration, obstacles, 0.5 * duration)], spacing
+
+
+def _shortfall(error: PlanningError) -> float:
+    """How far a failed layout was from the clearance [m] (infinite if unknown)."""
+    return error.amount if error.amount is not None else math.inf
 
 
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
@@ -799,19 +805,20 @@ def plan(
         except PlanningError as exc:
             if exc.constraint != "clearance":
                 raise
-            if failure is None or (exc.amount if exc.amount is not None else math.inf) < (
-                failure.amount if failure.amount is not None else math.inf
-            ):
+            if failure is None or _shortfall(exc) < _shortfall(failure):
                 failure = exc  # the layout that came closest says best what is missing
     else:
         assert failure is not None
         raise failure
 
+    def certificate(traj: Trajectory) -> Certificate:  # traj: the nominal with ``windows``
+        return certify(checker, traj, tolerance=certificate_tolerance, sufficient=clearance, max_gap=tolerance,
+                       seed=_certificate_seed(scan, traj.windows, problems))
+
     traj = nominal.with_windows(windows)
     if mode == "fixed":
         _limits_check(robot, traj, "the fixed trajectory")
-    cert = certify(checker, traj, tolerance=certificate_tolerance, seed=_certificate_seed(scan, windows, problems),
-                   sufficient=clearance, max_gap=tolerance)
+    cert = certificate(traj)
     for _ in range(3):
         if mode == "fixed" or cert.lower_bound >= clearance:
             break
@@ -823,8 +830,7 @@ def plan(
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
         traj = nominal.with_windows(windows)
-        cert = certify(checker, traj, tolerance=certificate_tolerance,
-                       seed=_certificate_seed(scan, windows, problems), sufficient=clearance, max_gap=tolerance)
+        cert = certificate(traj)
 
     if cert.lower_bound < clearance:
         o = int(np.argmin(cert.obstacle_lower_bound))

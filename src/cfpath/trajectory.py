@@ -134,6 +134,11 @@ class Window:
         return self.t_start + self.period
 
     @property
+    def acceleration_bound(self) -> np.ndarray:
+        """A rigorous bound on the acceleration the window adds, |a| max|b''| / T'² per joint [rad/s²]."""
+        return np.abs(self.amplitude) * BUMP_MAX_ACC[self.bump] / self.period**2
+
+    @property
     def acceleration_jump(self) -> np.ndarray:
         """Jump of each joint's acceleration at the window edges [rad/s²]: 4π²|a|/T'² for the cosine, 0 for smooth."""
         if self.bump == "smooth":
@@ -262,21 +267,20 @@ class Trajectory:
         q, qd, _ = self._evaluate(np.asarray(t, dtype=float), False)
         return q, qd
 
-    def _evaluate(self, tt: np.ndarray, acceleration: bool):
-        times, waypoints = self.times, self.waypoints
-        # τ is clipped to [0, 1] (in quintic): before the start and after the end P' = P'' = 0, so the arm rests at
-        # the end points
+    def _segments(self, tt: np.ndarray):
+        """For each time: its segment's start and displacement, 1 / its duration (a column for several segments)
+        and τ (unclipped; :func:`quintic` clips it, so before the start and after the end the arm rests)."""
+        times = self.times
         if len(times) == 2:  # one segment: no search
             inv_T = self._inv_durations[0]
-            tau = tt * inv_T
-            start, delta = waypoints[0], self._deltas[0]
-        else:
-            k = np.searchsorted(times, tt, side="right") - 1
-            np.minimum(np.maximum(k, 0, out=k), len(times) - 2, out=k)
-            inv_T = self._inv_durations[k]
-            tau = (tt - times[k]) * inv_T
-            start, delta = waypoints[k], self._deltas[k]
-            inv_T = inv_T[:, None]
+            return self.waypoints[0], self._deltas[0], inv_T, tt * inv_T
+        k = np.searchsorted(times, tt, side="right") - 1
+        np.minimum(np.maximum(k, 0, out=k), len(times) - 2, out=k)
+        inv_T = self._inv_durations[k]
+        return self.waypoints[k], self._deltas[k], inv_T[:, None], (tt - times[k]) * inv_T
+
+    def _evaluate(self, tt: np.ndarray, acceleration: bool):
+        start, delta, inv_T, tau = self._segments(tt)
         p, dp, ddp = quintic(tau)
         q = start + p[:, None] * delta
         qd = (dp[:, None] * inv_T) * delta
@@ -332,10 +336,8 @@ class Trajectory:
             q = self.waypoints
         else:
             inner = times[(times > t_start) & (times < t_end)]
-            ts = np.concatenate(([float(t_start), t_end], inner))
-            k = np.searchsorted(times, ts, side="right") - 1
-            np.minimum(np.maximum(k, 0, out=k), len(times) - 2, out=k)
-            q = self.waypoints[k] + quintic((ts - times[k]) * self._inv_durations[k])[0][:, None] * self._deltas[k]
+            start, delta, _, tau = self._segments(np.concatenate(([float(t_start), t_end], inner)))
+            q = start + quintic(tau)[0][:, None] * delta
         lower, upper = q.min(axis=0), q.max(axis=0)
         for w in self.windows:
             if w.t_start <= t_end and w.t_end >= t_start:
@@ -356,7 +358,7 @@ class Trajectory:
         seg = np.abs(self._deltas) * QUINTIC_MAX_ACC * self._inv_durations[:, None] ** 2
         bound = seg.max(axis=0)
         for w in self.windows:
-            bound = bound + np.abs(w.amplitude) * BUMP_MAX_ACC[w.bump] / w.period**2
+            bound = bound + w.acceleration_bound
         bound.setflags(write=False)
         object.__setattr__(self, "_acceleration_bound", bound)
         return bound
