@@ -137,6 +137,22 @@ def test_a_stalled_optimisation_keeps_the_previous_steps_constraints(arm6):
     assert_at_clearance(plan, d0)
 
 
+def test_a_wandering_optimisation_scales_its_best_iterate_into_the_band(panda):
+    """A random two-sphere query on which the SQP wandered for its 30 iterations without landing in the band: it used
+    to return its smallest feasible iterate, 51 mm above d0. The window minimum is continuous in the amplitude and
+    below d0 without deviation, so the segment below that iterate holds one in the band."""
+    start = np.array([-2.0421951649355483, 0.5145938750524148, -2.2461766427769874, -1.7239176086175734,
+                      2.3578699121350093, 1.8982459894809929, -2.290945746517418])
+    goal = np.array([1.7778747233318164, 0.8991581019429435, -2.3493708713900925, -2.0238487665516502,
+                     1.9548908764077826, 1.873768865030554, -1.3535787245699376])
+    scene = cfpath.Scene([cfpath.Sphere([-0.5560356522760821, -0.0990738094660634, 0.804737953116825], 0.03630447650565884),
+                          cfpath.Sphere([-0.48252948560389003, -0.13833180611342816, 0.9255726841828862], 0.051995730061444624)])
+    d0 = 0.03199807653783342
+    plan = cfpath.plan(panda, scene, start, goal, 4.902771654662542, d0)
+    assert len(plan.windows) == 1
+    assert_at_clearance(plan, d0)
+
+
 def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(arm6):
     """Three spheres met in turn: the windows cut half-way between the encounters cannot lift the path near the cuts
     (the bump is ~0 there), at any length; one window over all three can."""

@@ -422,7 +422,10 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`_min_norm`). Obstacles that
     the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
-    back towards the last iterate short of the band. ``start``: the first iterate (default zero).
+    back towards the last iterate short of the band. If the iterations run out with none in the band but one that
+    clears every obstacle above it, the amplitude is searched on the segment from no deviation to that iterate
+    (:func:`_band_search`): a feasible answer is never one farther than the band. ``start``: the first iterate
+    (default zero).
     """
     nq = problem.robot.nq
     lb, ub = _amplitude_box(problem)
@@ -509,7 +512,10 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
             step *= _MAX_STEP / norm
         a = np.minimum(np.maximum(a + step, lb), ub)
     if best is not None:
-        return best[1], served
+        # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
+        # in a and below the band at a = 0, so somewhere between the two it lies in the band
+        a_band = _band_search(problem, served, best[1], lb, ub, short, low, high)
+        return (best[1] if a_band is None else a_band), served
     assert closest is not None
     distance, a_closest, worst = closest
     if distance >= clearance:
@@ -523,6 +529,51 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
         obstacle=names[worst],
         amount=float(clearance - distance),
     )
+
+
+def _band_search(problem: _WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+                 short: tuple[float, np.ndarray] | None, low: float, high: float,
+                 max_steps: int = 30) -> np.ndarray | None:
+    """An amplitude on the segment from no deviation (or the last iterate ``short`` of it, if a = 0 is outside the
+    limit box) to ``a_over``, whose window minimum over all obstacles lies in ``[low, high]``: the minimum is
+    continuous along the segment, below ``low`` at its start and above ``high`` at its end (Illinois regula falsi,
+    which keeps a bracket). Obstacles found below ``low`` on the way join ``served``. None if the steps run out.
+
+    The segment lies in the (convex) limit box when both its ends do, so the result keeps the limits.
+    """
+    threshold = high + _CONSTRAINT_BAND
+    target = 0.5 * (low + high)
+    zero = np.zeros_like(a_over)
+    a_lo = zero if np.all(lb <= 0.0) and np.all(ub >= 0.0) else (short[1] if short is not None else None)
+    if a_lo is None:
+        return None
+
+    def worst(a: np.ndarray) -> float:
+        mins, _ = problem.minima(a, threshold)
+        served.update((mins < low).nonzero()[0].tolist())
+        return float(mins.min())
+
+    f_lo, f_hi = worst(a_lo) - target, worst(a_over) - target
+    if not (f_lo + target < low and f_hi + target > high):
+        return None
+    lo, hi, side = 0.0, 1.0, 0
+    for _ in range(max_steps):
+        lam = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        a = a_lo + lam * (a_over - a_lo)
+        m = worst(a)
+        if low <= m <= high:
+            return a
+        if m < low:
+            lo, f_lo = lam, m - target
+            if side < 0:
+                f_hi *= 0.5  # Illinois: the same end moved twice, halve the other's weight
+            side = -1
+        else:
+            hi, f_hi = lam, m - target
+            if side > 0:
+                f_lo *= 0.5
+            side = 1
+    return None
 
 
 def _limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
