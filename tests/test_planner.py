@@ -225,6 +225,37 @@ def test_refining_a_window_grid_near_a_dip(arm6):
     assert np.all(np.diff(problem.t) > 0) and problem.q_nom.shape == (len(problem.t), arm6.nq)
     problem.refine_near(7.5)
     assert len(problem.t) == len(before) + 3
+    grid = problem.t.copy()
+    problem.refine_near([2.55, 5.51, 9.0])  # several dips at once; 9.0 s is outside the window
+    assert len(problem.t) == len(grid) + 6 and {2.55, 5.51} <= set(problem.t.tolist())
+
+
+def test_local_minima_of_the_sampled_distance():
+    from cfpath.certify import DistanceSamples, local_minima
+
+    t = np.linspace(0.0, 1.0, 11)
+    d = np.array([[5, 3, 4, 2, 2.5, 6, 1, 7, 0.5, 0.8, 0.9], [9] * 11], dtype=float).T
+    exact = np.ones(d.shape, dtype=bool)
+    exact[6, 0] = False  # a lower bound, not a distance
+    samples = DistanceSamples(t, d, np.zeros(10), exact)
+    np.testing.assert_allclose(local_minima(samples, 3.5), [0.8, 0.3, 0.1])
+    np.testing.assert_allclose(local_minima(samples, 3.5, most=1), [0.8])
+
+
+def test_dips_the_certificate_finds_are_refined_all_at_once(panda):
+    """A random three-sphere query whose 9.4 s window has a 33-sample grid: each certificate found the distance
+    below d0 between grid samples somewhere else (t = 5.2, 3.5, 5.2, 5.1 s) and the planner gave up after three
+    re-optimisations. Every low local minimum of the certificate's samples now joins the grid at once."""
+    start = np.array([-0.5393753410910791, 0.9801920824330426, -1.9568286535054875, -2.8699071098139606,
+                      0.8499575758317337, 2.78937833849763, -0.7282530853113822])
+    goal = np.array([2.333196965811007, -1.2543279757872432, -1.8845989859596397, -2.4370498460253596,
+                     1.0301076259341957, 2.1387077309978277, -0.3228676787887155])
+    scene = cfpath.Scene([cfpath.Sphere([0.11099278471100307, -0.08272383308522241, 0.6648332731652884], 0.014777785054308788),
+                          cfpath.Sphere([0.13769560446106047, -0.3771110198661562, 0.10429198273753917], 0.07752863512043744),
+                          cfpath.Sphere([0.2162121592140177, -0.19758308826748044, 0.05084018359942358], 0.025363387693699536)])
+    d0 = 0.011675377798655302
+    plan = cfpath.plan(panda, scene, start, goal, 9.699881822523835, d0)
+    assert_at_clearance(plan, d0)
 
 
 def test_fixed_mode_reproduces_the_hand_computed_bump(arm6):

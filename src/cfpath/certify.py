@@ -30,7 +30,8 @@ import numpy as np
 
 from .trajectory import Trajectory
 
-__all__ = ["Certificate", "certify", "DistanceSamples", "sample_distances"]
+__all__ = ["Certificate", "certificate_from", "certified_samples", "certify", "DistanceSamples", "local_minima",
+           "sample_distances"]
 
 #: [m] obstacles guaranteed farther than this above the refinement's reference level are bounded, not queried
 _LAZY_MARGIN = 5e-3
@@ -144,13 +145,32 @@ def certify(
     Returns:
         The certificate.
     """
+    return certificate_from(certified_samples(
+        checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end, initial_samples=initial_samples,
+        max_samples=max_samples, seed=seed, sufficient=sufficient, max_gap=max_gap))
+
+
+def certified_samples(checker, trajectory: Trajectory, *, tolerance: float = 2.5e-4, t_start: float = 0.0,
+                      t_end: float | None = None, initial_samples: int = 33, max_samples: int = 200_000,
+                      seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, sufficient: float = -np.inf,
+                      max_gap: float | None = None) -> DistanceSamples:
+    """The samples :func:`certify` makes its certificate from (:func:`certificate_from`); same arguments."""
     t_end = trajectory.duration if t_end is None else float(t_end)
-    samples = sample_distances(
+    return sample_distances(
         checker, trajectory, tolerance=tolerance, t_start=t_start, t_end=t_end,
         initial_samples=initial_samples, max_samples=max_samples, seed=seed, sufficient=sufficient, max_gap=max_gap,
         reach=_box_reach(checker, trajectory, t_start, t_end),
     )
-    return certificate_from(samples)
+
+
+def local_minima(samples: DistanceSamples, level: float, most: int = 8) -> np.ndarray:
+    """Times [s] of the sampled minimum distance's local minima below ``level`` [m], the ``most`` lowest first."""
+    d = np.where(samples.exact, samples.distances, np.inf).min(axis=1)
+    is_min = d < level
+    is_min[1:] &= d[1:] <= d[:-1]
+    is_min[:-1] &= d[:-1] <= d[1:]
+    k = is_min.nonzero()[0]
+    return samples.t[k[np.argsort(d[k], kind="stable")[:most]]]
 
 
 def _box_reach(checker, trajectory: Trajectory, t_start: float, t_end: float) -> np.ndarray | None:

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 
 from ._validate import positive
-from .certify import Certificate, certify, sample_distances
+from .certify import Certificate, certificate_from, certified_samples, certify, local_minima, sample_distances
 from .errors import PlanningError
 from .ik import solve_ik
 from .robot import Robot
@@ -251,13 +251,16 @@ class _WindowProblem:
         if extra.size:
             self._set_times(np.unique(np.concatenate([self.t, extra])))
 
-    def refine_near(self, t: float) -> None:
-        """Add ``t`` and the midpoints between it and its neighbouring grid samples (a dip the grid missed)."""
-        if not self.t_s < t < self.t_s + self.period:
+    def refine_near(self, times) -> None:
+        """Add each time of ``times`` [s] inside the window and the midpoints between it and its neighbouring grid
+        samples (dips the grid missed)."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        times = times[(times > self.t_s) & (times < self.t_s + self.period)]
+        if not times.size:
             return
-        k = int(np.searchsorted(self.t, t))
-        left, right = self.t[max(k - 1, 0)], self.t[min(k, len(self.t) - 1)]
-        self.add_times([t, 0.5 * (left + t), 0.5 * (t + right)])
+        k = np.searchsorted(self.t, times)
+        left, right = self.t[np.maximum(k - 1, 0)], self.t[np.minimum(k, len(self.t) - 1)]
+        self.add_times(np.concatenate([times, 0.5 * (left + times), 0.5 * (times + right)]))
 
     def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
@@ -862,26 +865,30 @@ def plan(
         assert failure is not None
         raise failure
 
-    def certificate(traj: Trajectory) -> Certificate:  # traj: the nominal with ``windows``
-        return certify(checker, traj, tolerance=certificate_tolerance, sufficient=clearance, max_gap=tolerance,
-                       seed=_certificate_seed(scan, traj.windows, problems))
+    def certificate(traj: Trajectory) -> tuple[Certificate, np.ndarray]:  # traj: the nominal with ``windows``
+        """The certificate, and the times of the sampled distance's lowest local minima below the band."""
+        samples = certified_samples(checker, traj, tolerance=certificate_tolerance, sufficient=clearance,
+                                    max_gap=tolerance, seed=_certificate_seed(scan, traj.windows, problems))
+        cert = certificate_from(samples)
+        return cert, (local_minima(samples, low) if cert.lower_bound < clearance else np.zeros(0))
 
     traj = nominal.with_windows(windows)
     if mode == "fixed":
         _limits_check(robot, traj, "the fixed trajectory")
-    cert = certificate(traj)
+    cert, dips = certificate(traj)
     for _ in range(3):
         if mode == "fixed" or cert.lower_bound >= clearance:
             break
-        # a dip between the window's grid samples: sample the grid finer around the certified minimum, re-optimise
+        # dips between the window's grid samples: sample the grid finer around the certified minimum and the
+        # sampled distance's other low local minima (all at once: one at a time, the next round finds the next)
         new_windows = []
         for (problem, served), window in zip(problems, windows):
-            problem.refine_near(cert.t_min)
+            problem.refine_near(np.append(dips, cert.t_min))
             a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
         traj = nominal.with_windows(windows)
-        cert = certificate(traj)
+        cert, dips = certificate(traj)
 
     if cert.lower_bound < clearance:
         o = int(np.argmin(cert.obstacle_lower_bound))
