@@ -10,6 +10,8 @@ import pytest
 
 import cfpath
 
+from .independent import dense_distances
+
 from .conftest import random_configurations
 
 PENDULUM = """<?xml version="1.0"?>
@@ -107,6 +109,36 @@ def test_gradient_matches_finite_differences(name, request):
             fd_grad = np.array([(scene.distances(robot, q + h * e)[o] - scene.distances(robot, q - h * e)[o]) / (2 * h) for e in np.eye(robot.nq)])
             np.testing.assert_allclose(od.gradient, fd_grad, atol=1e-4)
             assert abs(od.distance) == pytest.approx(float(np.linalg.norm(od.obstacle_point - od.robot_point)), abs=1e-7)
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
+def test_fixed_base_geometry_counts_though_it_is_computed_once(name, request):
+    """The base link's distance to a fixed obstacle is computed once (then its pair is off the hot path): a sphere
+    beside the base, closer to it than to any moving link, still gives the independent Coal distance, and
+    closest() names the base."""
+    robot = request.getfixturevalue(name)
+    base = [go for go in robot.collision_model.geometryObjects if go.parentJoint == 0]
+    assert base, "these robots have a fixed base geometry"
+    # a sphere 2 cm outside the base geometry's bounding sphere, along +x from its centre
+    go = base[0]
+    go.geometry.computeLocalAABB()
+    middle = go.placement.act(np.array(go.geometry.aabb_center))
+    centre = middle + np.array([go.geometry.aabb_radius + 0.03, 0.0, 0.0])
+    scene = cfpath.Scene([cfpath.Sphere(centre, 0.01, name="by_the_base"), cfpath.Sphere([2.0, 0.0, 0.5], 0.1)])
+    qs = random_configurations(robot, 12, seed=4)
+    expected = dense_distances(robot, scene, qs)
+    got = np.array([scene.distances(robot, q) for q in qs])
+    np.testing.assert_allclose(got, expected, atol=2e-6)
+    checker = scene.checker(robot)
+    column = checker.distance_column(qs, 0)
+    np.testing.assert_allclose(column, expected[:, 0], atol=2e-6)
+    base_names = {go.name for go in base}
+    hits = 0
+    for q, d in zip(qs, expected):
+        od = scene.closest(robot, q)[0]
+        assert od.distance == pytest.approx(d[0], abs=2e-6)
+        hits += od.geometry in base_names
+    assert hits > 0, "the base was the closest geometry somewhere"
 
 
 def test_closest_reports_witness_points_and_link(pendulum):

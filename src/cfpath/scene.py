@@ -237,7 +237,9 @@ class _Checker:
     """Robot geometries and obstacles as Pinocchio GeometryModels, one per obstacle with the pairs robot × obstacle.
 
     One model per obstacle lets ``pin.computeDistances`` return that obstacle's closest pair directly (one C++ call
-    per obstacle, one result read), which is what makes a distance query cost a few microseconds.
+    per obstacle, one result read), which is what makes a distance query cost a few microseconds. The pairs of
+    robot geometries fixed to the base (parent joint 0) are computed once and then deactivated: their distance to
+    a fixed obstacle never changes, and their results keep it (with its witness points) for every later read.
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], names: Sequence[str]) -> None:
@@ -264,6 +266,21 @@ class _Checker:
         self.base_model = base
         self._geometry_joint = [go.parentJoint for go in base.geometryObjects]  # = pair p's robot geometry's joint
         self.data = robot.model.createData()
+        # fixed robot geometries vs fixed obstacles: once, then out of the hot path (pair k is robot geometry k)
+        fixed = [k for k in range(n_robot) if k not in set(self.robot_geometry)]
+        self._fixed_pair: list[int | None] = []
+        self._fixed_distance: list[float] = []
+        for gmodel, gdata, results in zip(self.gmodels, self.gdatas, self.results):
+            if not fixed or not self.robot_geometry:
+                self._fixed_pair.append(None)
+                self._fixed_distance.append(math.inf)
+                continue
+            pin.computeDistances(robot.model, self.data, gmodel, gdata, pin.neutral(robot.model))
+            k = min(fixed, key=lambda k: results[k].min_distance)
+            self._fixed_pair.append(k)
+            self._fixed_distance.append(float(results[k].min_distance))
+            for k in fixed:
+                gdata.deactivateCollisionPair(k)
         self.n_obstacles = len(self.gmodels)
         self._jobs = list(zip(self.gmodels, self.gdatas, self.results))
         self._axes = self._joint_axes()
@@ -387,8 +404,10 @@ class _Checker:
         """Write the minimum signed distance to each obstacle into ``out`` ``(n_obstacles,)`` [m] (hot path)."""
         model, data = self.model, self.data
         compute = pin.computeDistances
+        fixed = self._fixed_distance
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
-            out[o] = results[compute(model, data, gmodel, gdata, q)].min_distance
+            d = results[compute(model, data, gmodel, gdata, q)].min_distance
+            out[o] = d if d < fixed[o] else fixed[o]
 
     def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None) -> None:
         """Write the distance to obstacle ``o`` at ``qs[k]`` into ``out[k, o]`` wherever ``need[k, o]`` (everywhere
@@ -408,7 +427,8 @@ class _Checker:
         model, data = self.model, self.data
         gmodel, gdata, results = self._jobs[o]
         compute = pin.computeDistances
-        return np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
+        d = np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
+        return np.minimum(d, self._fixed_distance[o], out=d)
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Minimum signed distance to each obstacle ``(n_obstacles,)`` [m]."""
@@ -469,6 +489,8 @@ class _Checker:
         out = []
         for o, (gmodel, gdata, results) in enumerate(self._jobs):
             p = pin.computeDistances(model, data, gmodel, gdata, q)
+            if self._fixed_distance[o] < results[p].min_distance:
+                p = self._fixed_pair[o]
             res = results[p]
             p1, p2, normal = self._witness(res)
             go = gmodel.geometryObjects[gmodel.collisionPairs[p].first]
