@@ -412,12 +412,11 @@ class _Checker:
     def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None) -> None:
         """Write the distance to obstacle ``o`` at ``qs[k]`` into ``out[k, o]`` wherever ``need[k, o]`` (everywhere
         when ``need`` is None); the other entries of ``out`` are left as they are (hot path)."""
-        if need is None or need.all():
-            into = self.distances_into
-            for k in range(len(qs)):
-                into(qs[k], out[k])
-            return
         column = self.distance_column
+        if need is None or need.all():
+            for o in range(self.n_obstacles):  # a column per obstacle: one comprehension, no call per row
+                out[:, o] = column(qs, o)
+            return
         for o in need.any(axis=0).nonzero()[0].tolist():
             rows = need[:, o].nonzero()[0]
             out[rows, o] = column(qs[rows], o)
