@@ -326,6 +326,25 @@ def test_planning_errors_say_which_constraint_and_obstacle(arm6, kwargs, constra
         assert err.value.amount > 0
 
 
+def test_each_window_layout_is_tried_once(arm6, monkeypatch):
+    """d0 = 0.17 m past a sphere the start is 0.172 m from: every layout fails. With a window twenty times the
+    encounter, the 1.5x and 2.25x longer layouts clip to the same [0, T] window, which is not optimised again."""
+    from cfpath import planner
+
+    tried = []
+    build = planner._build_windows
+
+    def recording(robot, scene, nominal, spans, *args):
+        tried.append((tuple((t0, T, tuple(sorted(obs))) for t0, T, obs, _ in spans), args[-1]))
+        return build(robot, scene, nominal, spans, *args)
+
+    monkeypatch.setattr(planner, "_build_windows", recording)
+    with pytest.raises(cfpath.PlanningError, match="ball") as err:
+        cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, 0.17, window_scale=20.0)
+    assert err.value.constraint == "clearance"
+    assert tried == [(((0.0, 10.0, (0,)),), None)]
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [

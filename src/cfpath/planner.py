@@ -703,6 +703,11 @@ def _shortfall(error: PlanningError) -> float:
     return error.amount if error.amount is not None else math.inf
 
 
+def _grid_size(period: float, spacing: float | None) -> int:
+    """Samples of a window's grid: ``_GRID``, or as many as ``spacing`` [s] asks (up to ``_MAX_GRID``)."""
+    return _GRID if spacing is None else min(_MAX_GRID, max(_GRID, math.ceil(period / spacing) + 1))
+
+
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
                    clearance: float, low: float, high: float, scan,
                    spacing: float | None = None) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
@@ -722,8 +727,7 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            n_grid = _GRID if spacing is None else min(_MAX_GRID, max(_GRID, math.ceil(T / spacing) + 1))
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, n_grid, scan)
+            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _grid_size(T, spacing), scan)
             a, served = _optimise_window(problem, served, clearance, low, high, names)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
@@ -851,7 +855,13 @@ def plan(
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
     failure: PlanningError | None = None
+    tried: set = set()
     for spans, spacing in _layouts(encounters, duration, period, window_scale, mode):
+        # longer windows can clip to the same ones (e.g. all to [0, T]): a layout that already failed fails again
+        key = tuple((t0, T, tuple(sorted(obstacles)), _grid_size(T, spacing)) for t0, T, obstacles, _ in spans)
+        if key in tried:
+            continue
+        tried.add(key)
         try:
             windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
                                                low, high, scan, spacing)
