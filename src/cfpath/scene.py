@@ -267,7 +267,8 @@ class _Checker:
         self._geometry_joint = [go.parentJoint for go in base.geometryObjects]  # = pair p's robot geometry's joint
         self.data = robot.model.createData()
         # fixed robot geometries vs fixed obstacles: once, then out of the hot path (pair k is robot geometry k)
-        fixed = [k for k in range(n_robot) if k not in set(self.robot_geometry)]
+        moving = set(self.robot_geometry)
+        fixed = [k for k in range(n_robot) if k not in moving]
         self._fixed_pair: list[int | None] = []
         self._fixed_distance: list[float] = []
         for gmodel, gdata, results in zip(self.gmodels, self.gdatas, self.results):
