@@ -326,6 +326,31 @@ def test_planning_errors_say_which_constraint_and_obstacle(arm6, kwargs, constra
         assert err.value.amount > 0
 
 
+def test_a_warm_start_far_above_the_band_is_scaled_into_it(monkeypatch):
+    """A re-optimisation's warm start can clear every served obstacle by far: no grid sample is near enough to be
+    linearised (found when the scan's bounds were loosened: ``d.min()`` of an empty array). The SQP stops and the
+    band search scales the amplitude down instead. A stand-in problem whose window minimum is -0.01 + 0.5 |a|_1."""
+    from types import SimpleNamespace
+
+    from cfpath import planner
+
+    class Problem:
+        robot = SimpleNamespace(nq=3)
+        b = np.linspace(0.0, 2.0, 33)
+        t_s, period = 0.0, 1.0
+
+        def minima(self, a, threshold):
+            m = -0.01 + 0.5 * float(np.abs(a).sum())
+            # candidates only near the band; the linearisation (never reached here) would need a checker
+            return np.array([m]), ([(0, m, np.zeros(3), 1.0, True)] if m < threshold else [])
+
+    monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (np.full(3, -10.0), np.full(3, 10.0)))
+    low, high = 0.0204, 0.0209
+    a, served = planner._optimise_window(Problem(), {0}, 0.02, low, high, ("ball",), start=np.ones(3))
+    assert low <= -0.01 + 0.5 * np.abs(a).sum() <= high
+    assert served == {0}
+
+
 def test_each_window_layout_is_tried_once(arm6, monkeypatch):
     """d0 = 0.17 m past a sphere the start is 0.172 m from: every layout fails. With a window twenty times the
     encounter, the 1.5x and 2.25x longer layouts clip to the same [0, T] window, which is not optimised again."""

@@ -489,6 +489,8 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
                 for _, d_pair, g_pair in pairs:
                     grads.append(g_pair * b_c)
                     dists.append(d_pair)
+        if not grads:
+            break  # every served minimum is far above the band (no sample near it to linearise): see below
         G, d = np.array(grads), np.array(dists)
         if d.min() > target - _CORRECTION_BAND:
             # close to the band: a Gauss–Newton correction of each near-binding local minimum from the current
