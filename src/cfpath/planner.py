@@ -761,11 +761,13 @@ def plan(
     (``window_scale``) as the time the nominal spends too close; overlapping encounters share one window.
 
     * Optimised mode (default): the amplitude vector a is chosen along the distance gradients (so any joint can
-      deviate, including joints whose start and goal are equal) with minimum norm such that the minimum distance
-      to each served obstacle over the window is ``clearance``, within ``tolerance``: no closer (safe), no
-      farther (least deviation, least power). If that is impossible within the joint limits, the windows are
-      retried 1.5 and 2.25 times longer, then as one window over all the encounters, then over the whole
-      trajectory (without a user ``period`` only); the error reports the layout that came closest.
+      deviate, including joints whose start and goal are equal) with minimum norm (a local optimum: sequential
+      quadratic programming) such that the minimum distance to each served obstacle over the window is
+      ``clearance``, within ``tolerance`` (if the iterations find no such amplitude, the closest obstacle's, the
+      others staying farther): no closer (safe), no farther (least deviation, least power). If that is impossible
+      within the joint limits, the windows are retried 1.5 and 2.25 times longer, then as one window over all the
+      encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once); the
+      error reports the layout that came closest.
     * Fixed mode (``amplitude`` given; the paper's first round): a scalar ``A`` gives the paper's literal
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
