@@ -683,21 +683,31 @@ def _certificate_seed(scan, windows: Sequence[Window], problems) -> tuple[np.nda
 def _layouts(encounters: list[_Encounter], duration: float, period: float | None, scale: float, mode: str):
     """The window layouts to try in turn: the encounters' windows, then (optimised mode, user period unset) the
     same 1.5 and 2.25 times longer (a longer bump deviates more gently), one window over all of them (windows cut
-    half-way between neighbouring groups barely move the path near the cut), and one over the whole trajectory."""
+    half-way between neighbouring groups barely move the path near the cut), and one over the whole trajectory.
+    Each distinct layout once: longer windows can clip to the same ones (e.g. all to [0, T])."""
+    seen: set = set()
+
+    def distinct(spans, spacing):
+        key = tuple((t0, T, tuple(sorted(obstacles)), _grid_size(T, spacing)) for t0, T, obstacles, _ in spans)
+        if key in seen:
+            return []
+        seen.add(key)
+        return [(spans, spacing)]
+
     first = _windows_for(encounters, duration, period, scale, merge_shifted=(mode == "optimised"))
-    yield first, None
+    yield from distinct(first, None)
     if period is not None or mode == "fixed" or not first:
         return
     for k in (1, 2):
-        yield _windows_for(encounters, duration, period, scale * 1.5**k), None
+        yield from distinct(_windows_for(encounters, duration, period, scale * 1.5**k), None)
     # the merged windows keep the first layout's grid spacing, so that each encounter is sampled as finely
     spacing = min(span[1] for span in first) / (_GRID - 1)
     obstacles = frozenset().union(*(span[2] for span in first))
     t0, t1 = min(span[0] for span in first), max(span[0] + span[1] for span in first)
     if len(first) > 1:
-        yield [(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))], spacing
+        yield from distinct([(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))], spacing)
     if t0 > 0.0 or t1 < duration:
-        yield [(0.0, duration, obstacles, 0.5 * duration)], spacing
+        yield from distinct([(0.0, duration, obstacles, 0.5 * duration)], spacing)
 
 
 def _shortfall(error: PlanningError) -> float:
@@ -859,13 +869,7 @@ def plan(
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
     failure: PlanningError | None = None
-    tried: set = set()
     for spans, spacing in _layouts(encounters, duration, period, window_scale, mode):
-        # longer windows can clip to the same ones (e.g. all to [0, T]): a layout that already failed fails again
-        key = tuple((t0, T, tuple(sorted(obstacles)), _grid_size(T, spacing)) for t0, T, obstacles, _ in spans)
-        if key in tried:
-            continue
-        tried.add(key)
         try:
             windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
                                                low, high, scan, spacing)
