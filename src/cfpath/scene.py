@@ -285,6 +285,7 @@ class _Checker:
         self.n_obstacles = len(self.gmodels)
         self._jobs = list(zip(self.gmodels, self.gdatas, self.results))
         self._axes = self._joint_axes()
+        self._spheres = {k: self._bounding_sphere(k) for k in self.robot_geometry}
         self.reach = self._reach()
         self._prepare_box_reach()
 
@@ -324,7 +325,7 @@ class _Checker:
 
         reach = np.zeros(model.nv)
         for k in self.robot_geometry:
-            centre, radius = self._bounding_sphere(k)
+            centre, radius = self._spheres[k]
             joint = self.base_model.geometryObjects[k].parentJoint
             tail = float(np.linalg.norm(centre)) + radius  # bound on |p − o_joint| for the points p of the geometry
             near = off_axis(joint, centre) + radius  # bound on their distance from the joint's axis
@@ -355,7 +356,7 @@ class _Checker:
         self._box_radii = np.zeros(len(self.robot_geometry))
         self._box_parents = np.zeros(len(self.robot_geometry), dtype=int)
         for g, k in enumerate(self.robot_geometry):
-            self._box_centres[g], self._box_radii[g] = self._bounding_sphere(k)
+            self._box_centres[g], self._box_radii[g] = self._spheres[k]
             self._box_parents[g] = self.base_model.geometryObjects[k].parentJoint
         self._box_joint = np.zeros(nv, dtype=int)  # joint index of each velocity index
         self._box_axis = np.zeros((nv, 3))  # the revolute joints' axes in their own frames (zero: not revolute)
@@ -401,15 +402,6 @@ class _Checker:
         rho = np.where(self._box_moves, off_axis + self._box_radii, 0.0).max(axis=1)
         return np.where(self._box_revolute, np.minimum(self.reach, rho + self._box_spread @ half), self.reach)
 
-    def distances_into(self, q: np.ndarray, out: np.ndarray) -> None:
-        """Write the minimum signed distance to each obstacle into ``out`` ``(n_obstacles,)`` [m] (hot path)."""
-        model, data = self.model, self.data
-        compute = pin.computeDistances
-        fixed = self._fixed_distance
-        for o, (gmodel, gdata, results) in enumerate(self._jobs):
-            d = results[compute(model, data, gmodel, gdata, q)].min_distance
-            out[o] = d if d < fixed[o] else fixed[o]
-
     def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None) -> None:
         """Write the distance to obstacle ``o`` at ``qs[k]`` into ``out[k, o]`` wherever ``need[k, o]`` (everywhere
         when ``need`` is None); the other entries of ``out`` are left as they are (hot path)."""
@@ -432,9 +424,9 @@ class _Checker:
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Minimum signed distance to each obstacle ``(n_obstacles,)`` [m]."""
-        out = np.empty(self.n_obstacles)
-        self.distances_into(q, out)
-        return out
+        out = np.empty((1, self.n_obstacles))
+        self.fill(q[None, :], out)
+        return out[0]
 
     def near_pairs(self, q: np.ndarray, o: int, band: float,
                    also: frozenset[int] = frozenset()) -> list[tuple[int, float, np.ndarray]]:
