@@ -10,9 +10,8 @@ import pytest
 
 import cfpath
 
-from .independent import dense_distances
-
 from .conftest import random_configurations
+from .independent import dense_distances
 
 PENDULUM = """<?xml version="1.0"?>
 <robot name="pendulum">
