@@ -177,6 +177,56 @@ def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(a
     assert_at_clearance(plan, d0)
 
 
+def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6, monkeypatch):
+    """A random two-sphere query, 10.8 cm deep in sphere0 without deviation, on which the SQP alternates between two
+    linearisations at every window layout. Amplitude vectors sampled in the limit box (the last pass over the
+    layouts) find one that clears both spheres, and the segment below it one at d0."""
+    from cfpath import planner
+
+    start = np.array([-0.336065532910081, -0.8162784318218252, 1.7356167544646923, 0.38689553759752915,
+                      1.3194248871950893, -1.4366875846675604])
+    goal = np.array([-1.7667238961589449, -0.29374307931301225, 1.5676608540469856, -1.1169249186432415,
+                     0.8558157597206171, 1.534162244747293])
+    scene = cfpath.Scene([
+        cfpath.Sphere([0.2746415631738297, -0.26281949085383377, 0.09647471472325583], 0.07935692427954587),
+        cfpath.Sphere([0.0007946721386902639, -0.3745149217919825, 0.2771093626442653], 0.020213887065026005),
+    ])
+    d0, duration = 0.015798484476783795, 3.640658249133376
+    plan = cfpath.plan(arm6, scene, start, goal, duration, d0)
+    assert_at_clearance(plan, d0)
+    monkeypatch.setattr(planner, "_rescue_window", lambda *args, **kwargs: None)
+    with pytest.raises(cfpath.PlanningError, match="sphere0"):
+        cfpath.plan(arm6, scene, start, goal, duration, d0)
+
+
+def test_the_rescue_samples_the_box_and_lands_in_the_band(monkeypatch):
+    """A stand-in problem whose window minimum only clears the obstacle where joint 1 deviates by more than 0.5 rad
+    in the negative direction (no gradient points there): the rescue finds it, deterministically, within the box."""
+    from types import SimpleNamespace
+
+    from cfpath import planner
+
+    class Problem:
+        robot = SimpleNamespace(nq=3)
+
+        def minima(self, a, threshold):
+            return np.array([-0.01 + 0.1 * max(-a[1] - 0.5, 0.0)]), []
+
+    lb, ub = np.array([-1.0, -2.0, -1.0]), np.array([1.0, 0.3, 1.0])
+    monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (lb, ub))
+    low, high = 0.0204, 0.0209
+    results = [planner._rescue_window(Problem(), {0}, low, high) for _ in range(2)]
+    np.testing.assert_array_equal(results[0], results[1])
+    a = results[0]
+    assert np.all(a >= lb) and np.all(a <= ub)
+    assert low <= -0.01 + 0.1 * max(-a[1] - 0.5, 0.0) <= high
+    never = type("Never", (Problem,), {"minima": lambda self, a, threshold: (np.array([-0.01]), [])})
+    assert planner._rescue_window(never(), {0}, low, high) is None
+    # a nominal at its velocity limit somewhere in the window leaves an empty box for that joint: nothing to sample
+    monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (np.array([-1.0, 0.1, -1.0]), np.array([1.0, -0.1, 1.0])))
+    assert planner._rescue_window(Problem(), {0}, low, high) is None
+
+
 @pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
 def test_every_amplitude_in_the_box_passes_the_limit_check(name, request):
     """The optimiser's amplitude box keeps the between-samples allowance of the final limit check: amplitudes at
@@ -353,21 +403,28 @@ def test_a_warm_start_far_above_the_band_is_scaled_into_it(monkeypatch):
 
 def test_each_window_layout_is_tried_once(arm6, monkeypatch):
     """d0 = 0.17 m past a sphere the start is 0.172 m from: every layout fails. With a window twenty times the
-    encounter, the 1.5x and 2.25x longer layouts clip to the same [0, T] window, which is not optimised again."""
+    encounter, the 1.5x and 2.25x longer layouts clip to the same [0, T] window, which is not optimised again; the
+    last pass (rescue by sampling) runs once for it, and reuses the window's problem."""
     from cfpath import planner
 
-    tried = []
-    build = planner._build_windows
+    optimised, rescued = [], []
+    optimise, rescue = planner._optimise_window, planner._rescue_window
 
-    def recording(robot, scene, nominal, spans, *args):
-        tried.append((tuple((t0, T, tuple(sorted(obs))) for t0, T, obs, _ in spans), args[-1]))
-        return build(robot, scene, nominal, spans, *args)
+    def recording_optimise(problem, *args, **kwargs):
+        optimised.append((problem.t_s, problem.period))
+        return optimise(problem, *args, **kwargs)
 
-    monkeypatch.setattr(planner, "_build_windows", recording)
+    def recording_rescue(problem, *args, **kwargs):
+        rescued.append((problem.t_s, problem.period))
+        return rescue(problem, *args, **kwargs)
+
+    monkeypatch.setattr(planner, "_optimise_window", recording_optimise)
+    monkeypatch.setattr(planner, "_rescue_window", recording_rescue)
     with pytest.raises(cfpath.PlanningError, match="ball") as err:
         cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, 0.17, window_scale=20.0)
     assert err.value.constraint == "clearance"
-    assert tried == [(((0.0, 10.0, (0,)),), None)]
+    assert optimised == [(0.0, 10.0)]
+    assert rescued == [(0.0, 10.0)]
 
 
 @pytest.mark.parametrize(

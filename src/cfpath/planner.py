@@ -212,6 +212,7 @@ _ACTIVE_SET_ENUMERATION = 3  # SQP steps with at most this many constraints try 
 _FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
 _PROGRESS = 1e-4  # [m] an SQP step that raises the worst served minimum by less than this has stalled
 _EDGE_BUMP = 0.25  # a window minimum where the bump is below this fraction of its peak sits at the window's edge
+_RESCUE_SAMPLES = 128  # pseudo-random amplitude vectors tried for a window whose SQP failed (last resort)
 
 
 class _WindowProblem:
@@ -536,6 +537,29 @@ def _optimise_window(problem: _WindowProblem, served: set[int], clearance: float
     )
 
 
+def _rescue_window(problem: _WindowProblem, served: set[int], low: float, high: float,
+                   samples: int = _RESCUE_SAMPLES) -> np.ndarray | None:
+    """A last resort for a window whose SQP found no amplitude: the window minimum is not convex in a, and the SQP
+    can wander between local linearisations (or stick at the limit box) where amplitudes that clear every obstacle
+    exist. Pseudo-random amplitude vectors in the limit box (fixed seed: deterministic), smallest first, until one
+    clears every obstacle (>= ``low`` over the window grid); then, as after the SQP, the amplitude on the segment
+    from no deviation to it whose minimum lies in the band (:func:`_band_search`). None if no sample clears (or
+    the limit box is empty)."""
+    lb, ub = _amplitude_box(problem)
+    if np.any(lb > ub):  # the nominal itself leaves no room within the limits somewhere in the window
+        return None
+    rng = np.random.default_rng(0)
+    candidates = rng.uniform(lb, ub, size=(samples, len(lb))) * rng.uniform(0.0, 1.0, size=(samples, 1))
+    candidates = np.minimum(np.maximum(candidates, lb), ub)  # scaled towards 0: outside the box only if 0 is
+    threshold = high + _CONSTRAINT_BAND
+    for a in candidates[np.argsort((candidates * candidates).sum(axis=1), kind="stable")]:
+        mins, _ = problem.minima(a, threshold)
+        if mins.min() >= low:
+            a_band = _band_search(problem, served, a, lb, ub, None, low, high)
+            return a if a_band is None else a_band
+    return None
+
+
 def _band_search(problem: _WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                  short: tuple[float, np.ndarray] | None, low: float, high: float,
                  max_steps: int = 30) -> np.ndarray | None:
@@ -721,14 +745,32 @@ def _grid_size(period: float, spacing: float | None) -> int:
 
 
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
-                   clearance: float, low: float, high: float, scan,
-                   spacing: float | None = None) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
+                   clearance: float, low: float, high: float, scan, spacing: float | None = None,
+                   tried: dict | None = None,
+                   rescue: bool = False) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one (on a grid of ``_GRID`` samples,
-    or as many as ``spacing`` [s] asks, up to ``_MAX_GRID``)."""
+    or as many as ``spacing`` [s] asks, up to ``_MAX_GRID``).
+
+    ``tried``: the windows optimised so far (in other layouts), keyed by span and grid size, with their problem,
+    served obstacles and amplitude or error; new ones are added. A window found there is not optimised again: its
+    amplitude is reused, or its error raised again, or with ``rescue`` (the last pass, see :func:`plan`)
+    :func:`_rescue_window` is tried for it.
+    """
     names = scene.names
     windows: list[Window] = []
     problems: list[tuple[_WindowProblem, set[int]]] = []
     for t0, T, obstacles, t_closest in spans:
+        key = (t0, T, frozenset(obstacles), _grid_size(T, spacing))
+        if tried is not None and key in tried:
+            problem, served, a, error, rescued = tried[key]
+            if a is None and rescue and not rescued:
+                a = _rescue_window(problem, served, low, high)
+                tried[key] = (problem, served, a, error, True)
+            if a is None:
+                raise error
+            problems.append((problem, served))
+            windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
+            continue
         served = set(obstacles)
         if mode == "fixed":
             if np.ndim(amplitude) == 0:
@@ -739,8 +781,15 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, _grid_size(T, spacing), scan)
-            a, served = _optimise_window(problem, served, clearance, low, high, names)
+            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, key[3], scan)
+            try:
+                a, served = _optimise_window(problem, served, clearance, low, high, names)
+            except PlanningError as exc:
+                if tried is not None:
+                    tried[key] = (problem, served, None, exc, False)
+                raise
+            if tried is not None:
+                tried[key] = (problem, served, a, None, False)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
     return windows, problems
@@ -776,8 +825,11 @@ def plan(
       ``clearance``, within ``tolerance`` (if the iterations find no such amplitude, the closest obstacle's, the
       others staying farther): no closer (safe), no farther (least deviation, least power). If that is impossible
       within the joint limits, the windows are retried 1.5 and 2.25 times longer, then as one window over all the
-      encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once); the
-      error reports the layout that came closest.
+      encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once). If
+      every layout fails, they are tried once more with each window whose SQP failed rescued by sampling: the
+      smallest of 128 pseudo-random amplitude vectors in the limit box (fixed seed) that clears every obstacle,
+      scaled back into the band (such an amplitude is not the minimum-norm one; the sampling makes a failed plan
+      take several times longer). The error reports the layout that came closest.
     * Fixed mode (``amplitude`` given; the paper's first round): a scalar ``A`` gives the paper's literal
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
@@ -869,19 +921,27 @@ def plan(
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
     failure: PlanningError | None = None
-    for spans, spacing in _layouts(encounters, duration, period, window_scale, mode):
-        try:
-            windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
-                                               low, high, scan, spacing)
+    layouts = list(_layouts(encounters, duration, period, window_scale, mode))
+    tried: dict | None = {} if mode == "optimised" else None
+    built = None
+    # the layouts in turn; if every one fails, once more with the windows whose SQP failed rescued by sampling
+    for rescue in (False,) if tried is None else (False, True):
+        for spans, spacing in layouts:
+            try:
+                built = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance, low, high,
+                                       scan, spacing, tried, rescue)
+                break
+            except PlanningError as exc:
+                if exc.constraint != "clearance":
+                    raise
+                if failure is None or _shortfall(exc) < _shortfall(failure):
+                    failure = exc  # the layout that came closest says best what is missing
+        if built is not None:
             break
-        except PlanningError as exc:
-            if exc.constraint != "clearance":
-                raise
-            if failure is None or _shortfall(exc) < _shortfall(failure):
-                failure = exc  # the layout that came closest says best what is missing
-    else:
+    if built is None:
         assert failure is not None
         raise failure
+    windows, problems = built
 
     def certificate(traj: Trajectory) -> tuple[Certificate, np.ndarray]:  # traj: the nominal with ``windows``
         """The certificate, and the times of the sampled distance's lowest local minima below the band."""
