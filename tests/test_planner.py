@@ -227,6 +227,35 @@ def test_the_rescue_samples_the_box_and_lands_in_the_band(monkeypatch):
     assert planner._rescue_window(Problem(), {0}, low, high) is None
 
 
+def test_a_rescued_amplitude_is_shrunk_to_the_minimum_norm_one(monkeypatch):
+    """A stand-in window whose minimum is linear in a, m(a) = -0.01 + w·a: from an amplitude in the band that
+    deviates a joint that does not matter, the minimum-norm steps reach the analytic minimum-norm amplitude
+    w (target + 0.01) / |w|²."""
+    from types import SimpleNamespace
+
+    from cfpath import planner
+
+    w = np.array([0.3, 0.4, 0.0])
+
+    def m(a):
+        return -0.01 + float(w @ a)
+
+    class Problem:
+        robot = SimpleNamespace(nq=3)
+        checker = SimpleNamespace(near_pairs=lambda q_c, o, band: [(0, m(q_c), w)])
+
+        def minima(self, a, threshold):
+            return np.array([m(a)]), [(0, m(a), np.array(a, dtype=float), 1.0, True)]
+
+    low, high = 0.0204, 0.0209
+    start = np.array([0.0, 0.0766, 0.5])
+    assert low <= m(start) <= high
+    lb, ub = np.full(3, -2.0), np.full(3, 2.0)
+    a = planner._shrink(Problem(), {0}, start, lb, ub, low, high)
+    np.testing.assert_allclose(a, w * (0.5 * (low + high) + 0.01) / (w @ w), atol=1e-9)
+    assert low <= m(a) <= high
+
+
 @pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
 def test_every_amplitude_in_the_box_passes_the_limit_check(name, request):
     """The optimiser's amplitude box keeps the between-samples allowance of the final limit check: amplitudes at

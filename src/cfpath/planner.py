@@ -543,8 +543,8 @@ def _rescue_window(problem: _WindowProblem, served: set[int], low: float, high: 
     can wander between local linearisations (or stick at the limit box) where amplitudes that clear every obstacle
     exist. Pseudo-random amplitude vectors in the limit box (fixed seed: deterministic), smallest first, until one
     clears every obstacle (>= ``low`` over the window grid); then, as after the SQP, the amplitude on the segment
-    from no deviation to it whose minimum lies in the band (:func:`_band_search`). None if no sample clears (or
-    the limit box is empty)."""
+    from no deviation to it whose minimum lies in the band (:func:`_band_search`), made smaller where
+    :func:`_shrink` can. None if no sample clears (or the limit box is empty)."""
     lb, ub = _amplitude_box(problem)
     if np.any(lb > ub):  # the nominal itself leaves no room within the limits somewhere in the window
         return None
@@ -556,8 +556,44 @@ def _rescue_window(problem: _WindowProblem, served: set[int], low: float, high: 
         mins, _ = problem.minima(a, threshold)
         if mins.min() >= low:
             a_band = _band_search(problem, served, a, lb, ub, None, low, high)
-            return a if a_band is None else a_band
+            return _shrink(problem, served, a if a_band is None else a_band, lb, ub, low, high)
     return None
+
+
+def _shrink(problem: _WindowProblem, served: set[int], a: np.ndarray, lb: np.ndarray, ub: np.ndarray, low: float,
+            high: float, steps: int = 10) -> np.ndarray:
+    """A smaller amplitude than ``a`` (which clears every obstacle), if minimum-norm steps on the linearised window
+    minima find one: a step (or, if it lands short of ``low``, its half, quarter...) is kept when it clears every
+    obstacle and is smaller; one above the band is scaled back into it (:func:`_band_search`)."""
+    target, threshold = 0.5 * (low + high), high + _CONSTRAINT_BAND
+    norm = math.sqrt(float(a @ a))
+    for _ in range(steps):
+        _, candidates = problem.minima(a, threshold)
+        pairs = [(g * b_c, d) for o, _, q_c, b_c, _ in candidates if o in served
+                 for _, d, g in problem.checker.near_pairs(q_c, o, _PAIR_BAND)]
+        if not pairs:
+            break
+        G, d = np.array([g for g, _ in pairs]), np.array([d for _, d in pairs])
+        step = _min_norm(G, target - d + G @ a, lb, ub) - a
+        for _ in range(4):
+            a_new = a + step
+            norm_new = math.sqrt(float(a_new @ a_new))
+            if norm_new >= norm * (1.0 - 1e-3):
+                return a
+            mins, _ = problem.minima(a_new, threshold)
+            served |= set((mins < low).nonzero()[0].tolist())
+            if mins.min() >= low:
+                break
+            step = 0.5 * step
+        else:
+            return a
+        if mins.min() > high:
+            a_band = _band_search(problem, served, a_new, lb, ub, None, low, high)
+            if a_band is None:
+                return a
+            a_new = a_band
+        a, norm = a_new, math.sqrt(float(a_new @ a_new))
+    return a
 
 
 def _band_search(problem: _WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
@@ -828,8 +864,8 @@ def plan(
       encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once). If
       every layout fails, they are tried once more with each window whose SQP failed rescued by sampling: the
       smallest of 128 pseudo-random amplitude vectors in the limit box (fixed seed) that clears every obstacle,
-      scaled back into the band (such an amplitude is not the minimum-norm one; the sampling makes a failed plan
-      take several times longer). The error reports the layout that came closest.
+      scaled back into the band, then shrunk by minimum-norm steps while they keep it there (not necessarily a
+      local minimum-norm amplitude; the sampling makes a failed plan take several times longer). The error reports the layout that came closest.
     * Fixed mode (``amplitude`` given; the paper's first round): a scalar ``A`` gives the paper's literal
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
