@@ -576,7 +576,7 @@ def _shrink(problem: _WindowProblem, served: set[int], a: np.ndarray, lb: np.nda
         G, d = np.array([g for g, _ in pairs]), np.array([d for _, d in pairs])
         step = _min_norm(G, target - d + G @ a, lb, ub) - a
         for _ in range(4):
-            a_new = a + step
+            a_new = np.minimum(np.maximum(a + step, lb), ub)
             norm_new = math.sqrt(float(a_new @ a_new))
             if norm_new >= norm * (1.0 - 1e-3):
                 return a
