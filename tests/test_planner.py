@@ -199,6 +199,50 @@ def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6, monkeypatch)
         cfpath.plan(arm6, scene, start, goal, duration, d0)
 
 
+def test_the_first_pass_optimises_every_window_afresh(arm6):
+    """Forty spheres in the arm's swept volume: the window [3.09, 6.43] s recurs in three layouts that each fail at
+    their first window. Coal's queries keep warm-start guesses, so reusing the first SQP result there instead of
+    optimising it again changed the merged layout's amplitude and the plan failed its certificate; optimised afresh
+    (as before the rescue pass existed), the plan is found and certified."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks._tasks import ARM6_GOAL as GOAL
+    from benchmarks.bench_planner import CLUTTER_BOX, random_obstacles
+
+    scene = cfpath.Scene(random_obstacles(arm6, 40, 27, CLUTTER_BOX))
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, 10.0, 0.02)
+    assert_at_clearance(plan, 0.02)
+
+
+def test_every_window_a_rescue_pass_reaches_is_rescued(arm6, monkeypatch):
+    """Three obstacles, three windows per layout, with an SQP that always fails: the first pass stops each layout at
+    its first window, so the later windows are first optimised in the rescue pass; they are rescued there too."""
+    from cfpath import planner
+
+    calls = []
+
+    def failing(problem, served, clearance, low, high, names, **kwargs):
+        calls.append(("optimise", problem.t_s))
+        raise cfpath.PlanningError("stand-in", constraint="clearance", obstacle=names[0], amount=1e-3)
+
+    def rescuing(problem, served, low, high, **kwargs):
+        calls.append(("rescue", problem.t_s))
+        return np.zeros(problem.robot.nq)  # accepted as an amplitude; the certificate rejects the plan later
+
+    monkeypatch.setattr(planner, "_optimise_window", failing)
+    monkeypatch.setattr(planner, "_rescue_window", rescuing)
+    with pytest.raises(cfpath.PlanningError):
+        cfpath.plan(arm6, cfpath.Scene(THREE), arm6.home, ARM6_GOAL, 10.0, D0)
+    first_rescue = calls.index(next(c for c in calls if c[0] == "rescue"))
+    later = calls[first_rescue:]
+    optimised = [k for k, (kind, _) in enumerate(later) if kind == "optimise"]
+    assert optimised, "some window is first optimised in the rescue pass"
+    for k in optimised:
+        assert later[k + 1] == ("rescue", later[k][1]), "a failed SQP in the rescue pass is rescued at once"
+
+
 def test_the_rescue_samples_the_box_and_lands_in_the_band(monkeypatch):
     """A stand-in problem whose window minimum only clears the obstacle where joint 1 deviates by more than 0.5 rad
     in the negative direction (no gradient points there): the rescue finds it, deterministically, within the box."""
@@ -206,17 +250,24 @@ def test_the_rescue_samples_the_box_and_lands_in_the_band(monkeypatch):
 
     from cfpath import planner
 
+    seen = []
+
     class Problem:
         robot = SimpleNamespace(nq=3)
 
         def minima(self, a, threshold):
-            return np.array([-0.01 + 0.1 * max(-a[1] - 0.5, 0.0)]), []
+            seen.append((float(np.linalg.norm(a)), -0.01 + 0.1 * max(-a[1] - 0.5, 0.0)))
+            return np.array([seen[-1][1]]), []
 
     lb, ub = np.array([-1.0, -2.0, -1.0]), np.array([1.0, 0.3, 1.0])
     monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (lb, ub))
     low, high = 0.0204, 0.0209
     results = [planner._rescue_window(Problem(), {0}, low, high) for _ in range(2)]
     np.testing.assert_array_equal(results[0], results[1])
+    # the samples come smallest first, up to the first that clears (then the band search)
+    first_clear = next(k for k, (_, m) in enumerate(seen) if m >= low)
+    norms = [n for n, _ in seen[: first_clear + 1]]
+    assert first_clear > 0 and norms == sorted(norms)
     a = results[0]
     assert np.all(a >= lb) and np.all(a <= ub)
     assert low <= -0.01 + 0.1 * max(-a[1] - 0.5, 0.0) <= high
@@ -254,6 +305,40 @@ def test_a_rescued_amplitude_is_shrunk_to_the_minimum_norm_one(monkeypatch):
     a = planner._shrink(Problem(), {0}, start, lb, ub, low, high)
     np.testing.assert_allclose(a, w * (0.5 * (low + high) + 0.01) / (w @ w), atol=1e-9)
     assert low <= m(a) <= high
+
+
+def test_shrinking_halves_a_step_that_lands_short(monkeypatch):
+    """A stand-in window whose minimum drops, unseen by its linearisation at the start, as joint 2 leaves 0.5 rad:
+    m(a) = -0.01 + 0.4 w·a - 0.05 (a_2 - 0.5)². The minimum-norm step (a_2 -> 0) lands short of the band, so it is
+    halved until it clears; the amplitude gets smaller and stays in the band."""
+    from types import SimpleNamespace
+
+    from cfpath import planner
+
+    w = np.array([0.3, 0.4, 0.0])
+    evaluated = []
+
+    def m(a):
+        return -0.01 + 0.4 * float(w @ a) - 0.05 * (a[2] - 0.5) ** 2
+
+    def gradient(a):
+        return 0.4 * w + np.array([0.0, 0.0, -0.1 * (a[2] - 0.5)])
+
+    class Problem:
+        robot = SimpleNamespace(nq=3)
+        checker = SimpleNamespace(near_pairs=lambda q_c, o, band: [(0, m(q_c), gradient(q_c))])
+
+        def minima(self, a, threshold):
+            evaluated.append(m(a))
+            return np.array([m(a)]), [(0, m(a), np.array(a, dtype=float), 1.0, True)]
+
+    low, high = 0.0204, 0.0209
+    start = np.array([0.0, (0.5 * (low + high) + 0.01) / 0.16, 0.5])
+    assert low <= m(start) <= high
+    a = planner._shrink(Problem(), {0}, start, np.full(3, -2.0), np.full(3, 2.0), low, high)
+    assert low <= m(a) <= high
+    assert np.linalg.norm(a) < np.linalg.norm(start) - 0.05
+    assert any(value < low for value in evaluated), "some step landed short and was halved"
 
 
 @pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])

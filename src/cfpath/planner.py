@@ -542,9 +542,9 @@ def _rescue_window(problem: _WindowProblem, served: set[int], low: float, high: 
     """A last resort for a window whose SQP found no amplitude: the window minimum is not convex in a, and the SQP
     can wander between local linearisations (or stick at the limit box) where amplitudes that clear every obstacle
     exist. Pseudo-random amplitude vectors in the limit box (fixed seed: deterministic), smallest first, until one
-    clears every obstacle (>= ``low`` over the window grid); then, as after the SQP, the amplitude on the segment
-    from no deviation to it whose minimum lies in the band (:func:`_band_search`), made smaller where
-    :func:`_shrink` can. None if no sample clears (or the limit box is empty)."""
+    clears every obstacle (>= ``low`` over the window grid) and, if it is above the band, can be scaled into it on
+    the segment from no deviation (:func:`_band_search`); the result, in the band, is made smaller where
+    :func:`_shrink` can. None if no sample does (or the limit box is empty)."""
     lb, ub = _amplitude_box(problem)
     if np.any(lb > ub):  # the nominal itself leaves no room within the limits somewhere in the window
         return None
@@ -554,17 +554,20 @@ def _rescue_window(problem: _WindowProblem, served: set[int], low: float, high: 
     threshold = high + _CONSTRAINT_BAND
     for a in candidates[np.argsort((candidates * candidates).sum(axis=1), kind="stable")]:
         mins, _ = problem.minima(a, threshold)
-        if mins.min() >= low:
-            a_band = _band_search(problem, served, a, lb, ub, None, low, high)
-            return _shrink(problem, served, a if a_band is None else a_band, lb, ub, low, high)
+        worst = float(mins.min())
+        if worst > high:
+            a = _band_search(problem, served, a, lb, ub, None, low, high)
+        if a is not None and worst >= low:
+            return _shrink(problem, served, a, lb, ub, low, high)
     return None
 
 
 def _shrink(problem: _WindowProblem, served: set[int], a: np.ndarray, lb: np.ndarray, ub: np.ndarray, low: float,
             high: float, steps: int = 10) -> np.ndarray:
-    """A smaller amplitude than ``a`` (which clears every obstacle), if minimum-norm steps on the linearised window
-    minima find one: a step (or, if it lands short of ``low``, its half, quarter...) is kept when it clears every
-    obstacle and is smaller; one above the band is scaled back into it (:func:`_band_search`)."""
+    """A smaller amplitude than ``a`` (in the band), if minimum-norm steps on the linearised window minima find one.
+    A step that would not make it smaller ends the search; one that lands short of ``low`` is halved (at most three
+    times); one that clears every obstacle is kept, scaled back into the band if it is above it
+    (:func:`_band_search`; dropped, ending the search, if that fails). The result stays in the band."""
     target, threshold = 0.5 * (low + high), high + _CONSTRAINT_BAND
     norm = math.sqrt(float(a @ a))
     for _ in range(steps):
@@ -787,26 +790,18 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
     """One window per span: the user's amplitude (fixed mode) or the optimised one (on a grid of ``_GRID`` samples,
     or as many as ``spacing`` [s] asks, up to ``_MAX_GRID``).
 
-    ``tried``: the windows optimised so far (in other layouts), keyed by span and grid size, with their problem,
-    served obstacles and amplitude or error; new ones are added. A window found there is not optimised again: its
-    amplitude is reused, or its error raised again, or with ``rescue`` (the last pass, see :func:`plan`)
-    :func:`_rescue_window` is tried for it.
+    ``tried`` records each optimised window, keyed by span and grid size: its problem, served obstacles, amplitude
+    (None if its SQP failed), error and whether it was rescued. With ``rescue`` (the last pass over the layouts, see
+    :func:`plan`) a recorded window is not optimised again (its amplitude is reused, or :func:`_rescue_window` is
+    tried once for it), and a new one whose SQP fails is rescued at once. Without it every window is optimised
+    afresh: Coal's distance queries keep warm-start guesses, so a recorded result need not be what a new run gives,
+    and the plans the SQP finds must not depend on the layouts tried before.
     """
     names = scene.names
     windows: list[Window] = []
     problems: list[tuple[_WindowProblem, set[int]]] = []
     for t0, T, obstacles, t_closest in spans:
         key = (t0, T, frozenset(obstacles), _grid_size(T, spacing))
-        if tried is not None and key in tried:
-            problem, served, a, error, rescued = tried[key]
-            if a is None and rescue and not rescued:
-                a = _rescue_window(problem, served, low, high)
-                tried[key] = (problem, served, a, error, True)
-            if a is None:
-                raise error
-            problems.append((problem, served))
-            windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
-            continue
         served = set(obstacles)
         if mode == "fixed":
             if np.ndim(amplitude) == 0:
@@ -817,15 +812,22 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, key[3], scan)
-            try:
-                a, served = _optimise_window(problem, served, clearance, low, high, names)
-            except PlanningError as exc:
-                if tried is not None:
-                    tried[key] = (problem, served, None, exc, False)
-                raise
+            if rescue and tried is not None and key in tried:
+                problem, served, a, error, rescued = tried[key]
+            else:
+                problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, key[3], scan)
+                rescued, error = False, None
+                try:
+                    a, served = _optimise_window(problem, served, clearance, low, high, names)
+                except PlanningError as exc:
+                    a, error = None, exc
+            if a is None and rescue and not rescued:
+                a, rescued = _rescue_window(problem, served, low, high), True
             if tried is not None:
-                tried[key] = (problem, served, a, None, False)
+                tried[key] = (problem, served, a, error, rescued)
+            if a is None:
+                assert error is not None
+                raise error.with_traceback(None)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
     return windows, problems
@@ -862,10 +864,11 @@ def plan(
       others staying farther): no closer (safe), no farther (least deviation, least power). If that is impossible
       within the joint limits, the windows are retried 1.5 and 2.25 times longer, then as one window over all the
       encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once). If
-      every layout fails, they are tried once more with each window whose SQP failed rescued by sampling: the
-      smallest of 128 pseudo-random amplitude vectors in the limit box (fixed seed) that clears every obstacle,
-      scaled back into the band, then shrunk by minimum-norm steps while they keep it there (not necessarily a
-      local minimum-norm amplitude; the sampling makes a failed plan take several times longer). The error reports the layout that came closest.
+      every layout fails, they are tried once more with each window whose SQP fails rescued by sampling (so is a
+      window whose re-optimisation after a failed certificate fails): the smallest of 128 pseudo-random amplitude
+      vectors in the limit box (fixed seed) that clears every obstacle and can be scaled into the band, then
+      shrunk by minimum-norm steps while they keep it there (not necessarily a local minimum-norm amplitude; the
+      sampling makes a failed plan take several times longer). The error reports the layout that came closest.
     * Fixed mode (``amplitude`` given; the paper's first round): a scalar ``A`` gives the paper's literal
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
@@ -998,7 +1001,12 @@ def plan(
         new_windows = []
         for (problem, served), window in zip(problems, windows):
             problem.refine_near(np.append(dips, cert.t_min))
-            a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
+            try:
+                a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
+            except PlanningError:
+                a = _rescue_window(problem, served, low, high)  # (as for a window whose first SQP failed)
+                if a is None:
+                    raise
             new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
         windows = new_windows
         traj = nominal.with_windows(windows)
