@@ -216,6 +216,28 @@ def test_the_first_pass_optimises_every_window_afresh(arm6):
     assert_at_clearance(plan, 0.02)
 
 
+def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6, monkeypatch):
+    """A stand-in SQP that returns no deviation for the first layout's window: its certificate stays below the
+    clearance through every re-optimisation, so that layout fails like one whose SQP fails, and the next (1.5x
+    longer) layout is planned and certified."""
+    from cfpath import planner
+
+    optimise = planner._optimise_window
+    first = []
+
+    def lazy_on_the_first_window(problem, served, *args, **kwargs):
+        if not first:
+            first.append((problem.t_s, problem.period))
+        if (problem.t_s, problem.period) == first[0]:
+            return np.zeros(problem.robot.nq), served
+        return optimise(problem, served, *args, **kwargs)
+
+    monkeypatch.setattr(planner, "_optimise_window", lazy_on_the_first_window)
+    plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0)
+    assert len(plan.windows) == 1 and plan.windows[0].period > first[0][1]
+    assert_reaches_clearance(plan, D0, ["ball"])
+
+
 def test_every_window_a_rescue_pass_reaches_is_rescued(arm6, monkeypatch):
     """Three obstacles, three windows per layout, with an SQP that always fails: the first pass stops each layout at
     its first window, so the later windows are first optimised in the rescue pass; they are rescued there too."""

@@ -577,7 +577,10 @@ def _shrink(problem: _WindowProblem, served: set[int], a: np.ndarray, lb: np.nda
         if not pairs:
             break
         G, d = np.array([g for g, _ in pairs]), np.array([d for _, d in pairs])
-        step = _min_norm(G, target - d + G @ a, lb, ub) - a
+        try:
+            step = _min_norm(G, target - d + G @ a, lb, ub) - a
+        except (np.linalg.LinAlgError, RuntimeError):  # (NNLS out of iterations): keep what clears
+            return a
         for _ in range(4):
             a_new = np.minimum(np.maximum(a + step, lb), ub)
             norm_new = math.sqrt(float(a_new @ a_new))
@@ -791,7 +794,7 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
     or as many as ``spacing`` [s] asks, up to ``_MAX_GRID``).
 
     ``tried`` records each optimised window, keyed by span and grid size: its problem, served obstacles, amplitude
-    (None if its SQP failed), error and whether it was rescued. With ``rescue`` (the last pass over the layouts, see
+    (None if its SQP failed), error (with its traceback) and whether it was rescued. With ``rescue`` (the last pass over the layouts, see
     :func:`plan`) a recorded window is not optimised again (its amplitude is reused, or :func:`_rescue_window` is
     tried once for it), and a new one whose SQP fails is rescued at once. Without it every window is optimised
     afresh: Coal's distance queries keep warm-start guesses, so a recorded result need not be what a new run gives,
@@ -820,14 +823,14 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 try:
                     a, served = _optimise_window(problem, served, clearance, low, high, names)
                 except PlanningError as exc:
-                    a, error = None, exc
+                    a, error = None, (exc, exc.__traceback__)
             if a is None and rescue and not rescued:
                 a, rescued = _rescue_window(problem, served, low, high), True
             if tried is not None:
                 tried[key] = (problem, served, a, error, rescued)
             if a is None:
                 assert error is not None
-                raise error.with_traceback(None)
+                raise error[0].with_traceback(error[1])  # (a recorded error keeps the traceback it was raised with)
             problems.append((problem, served))
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
     return windows, problems
@@ -863,9 +866,10 @@ def plan(
       ``clearance``, within ``tolerance`` (if the iterations find no such amplitude, the closest obstacle's, the
       others staying farther): no closer (safe), no farther (least deviation, least power). If that is impossible
       within the joint limits, the windows are retried 1.5 and 2.25 times longer, then as one window over all the
-      encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once). If
-      every layout fails, they are tried once more with each window whose SQP fails rescued by sampling (so is a
-      window whose re-optimisation after a failed certificate fails): the smallest of 128 pseudo-random amplitude
+      encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once). A
+      layout fails when a window's optimisation fails or when its certificate stays below the clearance (see
+      below). If every layout fails, they are tried once more with each window whose SQP fails rescued by sampling
+      (also in the re-optimisations after a failed certificate): the smallest of 128 pseudo-random amplitude
       vectors in the limit box (fixed seed) that clears every obstacle and can be scaled into the band, then
       shrunk by minimum-norm steps while they keep it there (not necessarily a local minimum-norm amplitude; the
       sampling makes a failed plan take several times longer). The error reports the layout that came closest.
@@ -876,7 +880,9 @@ def plan(
     continuous trajectory (see :mod:`cfpath.certify`), and it is at least ``clearance``. The certificate is refined
     until its bound is within ``certificate_tolerance`` of the sampled minimum, or is at least ``clearance`` and
     within ``tolerance`` of it (whichever needs fewer samples: where an optimised path runs just above the clearance,
-    proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima.
+    proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima. Where the bound
+    is below the clearance (a dip between a window grid's samples), the windows are re-optimised on grids refined
+    near the dips, up to three times, before the layout counts as failed.
 
     Args:
         robot: The robot.
@@ -959,69 +965,76 @@ def plan(
     encounters = _encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
-    failure: PlanningError | None = None
-    layouts = list(_layouts(encounters, duration, period, window_scale, mode))
-    tried: dict | None = {} if mode == "optimised" else None
-    built = None
-    # the layouts in turn; if every one fails, once more with the windows whose SQP failed rescued by sampling
-    for rescue in (False,) if tried is None else (False, True):
-        for spans, spacing in layouts:
-            try:
-                built = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance, low, high,
-                                       scan, spacing, tried, rescue)
-                break
-            except PlanningError as exc:
-                if exc.constraint != "clearance":
-                    raise
-                if failure is None or _shortfall(exc) < _shortfall(failure):
-                    failure = exc  # the layout that came closest says best what is missing
-        if built is not None:
-            break
-    if built is None:
-        assert failure is not None
-        raise failure
-    windows, problems = built
-
-    def certificate(traj: Trajectory) -> tuple[Certificate, np.ndarray]:  # traj: the nominal with ``windows``
+    def certificate(traj: Trajectory, problems) -> tuple[Certificate, np.ndarray]:  # traj: nominal + windows
         """The certificate, and the times of the sampled distance's lowest local minima below the band."""
         samples = certified_samples(checker, traj, tolerance=certificate_tolerance, sufficient=clearance,
                                     max_gap=tolerance, seed=_certificate_seed(scan, traj.windows, problems))
         cert = certificate_from(samples)
         return cert, (local_minima(samples, low) if cert.lower_bound < clearance else np.zeros(0))
 
-    traj = nominal.with_windows(windows)
-    if mode == "fixed":
-        _limits_check(robot, traj, "the fixed trajectory")
-    cert, dips = certificate(traj)
-    for _ in range(3):
-        if mode == "fixed" or cert.lower_bound >= clearance:
-            break
-        # dips between the window's grid samples: sample the grid finer around the certified minimum and the
-        # sampled distance's other low local minima (all at once: one at a time, the next round finds the next)
-        new_windows = []
-        for (problem, served), window in zip(problems, windows):
-            problem.refine_near(np.append(dips, cert.t_min))
-            try:
-                a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
-            except PlanningError:
-                a = _rescue_window(problem, served, low, high)  # (as for a window whose first SQP failed)
-                if a is None:
-                    raise
-            new_windows.append(Window(window.t_start, window.period, a, bump_kind, tuple(names[o] for o in sorted(served))))
-        windows = new_windows
+    def certified(windows: list[Window], problems, rescue: bool) -> tuple[list[Window], Trajectory, Certificate]:
+        """The layout's trajectory and its certificate, the windows re-optimised where it falls short; raises
+        PlanningError if it cannot be brought to the clearance."""
         traj = nominal.with_windows(windows)
-        cert, dips = certificate(traj)
+        if mode == "fixed":
+            _limits_check(robot, traj, "the fixed trajectory")
+        cert, dips = certificate(traj, problems)
+        for _ in range(3):
+            if mode == "fixed" or cert.lower_bound >= clearance:
+                break
+            # dips between the window's grid samples: sample the grid finer around the certified minimum and the
+            # sampled distance's other low local minima (all at once: one at a time, the next round finds the next)
+            new_windows = []
+            for (problem, served), window in zip(problems, windows):
+                problem.refine_near(np.append(dips, cert.t_min))
+                try:
+                    a, served = _optimise_window(problem, served, clearance, low, high, names, start=window.amplitude)
+                except PlanningError:
+                    a = _rescue_window(problem, served, low, high) if rescue else None
+                    if a is None:
+                        raise
+                new_windows.append(Window(window.t_start, window.period, a, bump_kind,
+                                          tuple(names[o] for o in sorted(served))))
+            windows = new_windows
+            traj = nominal.with_windows(windows)
+            cert, dips = certificate(traj, problems)
+        if cert.lower_bound < clearance:
+            o = int(np.argmin(cert.obstacle_lower_bound))
+            hint = " (increase the amplitude or period)" if mode == "fixed" else ""
+            raise PlanningError(
+                f"{mode} trajectory comes within {cert.lower_bound:.4g} m of obstacle {names[o]!r} at "
+                f"t = {cert.t_min:.3f} s, closer than the clearance {clearance:.4g} m by "
+                f"{clearance - cert.lower_bound:.3g} m{hint}",
+                constraint="clearance",
+                obstacle=names[o],
+                amount=float(clearance - cert.lower_bound),
+            )
+        return windows, traj, cert
 
-    if cert.lower_bound < clearance:
-        o = int(np.argmin(cert.obstacle_lower_bound))
-        hint = " (increase the amplitude or period)" if mode == "fixed" else ""
-        raise PlanningError(
-            f"{mode} trajectory comes within {cert.lower_bound:.4g} m of obstacle {names[o]!r} at t = {cert.t_min:.3f} s, "
-            f"closer than the clearance {clearance:.4g} m by {clearance - cert.lower_bound:.3g} m{hint}",
-            constraint="clearance",
-            obstacle=names[o],
-            amount=float(clearance - cert.lower_bound),
-        )
+    failure: PlanningError | None = None
+    layouts = list(_layouts(encounters, duration, period, window_scale, mode))
+    tried: dict | None = {} if mode == "optimised" else None
+    result = None
+    # the layouts in turn (a layout fails if a window cannot be optimised or its certificate cannot be brought to
+    # the clearance); if every one fails, once more with each window whose SQP fails rescued by sampling
+    for rescue in (False,) if tried is None else (False, True):
+        for spans, spacing in layouts:
+            try:
+                windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
+                                                   low, high, scan, spacing, tried, rescue)
+                result = (*certified(windows, problems, rescue), problems)
+                break
+            except PlanningError as exc:
+                if exc.constraint != "clearance":
+                    raise
+                if failure is None or _shortfall(exc) < _shortfall(failure):
+                    failure = exc  # the layout that came closest says best what is missing
+        if result is not None:
+            break
+    if result is None:
+        assert failure is not None
+        raise failure
+    _, traj, cert, problems = result
     _limits_check(robot, traj, f"the {mode} trajectory", problems)
     per_obstacle = {names[o]: float(cert.obstacle_sampled_min[o]) for o in range(len(names))}
     return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
