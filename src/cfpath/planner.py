@@ -787,8 +787,7 @@ def _grid_size(period: float, spacing: float | None) -> int:
 
 
 def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
-                   clearance: float, low: float, high: float, scan, spacing: float | None = None,
-                   tried: dict | None = None,
+                   clearance: float, low: float, high: float, scan, spacing: float | None, tried: dict,
                    rescue: bool = False) -> tuple[list[Window], list[tuple[_WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one (on a grid of ``_GRID`` samples,
     or as many as ``spacing`` [s] asks, up to ``_MAX_GRID``).
@@ -815,7 +814,7 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                 if a.shape != (robot.nq,):
                     raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
-            if rescue and tried is not None and key in tried:
+            if rescue and key in tried:
                 problem, served, a, error, rescued = tried[key]
             else:
                 problem = _WindowProblem(robot, scene, nominal, t0, T, bump_kind, key[3], scan)
@@ -826,8 +825,7 @@ def _build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode:
                     a, error = None, (exc, exc.__traceback__)
             if a is None and rescue and not rescued:
                 a, rescued = _rescue_window(problem, served, low, high), True
-            if tried is not None:
-                tried[key] = (problem, served, a, error, rescued)
+            tried[key] = (problem, served, a, error, rescued)
             if a is None:
                 assert error is not None
                 raise error[0].with_traceback(error[1])  # (a recorded error keeps the traceback it was raised with)
@@ -972,7 +970,7 @@ def plan(
         cert = certificate_from(samples)
         return cert, (local_minima(samples, low) if cert.lower_bound < clearance else np.zeros(0))
 
-    def certified(windows: list[Window], problems, rescue: bool) -> tuple[list[Window], Trajectory, Certificate]:
+    def certified(windows: list[Window], problems, rescue: bool) -> tuple[Trajectory, Certificate]:
         """The layout's trajectory and its certificate, the windows re-optimised where it falls short; raises
         PlanningError if it cannot be brought to the clearance."""
         traj = nominal.with_windows(windows)
@@ -1009,15 +1007,15 @@ def plan(
                 obstacle=names[o],
                 amount=float(clearance - cert.lower_bound),
             )
-        return windows, traj, cert
+        return traj, cert
 
     failure: PlanningError | None = None
     layouts = list(_layouts(encounters, duration, period, window_scale, mode))
-    tried: dict | None = {} if mode == "optimised" else None
+    tried: dict = {}
     result = None
     # the layouts in turn (a layout fails if a window cannot be optimised or its certificate cannot be brought to
     # the clearance); if every one fails, once more with each window whose SQP fails rescued by sampling
-    for rescue in (False,) if tried is None else (False, True):
+    for rescue in (False,) if mode == "fixed" else (False, True):
         for spans, spacing in layouts:
             try:
                 windows, problems = _build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
@@ -1034,7 +1032,7 @@ def plan(
     if result is None:
         assert failure is not None
         raise failure
-    _, traj, cert, problems = result
+    traj, cert, problems = result
     _limits_check(robot, traj, f"the {mode} trajectory", problems)
     per_obstacle = {names[o]: float(cert.obstacle_sampled_min[o]) for o in range(len(names))}
     return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
