@@ -6,7 +6,10 @@ import math
 
 import numpy as np
 
-__all__ = ["per_joint", "positive"]
+__all__ = ["MAX_COORDINATE", "per_joint", "positive"]
+
+#: Largest coordinate [m] accepted for a position in a scene (obstacle centres, mesh vertices): 1 km.
+MAX_COORDINATE = 1.0e3
 
 
 def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False) -> np.ndarray:

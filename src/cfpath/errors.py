@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["CfpathError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError", "SimulationDiverged"]
+__all__ = ["CfpathError", "RobotError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError", "SimulationDiverged"]
 
 
 class CfpathError(Exception):
@@ -26,6 +26,18 @@ class RobotNotFound(CfpathError, ValueError):
         super().__init__(
             f"robot {spec!r} not found{detail}; available names: {', '.join(self.available)}, or a path to a URDF file"
         )
+
+
+class RobotError(CfpathError, ValueError):
+    """A robot description (URDF, SRDF, meshes) that loads but cannot be used as it is.
+
+    Attributes:
+        link: The link (or joint) concerned, if any.
+    """
+
+    def __init__(self, message: str, *, link: str | None = None) -> None:
+        self.link = link
+        super().__init__(message)
 
 
 class FrameNotFound(CfpathError, ValueError):

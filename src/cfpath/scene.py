@@ -23,6 +23,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ._hull import convex_hull
 from ._validate import positive
 from .robot import Robot
 
@@ -191,15 +192,7 @@ class Mesh(_Base):
             bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
         except Exception as exc:
             raise ValueError(f"mesh.path: cannot read {str(self.path)!r} as a mesh: {_cpp_message(exc)}") from exc
-        if bvh.num_vertices < 4:
-            raise ValueError(f"mesh.path: {str(self.path)!r} has {bvh.num_vertices} vertices, need >= 4 for a hull")
-        try:
-            bvh.buildConvexHull(True, "Qt")
-        except Exception as exc:
-            raise ValueError(
-                f"mesh.path: no convex hull for {str(self.path)!r} (flat or degenerate?): {_cpp_message(exc)}"
-            ) from exc
-        return bvh.convex
+        return convex_hull(bvh, f"mesh.path {str(self.path)!r} (scale {self.scale:g})")
 
     def shape(self) -> coal.CollisionGeometry:
         """The convex hull of the mesh as a Coal ``Convex`` (built once, on construction)."""
