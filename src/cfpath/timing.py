@@ -31,8 +31,8 @@ from .trajectory import Trajectory, Window
 
 __all__ = [
     "JointLimits",
-    "LimitReport",
     "Limit",
+    "LimitReport",
     "derivatives",
     "energy",
     "limit_report",
@@ -93,7 +93,7 @@ def scaled(trajectory: Trajectory, duration: float) -> Trajectory:
         raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}")
     c = float(duration) / trajectory.duration
     windows = [Window(w.t_start * c, w.period * c, w.amplitude, w.bump, w.obstacles) for w in trajectory.windows]
-    return Trajectory(trajectory.waypoints, trajectory.times * c, windows)
+    return Trajectory(trajectory.waypoints, trajectory.times * c, tuple(windows))
 
 
 def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
