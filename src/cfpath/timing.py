@@ -93,7 +93,9 @@ def scaled(trajectory: Trajectory, duration: float) -> Trajectory:
         raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}")
     c = float(duration) / trajectory.duration
     windows = [Window(w.t_start * c, w.period * c, w.amplitude, w.bump, w.obstacles) for w in trajectory.windows]
-    return Trajectory(trajectory.waypoints, trajectory.times * c, tuple(windows))
+    v = None if trajectory.velocities is None else trajectory.velocities / c
+    a = None if trajectory.accelerations is None else trajectory.accelerations / (c * c)
+    return Trajectory(trajectory.waypoints, trajectory.times * c, tuple(windows), v, a)
 
 
 def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -108,6 +110,12 @@ def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.n
     jerk_p = 60.0 * (1.0 - 6.0 * tau + 6.0 * tau * tau)
     jerk_p[(t < 0.0) | (t > trajectory.duration)] = 0.0
     jerk = (jerk_p / T**3)[:, None] * (trajectory.waypoints[1:] - trajectory.waypoints[:-1])[k]
+    if not trajectory.stops:  # the boundary-state Hermite terms (see cfpath.trajectory.hermite)
+        h3 = np.array([-36.0 + tau * (192.0 - 180.0 * tau), 0.5 * (-18.0 + tau * (72.0 - 60.0 * tau)),
+                       -24.0 + tau * (168.0 - 180.0 * tau), 0.5 * (6.0 + tau * (-48.0 + 60.0 * tau))])
+        h3[:, (t < 0.0) | (t > trajectory.duration)] = 0.0
+        c = _boundary_terms(trajectory)[k]
+        jerk += np.einsum("in,nij->nj", h3, c) / (T**3)[:, None]
     for w in trajectory.windows:
         s = (t - w.t_start) / w.period
         inside = (s >= 0.0) & (s <= 1.0)
@@ -119,12 +127,21 @@ def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.n
     return q, qd, qdd, jerk
 
 
+def _boundary_terms(trajectory: Trajectory) -> np.ndarray:
+    """Per segment ``(m, 4, nq)``: the coefficients ``T v0, T² a0, T v1, T² a1`` of the Hermite terms."""
+    T = (trajectory.times[1:] - trajectory.times[:-1])[:, None]
+    zero = np.zeros_like(trajectory.waypoints)
+    v = zero if trajectory.velocities is None else trajectory.velocities
+    a = zero if trajectory.accelerations is None else trajectory.accelerations
+    return np.stack([T * v[:-1], T * T * a[:-1], T * v[1:], T * T * a[1:]], axis=1)
+
+
 def _bounds(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """Rigorous per-joint bounds of |q⃛| and |q⃛'| (jerk and snap) inside the C² pieces [rad/s³, rad/s⁴]."""
     deltas = np.abs(trajectory.waypoints[1:] - trajectory.waypoints[:-1])
     T = (trajectory.times[1:] - trajectory.times[:-1])[:, None]
-    jerk = (deltas * _QUINTIC_MAX_JERK / T**3).max(axis=0)
-    snap = (deltas * _QUINTIC_MAX_SNAP / T**4).max(axis=0)
+    jerk = (deltas * _QUINTIC_MAX_JERK / T**3 + trajectory.boundary_bound(3)).max(axis=0)
+    snap = (deltas * _QUINTIC_MAX_SNAP / T**4 + trajectory.boundary_bound(4)).max(axis=0)
     for w in trajectory.windows:
         jerk = jerk + np.abs(w.amplitude) * _BUMP_MAX_JERK[w.bump] / w.period**3
         snap = snap + np.abs(w.amplitude) * _BUMP_MAX_SNAP[w.bump] / w.period**4

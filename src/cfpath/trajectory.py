@@ -36,7 +36,7 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["Bump", "Trajectory", "Window", "paper_amplitude", "quintic", "bump"]
+__all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
 
 Bump = Literal["cosine", "smooth"]
 
@@ -47,6 +47,44 @@ QUINTIC_MAX_ACC = 10.0 / math.sqrt(3.0)
 #: (smooth: b' = 384 s²(1−s)²(1−2s) peaks at 1 − 2s = 1/√5; b'' = 768 s(1−s)(1 − 5s + 5s²) peaks at s = 1/2.)
 BUMP_MAX_VEL = {"cosine": 2.0 * math.pi, "smooth": 384.0 / (25.0 * math.sqrt(5.0))}
 BUMP_MAX_ACC = {"cosine": 4.0 * math.pi**2, "smooth": 48.0}
+#: max over τ ∈ [0, 1] of the n-th derivative (n = 0 … 4) of the quintic Hermite basis functions that carry the
+#: boundary velocities (H_v: τ − 6τ³ + 8τ⁴ − 3τ⁵ and its mirror −4τ³ + 7τ⁴ − 3τ⁵) and accelerations (H_a:
+#: (τ² − 3τ³ + 3τ⁴ − τ⁵)/2 and its mirror (τ³ − 2τ⁴ + τ⁵)/2), from their critical points, rounded up.
+HERMITE_VELOCITY_MAX = (0.19754, 1.0, 3.9403, 36.0, 192.0)
+HERMITE_ACCELERATION_MAX = (0.017281, 0.067788, 1.0, 9.0, 36.0)
+
+
+def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The four quintic Hermite basis functions that carry boundary velocities and accelerations, and their first
+    two derivatives with respect to τ (τ clipped to [0, 1]); each returned array is ``(4, len(τ))``, rows
+    ``H_v0, H_a0, H_v1, H_a1``.
+
+    A segment of duration T from state ``(q0, v0, a0)`` to ``(q1, v1, a1)`` is
+    ``q0 + (q1 − q0) P(τ) + T v0 H_v0 + T² a0 H_a0 + T v1 H_v1 + T² a1 H_a1``; with zero velocities and
+    accelerations it is the paper's rest-to-rest quintic (Eq. 9–10).
+    """
+    s = np.minimum(np.maximum(tau, 0.0), 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    h = np.array([
+        s + s3 * (-6.0 + s * (8.0 - 3.0 * s)),
+        0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s))),
+        s3 * (-4.0 + s * (7.0 - 3.0 * s)),
+        0.5 * s3 * (1.0 + s * (-2.0 + s)),
+    ])
+    dh = np.array([
+        1.0 + s2 * (-18.0 + s * (32.0 - 15.0 * s)),
+        0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - 5.0 * s))),
+        s2 * (-12.0 + s * (28.0 - 15.0 * s)),
+        0.5 * s2 * (3.0 + s * (-8.0 + 5.0 * s)),
+    ])
+    ddh = np.array([
+        s * (-36.0 + s * (96.0 - 60.0 * s)),
+        0.5 * (2.0 + s * (-18.0 + s * (36.0 - 20.0 * s))),
+        s * (-24.0 + s * (84.0 - 60.0 * s)),
+        0.5 * s * (6.0 + s * (-24.0 + 20.0 * s)),
+    ])
+    return h, dh, ddh
 
 
 def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -152,17 +190,29 @@ class Window:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Rest-to-rest quintic segments through ``waypoints`` at ``times``, plus avoidance windows.
+    """Quintic segments through ``waypoints`` at ``times``, plus avoidance windows.
+
+    Each segment is the quintic that meets the boundary state (position, velocity, acceleration) at both of its
+    ends: rest-to-rest (the paper's Eq. 2–10) unless ``velocities`` or ``accelerations`` are given, so a via point
+    need not stop the arm (:meth:`through` with ``stop=False``), and a plan can start from a moving state.
 
     Attributes:
         waypoints: Configurations ``(m + 1, nq)`` [rad]; segment k goes from ``waypoints[k]`` to ``waypoints[k+1]``.
         times: Strictly increasing times ``(m + 1,)`` [s], ``times[0] == 0``.
         windows: Avoidance windows, each inside ``[0, duration]``.
+        velocities: Velocity at each waypoint ``(m + 1, nq)`` [rad/s], or ``None`` for rest at every waypoint.
+        accelerations: Acceleration at each waypoint ``(m + 1, nq)`` [rad/s²], or ``None`` for zero.
     """
 
     waypoints: np.ndarray
     times: np.ndarray
     windows: tuple[Window, ...] = field(default=())
+    velocities: np.ndarray | None = None
+    accelerations: np.ndarray | None = None
+    # evaluation caches, set in __post_init__ (not arguments, not compared)
+    _deltas: np.ndarray = field(init=False, repr=False, compare=False)
+    _inv_durations: np.ndarray = field(init=False, repr=False, compare=False)
+    _boundary: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         wp = np.array(self.waypoints, dtype=float)
@@ -189,6 +239,18 @@ class Trajectory:
         object.__setattr__(self, "waypoints", wp)
         object.__setattr__(self, "times", ts)
         object.__setattr__(self, "windows", windows)
+        states = []
+        for name in ("velocities", "accelerations"):
+            value = getattr(self, name)
+            if value is not None:
+                arr = np.array(value, dtype=float)
+                if arr.shape != wp.shape or not np.isfinite(arr).all():
+                    raise ValueError(f"{name} must be finite and shaped {wp.shape} like the waypoints, got {arr.shape}")
+                value = arr if np.any(arr != 0.0) else None  # all zero: rest-to-rest, the paper's exact form
+                if value is not None:
+                    value.setflags(write=False)
+            object.__setattr__(self, name, value)
+            states.append(np.zeros_like(wp) if value is None else value)
         # evaluation caches (not fields): per-segment displacement and 1 / duration
         deltas = wp[1:] - wp[:-1]
         inv_durations = 1.0 / durations
@@ -196,6 +258,13 @@ class Trajectory:
             arr.setflags(write=False)
         object.__setattr__(self, "_deltas", deltas)
         object.__setattr__(self, "_inv_durations", inv_durations)
+        boundary = None  # per segment (m, 4, nq): T v0, T² a0, T v1, T² a1 (the Hermite terms' coefficients)
+        if self.velocities is not None or self.accelerations is not None:
+            v, a = states
+            T = durations[:, None]
+            boundary = np.stack([T * v[:-1], T * T * a[:-1], T * v[1:], T * T * a[1:]], axis=1)
+            boundary.setflags(write=False)
+        object.__setattr__(self, "_boundary", boundary)
 
     @classmethod
     def quintic(cls, start, goal, duration: float) -> Trajectory:
@@ -203,15 +272,33 @@ class Trajectory:
         return cls(np.array([start, goal], dtype=float), np.array([0.0, float(duration)]))
 
     @classmethod
-    def through(cls, waypoints, duration: float) -> Trajectory:
-        """Rest-to-rest segments through ``waypoints``, each timed in proportion to its largest joint displacement."""
+    def through(cls, waypoints, duration: float, *, stop: bool = True) -> Trajectory:
+        """Segments through ``waypoints``, each timed in proportion to its largest joint displacement.
+
+        Args:
+            waypoints: Configurations ``(m + 1, nq)`` [rad], start and goal included.
+            duration: Total duration [s].
+            stop: Rest at every via (the paper's rest-to-rest segments, default). ``False``: the arm keeps moving
+                through the vias, with the velocity and acceleration at each via of the C² cubic spline through the
+                waypoints at the same times with zero end velocities; position, velocity and acceleration are
+                then continuous everywhere (the segments are quintics) and the arm rests at start and goal.
+        """
         wp = np.array(waypoints, dtype=float)
         if wp.ndim != 2 or wp.shape[0] < 2:
             raise ValueError(f"waypoints must be shaped (m + 1, nq) with m >= 1, got {wp.shape}")
         span = np.abs(np.diff(wp, axis=0)).max(axis=1)
         span = np.maximum(span, 1e-3 * max(span.max(), 1e-9))
         times = np.concatenate([[0.0], np.cumsum(span) / span.sum() * float(duration)])
-        return cls(wp, times)
+        if stop or len(wp) == 2:
+            return cls(wp, times)
+        # scipy.interpolate is imported on first use only: its import is not free
+        from scipy.interpolate import CubicSpline
+
+        spline = CubicSpline(times, wp, axis=0, bc_type="clamped")
+        velocities, accelerations = spline(times, 1), spline(times, 2)
+        velocities[[0, -1]] = 0.0
+        accelerations[[0, -1]] = 0.0
+        return cls(wp, times, (), velocities, accelerations)
 
     # -- description -------------------------------------------------------------------------------------------
 
@@ -235,13 +322,23 @@ class Trajectory:
         """Final configuration [rad]."""
         return self.waypoints[-1]
 
+    @property
+    def stops(self) -> bool:
+        """True when the arm rests at every waypoint (rest-to-rest segments, the paper's form)."""
+        return self._boundary is None
+
     def nominal(self) -> Trajectory:
         """The same segments without avoidance windows."""
-        return Trajectory(self.waypoints, self.times)
+        return Trajectory(self.waypoints, self.times, (), self.velocities, self.accelerations)
 
     def with_windows(self, windows) -> Trajectory:
         """The same segments with these avoidance windows instead."""
-        return Trajectory(self.waypoints, self.times, tuple(windows))
+        return Trajectory(self.waypoints, self.times, tuple(windows), self.velocities, self.accelerations)
+
+    def segment_index(self, t: np.ndarray) -> np.ndarray:
+        """Index of the segment holding each time of ``t`` ``(n,)`` (clipped to the first and last segment)."""
+        k = np.searchsorted(self.times, np.asarray(t, dtype=float), side="right") - 1
+        return np.minimum(np.maximum(k, 0), len(self.times) - 2)
 
     # -- evaluation --------------------------------------------------------------------------------------------
 
@@ -285,6 +382,14 @@ class Trajectory:
         q = start + p[:, None] * delta
         qd = (dp[:, None] * inv_T) * delta
         qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if acceleration else None
+        if self._boundary is not None:
+            c = self._boundary[self.segment_index(tt)]  # (n, 4, nq)
+            h, dh, ddh = hermite(tau)
+            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]  # before and after: at rest
+            q += np.einsum("in,nij->nj", h, c)
+            qd += np.einsum("in,nij->nj", dh, c) * inv_T * moving
+            if acceleration:
+                qdd += np.einsum("in,nij->nj", ddh, c) * (inv_T * inv_T) * moving
         for w in self.windows:
             inside = (tt >= w.t_start) & (tt <= w.t_end)
             b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump)
@@ -303,6 +408,8 @@ class Trajectory:
         k = 0 if len(times) == 2 else min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
         tau = min(max((t - times[k]) * self._inv_durations[k], 0.0), 1.0)
         q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
+        if self._boundary is not None:
+            q = q + hermite(np.array([tau]))[0][:, 0] @ self._boundary[k]
         for w in self.windows:
             if w.t_start <= t <= w.t_end:
                 q = q + _bump_value((t - w.t_start) / w.period, w.bump) * w.amplitude
@@ -326,9 +433,10 @@ class Trajectory:
         """Rigorous bounds ``lower <= q(t) <= upper`` over ``[t_start, t_end]`` (default: the whole trajectory),
         per joint ``(nq,)`` [rad].
 
-        Every quintic segment is monotone between its end points, so the segments give the positions at the
-        interval's ends and at the via times inside it; every window overlapping the interval adds its deviation
-        range ``[0, 2] · a`` (both bumps lie in [0, 2]).
+        Every rest-to-rest quintic segment is monotone between its end points, so the segments give the positions
+        at the interval's ends and at the via times inside it; segments with boundary velocities or accelerations add
+        a bound of their Hermite terms (:meth:`boundary_bound`); every window overlapping the interval adds its
+        deviation range ``[0, 2] · a`` (both bumps lie in [0, 2]).
         """
         t_end = self.duration if t_end is None else float(t_end)
         times = self.times
@@ -339,6 +447,10 @@ class Trajectory:
             start, delta, _, tau = self._segments(np.concatenate(([float(t_start), t_end], inner)))
             q = start + quintic(tau)[0][:, None] * delta
         lower, upper = q.min(axis=0), q.max(axis=0)
+        if self._boundary is not None:  # the boundary-state terms, bounded per segment the interval overlaps
+            first, last = self.segment_index(np.array([t_start, t_end]))
+            spread = self.boundary_bound(0)[first : last + 1].max(axis=0)
+            lower, upper = lower - spread, upper + spread
         for w in self.windows:
             if w.t_start <= t_end and w.t_end >= t_start:
                 deviation = 2.0 * w.amplitude
@@ -356,6 +468,8 @@ class Trajectory:
         if cached is not None:
             return cached
         seg = np.abs(self._deltas) * QUINTIC_MAX_ACC * self._inv_durations[:, None] ** 2
+        if self._boundary is not None:
+            seg = seg + self.boundary_bound(2)
         bound = seg.max(axis=0)
         for w in self.windows:
             bound = bound + w.acceleration_bound
@@ -366,7 +480,18 @@ class Trajectory:
     def velocity_bound(self) -> np.ndarray:
         """A rigorous bound on |q̇_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s]."""
         seg = np.abs(self._deltas) * QUINTIC_MAX_VEL * self._inv_durations[:, None]
+        if self._boundary is not None:
+            seg = seg + self.boundary_bound(1)
         bound = seg.max(axis=0)
         for w in self.windows:
             bound = bound + np.abs(w.amplitude) * BUMP_MAX_VEL[w.bump] / w.period
         return bound
+
+    def boundary_bound(self, order: int) -> np.ndarray:
+        """Per segment, a bound on the ``order``-th time derivative (0 … 4) of the boundary-state terms
+        ``(m, nq)`` [rad/sⁿ]; zeros for rest-to-rest segments."""
+        if self._boundary is None:
+            return np.zeros_like(self._deltas)
+        c = np.abs(self._boundary)
+        terms = c[:, [0, 2]].sum(axis=1) * HERMITE_VELOCITY_MAX[order] + c[:, [1, 3]].sum(axis=1) * HERMITE_ACCELERATION_MAX[order]
+        return terms * self._inv_durations[:, None] ** order
