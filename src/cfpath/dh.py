@@ -44,12 +44,30 @@ __all__ = [
     "ARM6_URDF_PATH",
     "DHRow",
     "arm6_urdf",
-    "dh_transform",
     "dh_forward",
+    "dh_transform",
     "write_arm6_urdf",
 ]
 
-ARM6_URDF_PATH = Path(__file__).resolve().parent / "robots" / "urdf" / "arm6.urdf"
+def _arm6_urdf_path() -> Path:
+    """Where the bundled arm6 URDF is: ``robots/urdf/`` at the top of the repository (a source checkout, editable
+    install), shipped in wheels as the ``cfpath.robots`` data package (pyproject maps it to that folder)."""
+    here = Path(__file__).resolve().parent
+    candidates = [here / "robots" / "urdf" / "arm6.urdf", here.parents[1] / "robots" / "urdf" / "arm6.urdf"]
+    try:
+        from importlib.resources import files
+
+        candidates.insert(0, Path(str(files("cfpath.robots") / "urdf" / "arm6.urdf")))
+    except (ModuleNotFoundError, TypeError):  # not installed as a package: a source tree on sys.path
+        pass
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    return candidates[-1]  # the source-checkout location (write_arm6_urdf writes there)
+
+
+#: The bundled Table 1 URDF (``robots/urdf/arm6.urdf``).
+ARM6_URDF_PATH = _arm6_urdf_path()
 
 GRIPPER_LENGTH = 0.100  # [m]
 ALUMINIUM_DENSITY = 2700.0  # [kg/m^3]

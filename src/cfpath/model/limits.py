@@ -1,0 +1,93 @@
+"""Joint limits: units per joint type, and velocity/effort limits the URDF does not give.
+
+A URDF ``velocity`` or ``effort`` of zero, or none at all, means "not given" (urdfdom fills 0 for a missing attribute,
+and no real actuator has a zero limit). Such a limit is taken from the override the caller passes
+(``load_robot(..., velocity_limit=..., effort_limit=...)`` or :meth:`cfpath.Robot.with_limits`); without one it is
+``inf`` — unlimited — and a warning names the joints. It is never a hard zero.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["LimitSpec", "effort_unit", "resolve_limit", "velocity_unit"]
+
+#: A limit override: one number for every joint, a sequence ``(nq,)``, or ``{joint name: value}``.
+LimitSpec = float | Sequence[float] | Mapping[str, float]
+
+
+def velocity_unit(position_unit: str) -> str:
+    """``"m/s"`` for a prismatic joint (position unit ``"m"``), ``"rad/s"`` otherwise."""
+    return f"{position_unit}/s"
+
+
+def effort_unit(position_unit: str) -> str:
+    """``"N"`` for a prismatic joint (position unit ``"m"``), ``"N·m"`` otherwise."""
+    return "N" if position_unit == "m" else "N·m"
+
+
+def resolve_limit(
+    kind: str,
+    names: Sequence[str],
+    units: Sequence[str],
+    given: Sequence[float | None],
+    override: LimitSpec | None,
+    *,
+    only_missing: bool,
+    robot: str,
+) -> np.ndarray:
+    """One limit per joint, from the URDF values and an override.
+
+    Args:
+        kind: ``"velocity"`` or ``"effort"`` (for messages).
+        names: Joint names.
+        units: Position unit per joint (``"rad"`` or ``"m"``).
+        given: The URDF value per joint; ``None`` or 0 means not given.
+        override: A number, a sequence ``(nq,)`` or a mapping joint name -> value (> 0; ``inf`` for unlimited).
+        only_missing: A single number replaces only the limits that are not given (load time); otherwise every limit.
+        robot: Robot name (for messages).
+
+    Returns:
+        Limits ``(nq,)`` [rad/s, m/s, N·m or N]: > 0, possibly ``inf``.
+
+    Raises:
+        ValueError: An override that is not > 0, of the wrong length, or naming an unknown joint.
+    """
+    unit = velocity_unit if kind == "velocity" else effort_unit
+    out = np.array([np.nan if g is None or g == 0.0 else float(g) for g in given], dtype=float)
+
+    def check(value, j: int) -> float:
+        value = float(value)
+        if not value > 0.0:  # also refuses NaN
+            raise ValueError(f"{kind} limit of joint {names[j]!r} must be > 0 {unit(units[j])} (inf for none), got {value}")
+        return value
+
+    if isinstance(override, Mapping):
+        for name, value in override.items():
+            if name not in names:
+                raise ValueError(f"{kind} limit for {name!r}: robot {robot!r} has no such joint; joints: {', '.join(names)}")
+            j = list(names).index(name)
+            out[j] = check(value, j)
+    elif override is not None and np.ndim(override) == 0:
+        for j in range(len(names)):
+            if not only_missing or math.isnan(out[j]):
+                out[j] = check(override, j)  # type: ignore[arg-type]
+    elif override is not None:
+        values = np.asarray(override, dtype=float)
+        if values.shape != (len(names),):
+            raise ValueError(f"{kind} limits must be one number or {len(names)} numbers, got shape {values.shape}")
+        out = np.array([check(v, j) for j, v in enumerate(values)])
+    missing = np.flatnonzero(np.isnan(out))
+    if len(missing):
+        listed = ", ".join(names[int(j)] for j in missing)
+        warnings.warn(
+            f"robot {robot!r}: the URDF gives no {kind} limit (missing or 0) for {listed}; treated as unlimited — "
+            f"give one with {kind}_limit= or Robot.with_limits({kind}=...)",
+            stacklevel=4,
+        )
+        out[missing] = np.inf
+    return out

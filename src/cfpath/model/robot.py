@@ -1,0 +1,382 @@
+"""Robots: kinematics and rigid-body dynamics (paper Eq. 1) from Pinocchio, and self-collision.
+
+Everything is SI: joint positions [rad] (revolute) or [m] (prismatic), velocities [rad/s or m/s], accelerations
+[rad/s² or m/s²], torques [N·m] or forces [N], lengths [m], masses [kg]. Vectors are shaped ``(nq,)`` and matrices
+``(nq, nq)``. Only revolute and prismatic joints are planned (``nq == nv``); continuous joints can be locked or
+bounded when loading (see :func:`cfpath.load_robot`).
+
+Dynamics follow Pinocchio's names and conventions: ``τ = D(q) q̈ + C(q, q̇) q̇ + G(q)`` with D from CRBA, C from
+``computeCoriolisMatrix``, G from ``computeGeneralizedGravity``, inverse dynamics from RNEA and forward dynamics from ABA.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import FrameNotFound
+from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
+from .limits import LimitSpec, effort_unit, resolve_limit, velocity_unit
+
+__all__ = ["Robot", "frame_id"]
+
+_FRAME_PREFERENCE = {pin.FrameType.BODY: 0, pin.FrameType.OP_FRAME: 1, pin.FrameType.FIXED_JOINT: 2,
+                     pin.FrameType.JOINT: 3, pin.FrameType.SENSOR: 4}
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """Index of the frame called ``name``, selected by name *and* type.
+
+    A URDF link and joint may share a name (the z1's ``gripperStator``, the so100's ``gripper``); Pinocchio then has
+    two frames of that name and its own lookup raises "Several frames match the filter". Here the link's BODY frame is
+    preferred, then an operational frame, then a fixed joint's, a joint's, a sensor's.
+
+    Raises:
+        FrameNotFound: No frame has that name (the message lists the model's frames).
+    """
+    matches = [k for k, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        raise FrameNotFound(name, list(dict.fromkeys(f.name for f in model.frames)))
+    return min(matches, key=lambda k: (_FRAME_PREFERENCE.get(model.frames[k].type, 9), k))
+
+
+class Robot:
+    """A fixed-base serial arm: Pinocchio model, collision and visual geometry, limits and a tool frame.
+
+    Build one with :func:`load_robot`. The Pinocchio objects are exposed (``model``, ``data``, ``collision_model``,
+    ``visual_model``) for advanced use; treat them as read-only, and use :meth:`with_payload` or
+    :meth:`with_mass_scale` to derive modified robots.
+
+    A Robot owns one ``pinocchio.Data`` workspace, so one Robot must not be used from several threads at once.
+
+    Self-collision: :attr:`self_collision_pairs` lists the link pairs that are checked (from the SRDF, else sampled
+    once and cached), :meth:`self_distances` their signed distances, :meth:`check_self_collision` refuses a
+    configuration closer than a self clearance (default :data:`DEFAULT_SELF_CLEARANCE`, 5 mm).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        collision_model: pin.GeometryModel,
+        visual_model: pin.GeometryModel | Callable[[], pin.GeometryModel],
+        *,
+        name: str,
+        tool_frame: str,
+        home: np.ndarray,
+        urdf_path: Path | None,
+        srdf_path: Path | None = None,
+        self_collision: SelfCollision | None = None,
+    ) -> None:
+        if model.nq != model.nv:
+            raise ValueError(
+                f"robot {name!r}: nq={model.nq} but nv={model.nv}; cfpath supports revolute and prismatic joints only "
+                "(continuous and free-flyer joints have nq != nv; load_robot can lock or bound continuous joints)"
+            )
+        self.model = model
+        self.data = model.createData()
+        self.collision_model = collision_model
+        self._visual = visual_model
+        self.name = name
+        self.urdf_path = urdf_path
+        self.srdf_path = srdf_path
+        self._tool_id = frame_id(model, tool_frame)
+        self.tool_frame = tool_frame
+        self._self_collision = self_collision
+        self._units = tuple("m" if j.shortname().startswith("JointModelP") else "rad" for j in model.joints[1:])
+        self._shape = (model.nq,)
+        self._lower = np.array(model.lowerPositionLimit, dtype=float)
+        self._upper = np.array(model.upperPositionLimit, dtype=float)
+        self._velocity = np.array(model.velocityLimit, dtype=float)
+        self._effort = np.array(model.effortLimit, dtype=float)
+        self._home = self.check_configuration(home, "home")
+        for arr in (self._lower, self._upper, self._velocity, self._effort, self._home):
+            arr.setflags(write=False)
+
+    # -- description -------------------------------------------------------------------------------------------
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry (for the viewer), loaded from the URDF on first use; empty if its meshes cannot be read."""
+        if callable(self._visual):
+            self._visual = self._visual()
+        return self._visual
+
+    @property
+    def nq(self) -> int:
+        """Number of joints."""
+        return self.model.nq
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the actuated joints, in configuration order."""
+        return tuple(self.model.names[1:])
+
+    @property
+    def joint_units(self) -> tuple[str, ...]:
+        """Position unit of each joint: ``"rad"`` (revolute) or ``"m"`` (prismatic)."""
+        return self._units
+
+    def unit(self, j: int, derivative: int = 0) -> str:
+        """Unit of joint ``j``'s position (0), velocity (1), acceleration (2) or effort (-1): e.g. ``"m/s"``."""
+        base = self._units[j]
+        if derivative == -1:
+            return effort_unit(base)
+        return {0: base, 1: velocity_unit(base), 2: f"{base}/s²"}[derivative]
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower position limits ``(nq,)`` [rad or m]."""
+        return self._lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper position limits ``(nq,)`` [rad or m]."""
+        return self._upper
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Velocity limits ``(nq,)`` [rad/s or m/s]; ``inf`` where the URDF gives none (see :meth:`with_limits`)."""
+        return self._velocity
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Effort limits ``(nq,)`` [N·m or N]; ``inf`` where the URDF gives none (see :meth:`with_limits`)."""
+        return self._effort
+
+    @property
+    def home(self) -> np.ndarray:
+        """A documented configuration inside the joint limits ``(nq,)`` [rad or m]."""
+        return self._home
+
+    @property
+    def link_masses(self) -> np.ndarray:
+        """Mass of the body moved by each joint ``(nq,)`` [kg]."""
+        return np.array([self.model.inertias[j].mass for j in range(1, self.model.njoints)])
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of all moving bodies [kg]."""
+        return float(self.link_masses.sum())
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, tool_frame={self.tool_frame!r})"
+
+    # -- input checks ------------------------------------------------------------------------------------------
+
+    def _vec(self, x, what: str) -> np.ndarray:
+        if x.__class__ is np.ndarray and x.shape == self._shape:
+            return x
+        arr = np.asarray(x, dtype=float)
+        if arr.shape != self._shape:
+            raise ValueError(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}")
+        return arr
+
+    def check_configuration(self, q, what: str = "q", *, within_limits: bool = True) -> np.ndarray:
+        """Validate a joint vector: shape ``(nq,)``, finite and (optionally) inside the joint limits.
+
+        Args:
+            q: The joint vector [rad or m per joint].
+            what: Name used in error messages.
+            within_limits: Also require ``lower <= q <= upper``.
+
+        Returns:
+            ``q`` as a new float array.
+
+        Raises:
+            ValueError: Naming the joint, the value and the violated bound.
+        """
+        arr = np.array(q, dtype=float)
+        if arr.shape != self._shape:
+            raise ValueError(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}")
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"{what}[{j}] ({self.model.names[j + 1]}) is {arr[j]}, not a finite number")
+        if within_limits:
+            lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
+            for j in range(self.nq):
+                if not lower[j] - 1e-12 <= arr[j] <= upper[j] + 1e-12:
+                    u = self._units[j]
+                    raise ValueError(
+                        f"{what}[{j}] ({self.model.names[j + 1]}) = {arr[j]:.6g} {u} is outside the joint limits "
+                        f"[{lower[j]:.6g}, {upper[j]:.6g}] {u}"
+                    )
+        return arr
+
+    # -- dynamics (Eq. 1) --------------------------------------------------------------------------------------
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space inertia matrix D(q) ``(nq, nq)`` [kg·m²], symmetric positive definite (CRBA)."""
+        return pin.crba(self.model, self.data, self._vec(q, "q"))
+
+    def coriolis(self, q, v) -> np.ndarray:
+        """Coriolis and centrifugal matrix C(q, q̇) ``(nq, nq)`` [kg·m²/s], with Ḋ − 2C skew-symmetric."""
+        return pin.computeCoriolisMatrix(self.model, self.data, self._vec(q, "q"), self._vec(v, "v"))
+
+    def gravity(self, q) -> np.ndarray:
+        """Generalised gravity G(q) ``(nq,)`` [N·m]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q, "q"))
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """Joint torques τ = D a + C v + G ``(nq,)`` [N·m] (RNEA)."""
+        return pin.rnea(self.model, self.data, self._vec(q, "q"), self._vec(v, "v"), self._vec(a, "a"))
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Joint accelerations q̈ = D⁻¹(τ − C v − G) ``(nq,)`` [rad/s²] (ABA)."""
+        return pin.aba(self.model, self.data, self._vec(q, "q"), self._vec(v, "v"), self._vec(tau, "tau"))
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """C(q, q̇) q̇ + G(q) ``(nq,)`` [N·m]."""
+        return pin.nonLinearEffects(self.model, self.data, self._vec(q, "q"), self._vec(v, "v"))
+
+    # -- kinematics --------------------------------------------------------------------------------------------
+
+    def tool_pose(self, q) -> np.ndarray:
+        """Pose of the tool frame in the base frame, a 4×4 homogeneous matrix [m]."""
+        pin.framesForwardKinematics(self.model, self.data, self._vec(q, "q"))
+        return self.data.oMf[self._tool_id].homogeneous
+
+    def tool_position(self, q) -> np.ndarray:
+        """Position of the tool frame in the base frame ``(3,)`` [m]."""
+        pin.framesForwardKinematics(self.model, self.data, self._vec(q, "q"))
+        return self.data.oMf[self._tool_id].translation.copy()
+
+    def jacobian(self, q) -> np.ndarray:
+        """Tool-frame Jacobian ``(6, nq)``: linear rows first [m/rad], then angular [rad/rad], base-aligned axes."""
+        return pin.computeFrameJacobian(
+            self.model, self.data, self._vec(q, "q"), self._tool_id, pin.LOCAL_WORLD_ALIGNED
+        )
+
+    # -- self-collision ----------------------------------------------------------------------------------------
+
+    def _self(self) -> SelfCollision:
+        if self._self_collision is None:  # computed once: a function of the robot alone (seeded sampling)
+            if self.srdf_path is not None:
+                self._self_collision = SelfCollision.from_srdf(self.model, self.collision_model, self.srdf_path, self._home)
+            else:
+                self._self_collision = SelfCollision.from_sampling(self.model, self.collision_model, self._home)
+        return self._self_collision
+
+    @property
+    def self_collision_pairs(self) -> tuple[tuple[str, str], ...]:
+        """Link pairs checked for self-collision, ``(link_a, link_b)`` names sorted.
+
+        From the robot's SRDF when it has one (every pair the SRDF does not disable), otherwise the pairs of links
+        that are not adjacent and not in collision at every one of 300 seeded random configurations. Links fixed to
+        each other are never paired, nor links closer than 5 mm at :attr:`home` (see
+        ``self_collision.skipped_at_home``). Computed on first use and cached (deterministic).
+        """
+        return self._self().pairs
+
+    @property
+    def self_collision(self) -> SelfCollision:
+        """The self-collision pairs with their Coal geometry (``geometry_model`` holds exactly those pairs)."""
+        return self._self()
+
+    def self_distances(self, q) -> np.ndarray:
+        """Signed distance of each :attr:`self_collision_pairs` entry at ``q`` ``(len(pairs),)`` [m].
+
+        Distances between convex hulls (Coal), negative by the penetration depth when they overlap.
+        """
+        return self._self().distances(self._vec(q, "q"))
+
+    def check_self_collision(self, q, what: str = "q", clearance: float = DEFAULT_SELF_CLEARANCE) -> None:
+        """Raise unless every self-collision pair is at least ``clearance`` apart at ``q``.
+
+        Args:
+            q: Configuration ``(nq,)`` [rad or m].
+            what: Name used in the message (``"start"``, ``"goal"``, ``"via[0]"``).
+            clearance: Required distance [m] (default 5 mm).
+
+        Raises:
+            PlanningError: ``constraint="self_collision"``, naming both links and the depth or gap; ``amount`` is
+                by how much the clearance is missed [m].
+        """
+        self._self().check(self._vec(q, "q"), what, float(clearance))
+
+    # -- derived robots ----------------------------------------------------------------------------------------
+
+    def _derived(self, model: pin.Model, suffix: str) -> Robot:
+        return Robot(
+            model,
+            self.collision_model,
+            self._visual,
+            name=f"{self.name}{suffix}",
+            tool_frame=self.tool_frame,
+            home=self._home,
+            urdf_path=self.urdf_path,
+            srdf_path=self.srdf_path,
+            self_collision=self._self_collision,
+        )
+
+    def with_limits(self, velocity: LimitSpec | None = None, effort: LimitSpec | None = None) -> Robot:
+        """A new Robot with other velocity and/or effort limits; this one is unchanged.
+
+        Args:
+            velocity: One number for every joint, ``(nq,)`` numbers, or ``{joint: value}`` [rad/s or m/s], > 0
+                (``inf`` for unlimited).
+            effort: Same for efforts [N·m or N].
+        """
+        model = pin.Model(self.model)
+        names = self.joint_names
+        if velocity is not None:
+            model.velocityLimit = resolve_limit("velocity", names, self._units, list(self._velocity), velocity,
+                                                only_missing=False, robot=self.name)
+        if effort is not None:
+            model.effortLimit = resolve_limit("effort", names, self._units, list(self._effort), effort,
+                                              only_missing=False, robot=self.name)
+        return self._derived(model, "")
+
+    def with_payload(self, mass: float, com: Sequence[float] = (0.0, 0.0, 0.0)) -> Robot:
+        """A new Robot whose tool carries an extra point mass; this one is unchanged.
+
+        Args:
+            mass: Payload mass [kg], >= 0.
+            com: Payload position in the tool frame [m].
+
+        Returns:
+            The loaded robot (same geometry, limits and home).
+        """
+        mass = float(mass)
+        com_arr = np.asarray(com, dtype=float)
+        if not np.isfinite(mass) or mass < 0.0:
+            raise ValueError(f"payload mass must be a finite number >= 0 kg, got {mass}")
+        if com_arr.shape != (3,) or not np.isfinite(com_arr).all():
+            raise ValueError(f"payload com must be 3 finite numbers [m] in the tool frame, got {com!r}")
+        model = pin.Model(self.model)
+        frame = model.frames[self._tool_id]
+        lever = frame.placement.act(com_arr)
+        joint = frame.parentJoint
+        model.inertias[joint] = model.inertias[joint] + pin.Inertia(mass, lever, np.zeros((3, 3)))
+        return self._derived(model, f"+{mass:g}kg")
+
+    def with_gravity(self, gravity: Sequence[float] = (0.0, 0.0, 0.0)) -> Robot:
+        """A new Robot under another gravity vector (default: none, e.g. an arm on an orbiting spacecraft).
+
+        Args:
+            gravity: Gravitational acceleration in the base frame [m/s²] (Earth: ``(0, 0, -9.81)``).
+        """
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.isfinite(g).all():
+            raise ValueError(f"gravity must be 3 finite numbers [m/s²] in the base frame, got {gravity!r}")
+        model = pin.Model(self.model)
+        model.gravity = pin.Motion(g, np.zeros(3))
+        return self._derived(model, "-0g" if not g.any() else f"-g{np.linalg.norm(g):.3g}")
+
+    def with_mass_scale(self, factor: float) -> Robot:
+        """A new Robot whose link masses and inertias are all multiplied by ``factor`` (centres of mass unchanged).
+
+        Args:
+            factor: Scale factor, > 0 (e.g. 1.2 for a plant 20 % heavier than the model).
+        """
+        factor = float(factor)
+        if not np.isfinite(factor) or factor <= 0.0:
+            raise ValueError(f"mass scale factor must be a finite number > 0, got {factor}")
+        model = pin.Model(self.model)
+        for j in range(1, model.njoints):
+            inertia = model.inertias[j]
+            model.inertias[j] = pin.Inertia(inertia.mass * factor, inertia.lever.copy(), inertia.inertia * factor)
+        return self._derived(model, f"x{factor:g}")

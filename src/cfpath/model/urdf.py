@@ -1,0 +1,433 @@
+"""URDF reading for cfpath: parse and validate with lxml, build with Pinocchio, lock joints.
+
+What is checked before Pinocchio sees the file (each failure is a :class:`~cfpath.errors.RobotError` naming the link or
+joint and what is wrong):
+
+* every number of an ``origin``, ``inertial``, ``limit``, ``axis``, ``mimic`` and geometry element is finite;
+* every geometry element has its required attributes (a ``cylinder`` without ``length`` is dropped by urdfdom with
+  only an "Error:" line on stderr; here it is an error);
+* after Pinocchio's load, every ``<collision>`` (and ``<visual>``) element of the file is in the geometry model; a
+  missing one is reported with what urdfdom printed (its stderr never reaches the user).
+
+Mimic joints are refused unless their master is locked, in which case they follow it (Pinocchio 4.1 can build mimic
+joints but its forward dynamics, ABA, does not support them). Continuous joints (``nq = 2``, ``nv = 1``) are refused
+unless locked, or bounded on request (``continuous_range``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import RobotError, RobotNotFound
+
+__all__ = ["UrdfDescription", "UrdfJoint", "build_models", "captured_stderr", "lock_joints", "parse_urdf"]
+
+_MOVING = ("revolute", "continuous", "prismatic")
+_NUMBERS = {  # element tag -> {attribute: how many numbers}
+    "origin": {"xyz": 3, "rpy": 3},
+    "mass": {"value": 1},
+    "inertia": {k: 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    "limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
+    "axis": {"xyz": 3},
+    "mimic": {"multiplier": 1, "offset": 1},
+    "box": {"size": 3},
+    "cylinder": {"radius": 1, "length": 1},
+    "capsule": {"radius": 1, "length": 1},
+    "sphere": {"radius": 1},
+    "mesh": {"scale": 3},
+}
+_REQUIRED = {"box": ("size",), "cylinder": ("radius", "length"), "capsule": ("radius", "length"), "sphere": ("radius",),
+             "mesh": ("filename",)}
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """One ``<joint>`` of the file.
+
+    Attributes:
+        name: Joint name.
+        type: URDF type (``revolute``, ``continuous``, ``prismatic``, ``fixed``, ...).
+        parent: Parent link.
+        child: Child link.
+        lower: Lower position limit [rad or m], ``None`` if absent.
+        upper: Upper position limit [rad or m], ``None`` if absent.
+        velocity: Velocity limit [rad/s or m/s], ``None`` if absent.
+        effort: Effort limit [N·m or N], ``None`` if absent.
+        mimic: ``(master joint, multiplier, offset)`` if the joint mimics another.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    lower: float | None = None
+    upper: float | None = None
+    velocity: float | None = None
+    effort: float | None = None
+    mimic: tuple[str, float, float] | None = None
+
+    @property
+    def unit(self) -> str:
+        """Position unit: ``"m"`` for a prismatic joint, ``"rad"`` otherwise."""
+        return "m" if self.type == "prismatic" else "rad"
+
+
+@dataclass(frozen=True)
+class UrdfDescription:
+    """What cfpath needs from the file besides Pinocchio's models.
+
+    Attributes:
+        path: The file.
+        xml: Its text (possibly rewritten: bounded continuous joints).
+        joints: Joints by name, in file order.
+        links: Link names, in file order.
+        collisions: Number of ``<collision>`` elements per link.
+        visuals: Number of ``<visual>`` elements per link.
+    """
+
+    path: Path
+    xml: str
+    joints: Mapping[str, UrdfJoint]
+    links: tuple[str, ...]
+    collisions: Mapping[str, int]
+    visuals: Mapping[str, int]
+
+    @property
+    def adjacent_links(self) -> frozenset[frozenset[str]]:
+        """Pairs of links connected by a joint of the file (any type)."""
+        return frozenset(frozenset((j.parent, j.child)) for j in self.joints.values())
+
+
+def _where(element) -> str:
+    """``link 'x' collision[1]`` / ``joint 'j'``: where an element sits in the file."""
+    node, parts = element, []
+    while node is not None and node.tag not in ("link", "joint"):
+        node = node.getparent()
+    if node is None:
+        return f"line {element.sourceline}"
+    for tag in ("collision", "visual", "inertial"):
+        for k, child in enumerate(node.findall(tag)):
+            if element is child or any(element is d for d in child.iter()):
+                parts.append(f"{tag}[{k}]" if tag != "inertial" else tag)
+    return f"{node.tag} {node.get('name')!r}" + (f" {parts[0]}" if parts else "")
+
+
+def _owner(element) -> str | None:
+    node = element
+    while node is not None and node.tag not in ("link", "joint"):
+        node = node.getparent()
+    return None if node is None else node.get("name")
+
+
+def _check_numbers(root, path: Path) -> None:
+    for element in root.iter():
+        if not isinstance(element.tag, str):
+            continue
+        spec = _NUMBERS.get(element.tag)
+        for attribute in _REQUIRED.get(element.tag, ()) if element.getparent() is not None and element.getparent().tag == "geometry" else ():
+            if element.get(attribute) is None:
+                raise RobotError(f"{path.name}: {_where(element)}: <{element.tag}> has no {attribute!r} attribute",
+                                 link=_owner(element))
+        if spec is None:
+            continue
+        for attribute, count in spec.items():
+            text = element.get(attribute)
+            if text is None:
+                continue
+            try:
+                values = [float(s) for s in text.split()]
+            except ValueError:
+                values = []
+            if len(values) != count or not all(math.isfinite(v) for v in values):
+                raise RobotError(
+                    f"{path.name}: {_where(element)}: <{element.tag} {attribute}={text!r}> must be {count} finite "
+                    f"number{'s' if count > 1 else ''}", link=_owner(element)
+                )
+
+
+def _number(element, attribute: str) -> float | None:
+    if element is None or element.get(attribute) is None:
+        return None
+    return float(element.get(attribute))
+
+
+def parse_urdf(path: Path, spec: str, available: Sequence[str], continuous_range: tuple[float, float] | None = None,
+               visual_as_collision: Sequence[str] = ()) -> UrdfDescription:
+    """Read and validate a URDF file.
+
+    Args:
+        path: The file.
+        spec: What the user asked for (for messages).
+        available: Robot names (for the RobotNotFound message).
+        continuous_range: If given, continuous joints become revolute joints bounded to ``(lower, upper)`` [rad].
+        visual_as_collision: Links without ``<collision>`` whose ``<visual>`` elements are copied as collision ones.
+
+    Raises:
+        RobotNotFound: Not a readable XML file with a ``<robot>`` root.
+        RobotError: A non-finite or malformed number, a geometry without its required attributes.
+    """
+    from lxml import etree
+
+    try:
+        tree = etree.parse(str(path))
+    except (OSError, etree.XMLSyntaxError) as exc:
+        raise RobotNotFound(spec, available, f"could not read {path}: {exc}") from exc
+    root = tree.getroot()
+    if root.tag != "robot":
+        raise RobotNotFound(spec, available, f"could not read {path}: the root element is <{root.tag}>, not <robot>")
+    _check_numbers(root, path)
+    joints: dict[str, UrdfJoint] = {}
+    for element in root.findall("joint"):
+        name, kind = element.get("name"), element.get("type")
+        parent, child = element.find("parent"), element.find("child")
+        if parent is None or child is None:
+            raise RobotError(f"{path.name}: joint {name!r} has no parent or child link", link=name)
+        if kind == "continuous" and continuous_range is not None:
+            lo, hi = (float(v) for v in continuous_range)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"continuous_range must be two finite numbers lower < upper [rad], got {continuous_range!r}")
+            element.set("type", "revolute")
+            limit = element.find("limit")
+            if limit is None:
+                limit = etree.SubElement(element, "limit")
+            limit.set("lower", repr(lo))
+            limit.set("upper", repr(hi))
+            kind = "revolute"
+        limit, mimic = element.find("limit"), element.find("mimic")
+        joints[name] = UrdfJoint(
+            name, kind, parent.get("link"), child.get("link"),
+            _number(limit, "lower"), _number(limit, "upper"), _number(limit, "velocity"), _number(limit, "effort"),
+            None if mimic is None else (mimic.get("joint"), _number(mimic, "multiplier") or 1.0,
+                                        _number(mimic, "offset") or 0.0),
+        )
+        if kind in ("revolute", "prismatic") and limit is None:
+            raise RobotError(f"{path.name}: {kind} joint {name!r} has no <limit> (URDF requires lower and upper)", link=name)
+    links = tuple(link.get("name") for link in root.findall("link"))
+    for name in dict.fromkeys(visual_as_collision):
+        matches = [link for link in root.findall("link") if link.get("name") == name]
+        if not matches:
+            raise RobotError(f"visual_as_collision: {path.name} has no link {name!r}", link=name)
+        if matches[0].findall("collision"):
+            continue  # it has its own collision geometry
+        if not matches[0].findall("visual"):
+            raise RobotError(f"visual_as_collision: link {name!r} has no <visual> either", link=name)
+        for visual in matches[0].findall("visual"):
+            collision = etree.SubElement(matches[0], "collision")
+            for child in visual:
+                if child.tag in ("origin", "geometry"):
+                    collision.append(copy.deepcopy(child))
+    return UrdfDescription(
+        path=path,
+        xml=etree.tostring(root, encoding="unicode"),
+        joints=joints,
+        links=links,
+        collisions={link.get("name"): len(link.findall("collision")) for link in root.findall("link")},
+        visuals={link.get("name"): len(link.findall("visual")) for link in root.findall("link")},
+    )
+
+
+@contextmanager
+def captured_stderr() -> Iterator[list[str]]:
+    """Redirect file descriptor 2 (where urdfdom and Pinocchio's C++ code print) into a list of lines."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(line.strip() for line in sink.read().decode(errors="replace").splitlines() if line.strip())
+
+
+def _said(lines: list[str]) -> str:
+    errors = [line for line in lines if line.lower().startswith(("error", "warning"))] or lines
+    return f" (urdfdom: {' / '.join(errors[:3])})" if errors else ""
+
+
+def _count_by_link(model: pin.Model, gmodel: pin.GeometryModel) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for go in gmodel.geometryObjects:
+        link = model.frames[go.parentFrame].name
+        counts[link] = counts.get(link, 0) + 1
+    return counts
+
+
+def _last_line(exc: Exception) -> str:
+    lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+    return lines[-1] if lines else type(exc).__name__
+
+
+def build_models(description: UrdfDescription, package_dirs: Sequence[str], spec: str, available: Sequence[str]
+                 ) -> tuple[pin.Model, pin.GeometryModel, Callable[[], pin.GeometryModel]]:
+    """Pinocchio model, collision geometry, and a loader of the visual geometry of a parsed URDF; nothing reaches
+    stderr.
+
+    The visual model is optional and loaded only when called for (visual meshes are often large, and planning uses
+    the collision geometry only): if a visual mesh cannot be found or read, a warning says so and the visual model is
+    empty.
+
+    Raises:
+        RobotNotFound: Pinocchio cannot build the kinematic model.
+        RobotError: A collision mesh cannot be found or read, or a ``<collision>`` element of the file is missing
+            from the collision model.
+    """
+    import warnings
+
+    dirs = [str(d) for d in package_dirs]
+    with captured_stderr() as said:
+        try:
+            model = pin.buildModelFromXML(description.xml)
+        except Exception as exc:  # noqa: BLE001 - Pinocchio raises ValueError, RuntimeError, IOError
+            model = None
+            failure = exc
+    if model is None:
+        raise RobotNotFound(spec, available, f"could not read {description.path}: {_last_line(failure)}{_said(said)}")
+    with captured_stderr() as said:
+        try:
+            collision = pin.buildGeomFromUrdfString(model, description.xml, pin.COLLISION, package_dirs=dirs)
+        except Exception as exc:  # noqa: BLE001 - as above
+            collision, failure = None, exc
+    if collision is None:
+        raise RobotError(f"{description.path.name}: collision geometry: {_last_line(failure)} (searched {dirs}){_said(said)}")
+    found = _count_by_link(model, collision)
+    for link, count in description.collisions.items():
+        if found.get(link, 0) < count:
+            raise RobotError(
+                f"{description.path.name}: link {link!r}: {count - found.get(link, 0)} of its {count} <collision> "
+                f"elements could not be parsed{_said(said)}", link=link
+            )
+    def load_visual() -> pin.GeometryModel:
+        with captured_stderr() as said:
+            try:
+                visual = pin.buildGeomFromUrdfString(model, description.xml, pin.VISUAL, package_dirs=dirs)
+            except Exception as exc:  # noqa: BLE001 - visual meshes are optional
+                warnings.warn(f"{description.path.name}: no visual geometry ({_last_line(exc)}); planning uses the "
+                              "collision geometry only", stacklevel=2)
+                return pin.GeometryModel()
+        found = _count_by_link(model, visual)
+        for link, count in description.visuals.items():
+            if found.get(link, 0) < count:
+                warnings.warn(f"{description.path.name}: link {link!r}: {count - found.get(link, 0)} of its {count} "
+                              f"<visual> elements could not be parsed{_said(said)}", stacklevel=2)
+        return visual
+
+    return model, collision, load_visual
+
+
+def lock_joints(
+    model: pin.Model,
+    geometry: Sequence[pin.GeometryModel],
+    description: UrdfDescription,
+    lock: Mapping[str, float],
+) -> tuple[pin.Model, list[pin.GeometryModel]]:
+    """Remove the locked joints from the model, fixing each at its value (mimic joints follow a locked master).
+
+    Args:
+        model: The full model.
+        geometry: Geometry models to reduce with it.
+        description: The parsed file (mimic and continuous information).
+        lock: Joint name -> position [rad or m]; a continuous joint's angle [rad].
+
+    Raises:
+        RobotError: An unknown joint name, a value outside the joint's limits, a free mimic joint, or a free
+            continuous joint.
+    """
+    lock = dict(lock)
+    for name, value in list(lock.items()):
+        joint = description.joints.get(name)
+        if joint is None or joint.type not in _MOVING or not model.existJointName(name):
+            moving = [j.name for j in description.joints.values() if j.type in _MOVING]
+            raise RobotError(f"lock: {name!r} is not a moving joint of {description.path.name}; joints: {', '.join(moving)}",
+                             link=name)
+        value = float(value)
+        if not math.isfinite(value):
+            raise RobotError(f"lock: joint {name!r} = {value} {joint.unit} is not a finite number", link=name)
+        lock[name] = value
+    for joint in description.joints.values():  # a mimic joint follows its locked master
+        if joint.mimic is None or joint.type not in _MOVING:
+            continue
+        master, multiplier, offset = joint.mimic
+        if master in lock:
+            lock.setdefault(joint.name, multiplier * lock[master] + offset)
+        elif joint.name in lock:
+            raise RobotError(f"joint {joint.name!r} mimics {master!r}, which is free: lock both (lock={{{master!r}: value}})",
+                             link=joint.name)
+        else:
+            raise RobotError(
+                f"joint {joint.name!r} mimics joint {master!r} (× {multiplier:g} + {offset:g}); cfpath does not plan "
+                f"mimic joints (Pinocchio's forward dynamics does not support them): lock the master, e.g. "
+                f"lock={{{master!r}: {0.0 if joint.lower is None else max(0.0, joint.lower):g}}}, and the mimic joint "
+                "follows it", link=joint.name
+            )
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in lock.items():
+        joint_id = model.getJointId(name)
+        jm = model.joints[joint_id]
+        kind = description.joints[name].type
+        if kind != "continuous":
+            lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            if not lo - 1e-9 <= value <= hi + 1e-9:
+                unit = description.joints[name].unit
+                raise RobotError(f"lock: joint {name!r} = {value:.6g} {unit} is outside its limits [{lo:.6g}, {hi:.6g}] {unit}",
+                                 link=name)
+            q_ref[jm.idx_q] = value
+        else:
+            q_ref[jm.idx_q:jm.idx_q + 2] = (math.cos(value), math.sin(value))
+        ids.append(joint_id)
+    free_continuous = [n for n, j in description.joints.items() if j.type == "continuous" and n not in lock]
+    if free_continuous:
+        raise RobotError(
+            f"continuous joint{'s' if len(free_continuous) > 1 else ''} {', '.join(map(repr, free_continuous))}: cfpath "
+            "plans revolute and prismatic joints only (nq == nv); lock them (lock={name: angle}) or bound them "
+            "(continuous_range=(-2*pi, 2*pi) loads them as revolute joints with that range [rad])",
+            link=free_continuous[0],
+        )
+    if not ids:
+        return model, list(geometry)
+    # Pinocchio's buildReducedModel looks a locked joint's frame up by name alone and fails when a link has the same
+    # name (so100 "gripper"): rename such frames while reducing, then restore their names.
+    tag = "\x00cfpath-link"
+    renamed = [f for f in model.frames if f.name in lock and f.type != pin.FrameType.JOINT]
+    for frame in renamed:
+        frame.name += tag
+    try:
+        reduced, geoms = pin.buildReducedModel(model, list(geometry), sorted(ids), q_ref)
+    finally:
+        for frame in renamed:
+            frame.name = frame.name[: -len(tag)]
+    for frame in reduced.frames:
+        frame.name = frame.name.removesuffix(tag)
+    return reduced, list(geoms)
+
+
+def reference_configuration(model: pin.Model, srdf: Path | None, state: str | None) -> np.ndarray:
+    """A configuration of the full model: the SRDF group state if there is one, else zero clipped to the limits."""
+    lower, upper = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    q = pin.neutral(model)
+    finite = np.isfinite(lower) & np.isfinite(upper) & (lower <= upper)
+    q[finite] = np.clip(q[finite], lower[finite], upper[finite])
+    if srdf is not None and state is not None:
+        with captured_stderr():
+            try:
+                pin.loadReferenceConfigurations(model, str(srdf), False)
+            except Exception:  # noqa: BLE001  # pragma: no cover - malformed SRDF in a third-party package
+                return q
+        if state in model.referenceConfigurations:
+            q = np.array(model.referenceConfigurations[state], dtype=float)
+    return q
