@@ -87,7 +87,7 @@ def resolve_limit(
         warnings.warn(
             f"robot {robot!r}: the URDF gives no {kind} limit (missing or 0) for {listed}; treated as unlimited — "
             f"give one with {kind}_limit= or Robot.with_limits({kind}=...)",
-            stacklevel=4,
+            stacklevel=3,
         )
         out[missing] = np.inf
     return out

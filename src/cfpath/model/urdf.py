@@ -205,9 +205,14 @@ def parse_urdf(path: Path, spec: str, available: Sequence[str], continuous_range
             limit.set("upper", repr(hi))
             kind = "revolute"
         limit, mimic = element.find("limit"), element.find("mimic")
+        given = {k: _number(limit, k) for k in ("velocity", "effort")}
+        if limit is not None:
+            for attribute in ("velocity", "effort"):  # urdfdom refuses the whole file without them: "not given"
+                if limit.get(attribute) is None:
+                    limit.set(attribute, "0")
         joints[name] = UrdfJoint(
             name, kind, parent.get("link"), child.get("link"),
-            _number(limit, "lower"), _number(limit, "upper"), _number(limit, "velocity"), _number(limit, "effort"),
+            _number(limit, "lower"), _number(limit, "upper"), given["velocity"], given["effort"],
             None if mimic is None else (mimic.get("joint"), _number(mimic, "multiplier") or 1.0,
                                         _number(mimic, "offset") or 0.0),
         )
@@ -296,7 +301,7 @@ def build_models(description: UrdfDescription, package_dirs: Sequence[str], spec
             model = None
             failure = exc
     if model is None:
-        raise RobotNotFound(spec, available, f"could not read {description.path}: {_last_line(failure)}{_said(said)}")
+        raise RobotError(f"{description.path.name}: Pinocchio cannot build the model: {_last_line(failure)}{_said(said)}")
     with captured_stderr() as said:
         try:
             collision = pin.buildGeomFromUrdfString(model, description.xml, pin.COLLISION, package_dirs=dirs)
@@ -317,13 +322,13 @@ def build_models(description: UrdfDescription, package_dirs: Sequence[str], spec
                 visual = pin.buildGeomFromUrdfString(model, description.xml, pin.VISUAL, package_dirs=dirs)
             except Exception as exc:  # noqa: BLE001 - visual meshes are optional
                 warnings.warn(f"{description.path.name}: no visual geometry ({_last_line(exc)}); planning uses the "
-                              "collision geometry only", stacklevel=2)
+                              "collision geometry only", stacklevel=4)
                 return pin.GeometryModel()
         found = _count_by_link(model, visual)
         for link, count in description.visuals.items():
             if found.get(link, 0) < count:
                 warnings.warn(f"{description.path.name}: link {link!r}: {count - found.get(link, 0)} of its {count} "
-                              f"<visual> elements could not be parsed{_said(said)}", stacklevel=2)
+                              f"<visual> elements could not be parsed{_said(said)}", stacklevel=4)
         return visual
 
     return model, collision, load_visual
