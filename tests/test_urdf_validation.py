@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import struct
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,9 +29,9 @@ L2_COLLISION = '<collision><origin xyz="0 0 0.1"/><geometry><sphere radius="0.04
 
 
 def urdf(tmp_path, name="arm.urdf", **changes) -> str:
-    fields = dict(base=BASE, inertial=INERTIAL.format(mass=1, ixx=0.01), inertial2=INERTIAL.format(mass=0.5, ixx=0.01),
-                  xyz="0 0 0.2", shape='<cylinder radius="0.03" length="0.4"/>', visual="", l2=L2_COLLISION,
-                  kind="revolute", lower="-1", velocity="1", effort='effort="10"', mimic="")
+    fields = {'base': BASE, 'inertial': INERTIAL.format(mass=1, ixx=0.01), 'inertial2': INERTIAL.format(mass=0.5, ixx=0.01),
+                  'xyz': "0 0 0.2", 'shape': '<cylinder radius="0.03" length="0.4"/>', 'visual': "", 'l2': L2_COLLISION,
+                  'kind': "revolute", 'lower': "-1", 'velocity': "1", 'effort': 'effort="10"', 'mimic': ""}
     fields.update(changes)
     path = tmp_path / name
     path.write_text(ARM.format(**fields))
@@ -45,14 +46,14 @@ def test_the_template_loads(tmp_path):
 @pytest.mark.parametrize(
     ("changes", "link", "what"),
     [
-        (dict(shape='<cylinder radius="0.03"/>'), "l1", "'length'"),
-        (dict(shape='<box/>'), "l1", "'size'"),
-        (dict(xyz="nan 0 0.2"), "l1", "origin"),
-        (dict(xyz="0 0"), "l1", "origin"),
-        (dict(inertial=INERTIAL.format(mass=1, ixx="inf")), "l1", "ixx"),
-        (dict(inertial=INERTIAL.format(mass="nan", ixx=0.01)), "l1", "mass"),
-        (dict(lower="nan"), "j1", "lower"),
-        (dict(shape='<sphere radius="-inf"/>'), "l1", "radius"),
+        ({'shape': '<cylinder radius="0.03"/>'}, "l1", "'length'"),
+        ({'shape': '<box/>'}, "l1", "'size'"),
+        ({'xyz': "nan 0 0.2"}, "l1", "origin"),
+        ({'xyz': "0 0"}, "l1", "origin"),
+        ({'inertial': INERTIAL.format(mass=1, ixx="inf")}, "l1", "ixx"),
+        ({'inertial': INERTIAL.format(mass="nan", ixx=0.01)}, "l1", "mass"),
+        ({'lower': "nan"}, "j1", "lower"),
+        ({'shape': '<sphere radius="-inf"/>'}, "l1", "radius"),
     ],
 )
 def test_malformed_numbers_and_geometry_name_the_link(tmp_path, capfd, changes, link, what):
@@ -86,7 +87,7 @@ def test_no_moving_collision_geometry_at_all(tmp_path):
 
 
 def _no_geometry(tmp_path) -> str:
-    text = open(urdf(tmp_path, l2="")).read()
+    text = Path(urdf(tmp_path, l2="")).read_text()
     text = text.replace('<collision><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.03" length="0.4"/></geometry>'
                         "</collision>", "")
     path = tmp_path / "bare.urdf"
@@ -99,8 +100,7 @@ def _stl(path, vertices) -> None:
     triangles = [(vertices[0], vertices[k], vertices[k + 1]) for k in range(1, len(vertices) - 1)]
     with open(path, "wb") as f:
         f.write(b"\0" * 80 + struct.pack("<I", len(triangles)))
-        for tri in triangles:
-            f.write(struct.pack("<12fH", 0, 0, 1, *np.ravel(tri), 0))
+        f.writelines(struct.pack("<12fH", 0, 0, 1, *np.ravel(tri), 0) for tri in triangles)
 
 
 def test_a_flat_collision_mesh_names_link_and_file_and_does_not_crash(tmp_path):
