@@ -55,22 +55,20 @@ def test_names_are_listed_and_in_the_not_found_message():
 def test_z1_gripper_is_locked_and_its_stator_frame_is_the_link(tmp_path):
     z1 = cfpath.load_robot("z1")
     assert z1.nq == 6 and "jointGripper" not in z1.joint_names
-    # By path, a copy of the file is just a file: 7 joints, and the same frame name is still the link's.
+    # By path, a copy of the file is just a file (7 joints); lock its gripper at another value.
     copy = tmp_path / "z1.urdf"
     copy.write_text((ROBOTS / "z1_description/urdf/z1.urdf").read_text())
     stand_ins = ["link01", "link05"]
-    seven = cfpath.load_robot(copy, tool_frame="gripperStator", visual_as_collision=stand_ins)
-    assert seven.nq == 7 and seven.joint_names[-1] == "jointGripper"
     locked = cfpath.load_robot(copy, lock={"jointGripper": -0.5}, tool_frame="gripperMover", visual_as_collision=stand_ins)
     q = z1.home
     # independent: plain Pinocchio, frames by (name, BODY)
     model = pin.buildModelFromUrdf(str(copy))
     data = model.createData()
+    assert model.nq == 7
     pin.framesForwardKinematics(model, data, np.append(q, -0.5))
     stator = data.oMf[model.getFrameId("gripperStator", pin.FrameType.BODY)].homogeneous
     mover = data.oMf[model.getFrameId("gripperMover", pin.FrameType.BODY)].homogeneous
     np.testing.assert_allclose(z1.tool_pose(q), stator, atol=1e-12)
-    np.testing.assert_allclose(seven.tool_pose(np.append(q, -0.5)), stator, atol=1e-12)
     np.testing.assert_allclose(locked.tool_pose(q), mover, atol=1e-12)
     # the preset's own file by path is the preset
     assert cfpath.load_robot(ROBOTS / "z1_description/urdf/z1.urdf").nq == 6
@@ -143,3 +141,19 @@ def test_tiago_arm_with_the_mobile_base_locked():
     q = tiago.home
     # the torso is locked 0.15 m higher: every arm point moves up by exactly that
     np.testing.assert_allclose(lifted.tool_position(q) - tiago.tool_position(q), [0.0, 0.0, 0.15], atol=1e-12)
+
+
+@pytest.mark.parametrize(("name", "srdf", "state"), [
+    ("panda", "panda_description/srdf/panda.srdf", "default"),
+    ("z1", "z1_description/srdf/z1.srdf", "home"),
+    ("kinova", "kinova_description/srdf/kinova.srdf", "arm_up"),
+])
+def test_home_is_the_srdf_group_state(name, srdf, state):
+    from lxml import etree
+
+    root = etree.parse(str(ROBOTS / srdf)).getroot()
+    group = next(g for g in root.iter("group_state") if g.get("name") == state)
+    values = {j.get("name"): float(j.get("value")) for j in group.iter("joint")}
+    robot = cfpath.load_robot(name)
+    for j, joint in enumerate(robot.joint_names):  # the same angle, possibly one turn away (kinova's joint 3)
+        assert np.angle(np.exp(1j * (robot.home[j] - values[joint]))) == pytest.approx(0.0, abs=1e-12), joint

@@ -199,7 +199,6 @@ def load_robot(
 
     q_ref = reference_configuration(model, srdf_path, preset.home_state if preset else None)
     locks = _locks(model, description, q_ref, preset, lock, joints)
-    free = [n for n in model.names[1:] if n not in locks]
     model_full = model
     model, (collision,) = lock_joints(model, [collision], description, locks)
 
@@ -221,10 +220,14 @@ def load_robot(
         home = np.asarray(ARM6_HOME, dtype=float)
         default_tool: str | None = "tool"
     else:
-        home = np.array([_joint_value(model_full, q_ref, n) for n in free]) if free == joint_names else pin.neutral(model)
+        home = np.array([_joint_value(model_full, q_ref, n) for n in joint_names])
         if preset is not None and preset.home is not None and len(preset.home) == model.nq:
             home = np.array(preset.home, dtype=float)
         lower, upper = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+        for j, unit in enumerate(units):  # a revolute angle outside the range may be inside it one turn away
+            for turn in (2 * math.pi, -2 * math.pi):
+                if unit == "rad" and not lower[j] <= home[j] <= upper[j] and lower[j] <= home[j] + turn <= upper[j]:
+                    home[j] += turn
         home = np.clip(home, lower, upper)
         default_tool = preset.tool_frame if preset is not None else None
     tool = tool_frame if tool_frame is not None else default_tool
