@@ -12,6 +12,7 @@ import pinocchio as pin
 from ..errors import RobotError, RobotNotFound
 from .collision import convexify
 from .limits import LimitSpec, resolve_limit
+from .lock import lock_joints, reference_configuration
 from .presets import (
     PRESETS,
     Preset,
@@ -20,17 +21,10 @@ from .presets import (
     robot_names,
 )
 from .robot import Robot, frame_id
-from .urdf import (
-    UrdfDescription,
-    build_models,
-    lock_joints,
-    parse_urdf,
-    reference_configuration,
-)
+from .urdf import UrdfDescription, build_models, parse_urdf
 
 __all__ = ["default_tool_frame", "load_robot"]
 
-_MOVING = ("revolute", "continuous", "prismatic")
 
 
 def default_tool_frame(model: pin.Model) -> str:

@@ -9,9 +9,7 @@ joint and what is wrong):
 * after Pinocchio's load, every ``<collision>`` (and ``<visual>``) element of the file is in the geometry model; a
   missing one is reported with what urdfdom printed (its stderr never reaches the user).
 
-Mimic joints are refused unless their master is locked, in which case they follow it (Pinocchio 4.1 can build mimic
-joints but its forward dynamics, ABA, does not support them). Continuous joints (``nq = 2``, ``nv = 1``) are refused
-unless locked, or bounded on request (``continuous_range``).
+Locking joints, mimic and continuous joints: :mod:`cfpath.model.lock`.
 """
 
 from __future__ import annotations
@@ -26,14 +24,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pinocchio as pin
 
 from ..errors import RobotError, RobotNotFound
 
-__all__ = ["UrdfDescription", "UrdfJoint", "build_models", "captured_stderr", "lock_joints", "parse_urdf"]
+__all__ = ["UrdfDescription", "UrdfJoint", "build_models", "captured_stderr", "parse_urdf"]
 
-_MOVING = ("revolute", "continuous", "prismatic")
 _NUMBERS = {  # element tag -> {attribute: how many numbers}
     "origin": {"xyz": 3, "rpy": 3},
     "mass": {"value": 1},
@@ -332,107 +328,3 @@ def build_models(description: UrdfDescription, package_dirs: Sequence[str], spec
         return visual
 
     return model, collision, load_visual
-
-
-def lock_joints(
-    model: pin.Model,
-    geometry: Sequence[pin.GeometryModel],
-    description: UrdfDescription,
-    lock: Mapping[str, float],
-) -> tuple[pin.Model, list[pin.GeometryModel]]:
-    """Remove the locked joints from the model, fixing each at its value (mimic joints follow a locked master).
-
-    Args:
-        model: The full model.
-        geometry: Geometry models to reduce with it.
-        description: The parsed file (mimic and continuous information).
-        lock: Joint name -> position [rad or m]; a continuous joint's angle [rad].
-
-    Raises:
-        RobotError: An unknown joint name, a value outside the joint's limits, a free mimic joint, or a free
-            continuous joint.
-    """
-    lock = dict(lock)
-    for name, value in list(lock.items()):
-        joint = description.joints.get(name)
-        if joint is None or joint.type not in _MOVING or not model.existJointName(name):
-            moving = [j.name for j in description.joints.values() if j.type in _MOVING]
-            raise RobotError(f"lock: {name!r} is not a moving joint of {description.path.name}; joints: {', '.join(moving)}",
-                             link=name)
-        value = float(value)
-        if not math.isfinite(value):
-            raise RobotError(f"lock: joint {name!r} = {value} {joint.unit} is not a finite number", link=name)
-        lock[name] = value
-    for joint in description.joints.values():  # a mimic joint follows its locked master
-        if joint.mimic is None or joint.type not in _MOVING:
-            continue
-        master, multiplier, offset = joint.mimic
-        if master in lock:
-            lock.setdefault(joint.name, multiplier * lock[master] + offset)
-        elif joint.name in lock:
-            raise RobotError(f"joint {joint.name!r} mimics {master!r}, which is free: lock both (lock={{{master!r}: value}})",
-                             link=joint.name)
-        else:
-            raise RobotError(
-                f"joint {joint.name!r} mimics joint {master!r} (× {multiplier:g} + {offset:g}); cfpath does not plan "
-                f"mimic joints (Pinocchio's forward dynamics does not support them): lock the master, e.g. "
-                f"lock={{{master!r}: {0.0 if joint.lower is None else max(0.0, joint.lower):g}}}, and the mimic joint "
-                "follows it", link=joint.name
-            )
-    q_ref = pin.neutral(model)
-    ids = []
-    for name, value in lock.items():
-        joint_id = model.getJointId(name)
-        jm = model.joints[joint_id]
-        kind = description.joints[name].type
-        if kind != "continuous":
-            lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
-            if not lo - 1e-9 <= value <= hi + 1e-9:
-                unit = description.joints[name].unit
-                raise RobotError(f"lock: joint {name!r} = {value:.6g} {unit} is outside its limits [{lo:.6g}, {hi:.6g}] {unit}",
-                                 link=name)
-            q_ref[jm.idx_q] = value
-        else:
-            q_ref[jm.idx_q:jm.idx_q + 2] = (math.cos(value), math.sin(value))
-        ids.append(joint_id)
-    free_continuous = [n for n, j in description.joints.items() if j.type == "continuous" and n not in lock]
-    if free_continuous:
-        raise RobotError(
-            f"continuous joint{'s' if len(free_continuous) > 1 else ''} {', '.join(map(repr, free_continuous))}: cfpath "
-            "plans revolute and prismatic joints only (nq == nv); lock them (lock={name: angle}) or bound them "
-            "(continuous_range=(-2*pi, 2*pi) loads them as revolute joints with that range [rad])",
-            link=free_continuous[0],
-        )
-    if not ids:
-        return model, list(geometry)
-    # Pinocchio's buildReducedModel looks a locked joint's frame up by name alone and fails when a link has the same
-    # name (so100 "gripper"): rename such frames while reducing, then restore their names.
-    tag = "\x00cfpath-link"
-    renamed = [f for f in model.frames if f.name in lock and f.type != pin.FrameType.JOINT]
-    for frame in renamed:
-        frame.name += tag
-    try:
-        reduced, geoms = pin.buildReducedModel(model, list(geometry), sorted(ids), q_ref)
-    finally:
-        for frame in renamed:
-            frame.name = frame.name[: -len(tag)]
-    for frame in reduced.frames:
-        frame.name = frame.name.removesuffix(tag)
-    return reduced, list(geoms)
-
-
-def reference_configuration(model: pin.Model, srdf: Path | None, state: str | None) -> np.ndarray:
-    """A configuration of the full model: the SRDF group state if there is one, else zero clipped to the limits."""
-    lower, upper = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
-    q = pin.neutral(model)
-    finite = np.isfinite(lower) & np.isfinite(upper) & (lower <= upper)
-    q[finite] = np.clip(q[finite], lower[finite], upper[finite])
-    if srdf is not None and state is not None:
-        with captured_stderr():
-            try:
-                pin.loadReferenceConfigurations(model, str(srdf), False)
-            except Exception:  # noqa: BLE001  # pragma: no cover - malformed SRDF in a third-party package
-                return q
-        if state in model.referenceConfigurations:
-            q = np.array(model.referenceConfigurations[state], dtype=float)
-    return q
