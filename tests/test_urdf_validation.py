@@ -169,6 +169,8 @@ def test_mimic_joints_are_refused_unless_the_master_is_locked(tmp_path):
     assert info.value.link == "j2"
     with pytest.raises(RobotError, match="mimics 'j1', which is free"):
         cfpath.load_robot(path, lock={"j2": 0.0})
+    with pytest.raises(RobotError, match=r"'j2' = 0.2 rad, but it mimics 'j1' and must be -0.5 rad"):
+        cfpath.load_robot(path, lock={"j1": 0.3, "j2": 0.2})
     import pinocchio as pin
 
     free = pin.buildModelFromUrdf(path)  # mimic ignored: two independent joints

@@ -57,7 +57,13 @@ def lock_joints(
             continue
         master, multiplier, offset = joint.mimic
         if master in lock:
-            lock.setdefault(joint.name, multiplier * lock[master] + offset)
+            follow = multiplier * lock[master] + offset
+            if joint.name in lock and abs(lock[joint.name] - follow) > 1e-9:
+                raise RobotError(
+                    f"lock: joint {joint.name!r} = {lock[joint.name]:.6g} {joint.unit}, but it mimics {master!r} and "
+                    f"must be {follow:.6g} {joint.unit} (× {multiplier:g} + {offset:g}); lock only the master", link=joint.name
+                )
+            lock[joint.name] = follow
         elif joint.name in lock:
             raise RobotError(f"joint {joint.name!r} mimics {master!r}, which is free: lock both (lock={{{master!r}: value}})",
                              link=joint.name)
