@@ -54,6 +54,9 @@ def test_the_template_loads(tmp_path):
         ({'inertial': INERTIAL.format(mass="nan", ixx=0.01)}, "l1", "mass"),
         ({'lower': "nan"}, "j1", "lower"),
         ({'shape': '<sphere radius="-inf"/>'}, "l1", "radius"),
+        ({"shape": '<capsule radius="0.03" length="0.4"/>'}, "l1", "holds <capsule>"),
+        ({"visual": '<visual><geometry><cone radius="0.1"/></geometry></visual>'}, "l1", r"visual\[0\].*<cone>"),
+        ({"visual": "<visual><geometry></geometry></visual>"}, "l1", "holds nothing"),
     ],
 )
 def test_malformed_numbers_and_geometry_name_the_link(tmp_path, capfd, changes, link, what):
@@ -64,9 +67,16 @@ def test_malformed_numbers_and_geometry_name_the_link(tmp_path, capfd, changes, 
 
 
 def test_a_collision_element_urdfdom_drops_is_an_error_with_what_it_said(tmp_path, capfd):
-    """urdfdom drops a <collision> whose geometry it does not know and prints "Error:"; we compare counts."""
+    """urdfdom drops a <collision> it cannot parse and prints "Error:". The lxml checks refuse the known cases first;
+    the catch-all behind them compares the file's <collision> elements with the geometry model: exercised here on a
+    file description that skipped those checks."""
+    from cfpath.model import urdf as module
+
+    text = Path(urdf(tmp_path, shape='<cone radius="0.1" length="0.2"/>')).read_text()
+    description = module.UrdfDescription(tmp_path / "arm.urdf", text, {}, ("base", "l1", "l2"),
+                                         {"base": 1, "l1": 1, "l2": 1}, {})
     with pytest.raises(RobotError, match=r"link 'l1'.*could not be parsed.*Unknown geometry type 'cone'"):
-        cfpath.load_robot(urdf(tmp_path, shape='<cone radius="0.1" length="0.2"/>'))
+        module.build_models(description, [], "arm", ())
     assert capfd.readouterr().err == "", "urdfdom's own lines must not reach the user"
 
 

@@ -43,6 +43,7 @@ _NUMBERS = {  # element tag -> {attribute: how many numbers}
     "sphere": {"radius": 1},
     "mesh": {"scale": 3},
 }
+_SHAPES = ("box", "cylinder", "sphere", "mesh")  # what urdfdom parses (it drops a <capsule> or <cone>)
 _REQUIRED = {"box": ("size",), "cylinder": ("radius", "length"), "capsule": ("radius", "length"), "sphere": ("radius",),
              "mesh": ("filename",)}
 
@@ -127,6 +128,12 @@ def _owner(element) -> str | None:
 
 
 def _check_numbers(root, path: Path) -> None:
+    for element in root.iter("geometry"):
+        shapes = [c.tag for c in element if isinstance(c.tag, str)]
+        if len(shapes) != 1 or shapes[0] not in _SHAPES:
+            held = ", ".join(f"<{t}>" for t in shapes) or "nothing"
+            raise RobotError(f"{path.name}: {_where(element)}: <geometry> holds {held}; urdfdom reads exactly one of "
+                             f"{', '.join(f'<{t}>' for t in _SHAPES)} (it would drop this element)", link=_owner(element))
     for element in root.iter():
         if not isinstance(element.tag, str):
             continue
