@@ -28,7 +28,7 @@ def toward_middle(robot: cfpath.Robot, step: float = 0.2) -> np.ndarray:
 @pytest.mark.parametrize("name", [n for n in robot_names() if n != "arm6"])
 def test_every_named_arm_loads_and_plans_one_obstacle(name):
     robot = cfpath.load_robot(name)
-    assert robot.nq >= 3 and robot.model.nq == robot.model.nv
+    assert robot.nq >= 2 and robot.model.nq == robot.model.nv
     assert not any(w in robot.tool_frame.lower() for w in SENSOR_WORDS)
     if name != "finger_edu":  # a finger is all it is
         assert not any(w in j for j in robot.joint_names for w in ("finger", "gripper", "hand_")), robot.joint_names

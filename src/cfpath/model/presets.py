@@ -88,6 +88,8 @@ PRESETS: dict[str, Preset] = {
                     summary="SO-101, 5 joints (jaw locked)"),
     "finger_edu": Preset("finger_edu_description/robots/finger_edu.urdf", "finger_edu_description/srdf/finger_edu.srdf",
                          "finger_tip_link", home_state="hanging", summary="ODRI finger (edu), 3 joints"),
+    "asr_twodof": Preset("asr_twodof_description/urdf/TwoDofs.urdf", None, "Tip", visual_as_collision=("Link1", "Link2"),
+                         summary="ASR planar two-link arm, 2 joints"),
     "talos_arm": Preset("talos_data/robots/talos_left_arm.urdf", None, "gripper_left_base_link",
                         (("gripper_left_joint", 0.0),), summary="TALOS left arm, 6 joints (gripper locked)"),
     "baxter": Preset("baxter_description/urdf/baxter.urdf", "baxter_description/srdf/baxter_manipulation.srdf",
