@@ -4,11 +4,41 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["CfpathError", "RobotError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError", "SimulationDiverged"]
+__all__ = ["ArgumentTypeError", "CfpathError", "InvalidArgument", "OutputError", "RobotError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError", "SimulationDiverged"]
 
 
 class CfpathError(Exception):
     """Base class of every error cfpath raises on purpose."""
+
+
+class InvalidArgument(CfpathError, ValueError):
+    """An argument of a cfpath function out of range, of the wrong shape or not a number (the message names it).
+
+    A ``ValueError`` too, so ``except ValueError`` keeps working.
+
+    Attributes:
+        argument: The argument's name, if known.
+    """
+
+    def __init__(self, message: str, *, argument: str | None = None) -> None:
+        self.argument = argument
+        super().__init__(message)
+
+
+class ArgumentTypeError(CfpathError, TypeError):
+    """An argument of the wrong type (e.g. a list where a :class:`~cfpath.Scene` goes). A ``TypeError`` too.
+
+    Attributes:
+        argument: The argument's name, if known.
+    """
+
+    def __init__(self, message: str, *, argument: str | None = None) -> None:
+        self.argument = argument
+        super().__init__(message)
+
+
+class OutputError(CfpathError):
+    """An output folder that cfpath must not or cannot write (not its own, busy with another run, read-only)."""
 
 
 class RobotNotFound(CfpathError, ValueError):

@@ -5,7 +5,8 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     robot = "arm6"               # bundled name, example-robot-data name, or URDF path (relative to the file)
     # tool_frame = "tool"        # default: the robot's own
     start = [0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]   # rad, or "home"
-    goal  = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]      # rad; or a table:  [goal]  position = [x, y, z]  rpy = [r, p, y]
+    goal  = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]      # rad; or a tool pose:  [goal]  position = [x, y, z]  rpy = [r, p, y]
+    #                                           # (m and rad, base frame; rpy is required: no silent orientation)
     # via = [[...], ...]         # rad, via configurations (rest-to-rest segments)
     duration = 10.0              # s
     clearance = 0.05             # m, the paper's d0
@@ -14,7 +15,7 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     #                                       # literal a = A (θf − θi)
     # paper_A = [0, 0.4, 0.25, 0, 0, 0]     # fixed mode, alternative: per-joint A of the literal a = A ⊙ (θf − θi)
     # period = 4.0               # s, window period T'
-    # dt = 0.001                 # s, control and integration step
+    # dt = 0.001                 # s, control and integration step (>= 1 µs, <= duration / 10)
 
     [[obstacles]]
     type = "sphere"              # sphere | box | cylinder | capsule | mesh
@@ -37,12 +38,16 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # mass_scale = 1.0           # every link's mass and inertia × this
 
 Every field is validated; a bad value raises :class:`~cfpath.errors.ScenarioError` naming the field, the value and
-why. Unknown fields are errors too (a typo must not be silently ignored).
+why. Unknown fields are errors too (a typo must not be silently ignored). Physical ranges: positions and lengths
+within ±:data:`~cfpath._validate.MAX_COORDINATE` (1 km), ``dt`` and ``period`` at least
+:data:`~cfpath._validate.MIN_STEP` (1 µs), at most :data:`~cfpath.simulate.MAX_STEPS` steps. A file must be UTF-8
+TOML of at most :data:`MAX_FILE_BYTES`, nested at most a few hundred levels.
 """
 
 from __future__ import annotations
 
 import math
+import reprlib
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
 
 if sys.version_info >= (3, 11):
@@ -58,9 +64,21 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 from .robot import Robot, load_robot
 from .scene import Box, Capsule, Cylinder, Mesh, Obstacle, Scene, Sphere
+from .simulate import MAX_STEPS
 from .trajectory import paper_amplitude
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario"]
+__all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
+
+#: Largest scenario file accepted [bytes] (a scenario is a few hundred bytes; a mesh goes in its own file).
+MAX_FILE_BYTES = 1 << 20
+
+_SHOW = reprlib.Repr()
+_SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxdict = 3, 8, 60, 60, 6
+
+
+def _show(value: Any) -> str:
+    """A short one-line repr of a field's value for messages (deep or long values are elided)."""
+    return _SHOW.repr(value).replace("\n", " ")
 
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
         "dt",
@@ -183,26 +201,43 @@ class Scenario:
 # -- field parsing -----------------------------------------------------------------------------------------------
 
 
-def _number(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+def _number(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False,
+            bound: tuple[float, float, str] | None = None) -> float:
+    """A finite number; ``bound = (low, high, unit)`` refuses values outside ``[low, high]`` with that range."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(name, f"must be a number, got {value!r} ({type(value).__name__})")
-    x = float(value)
+        raise ScenarioError(name, f"must be a number, got {_show(value)} ({type(value).__name__})")
+    try:
+        x = float(value)
+    except OverflowError:  # a TOML integer beyond float range
+        x = math.inf
     if not math.isfinite(x):
-        raise ScenarioError(name, f"must be a finite number, got {value!r}")
+        raise ScenarioError(name, f"must be a finite number, got {_show(value)}")
     if positive and x <= 0.0:
-        raise ScenarioError(name, f"must be > 0, got {value!r}")
+        raise ScenarioError(name, f"must be > 0, got {_show(value)}")
     if nonnegative and x < 0.0:
-        raise ScenarioError(name, f"must be >= 0, got {value!r}")
+        raise ScenarioError(name, f"must be >= 0, got {_show(value)}")
+    if bound is not None and not bound[0] <= abs(x) <= bound[1]:
+        low, high, unit = bound
+        accepted = f">= {low:g} {unit}" if high == math.inf else f"<= {high:g} {unit}" if low == 0.0 else \
+            f"within [{low:g}, {high:g}] {unit}"
+        raise ScenarioError(name, f"must be {accepted}, got {x:g} {unit}")
     return x
 
 
-def _vector(value: Any, name: str, n: int | None = None) -> np.ndarray:
+def _vector(value: Any, name: str, n: int | None = None, *, bound: float | None = None) -> np.ndarray:
+    """A non-empty list of finite numbers (``n`` of them if given; each within ±``bound`` [m] if given)."""
     if not isinstance(value, list) or not value:
-        raise ScenarioError(name, f"must be a non-empty list of numbers, got {value!r}")
-    arr = np.array([_number(v, f"{name}[{i}]") for i, v in enumerate(value)])
-    if n is not None and arr.shape != (n,):
+        raise ScenarioError(name, f"must be a non-empty list of numbers, got {_show(value)}")
+    if n is not None and len(value) != n:
         raise ScenarioError(name, f"must have {n} numbers, got {len(value)}")
+    arr = np.array([_number(v, f"{name}[{i}]") for i, v in enumerate(value)])
+    if bound is not None and np.abs(arr).max() > bound:
+        raise ScenarioError(name, f"must be within ±{bound:g} m on every axis (the bound on scene coordinates), "
+                                  f"got {_show(arr.tolist())} m")
     return arr
+
+
+_LENGTH = (0.0, MAX_COORDINATE, "m")
 
 
 def _check_keys(table: dict, allowed: set[str], where: str) -> None:
@@ -214,7 +249,7 @@ def _check_keys(table: dict, allowed: set[str], where: str) -> None:
 
 def _resolve(path_value: Any, name: str, base: Path) -> Path:
     if not isinstance(path_value, str) or not path_value:
-        raise ScenarioError(name, f"must be a file path string, got {path_value!r}")
+        raise ScenarioError(name, f"must be a file path string, got {_show(path_value)}")
     path = Path(path_value).expanduser()
     return path if path.is_absolute() else (base / path)
 
@@ -222,10 +257,10 @@ def _resolve(path_value: Any, name: str, base: Path) -> Path:
 def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
     where = f"obstacles[{k}]"
     if not isinstance(table, dict):
-        raise ScenarioError(where, f"must be a table ([[obstacles]]), got {table!r}")
+        raise ScenarioError(where, f"must be a table ([[obstacles]]), got {_show(table)}")
     kind = table.get("type")
-    if kind not in _OBSTACLE_FIELDS:
-        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(_OBSTACLE_FIELDS)}, got {kind!r}")
+    if not isinstance(kind, str) or kind not in _OBSTACLE_FIELDS:
+        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(_OBSTACLE_FIELDS)}, got {_show(kind)}")
     required, optional = _OBSTACLE_FIELDS[kind]
     _check_keys(table, required | optional | {"type", "name"}, where)
     missing = sorted(required - set(table))
@@ -233,14 +268,14 @@ def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
         raise ScenarioError(f"{where}.{missing[0]}", f"missing (a {kind} needs {', '.join(sorted(required))})")
     name = table.get("name")
     if name is not None and (not isinstance(name, str) or not name):
-        raise ScenarioError(f"{where}.name", f"must be a non-empty string, got {name!r}")
+        raise ScenarioError(f"{where}.name", f"must be a non-empty string, got {_show(name)}")
     f = {}
     for key in ("center", "size", "rpy"):
         if key in table:
-            f[key] = _vector(table[key], f"{where}.{key}", 3)
+            f[key] = _vector(table[key], f"{where}.{key}", 3, bound=None if key == "rpy" else MAX_COORDINATE)
     for key in ("radius", "length", "scale"):
         if key in table:
-            f[key] = _number(table[key], f"{where}.{key}", positive=True)
+            f[key] = _number(table[key], f"{where}.{key}", positive=True, bound=None if key == "scale" else _LENGTH)
     try:
         if kind == "sphere":
             return Sphere(f["center"], f["radius"], name=name)
@@ -259,12 +294,14 @@ def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
 def _goal(value: Any) -> np.ndarray:
     if isinstance(value, dict):
         _check_keys(value, {"position", "rpy"}, "goal")
-        if "position" not in value:
-            raise ScenarioError("goal.position", "missing (a goal table needs position = [x, y, z] and optionally rpy)")
+        for key in ("position", "rpy"):
+            if key not in value:
+                raise ScenarioError(f"goal.{key}", "missing (a tool-pose goal needs position = [x, y, z] [m] and "
+                                                   "rpy = [roll, pitch, yaw] [rad]: the orientation is never assumed)")
         import pinocchio as pin
 
-        position = _vector(value["position"], "goal.position", 3)
-        rpy = _vector(value.get("rpy", [0.0, 0.0, 0.0]), "goal.rpy", 3)
+        position = _vector(value["position"], "goal.position", 3, bound=MAX_COORDINATE)
+        rpy = _vector(value["rpy"], "goal.rpy", 3)
         T = np.eye(4)
         T[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
         T[:3, 3] = position
@@ -286,17 +323,17 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
         raise ScenarioError("start", 'missing (a list of joint angles [rad], or "home")')
     robot = data["robot"]
     if not isinstance(robot, str) or not robot:
-        raise ScenarioError("robot", f"must be a robot name or URDF path string, got {robot!r}")
+        raise ScenarioError("robot", f"must be a robot name or URDF path string, got {_show(robot)}")
     if robot.lower().endswith(".urdf"):
         robot = str(_resolve(robot, "robot", base))
     tool_frame = data.get("tool_frame")
     if tool_frame is not None and (not isinstance(tool_frame, str) or not tool_frame):
-        raise ScenarioError("tool_frame", f"must be a frame name string, got {tool_frame!r}")
+        raise ScenarioError("tool_frame", f"must be a frame name string, got {_show(tool_frame)}")
     start = None if data["start"] == "home" else _vector(data["start"], "start")
     goal = _goal(data["goal"])
     via_value = data.get("via", [])
     if not isinstance(via_value, list):
-        raise ScenarioError("via", f"must be a list of configurations, got {via_value!r}")
+        raise ScenarioError("via", f"must be a list of configurations, got {_show(via_value)}")
     via_rows = [_vector(v, f"via[{k}]") for k, v in enumerate(via_value)]
     if via_rows and len({len(v) for v in via_rows}) != 1:
         raise ScenarioError("via", "all via configurations must have the same number of joints")
@@ -305,7 +342,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     clearance = _number(data["clearance"], "clearance", nonnegative=True)
     bump = data.get("bump", "cosine")
     if bump not in ("cosine", "smooth"):
-        raise ScenarioError("bump", f'must be "cosine" or "smooth", got {bump!r}')
+        raise ScenarioError("bump", f'must be "cosine" or "smooth", got {_show(bump)}')
     amplitude = data.get("amplitude")
     if amplitude is not None:
         amplitude = _vector(amplitude, "amplitude") if isinstance(amplitude, list) else _number(amplitude, "amplitude")
@@ -316,12 +353,15 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
         paper_A = _vector(paper_A, "paper_A") if isinstance(paper_A, list) else np.array(_number(paper_A, "paper_A"))
     period = data.get("period")
     if period is not None:
-        period = _number(period, "period", positive=True)
+        period = _number(period, "period", positive=True, bound=(MIN_STEP, math.inf, "s"))
         if period > duration:
             raise ScenarioError("period", f"{period} s is longer than the duration {duration} s")
-    dt = _number(data.get("dt", 1e-3), "dt", positive=True)
+    dt = _number(data.get("dt", 1e-3), "dt", positive=True, bound=(MIN_STEP, math.inf, "s"))
     if dt > 0.1 * duration:
         raise ScenarioError("dt", f"{dt} s is too coarse for a {duration} s trajectory (at most duration / 10)")
+    if duration / dt > MAX_STEPS:
+        raise ScenarioError("dt", f"duration / dt = {duration:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
+                                  "rollout may take (cfpath.simulate.MAX_STEPS)")
     obstacles_value = data.get("obstacles", [])
     if not isinstance(obstacles_value, list):
         raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
@@ -337,7 +377,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     _check_keys(controller_value, _CONTROLLER, "controller")
     ctype = controller_value.get("type", "ctc")
     if ctype not in ("ctc", "pd"):
-        raise ScenarioError("controller.type", f'must be "ctc" or "pd", got {ctype!r}')
+        raise ScenarioError("controller.type", f'must be "ctc" or "pd", got {_show(ctype)}')
     given = set(controller_value) - {"type"}
     if "omega" in given and given & {"kp", "kv"}:
         raise ScenarioError("controller.omega", "give either omega or kp/kv, not both")
@@ -352,7 +392,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
             value = controller_value[key]
             gain = _vector(value, f"controller.{key}") if isinstance(value, list) else _number(value, f"controller.{key}")
             if np.any(np.asarray(gain) < 0.0):
-                raise ScenarioError(f"controller.{key}", f"gains must be >= 0, got {value!r}")
+                raise ScenarioError(f"controller.{key}", f"gains must be >= 0, got {_show(value)}")
             controller[key] = gain
 
     plant_value = data.get("plant", {})
@@ -363,7 +403,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if "payload" in plant_value:
         plant["payload"] = _number(plant_value["payload"], "plant.payload", nonnegative=True)
     if "payload_com" in plant_value:
-        plant["payload_com"] = _vector(plant_value["payload_com"], "plant.payload_com", 3)
+        plant["payload_com"] = _vector(plant_value["payload_com"], "plant.payload_com", 3, bound=MAX_COORDINATE)
     if "payload_com" in plant and "payload" not in plant:
         raise ScenarioError("plant.payload_com", "given without plant.payload (the payload mass [kg])")
     if "mass_scale" in plant_value:
@@ -384,11 +424,27 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ScenarioError(str(path), f"cannot read the scenario file: {exc.strerror or exc}") from exc
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(str(path), f"larger than {MAX_FILE_BYTES} bytes: not a scenario file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        kind = "UTF-16 text" if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else "binary or not UTF-8"
+        raise ScenarioError(str(path), f"not a UTF-8 text file ({kind}: byte {exc.start} is {raw[exc.start]:#04x}); "
+                                       "save it as UTF-8 TOML") from None
+    if "\x00" in text:
+        raise ScenarioError(str(path), "contains NUL bytes: a binary file, not a TOML scenario")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(path), f"not valid TOML: {exc}") from exc
-    return parse_scenario(data, base=path.resolve().parent, source=path)
+        raise ScenarioError(str(path), f"not valid TOML: {' '.join(str(exc).split())}") from exc
+    except RecursionError:
+        raise ScenarioError(str(path), "not a usable TOML file: arrays or tables nested too deeply") from None
+    try:
+        return parse_scenario(data, base=path.resolve().parent, source=path)
+    except RecursionError:
+        raise ScenarioError(str(path), "values nested too deeply to be a scenario") from None
