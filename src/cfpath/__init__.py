@@ -5,11 +5,12 @@ Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README
 
 from .compare import Comparison, compare
 from .control import ComputedTorque, Controller, PDGravity
-from .errors import CfpathError, FrameNotFound, PlanningError, RobotNotFound, ScenarioError, SimulationDiverged
+from .errors import ArgumentTypeError, CfpathError, FrameNotFound, InvalidArgument, PlanningError, RobotNotFound, ScenarioError, SimulationDiverged
 from .certify import Certificate, certify
 from .planner import Plan, plan
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .scenario import Scenario, load_scenario
+from .save import save
 from .scene import Box, Capsule, Cylinder, Mesh, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
 from .trajectory import Trajectory, Window, paper_amplitude
@@ -17,6 +18,7 @@ from .trajectory import Trajectory, Window, paper_amplitude
 __version__ = "0.1.0"
 
 __all__ = [
+    "ArgumentTypeError",
     "Box",
     "Capsule",
     "Certificate",
@@ -28,6 +30,7 @@ __all__ = [
     "Controller",
     "Cylinder",
     "FrameNotFound",
+    "InvalidArgument",
     "load_robot",
     "load_scenario",
     "Mesh",
@@ -44,6 +47,7 @@ __all__ = [
     "RolloutMetrics",
     "Scenario",
     "ScenarioError",
+    "save",
     "Scene",
     "simulate",
     "SimulationDiverged",

@@ -1,78 +1,38 @@
 """The ``cfpath`` command line: demo, plan, view, info. Nothing in the library imports this module.
 
-Exit codes: 0 success, 2 invalid input or no admissible plan (one line on stderr: which field or constraint, what
-value, why), 130 interrupted.
+Exit codes: 0 success; 2 invalid input, no admissible plan, or an output folder that must not or cannot be written
+(one line on stderr: which file and field or constraint, what value, why); 1 an internal error, i.e. a bug in cfpath
+(the traceback, and a line asking to report it); 128 + the signal number when interrupted (130 Ctrl-C, 143 SIGTERM,
+129 SIGHUP), after removing the unfinished output.
+
+Output folders are crash-safe (see :mod:`cfpath._output`): a run writes into one temporary folder that becomes
+``--out`` only on success, and is removed on error, Ctrl-C, SIGTERM and SIGHUP (and by the next run after SIGKILL).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
-import os
-import shutil
 import sys
-import tempfile
 import time
-from collections.abc import Iterator
+import traceback
 from pathlib import Path
 
 import numpy as np
 
+from ._output import Interrupted, OutputFolder
 from .errors import CfpathError, ScenarioError
+
+_QUIET = False
 
 
 def _progress(message: str) -> None:
-    print(f"cfpath: {message}", file=sys.stderr, flush=True)
+    if not _QUIET:
+        print(f"cfpath: {message}", file=sys.stderr, flush=True)
 
 
-_MARKER = ".cfpath-output"
-
-
-def _check_replaceable(out: Path, protect: list[Path]) -> None:
-    """Refuse to replace a folder cfpath did not write, the working folder, or a folder holding an input."""
-    cwd = Path.cwd().resolve()
-    if out == cwd or out in cwd.parents:
-        raise CfpathError(f"--out {out}: refusing to replace the current folder or one of its parents")
-    for path in protect:
-        if out == path or out in path.parents:
-            raise CfpathError(f"--out {out}: refusing to replace a folder that holds the input {path}")
-    if out.exists():
-        if not out.is_dir():
-            raise CfpathError(f"--out {out}: exists and is not a folder")
-        if any(out.iterdir()) and not (out / _MARKER).exists():
-            raise CfpathError(
-                f"--out {out}: exists, is not empty and was not written by cfpath (no {_MARKER} in it); "
-                "choose another folder or remove it"
-            )
-
-
-@contextlib.contextmanager
-def _atomic_output(out: Path, protect: list[Path] | None = None) -> Iterator[Path]:
-    """A temporary folder next to ``out``, moved into place only if the block succeeds (else removed).
-
-    An existing ``out`` is replaced only if it is empty or an earlier cfpath output (it has the marker file).
-    """
-    out = out.expanduser().resolve()
-    _check_replaceable(out, [p.expanduser().resolve() for p in (protect or [])])
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; the result is an ordinary folder
-    try:
-        yield tmp
-        (tmp / _MARKER).write_text("written by cfpath; the next run with this --out may replace this folder\n")
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        out.rename(old)
-    tmp.rename(out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+def _warn(message: str) -> None:
+    print(f"cfpath: warning: {message}", file=sys.stderr, flush=True)
 
 
 def _warn_about(label: str, run) -> None:
@@ -80,16 +40,17 @@ def _warn_about(label: str, run) -> None:
     m = run.rollout.metrics
     if m.saturated:
         joints = [run.plant.joint_names[j] for j in np.flatnonzero(m.saturation_steps)]
-        _progress(f"warning: {label}: torque saturated at the effort limits from t = {m.saturation_time:.3f} s "
+        _warn(f"{label}: torque saturated at the effort limits from t = {m.saturation_time:.3f} s "
                   f"({', '.join(joints)}); tracking error up to {m.tracking_error_max:.3g} rad")
     if m.position_limit_violation > 0.0:
-        _progress(f"warning: {label}: the simulated arm left its joint limits by up to {m.position_limit_violation:.3g} rad")
+        _warn(f"{label}: the simulated arm left its joint limits by up to {m.position_limit_violation:.3g} rad")
     if m.min_clearance is not None and m.min_clearance < run.plan.clearance:
-        _progress(f"warning: {label}: executed clearance {m.min_clearance:.4g} m at t = {m.min_clearance_time:.3f} s "
+        _warn(f"{label}: executed clearance {m.min_clearance:.4g} m at t = {m.min_clearance_time:.3f} s "
                   f"({m.min_clearance_obstacle}) is below the planned clearance {run.plan.clearance:.4g} m")
 
 
 def _load(path: str):
+    """The scenario and its robot; every ScenarioError names the file first."""
     from .scenario import load_scenario
 
     try:
@@ -102,17 +63,13 @@ def _load(path: str):
     return scenario, robot
 
 
-def _write_run(run, out: Path, title: str) -> None:
-    """trajectory.csv, rollout.csv, report.json, the figures and scene.html of one run."""
-    from . import figures, viz
-    from .report import plan_report, rollout_report, rollout_table, trajectory_table, write_csv, write_json
-
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(out / "trajectory.csv", *trajectory_table(run.plan, run.scenario.dt))
-    write_csv(out / "rollout.csv", *rollout_table(run.rollout))
-    write_json(out / "report.json", {"plan": plan_report(run.plan), "rollout": rollout_report(run.rollout)})
-    figures.save_figures(run.plan, run.rollout, out)
-    viz.write_scene_html(run.plan, out / "scene.html", q_path=run.rollout.q, times=run.rollout.t, title=title)
+def _inputs(scenario) -> list[Path]:
+    """The files a scenario reads (it, its URDF, its meshes): an output folder must not hold them."""
+    paths = [Path(scenario.source)] if scenario.source is not None else []
+    if scenario.robot.lower().endswith(".urdf"):
+        paths.append(Path(scenario.robot))
+    paths += [Path(ob.path) for ob in scenario.obstacles if hasattr(ob, "path")]
+    return paths
 
 
 def _summary_rows(runs: dict) -> list[dict]:
@@ -152,28 +109,34 @@ def _load_planner_dependencies() -> None:
     importlib.import_module("scipy.optimize")
 
 
+def _written(args: argparse.Namespace) -> str:
+    parts = ["trajectory.csv", "rollout.csv", "report.json"]
+    parts += [] if args.no_figures else ["*.png"]
+    parts += [] if args.no_html else ["scene.html"]
+    return ", ".join(parts)
+
+
+def _save(run, out: Path, args: argparse.Namespace, title: str) -> None:
+    from .save import save
+
+    save(run.plan, run.rollout, out, figures=not args.no_figures, html=not args.no_html,
+         csv_rate=None if args.csv_rate == 0 else args.csv_rate, title=title)
+
+
 def _demo(args: argparse.Namespace) -> int:
-    from . import figures
     from .demo import DEMO_SCENARIOS, demo_scenarios
     from .pipeline import run
     from .report import write_json
 
     _load_planner_dependencies()
-
     scenarios = demo_scenarios()
     out = Path(args.out)
     runs = {}
-    with _atomic_output(out) as tmp:
+    with OutputFolder(out) as tmp:
         for label, scenario in scenarios.items():
             _progress(f"{label}: planning and simulating ({scenario.duration:g} s at dt = {scenario.dt:g} s)")
             runs[label] = run(scenario)
             _warn_about(label, runs[label])
-        for label, r in runs.items():
-            _progress(f"{label}: writing CSV, report, figures and scene.html")
-            _write_run(r, tmp / label, f"cfpath demo — {label}")
-        _progress("writing the fixed vs optimised comparison figures")
-        pair = {k: (runs[k].plan, runs[k].rollout) for k in ("paper_fixed", "paper_optimised")}
-        figures.save_comparison(pair, tmp)
         rows = _summary_rows(runs)
         fixed, optimised = runs["paper_fixed"].rollout.metrics, runs["paper_optimised"].rollout.metrics
         ratios = {
@@ -181,16 +144,23 @@ def _demo(args: argparse.Namespace) -> int:
             "peak_torque": float(np.max(optimised.peak_torque) / np.max(fixed.peak_torque)),
             "peak_power": optimised.peak_total_power / fixed.peak_total_power,
         }
-        write_json(tmp / "report.json", {"runs": rows, "optimised_over_fixed": ratios, "scenarios": DEMO_SCENARIOS})
         table = _format_rows(rows)
+        print(table)
+        print(f"optimised / fixed: energy {ratios['energy']:.3f}, peak torque {ratios['peak_torque']:.3f}, "
+              f"peak power {ratios['peak_power']:.3f}", flush=True)
+        for label, r in runs.items():
+            _progress(f"{label}: writing {_written(args)}")
+            _save(r, tmp / label, args, f"cfpath demo — {label}")
+        if not args.no_figures:
+            from . import figures
+
+            _progress("writing the fixed vs optimised comparison figures")
+            pair = {k: (runs[k].plan, runs[k].rollout) for k in ("paper_fixed", "paper_optimised")}
+            figures.save_comparison(pair, tmp)
+        write_json(tmp / "report.json", {"runs": rows, "optimised_over_fixed": ratios, "scenarios": DEMO_SCENARIOS})
         (tmp / "summary.txt").write_text(table + "\n")
-    print(table)
-    print(
-        f"optimised / fixed: energy {ratios['energy']:.3f}, peak torque {ratios['peak_torque']:.3f}, "
-        f"peak power {ratios['peak_power']:.3f}"
-    )
-    print(f"wrote {out.resolve()}: per run trajectory.csv, rollout.csv, report.json, figures, scene.html; "
-          "compare_*.png, report.json, summary.txt")
+    extra = "; compare_*.png" if not args.no_figures else ""
+    _progress(f"wrote {out.resolve()}: per run {_written(args)}{extra}; report.json, summary.txt")
     return 0
 
 
@@ -198,18 +168,29 @@ def _plan(args: argparse.Namespace) -> int:
     from .pipeline import run
 
     _load_planner_dependencies()
-
     scenario, robot = _load(args.scenario)
-    out = Path(args.out) if args.out else Path(Path(args.scenario).stem + "-out")
-    _progress(f"planning and simulating {args.scenario}")
-    with _atomic_output(out, protect=[Path(args.scenario)]) as tmp:
-        result = run(scenario, robot)
-        _warn_about(Path(args.scenario).stem, result)
-        _progress("writing CSV, report, figures and scene.html")
-        _write_run(result, tmp, f"cfpath — {Path(args.scenario).stem}")
-    print(_format_rows(_summary_rows({Path(args.scenario).stem: result})))
-    print(f"wrote {out.resolve()}: trajectory.csv, rollout.csv, report.json, *.png, scene.html")
+    label = Path(args.scenario).stem
+    out = Path(args.out) if args.out else Path(label + "-out")
+    with OutputFolder(out, protect=_inputs(scenario)) as tmp:  # refuses a bad --out before planning
+        _progress(f"planning and simulating {args.scenario}")
+        try:
+            result = run(scenario, robot)
+        except CfpathError as exc:
+            raise _prefixed(exc, args.scenario) from exc
+        _warn_about(label, result)
+        print(_format_rows(_summary_rows({label: result})), flush=True)
+        _progress(f"writing {_written(args)}")
+        _save(result, tmp, args, f"cfpath — {label}")
+    _progress(f"wrote {out.resolve()}: {_written(args)}")
     return 0
+
+
+class _InputError(CfpathError):
+    """A library error re-raised with the scenario file's name in front."""
+
+
+def _prefixed(exc: CfpathError, path: str) -> CfpathError:
+    return _InputError(f"{path}: {exc}")
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -218,9 +199,15 @@ def _view(args: argparse.Namespace) -> int:
 
     scenario, robot = _load(args.scenario)
     _progress(f"planning {args.scenario}")
-    result = plan(robot, scenario.scene(), **scenario.plan_arguments(robot))
+    try:
+        result = plan(robot, scenario.scene(), **scenario.plan_arguments(robot))
+    except CfpathError as exc:
+        raise _prefixed(exc, args.scenario) from exc
     with viz.live_view(result, play=True) as view:
-        print(f"MeshCat viewer: {view.url}  (Ctrl-C to stop)", flush=True)
+        if args.seconds is None:
+            print(f"MeshCat viewer: {view.url}  (Ctrl-C to stop)", flush=True)
+        else:
+            print(f"MeshCat viewer: {view.url}  (for {args.seconds:g} s)", flush=True)
         deadline = None if args.seconds is None else time.monotonic() + args.seconds
         while not view.closed and (deadline is None or time.monotonic() < deadline):
             time.sleep(0.2)
@@ -228,10 +215,12 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
+    import pinocchio as pin
+
     from .robot import load_robot
 
     robot = load_robot(args.robot)
-    pose = robot.tool_pose(robot.home)
+    pose = np.asarray(robot.tool_pose(robot.home), dtype=float)
     print(f"robot {robot.name}: {robot.nq} joints, tool frame {robot.tool_frame!r}, URDF {robot.urdf_path}")
     print(f"{'joint':<22}{'lower[rad]':>11}{'upper[rad]':>11}{'vel[rad/s]':>11}{'effort[Nm]':>11}{'mass[kg]':>10}{'home[rad]':>10}")
     for j, name in enumerate(robot.joint_names):
@@ -240,9 +229,20 @@ def _info(args: argparse.Namespace) -> int:
             f"{robot.effort_limit[j]:>11.2f}{robot.link_masses[j]:>10.3f}{robot.home[j]:>10.4f}"
         )
     print(f"total moving mass {robot.total_mass:.3f} kg")
-    with np.printoptions(precision=4, suppress=True):
-        print(f"tool pose at home (base frame, m):\n{pose}")
+    rpy = pin.rpy.matrixToRpy(pose[:3, :3])
+    quat = pin.Quaternion(pose[:3, :3]).coeffs()  # x, y, z, w
+    fmt = ", ".join
+    print(f"tool pose at home (base frame): position [{fmt(f'{x:.4f}' for x in pose[:3, 3])}] m, "
+          f"rpy [{fmt(f'{x:.4f}' for x in rpy)}] rad, quaternion xyzw [{fmt(f'{x:.4f}' for x in quat)}]")
+    print(f"  as a scenario goal: [goal] position = [{fmt(f'{x:.4f}' for x in pose[:3, 3])}]  "
+          f"rpy = [{fmt(f'{x:.4f}' for x in rpy)}]")
     return 0
+
+
+def _version() -> str:
+    from . import __version__
+
+    return f"cfpath {__version__}"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -250,36 +250,70 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cfpath", description="Certified collision-free trajectories, computed-torque tracking, energy reports."
     )
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True)
+
+    def output_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+        p.add_argument("--no-html", action="store_true", help="do not write scene.html")
+        p.add_argument("--csv-rate", type=float, default=100.0, metavar="HZ",
+                       help="rows per second in the CSV files (default 100; 0 for every control step, 1 kHz)")
+        p.add_argument("--quiet", "-q", action="store_true", help="no progress messages (warnings and errors stay)")
+
     p = sub.add_parser("demo", help="the paper's study on arm6: fixed vs optimised, and three obstacles")
     p.add_argument("--out", default="cfpath-demo", help="output folder (default: ./cfpath-demo)")
+    output_options(p)
     p.set_defaults(func=_demo)
     p = sub.add_parser("plan", help="plan and simulate a scenario file, write CSV, report, figures, scene.html")
     p.add_argument("scenario", help="scenario file (TOML)")
     p.add_argument("--out", help="output folder (default: ./<scenario>-out)")
+    output_options(p)
     p.set_defaults(func=_plan)
     p = sub.add_parser("view", help="live MeshCat viewer on 127.0.0.1 replaying a scenario's trajectory")
     p.add_argument("scenario", help="scenario file (TOML)")
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress messages")
     p.set_defaults(func=_view)
     p = sub.add_parser("info", help="joints, limits, masses and tool pose of a robot")
     p.add_argument("robot", nargs="?", default="arm6", help="arm6, ur5, panda, ... or a URDF path")
-    p.set_defaults(func=_info)
+    p.set_defaults(func=_info, quiet=False)
     return parser
 
 
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``cfpath`` console script."""
+    """Entry point of the ``cfpath`` console script; returns the exit code (see the module docstring)."""
+    global _QUIET
     args = build_parser().parse_args(argv)
+    if getattr(args, "csv_rate", 1.0) < 0 or not np.isfinite(getattr(args, "csv_rate", 1.0)):
+        print(f"cfpath: error: --csv-rate must be >= 0 Hz, got {args.csv_rate:g}", file=sys.stderr)
+        return 2
+    _QUIET = bool(getattr(args, "quiet", False))
     try:
         return int(args.func(args))
-    except (CfpathError, ValueError, OSError) as exc:
-        # bad input of any kind: one line, no traceback (ValueError covers numpy/Pinocchio argument errors)
-        print(f"cfpath: error: {exc}", file=sys.stderr)
+    except CfpathError as exc:  # every error cfpath raises on purpose (bad input, no plan, a refused --out)
+        print(f"cfpath: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the environment: a full disk, a permission, a port in use
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"cfpath: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 2
+    except Interrupted as exc:
+        print(f"cfpath: interrupted ({exc}); the unfinished output was removed", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("cfpath: interrupted", file=sys.stderr)
         return 130
+    except Exception:  # noqa: BLE001 - anything else is a bug of ours: show everything
+        traceback.print_exc()
+        print("cfpath: internal error: this is a bug in cfpath, not in your input; please report it with the "
+              "command line, the scenario file and the traceback above", file=sys.stderr)
+        return 1
+    finally:
+        _QUIET = False
 
 
 if __name__ == "__main__":  # pragma: no cover

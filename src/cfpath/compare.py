@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from .control import Controller
+from .errors import InvalidArgument
 from .robot import Robot
 from .simulate import Rollout, simulate
 
@@ -120,7 +121,7 @@ class Comparison:
             raise KeyError(f"no column {key!r}; columns: {', '.join(keys)}")
         num, den = self.table[label][key], self.table[reference][key]
         if num is None or den is None or isinstance(num, bool) or isinstance(den, bool):
-            raise ValueError(f"column {key!r} has no numeric value for {label!r} and {reference!r}: {num!r}, {den!r}")
+            raise InvalidArgument(f"column {key!r} has no numeric value for {label!r} and {reference!r}: {num!r}, {den!r}")
         return float(num) / float(den) if den != 0 else (math.nan if num == 0 else math.copysign(math.inf, num))
 
     def format(self, reference: str | None = None) -> str:
@@ -183,12 +184,12 @@ def compare(
         ValueError: No plans, or an empty label.
     """
     if not isinstance(plans, Mapping) or not plans:
-        raise ValueError(f"plans must be a non-empty mapping label -> Plan, got {plans!r}")
+        raise InvalidArgument(f"plans must be a non-empty mapping label -> Plan, got {plans!r}")
     rollouts: dict[str, Rollout] = {}
     table: dict[str, Mapping[str, float | bool | None]] = {}
     for label, plan in plans.items():
         if not isinstance(label, str) or not label:
-            raise ValueError(f"plan labels must be non-empty strings, got {label!r}")
+            raise InvalidArgument(f"plan labels must be non-empty strings, got {label!r}")
         rollout = simulate(plan, controller, plant, dt, **options)
         rollouts[label] = rollout
         table[label] = MappingProxyType(_row(rollout, plan))

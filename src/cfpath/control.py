@@ -48,14 +48,15 @@ Each controller owns a private ``pinocchio.Data``, so one controller must not be
 
 from __future__ import annotations
 
-import math
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
-from ._validate import per_joint
+from ._validate import per_joint, positive, real_array
+from .errors import ArgumentTypeError, InvalidArgument
 from .robot import Robot
 
 __all__ = [
@@ -105,9 +106,8 @@ def critically_damped_gains(omega_n, nq: int, damping: float = 1.0) -> tuple[np.
     """
     omega = _gain(omega_n, nq, "omega_n", "rad/s")
     if np.any(omega <= 0.0):
-        raise ValueError(f"omega_n must be > 0 rad/s for every joint, got {omega.tolist()}")
-    if not (math.isfinite(damping) and damping >= 0.0):
-        raise ValueError(f"damping ratio must be a finite number >= 0, got {damping}")
+        raise InvalidArgument(f"omega_n must be > 0 rad/s for every joint, got {omega.tolist()}")
+    damping = positive(damping, "damping ratio", allow_zero=True)
     return _gain(omega**2, nq, "kp", "1/s²"), _gain(2.0 * damping * omega, nq, "kv", "1/s")
 
 
@@ -125,7 +125,7 @@ class Controller(ABC):
 
     def __init__(self, robot: Robot) -> None:
         if not isinstance(robot, Robot):
-            raise TypeError(f"robot must be a cfpath.Robot, got {type(robot).__name__}")
+            raise ArgumentTypeError(f"robot must be a cfpath.Robot, got {type(robot).__name__}")
         self.robot = robot
         self._model = robot.model
         self._data = robot.model.createData()
@@ -143,9 +143,9 @@ class Controller(ABC):
     def _vec(self, x, what: str, unit: str) -> np.ndarray:
         if x.__class__ is np.ndarray and x.shape == self._shape and x.dtype == np.float64:
             return x
-        arr = np.asarray(x, dtype=float)
+        arr = real_array(x, what, unit)
         if arr.shape != self._shape:
-            raise ValueError(
+            raise InvalidArgument(
                 f"{what} must have shape ({self._nq},) [{unit}] for robot {self.robot.name!r}, got {arr.shape}"
             )
         return arr
@@ -175,7 +175,7 @@ class Controller(ABC):
                 bad = np.flatnonzero(~np.isfinite(arr))
                 if bad.size:
                     j = int(bad[0])
-                    raise ValueError(f"{what}[{j}] is {arr[j]} [{unit}], not a finite number")
+                    raise InvalidArgument(f"{what}[{j}] is {arr[j]} [{unit}], not a finite number")
         return tau
 
     @abstractmethod
@@ -212,6 +212,11 @@ class _LinearFeedback(Controller):
         self._kv = _gain(kv, self._nq, "kv", kv_unit)
         # [K_p K_v 0] acting on the homogeneous state [q; qd; 1]: the bound law's feedback when the table is too big.
         self._k_stacked = np.hstack([np.diag(self._kp), np.diag(self._kv), np.zeros((self._nq, 1))])
+        for gain, what, role in ((self._kp, "kp", "position"), (self._kv, "kv", "velocity")):
+            zero = [robot.joint_names[j] for j in np.flatnonzero(gain == 0.0)]
+            if zero:
+                warnings.warn(f"{type(self).__name__}: {what} = 0 on {', '.join(zero)}: no {role} feedback there "
+                              "(the joint drifts under any model error)", stacklevel=3)
 
     @property
     def kp(self) -> np.ndarray:
@@ -241,7 +246,7 @@ class _LinearFeedback(Controller):
         q_des, qd_des, base = (np.asarray(a, dtype=float) for a in (q_des, qd_des, base))
         for what, arr in (("q_des", q_des), ("qd_des", qd_des), ("reference", base)):
             if arr.ndim != 2 or arr.shape[1] != self._nq:
-                raise ValueError(f"{what} must be shaped (n, {self._nq}), got {arr.shape}")
+                raise InvalidArgument(f"{what} must be shaped (n, {self._nq}), got {arr.shape}")
         ff = base + self._kp * q_des + self._kv * qd_des
         n, nq = ff.shape
         if n * (8 * nq * (2 * nq + 1) + _TABLE_OVERHEAD_PER_SAMPLE) > FEEDBACK_TABLE_BUDGET:

@@ -4,7 +4,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["ArgumentTypeError", "CfpathError", "InvalidArgument", "OutputError", "RobotError", "RobotNotFound", "FrameNotFound", "PlanningError", "ScenarioError", "SimulationDiverged"]
+__all__ = [
+    "ArgumentTypeError",
+    "CfpathError",
+    "FrameNotFound",
+    "InvalidArgument",
+    "OutputError",
+    "PlanningError",
+    "RobotError",
+    "RobotNotFound",
+    "ScenarioError",
+    "SimulationDiverged",
+]
 
 
 class CfpathError(Exception):

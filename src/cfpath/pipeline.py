@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .control import ComputedTorque, Controller, PDGravity
+from .errors import InvalidArgument
 from .planner import Plan, plan
 from .robot import Robot
 from .scenario import Scenario
@@ -45,7 +46,7 @@ def build_controller(robot: Robot, spec: dict[str, Any]) -> Controller:
         if kp is None or kv is None:
             return PDGravity.from_natural_frequency(robot, 20.0 if omega is None else omega)
         return PDGravity(robot, kp, kv)
-    raise ValueError(f"controller type must be 'ctc' or 'pd', got {kind!r}")
+    raise InvalidArgument(f"controller type must be 'ctc' or 'pd', got {kind!r}")
 
 
 def run(scenario: Scenario, robot: Robot | None = None) -> Run:

@@ -55,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
 
@@ -286,7 +287,9 @@ def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
         if kind == "capsule":
             return Capsule(f["center"], f["radius"], f["length"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
         path = _resolve(table["path"], f"{where}.path", base)
-        return Mesh(path, f.get("center", (0.0, 0.0, 0.0)), f.get("rpy", (0.0, 0.0, 0.0)), f.get("scale", 1.0), name=name)
+        with captured_stderr():  # Coal prints to fd 2 on some degenerate meshes; our ValueError says it better
+            return Mesh(path, f.get("center", (0.0, 0.0, 0.0)), f.get("rpy", (0.0, 0.0, 0.0)), f.get("scale", 1.0),
+                        name=name)
     except ValueError as exc:
         raise ScenarioError(where, str(exc)) from exc
 

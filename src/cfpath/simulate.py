@@ -63,9 +63,9 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import pinocchio as pin
 
-from ._validate import per_joint, positive
+from ._validate import MIN_STEP, per_joint, positive
 from .control import Controller
-from .errors import SimulationDiverged
+from .errors import ArgumentTypeError, InvalidArgument, SimulationDiverged
 from .robot import Robot
 from .scene import Scene
 from .trajectory import Trajectory
@@ -91,6 +91,8 @@ DEFAULT_CLEARANCE_DT = 0.01
 #: Longest rollout accepted, in steps (memory guard: a 7-joint Rollout keeps 600 B per step, 6 GB at this limit,
 #: and the loop's records take another 336 B per step while it runs).
 MAX_STEPS = 10_000_000
+#: Fewest steps a rollout takes (a coarser ``dt`` gives meaningless metrics).
+_MIN_STEPS = 10
 #: The state is checked for finiteness every this many steps.
 _CHECK_EVERY = 256
 
@@ -260,7 +262,7 @@ def _unpack(plan) -> tuple[Trajectory, Scene | None]:
         return plan, None
     trajectory = getattr(plan, "trajectory", None)
     if not _is_trajectory(trajectory):
-        raise TypeError(
+        raise ArgumentTypeError(
             f"plan must be a cfpath.Plan, a cfpath.Trajectory or an object with its interface "
             f"(__call__(t) -> (q, qd, qdd), duration, nq), got {type(plan).__name__}"
         )
@@ -268,22 +270,39 @@ def _unpack(plan) -> tuple[Trajectory, Scene | None]:
     return trajectory, scene if isinstance(scene, Scene) else None
 
 
+def _same_arm(a: Robot, b: Robot) -> bool:
+    """Whether ``a`` and ``b`` are the same arm, possibly one derived from the other (payload, mass scale, gravity)."""
+    related = a.name == b.name or a.name.startswith(b.name) or b.name.startswith(a.name) or a.urdf_path == b.urdf_path
+    return related and a.nq == b.nq and a.joint_names == b.joint_names
+
+
+def _check_plan_robot(controller: Controller, plan) -> None:
+    robot = getattr(plan, "robot", None)
+    if isinstance(robot, Robot) and not _same_arm(controller.robot, robot):
+        model = controller.robot
+        raise InvalidArgument(
+            f"the controller was built on robot {model.name!r} ({model.nq} joints: {', '.join(model.joint_names)}) "
+            f"but the plan is for robot {robot.name!r} ({robot.nq} joints: {', '.join(robot.joint_names)})",
+            argument="controller",
+        )
+
+
 def _check_plant(controller: Controller, plant: Robot, trajectory: Trajectory, saturate: bool) -> None:
     model = controller.robot
     if plant.nq != model.nq or plant.joint_names != model.joint_names:
-        raise ValueError(
+        raise InvalidArgument(
             f"plant {plant.name!r} (joints {', '.join(plant.joint_names)}) does not match the controller's model "
             f"{model.name!r} (joints {', '.join(model.joint_names)})"
         )
     if trajectory.nq != plant.nq:
-        raise ValueError(f"trajectory has {trajectory.nq} joints but robot {plant.name!r} has {plant.nq}")
+        raise InvalidArgument(f"trajectory has {trajectory.nq} joints but robot {plant.name!r} has {plant.nq}")
     if not saturate:
         return
     effort = plant.effort_limit
     bad = ~(effort > 0.0)
     if bad.any():
         j = int(np.flatnonzero(bad)[0])
-        raise ValueError(
+        raise InvalidArgument(
             f"plant {plant.name!r}: effort limit of joint {j} ({plant.joint_names[j]}) is {effort[j]} N·m; "
             "saturation needs limits > 0 (pass saturate=False to simulate without them)"
         )
@@ -367,7 +386,7 @@ def _integrate(
 
     probe = np.asarray(law(0, x, q, qd))
     if probe.shape != (nq,):
-        raise ValueError(f"the controller's law returned shape {probe.shape}, expected ({nq},) torques [N·m]")
+        raise InvalidArgument(f"the controller's law returned shape {probe.shape}, expected ({nq},) torques [N·m]")
 
     def diverged(k: int) -> SimulationDiverged:
         rows = ~(isfinite(states[: k + 1]).all(axis=(1, 2)) & isfinite(tau_rec[: k + 1]).all(axis=1))
@@ -578,38 +597,47 @@ def simulate(
     """
     trajectory, plan_scene = _unpack(plan)
     if not isinstance(controller, Controller):
-        raise TypeError(
+        raise ArgumentTypeError(
             f"controller must be a cfpath Controller (e.g. ComputedTorque), got {type(controller).__name__}"
         )
     plant = controller.robot if plant is None else plant
     if not isinstance(plant, Robot):
-        raise TypeError(f"plant must be a cfpath.Robot, got {type(plant).__name__}")
+        raise ArgumentTypeError(f"plant must be a cfpath.Robot, got {type(plant).__name__}")
+    _check_plan_robot(controller, plan)
     _check_plant(controller, plant, trajectory, saturate)
     if integrator not in ("rk4", "euler"):
-        raise ValueError(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
+        raise InvalidArgument(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
     if hold not in ("zoh", "continuous"):
-        raise ValueError(f"hold must be 'zoh' or 'continuous', got {hold!r}")
+        raise InvalidArgument(f"hold must be 'zoh' or 'continuous', got {hold!r}")
     if hold == "continuous" and integrator != "rk4":
-        raise ValueError(
+        raise InvalidArgument(
             "hold='continuous' needs the multi-stage integrator 'rk4' (with 'euler' it is the zero-order hold)"
         )
-    dt = positive(dt, "dt", "s")
+    dt = positive(dt, "dt", "s", minimum=MIN_STEP)
     horizon = trajectory.duration if duration is None else positive(duration, "duration", "s")
+    if dt > horizon / _MIN_STEPS:
+        raise InvalidArgument(
+            f"dt = {dt:g} s is too long for {horizon:g} s of simulated time: a rollout needs at least {_MIN_STEPS} "
+            f"steps (dt <= {horizon / _MIN_STEPS:g} s)", argument="dt")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+        raise ArgumentTypeError(f"seed must be an int or None, got {seed!r}", argument="seed")
+    if not isinstance(saturate, (bool, np.bool_)):
+        raise ArgumentTypeError(f"saturate must be True or False, got {saturate!r}", argument="saturate")
     n_steps = max(1, math.ceil(horizon / dt - 1e-9))
     if n_steps > MAX_STEPS:
-        raise ValueError(
+        raise InvalidArgument(
             f"duration / dt = {horizon:g} s / {dt:g} s = {n_steps} steps, more than the {MAX_STEPS} allowed"
         )
     clearance_stride = max(1, round(positive(clearance_dt, "clearance_dt", "s") / dt))
     scene = plan_scene if scene is None else scene
     if scene is not None and not isinstance(scene, Scene):
-        raise TypeError(f"scene must be a cfpath.Scene, got {type(scene).__name__}")
+        raise ArgumentTypeError(f"scene must be a cfpath.Scene, got {type(scene).__name__}")
     nq = plant.nq
     q_std = per_joint(q_noise, nq, "q_noise", "rad", nonnegative=True)
     qd_std = per_joint(qd_noise, nq, "qd_noise", "rad/s", nonnegative=True)
     noisy = bool(q_std.any() or qd_std.any())
     if noisy and seed is None:
-        raise ValueError("measurement noise needs an explicit seed (pass seed=<int>) so rollouts are reproducible")
+        raise InvalidArgument("measurement noise needs an explicit seed (pass seed=<int>) so rollouts are reproducible")
     continuous = hold == "continuous"
 
     t = np.arange(n_steps + 1) * dt
