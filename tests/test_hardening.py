@@ -36,8 +36,7 @@ def binary_stl(path: Path, triangles) -> Path:
         f.write(b"\0" * 80 + struct.pack("<I", len(triangles)))
         for tri in triangles:
             f.write(struct.pack("<3f", 0.0, 0.0, 0.0))
-            for v in tri:
-                f.write(struct.pack("<3f", *v))
+            f.writelines(struct.pack("<3f", *v) for v in tri)
             f.write(b"\0\0")
     return path
 

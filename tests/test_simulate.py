@@ -410,3 +410,22 @@ def test_exact_model_tracks_a_real_optimised_plan_to_1e_6(arm6):
     rollout = simulate(plan, ComputedTorque(arm6), hold="continuous")
     assert rollout.metrics.tracking_error_max < 1e-6
     assert rollout.metrics.min_clearance >= 0.05 - 1e-6
+
+
+def test_rollout_and_metrics_read_short_and_their_summary_tables_the_numbers(arm6, move, scene):
+    rollout = simulate(make_plan(arm6, move, scene), ComputedTorque(arm6), plant=arm6.with_payload(0.3))
+    m = rollout.metrics
+    for text in (repr(rollout), repr(m)):
+        assert len(text) < 300 and "\n" not in text and "array" not in text, text
+    assert f"{m.energy:.4g} J" in repr(m)
+    table = rollout.summary()
+    lines = table.splitlines()
+    assert "arm6+0.3kg" in lines[0] and "model 'arm6'" in lines[0]
+    assert f"{m.energy:.4g} J" in table and f"{m.min_clearance:.4g} m" in table
+    rows = {line.split()[0]: line.split()[1:] for line in lines if line.split() and line.split()[0] in arm6.joint_names}
+    assert list(rows) == list(arm6.joint_names)  # one row per joint, in order
+    for j, name in enumerate(arm6.joint_names):
+        rms, peak, energy = float(rows[name][0]), float(rows[name][2]), float(rows[name][4])
+        np.testing.assert_allclose([rms, peak, energy], [m.joint_error_rms[j], m.peak_torque[j], m.energy_per_joint[j]],
+                                   rtol=5e-3, atol=1e-12)
+    assert "joint 1" in m.summary()  # without names: numbered from 1

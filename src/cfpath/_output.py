@@ -94,7 +94,7 @@ def _alive(pid: int) -> bool:
 
 def sweep_leftovers(folder: Path) -> list[Path]:
     """Remove the temporary and old folders of dead cfpath runs in ``folder``; returns what was removed."""
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(folder.iterdir())
     except OSError:

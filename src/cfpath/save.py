@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -104,7 +105,7 @@ def save(
     if html:
         from .viz import write_scene_html
 
-        kwargs = {"title": title} if title else {}
+        kwargs: dict[str, Any] = {"title": title} if title else {}
         if rollout is not None:
             kwargs.update(q_path=rollout.q, times=rollout.t)
         written["scene.html"] = write_scene_html(plan, out / "scene.html", **kwargs)

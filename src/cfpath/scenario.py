@@ -270,7 +270,7 @@ def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
     name = table.get("name")
     if name is not None and (not isinstance(name, str) or not name):
         raise ScenarioError(f"{where}.name", f"must be a non-empty string, got {_show(name)}")
-    f = {}
+    f: dict[str, Any] = {}
     for key in ("center", "size", "rpy"):
         if key in table:
             f[key] = _vector(table[key], f"{where}.{key}", 3, bound=None if key == "rpy" else MAX_COORDINATE)
