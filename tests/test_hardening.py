@@ -69,6 +69,7 @@ BAD_FILES = [
     ("obstacles_table", BASE.replace("[[obstacles]]", "[obstacles]"), "obstacles: must be an array of tables"),
     ("too_many_steps", BASE.replace("duration = 10.0", "duration = 1e6\ndt = 1e-5"), "dt: duration / dt"),
     ("huge_int", BASE.replace("duration = 10.0", "duration = 9223372036854775807"), "dt: duration / dt"),
+    ("malformed_urdf", BASE.replace('robot = "arm6"', 'robot = "arm.urdf"'), "robot:"),
     ("degenerate_stl", BASE + MESH, "obstacles[1]: mesh.path"),
     ("nan_stl", BASE + MESH, "NaN or infinite"),
 ]
@@ -82,13 +83,16 @@ def test_every_bad_scenario_file_is_one_line_naming_the_file_and_field(tmp_path,
         binary_stl(tmp_path / "part.stl", [((0, 0, 0), (1, 0, 0), (0, 1, 0)), ((1, 0, 0), (1, 1, 0), (0, 1, 0))])
     if name == "nan_stl":  # Coal's loader prints "eigen: too many iterations" to fd 2 on this one
         binary_stl(tmp_path / "part.stl", [((0, 0, 0), (1, 0, 0), (float("nan"), 1, 0)), ((1, 0, 0), (1, 1, 1), (0, 1, 0))])
+    if name == "malformed_urdf":  # urdfdom prints its XML error to fd 2
+        _write(tmp_path, "arm.urdf", "<robot name='x'><link name='a'/>")
     path = _write(tmp_path, "bad.toml", content)
     code = cli.main(["plan", str(path), "--out", "never"])
     err = capfd.readouterr().err.strip().splitlines()  # file-descriptor level: C++ prints count too
     assert code == 2, err
     assert len(err) == 1 and err[0].startswith(f"cfpath: error: {path}"), err
     assert message in err[0], err
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["bad.toml", "part.stl"] if "stl" in name else ["bad.toml"])
+    inputs = {"degenerate_stl": ["part.stl"], "nan_stl": ["part.stl"], "malformed_urdf": ["arm.urdf"]}.get(name, [])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["bad.toml", *inputs])
 
 
 def test_the_documented_bounds(tmp_path):

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ._output import Interrupted, OutputFolder
+from ._stderr import captured_stderr
 from .errors import CfpathError, ScenarioError
 
 _QUIET = False
@@ -219,7 +220,8 @@ def _info(args: argparse.Namespace) -> int:
 
     from .robot import load_robot
 
-    robot = load_robot(args.robot)
+    with captured_stderr():  # urdfdom prints parse errors to fd 2; the RobotError says it in one line
+        robot = load_robot(args.robot)
     pose = np.asarray(robot.tool_pose(robot.home), dtype=float)
     print(f"robot {robot.name}: {robot.nq} joints, tool frame {robot.tool_frame!r}, URDF {robot.urdf_path}")
     print(f"{'joint':<22}{'lower[rad]':>11}{'upper[rad]':>11}{'vel[rad/s]':>11}{'effort[Nm]':>11}{'mass[kg]':>10}{'home[rad]':>10}")

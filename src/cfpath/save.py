@@ -29,7 +29,7 @@ from .report import (
     write_csv,
     write_json,
 )
-from .simulate import Rollout
+from .simulate import MAX_STEPS, Rollout
 
 __all__ = ["DEFAULT_CSV_RATE", "save"]
 
@@ -69,7 +69,7 @@ def save(
         What was written: name (``"trajectory.csv"``, ``"report.json"``, ``"scene.html"``, figure kinds...) → path.
 
     Raises:
-        InvalidArgument: ``csv_rate`` not a number > 0.
+        InvalidArgument: ``csv_rate`` not a number > 0, or above the rollout's control rate ``1 / dt``.
         ArgumentTypeError: ``rollout`` is not a Rollout.
     """
     if rollout is not None and not isinstance(rollout, Rollout):
@@ -80,9 +80,14 @@ def save(
     step = rollout.dt if rollout is not None else 1e-3
     if csv_rate is not None:
         csv_rate = positive(csv_rate, "csv_rate", "Hz")
-        if 1.0 / csv_rate > plan.trajectory.duration:
-            raise InvalidArgument(f"csv_rate = {csv_rate:g} Hz gives less than one row over the "
-                                  f"{plan.trajectory.duration:g} s trajectory", argument="csv_rate")
+        duration = plan.trajectory.duration
+        if 1.0 / csv_rate > duration:
+            raise InvalidArgument(f"csv_rate = {csv_rate:g} Hz gives less than one row over the {duration:g} s "
+                                  "trajectory", argument="csv_rate")
+        fastest = 1.0 / rollout.dt if rollout is not None else MAX_STEPS / duration
+        if csv_rate > fastest * (1.0 + 1e-9):
+            why = "the control rate" if rollout is not None else f"{MAX_STEPS} rows"
+            raise InvalidArgument(f"csv_rate = {csv_rate:g} Hz is above {why} ({fastest:g} Hz)", argument="csv_rate")
         step = 1.0 / csv_rate
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -138,7 +138,8 @@ class Scenario:
     def load_robot(self) -> Robot:
         """The scenario's robot, with its nq checked against start, goal, via and amplitude."""
         try:
-            robot = load_robot(self.robot, self.tool_frame)
+            with captured_stderr():  # urdfdom prints its parse errors to fd 2; the RobotError says it in one line
+                robot = load_robot(self.robot, self.tool_frame)
         except CfpathError as exc:
             raise ScenarioError("robot", str(exc)) from exc
         for name, value in (("start", self.start), ("goal", self.goal if self.goal.ndim == 1 else None)):
