@@ -47,7 +47,6 @@ TOML of at most :data:`MAX_FILE_BYTES`, nested at most a few hundred levels.
 from __future__ import annotations
 
 import math
-import reprlib
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _vector
 from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
@@ -72,14 +72,6 @@ __all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
 
 #: Largest scenario file accepted [bytes] (a scenario is a few hundred bytes; a mesh goes in its own file).
 MAX_FILE_BYTES = 1 << 20
-
-_SHOW = reprlib.Repr()
-_SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxdict = 3, 8, 60, 60, 6
-
-
-def _show(value: Any) -> str:
-    """A short one-line repr of a field's value for messages (deep or long values are elided)."""
-    return _SHOW.repr(value).replace("\n", " ")
 
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
         "dt",
@@ -200,60 +192,7 @@ class Scenario:
         return plant
 
 
-# -- field parsing -----------------------------------------------------------------------------------------------
-
-
-def _number(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False,
-            bound: tuple[float, float, str] | None = None) -> float:
-    """A finite number; ``bound = (low, high, unit)`` refuses values outside ``[low, high]`` with that range."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(name, f"must be a number, got {_show(value)} ({type(value).__name__})")
-    try:
-        x = float(value)
-    except OverflowError:  # a TOML integer beyond float range
-        x = math.inf
-    if not math.isfinite(x):
-        raise ScenarioError(name, f"must be a finite number, got {_show(value)}")
-    if positive and x <= 0.0:
-        raise ScenarioError(name, f"must be > 0, got {_show(value)}")
-    if nonnegative and x < 0.0:
-        raise ScenarioError(name, f"must be >= 0, got {_show(value)}")
-    if bound is not None and not bound[0] <= abs(x) <= bound[1]:
-        low, high, unit = bound
-        accepted = f">= {low:g} {unit}" if high == math.inf else f"<= {high:g} {unit}" if low == 0.0 else \
-            f"within [{low:g}, {high:g}] {unit}"
-        raise ScenarioError(name, f"must be {accepted}, got {x:g} {unit}")
-    return x
-
-
-def _vector(value: Any, name: str, n: int | None = None, *, bound: float | None = None) -> np.ndarray:
-    """A non-empty list of finite numbers (``n`` of them if given; each within ±``bound`` [m] if given)."""
-    if not isinstance(value, list) or not value:
-        raise ScenarioError(name, f"must be a non-empty list of numbers, got {_show(value)}")
-    if n is not None and len(value) != n:
-        raise ScenarioError(name, f"must have {n} numbers, got {len(value)}")
-    arr = np.array([_number(v, f"{name}[{i}]") for i, v in enumerate(value)])
-    if bound is not None and np.abs(arr).max() > bound:
-        raise ScenarioError(name, f"must be within ±{bound:g} m on every axis (the bound on scene coordinates), "
-                                  f"got {_show(arr.tolist())} m")
-    return arr
-
-
-_LENGTH = (0.0, MAX_COORDINATE, "m")
-
-
-def _check_keys(table: dict, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        prefix = f"{where}." if where else ""
-        raise ScenarioError(f"{prefix}{unknown[0]}", f"unknown field (allowed: {', '.join(sorted(allowed))})")
-
-
-def _resolve(path_value: Any, name: str, base: Path) -> Path:
-    if not isinstance(path_value, str) or not path_value:
-        raise ScenarioError(name, f"must be a file path string, got {_show(path_value)}")
-    path = Path(path_value).expanduser()
-    return path if path.is_absolute() else (base / path)
+# -- field parsing (the primitives are in cfpath._fields) -----------------------------------------------------
 
 
 def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
