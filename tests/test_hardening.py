@@ -56,6 +56,7 @@ BAD_FILES = [
     ("utf16", BASE.encode("utf-16"), "not a UTF-8 text file (UTF-16"),
     ("binary", bytes(range(256)) * 8, "not a UTF-8 text file"),
     ("nul", BASE + "\0", "NUL"),
+    ("huge_file", BASE + "#" * (1 << 20), "larger than 1048576 bytes"),
     ("huge_center", BASE.replace(CENTER, "center = [1e155, 0.25, 0.40]"), "obstacles[0].center: must be within ±1000 m"),
     ("far_center", BASE.replace(CENTER, "center = [1e9, 0.25, 0.40]"), "obstacles[0].center: must be within ±1000 m"),
     ("huge_radius", BASE.replace("radius = 0.05", "radius = 1e200"), "obstacles[0].radius: must be <= 1000 m"),
@@ -124,6 +125,16 @@ def test_only_our_errors_exit_2_and_a_bug_exits_1_with_its_traceback(tmp_path, m
     monkeypatch.setattr(cfpath.pipeline, "run", planning_failure)
     code, err, _ = run_cli(capsys, "plan", str(scenario), "--out", "o", "--quiet")
     assert code == 2 and err == [f"cfpath: error: {scenario}: goal pose unreachable"]
+
+
+def test_library_warnings_are_one_line_in_the_cli(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    text = BASE.split("[controller]")[0] + '[controller]\ntype = "pd"\nkp = 50.0\nkv = 0.0\n'  # no damping: warns
+    scenario = _write(tmp_path, "s.toml", text)
+    code = cli.main(["plan", str(scenario), "--out", "o", "--quiet", "--no-figures", "--no-html"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 0 and "cfpath: warning: PDGravity: kv = 0 on joint_1, joint_2" in err[0], err
+    assert all(line.startswith("cfpath: warning:") for line in err), err
 
 
 def test_library_bad_input_errors_are_typed_and_still_value_errors():

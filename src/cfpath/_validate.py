@@ -49,8 +49,10 @@ def real_array(value, what: str, unit: str = "") -> np.ndarray:
     return np.array(raw, dtype=float)
 
 
-def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False) -> np.ndarray:
+def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False, names=None) -> np.ndarray:
     """A scalar or ``(nq,)`` value as a read-only finite ``(nq,)`` vector (scalars are broadcast).
+
+    ``names`` (the joint names) lets the message name the joint instead of its index.
 
     Raises:
         InvalidArgument: Naming ``what``, the offending entry and its unit.
@@ -68,7 +70,8 @@ def per_joint(value, nq: int, what: str, unit: str, *, nonnegative: bool = False
     if np.any(bad):
         j = int(np.flatnonzero(bad)[0])
         need = "finite and >= 0" if nonnegative else "finite"
-        raise InvalidArgument(f"{what}[{j}] = {arr[j]} [{unit}]; must be {need}", argument=what)
+        where = f"{what} of joint {names[j]}" if names is not None and len(names) == nq else f"{what}[{j}]"
+        raise InvalidArgument(f"{where} = {arr[j]} [{unit}]; must be {need}", argument=what)
     arr.setflags(write=False)
     return arr
 

@@ -16,6 +16,7 @@ import importlib
 import sys
 import time
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -294,6 +295,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cfpath: error: --csv-rate must be >= 0 Hz, got {args.csv_rate:g}", file=sys.stderr)
         return 2
     _QUIET = bool(getattr(args, "quiet", False))
+    shown = warnings.showwarning
+    warnings.showwarning = lambda message, *rest, **kw: _warn(_one_line(message))  # one line, no source line
     try:
         return int(args.func(args))
     except CfpathError as exc:  # every error cfpath raises on purpose (bad input, no plan, a refused --out)
@@ -316,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     finally:
         _QUIET = False
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover

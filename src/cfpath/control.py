@@ -88,9 +88,9 @@ _TABLE_OVERHEAD_PER_SAMPLE = 200
 ControlLaw = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-def _gain(value, nq: int, what: str, unit: str) -> np.ndarray:
+def _gain(value, nq: int, what: str, unit: str, names=None) -> np.ndarray:
     """A gain as a read-only ``(nq,)`` vector, finite and >= 0; scalars are broadcast."""
-    return per_joint(value, nq, what, unit, nonnegative=True)
+    return per_joint(value, nq, what, unit, nonnegative=True, names=names)
 
 
 def critically_damped_gains(omega_n, nq: int, damping: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +175,8 @@ class Controller(ABC):
                 bad = np.flatnonzero(~np.isfinite(arr))
                 if bad.size:
                     j = int(bad[0])
-                    raise InvalidArgument(f"{what}[{j}] is {arr[j]} [{unit}], not a finite number")
+                    raise InvalidArgument(f"{what} of joint {self.robot.joint_names[j]} is {arr[j]} [{unit}], "
+                                          "not a finite number", argument=what)
         return tau
 
     @abstractmethod
@@ -208,8 +209,8 @@ class _LinearFeedback(Controller):
 
     def __init__(self, robot: Robot, kp, kv, kp_unit: str, kv_unit: str) -> None:
         super().__init__(robot)
-        self._kp = _gain(kp, self._nq, "kp", kp_unit)
-        self._kv = _gain(kv, self._nq, "kv", kv_unit)
+        self._kp = _gain(kp, self._nq, "kp", kp_unit, robot.joint_names)
+        self._kv = _gain(kv, self._nq, "kv", kv_unit, robot.joint_names)
         # [K_p K_v 0] acting on the homogeneous state [q; qd; 1]: the bound law's feedback when the table is too big.
         self._k_stacked = np.hstack([np.diag(self._kp), np.diag(self._kv), np.zeros((self._nq, 1))])
         for gain, what, role in ((self._kp, "kp", "position"), (self._kv, "kv", "velocity")):

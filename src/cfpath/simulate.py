@@ -149,7 +149,7 @@ def _check_plant(controller: Controller, plant: Robot, trajectory: Trajectory, s
     if bad.any():
         j = int(np.flatnonzero(bad)[0])
         raise InvalidArgument(
-            f"plant {plant.name!r}: effort limit of joint {j} ({plant.joint_names[j]}) is {effort[j]} N·m; "
+            f"plant {plant.name!r}: effort limit of joint {plant.joint_names[j]} is {effort[j]} N·m; "
             "saturation needs limits > 0 (pass saturate=False to simulate without them)"
         )
 
