@@ -168,9 +168,9 @@ def test_controller_uses_its_model_not_the_plant(arm6):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"kp": -1.0}, r"kp\[0\] = -1.0"),
+        ({"kp": -1.0}, r"kp of joint joint_1 = -1.0"),
         ({"kp": [1.0, 2.0]}, r"kp must be a scalar or have shape \(6,\)"),
-        ({"kp": 1.0, "kv": [1, 1, 1, 1, 1, float("nan")]}, r"kv\[5\] = nan"),
+        ({"kp": 1.0, "kv": [1, 1, 1, 1, 1, float("nan")]}, r"kv of joint joint_6 = nan"),
         ({"kv": "fast"}, "kv must be a number"),
     ],
 )

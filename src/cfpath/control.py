@@ -275,13 +275,14 @@ class ComputedTorque(_LinearFeedback):
 
     def __init__(self, robot: Robot, kp=None, kv=None) -> None:
         nq = robot.nq if isinstance(robot, Robot) else 0
+        names = robot.joint_names if isinstance(robot, Robot) else None
         if kp is None and kv is None:
             kp, kv = critically_damped_gains(DEFAULT_NATURAL_FREQUENCY, nq)
         elif kv is None:
-            kp = _gain(kp, nq, "kp", "1/s²")
+            kp = _gain(kp, nq, "kp", "1/s²", names)
             kv = 2.0 * np.sqrt(kp)
         elif kp is None:
-            kv = _gain(kv, nq, "kv", "1/s")
+            kv = _gain(kv, nq, "kv", "1/s", names)
             kp = kv**2 / 4.0
         super().__init__(robot, kp, kv, "1/s²", "1/s")
 
