@@ -184,7 +184,7 @@ def test_bad_state_is_named(arm6):
     q, zero = arm6.home, np.zeros(6)
     with pytest.raises(ValueError, match=r"qd_des must have shape \(6,\)"):
         ctc.torque(q, zero, q, zero[:3], zero)
-    with pytest.raises(ValueError, match=r"q\[2\] is nan"):
+    with pytest.raises(ValueError, match=r"q of joint joint_3 is nan"):
         ctc.torque(np.where(np.arange(6) == 2, np.nan, q), zero, q, zero, zero)
     with pytest.raises(TypeError, match="cfpath.Robot"):
         ComputedTorque("arm6")
