@@ -76,20 +76,27 @@ def test_after_sigkill_the_next_run_removes_the_leftovers(tmp_path, scenario):
 
 
 def test_two_runs_on_one_out_one_wins_the_other_says_so_and_leaves_nothing(tmp_path, scenario):
-    slow = tmp_path / "slow.toml"  # 4× the steps of the example: the first run is busy while the second starts
-    slow.write_text(BASE.replace("duration = 10.0", "duration = 10.0\ndt = 2.5e-4"))
-    first = start("plan", str(slow), "--out", "run", "--quiet", "--no-html", cwd=tmp_path)
-    wait_for_temporary(tmp_path, "run", first)
-    second = subprocess.run([sys.executable, "-m", "cfpath.cli", "plan", str(scenario), "--out", "run", "--quiet"],
-                            cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert first.poll() is None, "the first run ended before the second one tried: the test proves nothing"
+    first = start("plan", str(scenario), "--out", "run", *FAST, cwd=tmp_path)
+    wait_for_temporary(tmp_path, "run", first)  # it holds the lock from before it creates its temporary folder
+    first.send_signal(signal.SIGSTOP)  # frozen mid-run: the second run certainly meets it
+    try:
+        second = subprocess.run([sys.executable, "-m", "cfpath.cli", "plan", str(scenario), "--out", "run", "--quiet"],
+                                cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
+    finally:
+        first.send_signal(signal.SIGCONT)
     lines = second.stderr.strip().splitlines()
     assert second.returncode == 2 and len(lines) == 1, second.stderr
     assert f"another cfpath run (pid {first.pid}) is writing it" in lines[0]
+    assert sorted(p.name for p in tmp_path.glob(".run.*")) == sorted([f".run.cfpath-tmp-{first.pid}", first_lock(tmp_path)])
     _, err = first.communicate(timeout=300)
     assert first.returncode == 0, err
-    assert listing(tmp_path) == ["run", "s.toml", "slow.toml"]
-    assert json.loads((tmp_path / "run" / "report.json").read_text())["rollout"]["dt_s"] == 2.5e-4
+    assert listing(tmp_path) == ["run", "s.toml"]
+    assert (tmp_path / "run" / "report.json").is_file()
+
+
+def first_lock(folder: Path) -> str:
+    (lock,) = folder.glob(".run.*.cfpath-lock")
+    return lock.name
 
 
 # -- in-process ---------------------------------------------------------------------------------------------------
