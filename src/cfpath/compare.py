@@ -136,14 +136,14 @@ class Comparison:
         if reference is not None and reference not in self.table:
             raise KeyError(f"no plan labelled {reference!r}; labels: {', '.join(labels)}")
         others = [lab for lab in labels if lab != reference] if reference is not None else []
+        ref = reference if reference is not None else ""
         header = ["metric", *labels, *(f"{lab}/{reference}" for lab in others)]
         rows = [header]
         for col in COLUMNS:
             cells = [col.header] + [_cell(self.table[lab][col.key], col.fmt) for lab in labels]
             for lab in others:
                 try:
-                    r = self.ratio(col.key, lab, reference)
-                    cells.append(format(r, ".3f"))
+                    cells.append(format(self.ratio(col.key, lab, ref), ".3f"))
                 except ValueError:
                     cells.append("—")
             rows.append(cells)

@@ -327,6 +327,7 @@ class ComputedTorque(_LinearFeedback):
                 return rnea(model, data, q, qd, dots[k](x))
 
             return law
+        assert ff is not None  # _feedback returns the table or the feedforward
         dot = self._k_stacked.dot
 
         def stacked_law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -386,6 +387,7 @@ class PDGravity(_LinearFeedback):
                 return dots[k](x) + gravity(model, data, q)
 
             return law
+        assert ff is not None  # _feedback returns the table or the feedforward
         dot = self._k_stacked.dot
 
         def stacked_law(k: int, x: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

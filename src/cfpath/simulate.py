@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pinocchio as pin
@@ -113,7 +113,7 @@ def _unpack(plan) -> tuple[Trajectory, Scene | None]:
             f"(__call__(t) -> (q, qd, qdd), duration, nq), got {type(plan).__name__}"
         )
     scene = getattr(plan, "scene", None)
-    return trajectory, scene if isinstance(scene, Scene) else None
+    return cast("Trajectory", trajectory), scene if isinstance(scene, Scene) else None
 
 
 def _same_arm(a: Robot, b: Robot) -> bool:
@@ -216,7 +216,9 @@ def _integrate(
     states = np.empty((n_steps + 1, 4, nq))  # rows of work[:4]: q, qd, 1, a1 = qdd
     tau_rec = np.empty((n_steps + 1, nq))
     cmd_rec = np.empty((n_steps + 1, nq))
-    saturate = lower is not None
+    saturate = lower is not None and upper is not None
+    if lower is None or upper is None:  # never read without saturation; arrays keep the loop's types simple
+        lower = upper = np.zeros(nq)
     stride = 2 if continuous else 1
 
     def stage(j: int, s: np.ndarray, k: int) -> np.ndarray:
@@ -356,7 +358,7 @@ def _metrics(
     if has_scene:
         if clearance.size:
             i, o = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
-            min_clearance, min_time, min_name = float(clearance[i, o]), float(clearance_t[i]), names[o]
+            min_clearance, min_time, min_name = float(clearance[i, o]), float(clearance_t[i]), names[int(o)]
         else:
             min_clearance = math.inf
     return RolloutMetrics(
@@ -538,9 +540,12 @@ def simulate(
         continuous=continuous,
     )
     records = (t, q, qd, qdd, tau, cmd, q_des, qd_des, qdd_des, tool, tool_des, wrench, wrench_dyn)
-    arrays = [_frozen(np.ascontiguousarray(a)) for a in (*records, clearance_t, clearance)]
+    t, q, qd, qdd, tau, cmd, q_des, qd_des, qdd_des, tool, tool_des, wrench, wrench_dyn, clearance_t, clearance = (
+        _frozen(np.ascontiguousarray(a)) for a in (*records, clearance_t, clearance))
     return Rollout(
-        *arrays,
+        t=t, q=q, qd=qd, qdd=qdd, tau=tau, tau_command=cmd, q_des=q_des, qd_des=qd_des, qdd_des=qdd_des,
+        tool_position=tool, tool_position_des=tool_des, base_wrench=wrench, base_wrench_dynamic=wrench_dyn,
+        clearance_t=clearance_t, clearance=clearance,
         obstacle_names=tuple(names),
         metrics=metrics,
         controller=controller,
