@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._output import Interrupted, OutputFolder
+from ._output import Interrupted, OutputFolder, handle_signals
 from ._stderr import captured_stderr
 from .errors import CfpathError, ScenarioError
 
@@ -205,7 +205,7 @@ def _view(args: argparse.Namespace) -> int:
         result = plan(robot, scenario.scene(), **scenario.plan_arguments(robot))
     except CfpathError as exc:
         raise _prefixed(exc, args.scenario) from exc
-    with viz.live_view(result, play=True) as view:
+    with handle_signals(), viz.live_view(result, play=True) as view:  # SIGTERM/SIGHUP also stop the server
         if args.seconds is None:
             print(f"MeshCat viewer: {view.url}  (Ctrl-C to stop)", flush=True)
         else:
@@ -307,7 +307,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cfpath: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
         return 2
     except Interrupted as exc:
-        print(f"cfpath: interrupted ({exc}); the unfinished output was removed", file=sys.stderr)
+        removed = "; the unfinished output was removed" if args.command in ("plan", "demo") else ""
+        print(f"cfpath: interrupted ({exc}){removed}", file=sys.stderr)
         return 128 + exc.signum
     except KeyboardInterrupt:
         print("cfpath: interrupted", file=sys.stderr)
