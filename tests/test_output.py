@@ -144,11 +144,17 @@ def test_an_old_output_is_replaced_only_while_it_holds_nothing_but_what_cfpath_w
     # an input kept inside the old output: refused (it would go with the folder), and kept
     (tmp_path / "run" / "copy.toml").write_text(BASE)
     (tmp_path / "run" / "part.stl").write_text("solid")
+    (tmp_path / "run" / "mine").mkdir()  # an empty folder of the user's counts too
     for path in (tmp_path / "run" / "copy.toml", scenario):
         assert cli.main(["plan", str(path), "--out", "run", "--quiet"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and ("holds the input" in err[0] or "holds files cfpath did not write" in err[0]), err
     assert (tmp_path / "run" / "copy.toml").read_text() == BASE and (tmp_path / "run" / "part.stl").is_file()
+    (tmp_path / "run" / "copy.toml").unlink()
+    (tmp_path / "run" / "part.stl").unlink()
+    assert cli.main(["plan", str(scenario), "--out", "run", "--quiet"]) == 2
+    assert "holds files cfpath did not write (mine/)" in capsys.readouterr().err
+    assert (tmp_path / "run" / "mine").is_dir()
     assert listing(tmp_path) == ["run", "s.toml"]
 
 
@@ -188,3 +194,16 @@ def test_leftovers_are_removed_only_if_cfpath_made_them_and_their_process_is_gon
     (alive / _output._TMP_MARKER).write_text("")
     assert _output.sweep_leftovers(tmp_path) == [ours]
     assert listing(tmp_path) == sorted([alike.name, alive.name])
+
+
+def test_an_output_with_subfolders_written_by_cfpath_is_replaced(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with _output.OutputFolder(tmp_path / "demo") as tmp:  # what `cfpath demo` writes: one folder per run
+        (tmp / "paper_fixed").mkdir()
+        (tmp / "paper_fixed" / "report.json").write_text("{}")
+        (tmp / "summary.txt").write_text("table")
+    manifest = json.loads((tmp_path / "demo" / _output.MARKER).read_text())["files"]
+    assert sorted(manifest) == ["paper_fixed/report.json", "summary.txt"]
+    with _output.OutputFolder(tmp_path / "demo") as tmp:
+        (tmp / "summary.txt").write_text("new")
+    assert listing(tmp_path / "demo") == [_output.MARKER, "summary.txt"] and listing(tmp_path) == ["demo"]

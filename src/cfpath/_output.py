@@ -125,6 +125,10 @@ def _files(folder: Path) -> list[str]:
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_dir() or p.is_symlink())
 
 
+def _folders(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_dir() and not p.is_symlink())
+
+
 def _nearest_existing(path: Path) -> Path:
     while not path.exists():
         path = path.parent
@@ -176,7 +180,9 @@ class OutputFolder:
         if manifest is None:
             raise OutputError(f"--out {out}: exists, is not empty and was not written by cfpath (no {MARKER} in it); "
                               "choose another folder or remove it")
+        parents = {str(parent) for f in manifest for parent in Path(f).parents}
         foreign = [f for f in files if f != MARKER and f not in manifest]
+        foreign += [f"{d}/" for d in _folders(out) if d not in parents]
         if foreign:
             shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
             raise OutputError(f"--out {out}: holds files cfpath did not write ({shown}); move them out or choose "
