@@ -24,7 +24,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def cfpath_subprocess(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "cfpath.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=600
+        [sys.executable, "-m", "cfpath.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=600, check=False
     )
 
 
@@ -107,7 +107,7 @@ def test_plan_writes_csv_at_the_chosen_rate_and_the_table_first(tmp_path, monkey
         return real_save(*args, **kwargs)
 
     monkeypatch.setattr(cli, "_save", save)
-    code, err, out = run_cli(capsys, "plan", str(EXAMPLES / "ur5_payload.toml"), "--out", "ur5", "--no-figures",
+    code, err, _ = run_cli(capsys, "plan", str(EXAMPLES / "ur5_payload.toml"), "--out", "ur5", "--no-figures",
                              "--csv-rate", "0")
     assert code == 0, err
     header, rows = read_csv(tmp_path / "ur5" / "rollout.csv")
