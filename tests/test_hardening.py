@@ -127,6 +127,17 @@ def test_only_our_errors_exit_2_and_a_bug_exits_1_with_its_traceback(tmp_path, m
     assert code == 2 and err == [f"cfpath: error: {scenario}: goal pose unreachable"]
 
 
+def test_a_csv_rate_above_the_control_rate_is_refused_before_planning(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    import cfpath.pipeline
+
+    monkeypatch.setattr(cfpath.pipeline, "run", lambda *a, **k: pytest.fail("planned with a refused --csv-rate"))
+    code, err, _ = run_cli(capsys, "plan", str(EXAMPLES / "paper_optimised.toml"), "--out", "o", "--csv-rate", "5000")
+    assert code == 2 and err == [("cfpath: error: --csv-rate 5000 Hz is above the control rate 1000 Hz (dt = 0.001 s); "
+                                 "use 0 for every control step")]
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_library_warnings_are_one_line_in_the_cli(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     text = BASE.split("[controller]")[0] + '[controller]\ntype = "pd"\nkp = 50.0\nkv = 0.0\n'  # no damping: warns

@@ -125,6 +125,17 @@ def _save(run, out: Path, args: argparse.Namespace, title: str) -> None:
          csv_rate=None if args.csv_rate == 0 else args.csv_rate, title=title)
 
 
+class _InputError(CfpathError):
+    """A library error re-raised with the scenario file's name in front."""
+
+
+def _check_csv_rate(args: argparse.Namespace, dt: float) -> None:
+    """Refuse a CSV rate above the control rate before any planning (save() would refuse it after)."""
+    if args.csv_rate > 1.0 / dt * (1.0 + 1e-9):
+        raise _InputError(f"--csv-rate {args.csv_rate:g} Hz is above the control rate {1.0 / dt:g} Hz (dt = {dt:g} s); "
+                          "use 0 for every control step")
+
+
 def _demo(args: argparse.Namespace) -> int:
     from .demo import DEMO_SCENARIOS, demo_scenarios
     from .pipeline import run
@@ -132,6 +143,8 @@ def _demo(args: argparse.Namespace) -> int:
 
     _load_planner_dependencies()
     scenarios = demo_scenarios()
+    for scenario in scenarios.values():
+        _check_csv_rate(args, scenario.dt)
     out = Path(args.out)
     runs = {}
     with OutputFolder(out) as tmp:
@@ -171,6 +184,7 @@ def _plan(args: argparse.Namespace) -> int:
 
     _load_planner_dependencies()
     scenario, robot = _load(args.scenario)
+    _check_csv_rate(args, scenario.dt)
     label = Path(args.scenario).stem
     out = Path(args.out) if args.out else Path(label + "-out")
     with OutputFolder(out, protect=_inputs(scenario)) as tmp:  # refuses a bad --out before planning
@@ -185,10 +199,6 @@ def _plan(args: argparse.Namespace) -> int:
         _save(result, tmp, args, f"cfpath — {label}")
     _progress(f"wrote {out.resolve()}: {_written(args)}")
     return 0
-
-
-class _InputError(CfpathError):
-    """A library error re-raised with the scenario file's name in front."""
 
 
 def _prefixed(exc: CfpathError, path: str) -> CfpathError:
