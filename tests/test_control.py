@@ -168,9 +168,9 @@ def test_controller_uses_its_model_not_the_plant(arm6):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"kp": -1.0}, r"kp\[0\] = -1.0"),
+        ({"kp": -1.0}, r"kp of joint joint_1 = -1.0"),
         ({"kp": [1.0, 2.0]}, r"kp must be a scalar or have shape \(6,\)"),
-        ({"kp": 1.0, "kv": [1, 1, 1, 1, 1, float("nan")]}, r"kv\[5\] = nan"),
+        ({"kp": 1.0, "kv": [1, 1, 1, 1, 1, float("nan")]}, r"kv of joint joint_6 = nan"),
         ({"kv": "fast"}, "kv must be a number"),
     ],
 )
@@ -184,7 +184,7 @@ def test_bad_state_is_named(arm6):
     q, zero = arm6.home, np.zeros(6)
     with pytest.raises(ValueError, match=r"qd_des must have shape \(6,\)"):
         ctc.torque(q, zero, q, zero[:3], zero)
-    with pytest.raises(ValueError, match=r"q\[2\] is nan"):
+    with pytest.raises(ValueError, match=r"q of joint joint_3 is nan"):
         ctc.torque(np.where(np.arange(6) == 2, np.nan, q), zero, q, zero, zero)
     with pytest.raises(TypeError, match="cfpath.Robot"):
         ComputedTorque("arm6")

@@ -57,16 +57,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pinocchio as pin
 
-from ._validate import per_joint, positive
+from ._validate import MIN_STEP, per_joint, positive
 from .control import Controller
-from .errors import SimulationDiverged
+from .errors import ArgumentTypeError, InvalidArgument, SimulationDiverged
 from .robot import Robot
+from .rollout import Hold, Integrator, Rollout, RolloutMetrics, _frozen
 from .scene import Scene
 from .trajectory import Trajectory
 
@@ -83,168 +83,16 @@ __all__ = [
     "simulate",
 ]
 
-Hold = Literal["zoh", "continuous"]
-Integrator = Literal["rk4", "euler"]
 
 #: Default spacing [s] of the samples on which the executed clearance is computed.
 DEFAULT_CLEARANCE_DT = 0.01
 #: Longest rollout accepted, in steps (memory guard: a 7-joint Rollout keeps 600 B per step, 6 GB at this limit,
 #: and the loop's records take another 336 B per step while it runs).
 MAX_STEPS = 10_000_000
+#: Fewest steps a rollout takes (a coarser ``dt`` gives meaningless metrics).
+_MIN_STEPS = 10
 #: The state is checked for finiteness every this many steps.
 _CHECK_EVERY = 256
-
-
-def _frozen(arr: np.ndarray) -> np.ndarray:
-    arr.setflags(write=False)
-    return arr
-
-
-@dataclass(frozen=True, eq=False)
-class RolloutMetrics:
-    """What a rollout achieved and cost. Vectors are per joint ``(nq,)``.
-
-    Attributes:
-        tracking_error_rms: RMS over the samples of the joint-error norm ``‖θ_d − θ‖`` [rad].
-        tracking_error_max: Largest ``|θ_d,j − θ_j|`` over samples and joints [rad].
-        joint_error_rms: RMS of ``θ_d,j − θ_j`` per joint [rad].
-        joint_error_max: Largest ``|θ_d,j − θ_j|`` per joint [rad].
-        final_error: Largest ``|θ_d,j − θ_j|`` at the last sample [rad].
-        tool_error_max: Largest tool position error ``‖p(θ) − p(θ_d)‖`` [m].
-        peak_torque: Largest applied ``|τ_j|`` [N·m].
-        peak_torque_command: Largest commanded (pre-saturation) ``|τ_j|`` [N·m].
-        torque_ratio: ``peak_torque / effort_limit`` of the plant (1 where it saturated).
-        saturated: Whether any torque was clamped.
-        saturation_steps: Number of samples at which joint j was clamped.
-        saturation_time: First time a torque was clamped [s], or ``None``.
-        peak_power: Largest ``|P_j| = |τ_j θ̇_j|`` [W].
-        peak_total_power: Largest ``Σ_j |P_j|`` over time [W].
-        energy: ``∫ Σ_j |τ_j θ̇_j| dt`` [J].
-        energy_per_joint: ``∫ |τ_j θ̇_j| dt`` [J].
-        base_force_peak: Largest ``‖F‖`` of the base reaction [N].
-        base_moment_peak: Largest ``‖N‖`` of the base reaction, about the base origin [N·m].
-        base_force_dynamic_peak: Largest ``‖F‖`` of the base reaction minus the static weight [N].
-        base_moment_dynamic_peak: Largest ``‖N‖`` of the base reaction minus the static weight's moment [N·m].
-        peak_velocity_ratio: Largest ``|θ̇_j|`` over the plant's velocity limit.
-        position_limit_violation: Largest excursion beyond the plant's joint limits [rad] (0 if none; the plant has
-            no hard stops).
-        min_clearance: Smallest executed robot–obstacle distance [m]; ``inf`` for an empty scene, ``None`` without
-            a scene.
-        min_clearance_time: When it occurs [s], or ``None``.
-        min_clearance_obstacle: Which obstacle, or ``None``.
-    """
-
-    tracking_error_rms: float
-    tracking_error_max: float
-    joint_error_rms: np.ndarray
-    joint_error_max: np.ndarray
-    final_error: float
-    tool_error_max: float
-    peak_torque: np.ndarray
-    peak_torque_command: np.ndarray
-    torque_ratio: np.ndarray
-    saturated: bool
-    saturation_steps: np.ndarray
-    saturation_time: float | None
-    peak_power: np.ndarray
-    peak_total_power: float
-    energy: float
-    energy_per_joint: np.ndarray
-    base_force_peak: float
-    base_moment_peak: float
-    base_force_dynamic_peak: float
-    base_moment_dynamic_peak: float
-    peak_velocity_ratio: np.ndarray
-    position_limit_violation: float
-    min_clearance: float | None
-    min_clearance_time: float | None
-    min_clearance_obstacle: str | None
-
-
-@dataclass(frozen=True, eq=False)
-class Rollout:
-    """A simulated closed-loop execution. Time runs along axis 0 of every array; arrays are read-only.
-
-    Attributes:
-        t: Sample times ``(n,)`` [s].
-        q: Plant joint positions θ ``(n, nq)`` [rad].
-        qd: Plant joint velocities θ̇ ``(n, nq)`` [rad/s].
-        qdd: Plant joint accelerations θ̈ ``(n, nq)`` [rad/s²] under the applied torque at ``t``.
-        tau: Applied (saturated) torques ``(n, nq)`` [N·m], held over each step with ``hold="zoh"``.
-        tau_command: Torques the controller asked for ``(n, nq)`` [N·m].
-        q_des: Desired positions θ_d ``(n, nq)`` [rad].
-        qd_des: Desired velocities ``(n, nq)`` [rad/s].
-        qdd_des: Desired accelerations ``(n, nq)`` [rad/s²].
-        tool_position: Plant tool position ``(n, 3)`` [m], base frame.
-        tool_position_des: Tool position of the desired configuration ``(n, 3)`` [m].
-        base_wrench: Wrench of the arm on its base ``(n, 6)``: force [N] then moment about the base origin [N·m].
-        base_wrench_dynamic: ``base_wrench`` minus the static weight wrench at the same configuration ``(n, 6)``.
-        clearance_t: Times of the clearance samples ``(m,)`` [s].
-        clearance: Signed distance to each obstacle at those times ``(m, n_obstacles)`` [m] (``(0, 0)`` without
-            a scene).
-        obstacle_names: Names of the clearance columns.
-        metrics: The summary numbers.
-        controller: The controller (its robot is the model).
-        plant: The simulated robot.
-        dt: Control and integration step [s].
-        integrator: ``"rk4"`` or ``"euler"``.
-        hold: ``"zoh"`` or ``"continuous"``.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    tau: np.ndarray
-    tau_command: np.ndarray
-    q_des: np.ndarray
-    qd_des: np.ndarray
-    qdd_des: np.ndarray
-    tool_position: np.ndarray
-    tool_position_des: np.ndarray
-    base_wrench: np.ndarray
-    base_wrench_dynamic: np.ndarray
-    clearance_t: np.ndarray
-    clearance: np.ndarray
-    obstacle_names: tuple[str, ...]
-    metrics: RolloutMetrics
-    controller: Controller
-    plant: Robot
-    dt: float
-    integrator: Integrator
-    hold: Hold
-
-    @property
-    def nq(self) -> int:
-        """Number of joints."""
-        return self.q.shape[1]
-
-    @property
-    def duration(self) -> float:
-        """Simulated time [s]."""
-        return float(self.t[-1])
-
-    @property
-    def tracking_error(self) -> np.ndarray:
-        """``θ_d − θ`` ``(n, nq)`` [rad]."""
-        return self.q_des - self.q
-
-    @property
-    def power(self) -> np.ndarray:
-        """Mechanical power per joint ``P = τ ⊙ θ̇`` ``(n, nq)`` [W] (positive when the drive does work)."""
-        return self.tau * self.qd
-
-    @property
-    def saturation(self) -> np.ndarray:
-        """Where the torque was clamped ``(n, nq)`` (bool)."""
-        return self.tau_command != self.tau
-
-    def __repr__(self) -> str:
-        m = self.metrics
-        return (
-            f"Rollout({self.controller.name} on {self.plant.name!r}, {self.duration:g} s at dt={self.dt:g} s, "
-            f"rms error {m.tracking_error_rms:.3g} rad, energy {m.energy:.4g} J, saturated={m.saturated})"
-        )
 
 
 # -- inputs ------------------------------------------------------------------------------------------------------
@@ -260,31 +108,48 @@ def _unpack(plan) -> tuple[Trajectory, Scene | None]:
         return plan, None
     trajectory = getattr(plan, "trajectory", None)
     if not _is_trajectory(trajectory):
-        raise TypeError(
+        raise ArgumentTypeError(
             f"plan must be a cfpath.Plan, a cfpath.Trajectory or an object with its interface "
             f"(__call__(t) -> (q, qd, qdd), duration, nq), got {type(plan).__name__}"
         )
     scene = getattr(plan, "scene", None)
-    return trajectory, scene if isinstance(scene, Scene) else None
+    return cast("Trajectory", trajectory), scene if isinstance(scene, Scene) else None
+
+
+def _same_arm(a: Robot, b: Robot) -> bool:
+    """Whether ``a`` and ``b`` are the same arm, possibly one derived from the other (payload, mass scale, gravity)."""
+    related = a.name == b.name or a.name.startswith(b.name) or b.name.startswith(a.name) or a.urdf_path == b.urdf_path
+    return related and a.nq == b.nq and a.joint_names == b.joint_names
+
+
+def _check_plan_robot(controller: Controller, plan) -> None:
+    robot = getattr(plan, "robot", None)
+    if isinstance(robot, Robot) and not _same_arm(controller.robot, robot):
+        model = controller.robot
+        raise InvalidArgument(
+            f"the controller was built on robot {model.name!r} ({model.nq} joints: {', '.join(model.joint_names)}) "
+            f"but the plan is for robot {robot.name!r} ({robot.nq} joints: {', '.join(robot.joint_names)})",
+            argument="controller",
+        )
 
 
 def _check_plant(controller: Controller, plant: Robot, trajectory: Trajectory, saturate: bool) -> None:
     model = controller.robot
     if plant.nq != model.nq or plant.joint_names != model.joint_names:
-        raise ValueError(
+        raise InvalidArgument(
             f"plant {plant.name!r} (joints {', '.join(plant.joint_names)}) does not match the controller's model "
             f"{model.name!r} (joints {', '.join(model.joint_names)})"
         )
     if trajectory.nq != plant.nq:
-        raise ValueError(f"trajectory has {trajectory.nq} joints but robot {plant.name!r} has {plant.nq}")
+        raise InvalidArgument(f"trajectory has {trajectory.nq} joints but robot {plant.name!r} has {plant.nq}")
     if not saturate:
         return
     effort = plant.effort_limit
     bad = ~(effort > 0.0)
     if bad.any():
         j = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"plant {plant.name!r}: effort limit of joint {j} ({plant.joint_names[j]}) is {effort[j]} N·m; "
+        raise InvalidArgument(
+            f"plant {plant.name!r}: effort limit of joint {plant.joint_names[j]} is {effort[j]} N·m; "
             "saturation needs limits > 0 (pass saturate=False to simulate without them)"
         )
 
@@ -351,7 +216,9 @@ def _integrate(
     states = np.empty((n_steps + 1, 4, nq))  # rows of work[:4]: q, qd, 1, a1 = qdd
     tau_rec = np.empty((n_steps + 1, nq))
     cmd_rec = np.empty((n_steps + 1, nq))
-    saturate = lower is not None
+    saturate = lower is not None and upper is not None
+    if lower is None or upper is None:  # never read without saturation; arrays keep the loop's types simple
+        lower = upper = np.zeros(nq)
     stride = 2 if continuous else 1
 
     def stage(j: int, s: np.ndarray, k: int) -> np.ndarray:
@@ -367,7 +234,7 @@ def _integrate(
 
     probe = np.asarray(law(0, x, q, qd))
     if probe.shape != (nq,):
-        raise ValueError(f"the controller's law returned shape {probe.shape}, expected ({nq},) torques [N·m]")
+        raise InvalidArgument(f"the controller's law returned shape {probe.shape}, expected ({nq},) torques [N·m]")
 
     def diverged(k: int) -> SimulationDiverged:
         rows = ~(isfinite(states[: k + 1]).all(axis=(1, 2)) & isfinite(tau_rec[: k + 1]).all(axis=1))
@@ -491,7 +358,7 @@ def _metrics(
     if has_scene:
         if clearance.size:
             i, o = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
-            min_clearance, min_time, min_name = float(clearance[i, o]), float(clearance_t[i]), names[o]
+            min_clearance, min_time, min_name = float(clearance[i, o]), float(clearance_t[i]), names[int(o)]
         else:
             min_clearance = math.inf
     return RolloutMetrics(
@@ -578,38 +445,47 @@ def simulate(
     """
     trajectory, plan_scene = _unpack(plan)
     if not isinstance(controller, Controller):
-        raise TypeError(
+        raise ArgumentTypeError(
             f"controller must be a cfpath Controller (e.g. ComputedTorque), got {type(controller).__name__}"
         )
     plant = controller.robot if plant is None else plant
     if not isinstance(plant, Robot):
-        raise TypeError(f"plant must be a cfpath.Robot, got {type(plant).__name__}")
+        raise ArgumentTypeError(f"plant must be a cfpath.Robot, got {type(plant).__name__}")
+    _check_plan_robot(controller, plan)
     _check_plant(controller, plant, trajectory, saturate)
     if integrator not in ("rk4", "euler"):
-        raise ValueError(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
+        raise InvalidArgument(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
     if hold not in ("zoh", "continuous"):
-        raise ValueError(f"hold must be 'zoh' or 'continuous', got {hold!r}")
+        raise InvalidArgument(f"hold must be 'zoh' or 'continuous', got {hold!r}")
     if hold == "continuous" and integrator != "rk4":
-        raise ValueError(
+        raise InvalidArgument(
             "hold='continuous' needs the multi-stage integrator 'rk4' (with 'euler' it is the zero-order hold)"
         )
-    dt = positive(dt, "dt", "s")
+    dt = positive(dt, "dt", "s", minimum=MIN_STEP)
     horizon = trajectory.duration if duration is None else positive(duration, "duration", "s")
+    if dt > horizon / _MIN_STEPS:
+        raise InvalidArgument(
+            f"dt = {dt:g} s is too long for {horizon:g} s of simulated time: a rollout needs at least {_MIN_STEPS} "
+            f"steps (dt <= {horizon / _MIN_STEPS:g} s)", argument="dt")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+        raise ArgumentTypeError(f"seed must be an int or None, got {seed!r}", argument="seed")
+    if not isinstance(saturate, (bool, np.bool_)):
+        raise ArgumentTypeError(f"saturate must be True or False, got {saturate!r}", argument="saturate")
     n_steps = max(1, math.ceil(horizon / dt - 1e-9))
     if n_steps > MAX_STEPS:
-        raise ValueError(
+        raise InvalidArgument(
             f"duration / dt = {horizon:g} s / {dt:g} s = {n_steps} steps, more than the {MAX_STEPS} allowed"
         )
     clearance_stride = max(1, round(positive(clearance_dt, "clearance_dt", "s") / dt))
     scene = plan_scene if scene is None else scene
     if scene is not None and not isinstance(scene, Scene):
-        raise TypeError(f"scene must be a cfpath.Scene, got {type(scene).__name__}")
+        raise ArgumentTypeError(f"scene must be a cfpath.Scene, got {type(scene).__name__}")
     nq = plant.nq
     q_std = per_joint(q_noise, nq, "q_noise", "rad", nonnegative=True)
     qd_std = per_joint(qd_noise, nq, "qd_noise", "rad/s", nonnegative=True)
     noisy = bool(q_std.any() or qd_std.any())
     if noisy and seed is None:
-        raise ValueError("measurement noise needs an explicit seed (pass seed=<int>) so rollouts are reproducible")
+        raise InvalidArgument("measurement noise needs an explicit seed (pass seed=<int>) so rollouts are reproducible")
     continuous = hold == "continuous"
 
     t = np.arange(n_steps + 1) * dt
@@ -664,9 +540,12 @@ def simulate(
         continuous=continuous,
     )
     records = (t, q, qd, qdd, tau, cmd, q_des, qd_des, qdd_des, tool, tool_des, wrench, wrench_dyn)
-    arrays = [_frozen(np.ascontiguousarray(a)) for a in (*records, clearance_t, clearance)]
+    t, q, qd, qdd, tau, cmd, q_des, qd_des, qdd_des, tool, tool_des, wrench, wrench_dyn, clearance_t, clearance = (
+        _frozen(np.ascontiguousarray(a)) for a in (*records, clearance_t, clearance))
     return Rollout(
-        *arrays,
+        t=t, q=q, qd=qd, qdd=qdd, tau=tau, tau_command=cmd, q_des=q_des, qd_des=qd_des, qdd_des=qdd_des,
+        tool_position=tool, tool_position_des=tool_des, base_wrench=wrench, base_wrench_dynamic=wrench_dyn,
+        clearance_t=clearance_t, clearance=clearance,
         obstacle_names=tuple(names),
         metrics=metrics,
         controller=controller,
