@@ -10,7 +10,7 @@ from .certify import Certificate, certify
 from .planner import Plan, plan
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .scenario import Scenario, load_scenario
-from .scene import Box, Capsule, Cylinder, Mesh, ObstacleDistance, Scene, Sphere
+from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
 from .trajectory import Trajectory, Window, paper_amplitude
 
@@ -27,10 +27,12 @@ __all__ = [
     "ComputedTorque",
     "Controller",
     "Cylinder",
+    "DistanceModel",
     "FrameNotFound",
     "load_robot",
     "load_scenario",
     "Mesh",
+    "Obstacle",
     "ObstacleDistance",
     "paper_amplitude",
     "PDGravity",

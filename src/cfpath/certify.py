@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .geometry.distance import DistanceModel
 from .trajectory import Trajectory
 
 __all__ = ["Certificate", "certificate_from", "certified_samples", "certify", "DistanceSamples", "local_minima",
@@ -82,7 +83,7 @@ class Certificate(NamedTuple):
     samples: int
 
 
-def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray | None = None,
+def _evaluate(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray | None = None,
               need: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances at times ``t``; where ``need`` is false, the lower bound ``bound`` is kept instead (no query)."""
     q, qd = trajectory.positions_velocities(t)
@@ -91,7 +92,7 @@ def _evaluate(checker, trajectory: Trajectory, t: np.ndarray, bound: np.ndarray 
     return distances, np.abs(qd)
 
 
-def _compute(checker, trajectory: Trajectory, t: np.ndarray, d: np.ndarray, exact: np.ndarray,
+def _compute(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, d: np.ndarray, exact: np.ndarray,
              rows: np.ndarray, which: np.ndarray) -> None:
     """Replace the bounds ``d[rows][which]`` by distances (in place) and mark them exact."""
     block = d[rows]
@@ -109,7 +110,7 @@ def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.
 
 
 def certify(
-    checker,
+    checker: DistanceModel,
     trajectory: Trajectory,
     *,
     tolerance: float = 2.5e-4,
@@ -150,7 +151,7 @@ def certify(
         max_samples=max_samples, seed=seed, sufficient=sufficient, max_gap=max_gap))
 
 
-def certified_samples(checker, trajectory: Trajectory, *, tolerance: float = 2.5e-4, t_start: float = 0.0,
+def certified_samples(checker: DistanceModel, trajectory: Trajectory, *, tolerance: float = 2.5e-4, t_start: float = 0.0,
                       t_end: float | None = None, initial_samples: int = 33, max_samples: int = 200_000,
                       seed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, sufficient: float = -np.inf,
                       max_gap: float | None = None) -> DistanceSamples:
@@ -173,7 +174,7 @@ def local_minima(samples: DistanceSamples, level: float, most: int = 8) -> np.nd
     return samples.t[k[np.argsort(d[k], kind="stable")[:most]]]
 
 
-def _box_reach(checker, trajectory: Trajectory, t_start: float, t_end: float) -> np.ndarray | None:
+def _box_reach(checker: DistanceModel, trajectory: Trajectory, t_start: float, t_end: float) -> np.ndarray | None:
     """The reach over the box of configurations the trajectory visits on ``[t_start, t_end]``, if it lowers the
     speed bound Σ_j R_j max|q̇_j| by at least ``_BOX_REACH_GAIN`` (a slightly tighter bound saves no samples)."""
     if checker.n_obstacles == 0:
@@ -184,7 +185,7 @@ def _box_reach(checker, trajectory: Trajectory, t_start: float, t_end: float) ->
 
 
 def sample_distances(
-    checker,
+    checker: DistanceModel,
     trajectory: Trajectory,
     *,
     tolerance: float = 2.5e-4,

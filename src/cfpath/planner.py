@@ -940,6 +940,7 @@ def plan(
     _limits_check(robot, nominal, "the nominal trajectory")
 
     checker = scene.checker(robot)
+    checker.reset()
     names = scene.names
     for label, q in [("start", q_start), *[(f"via[{k}]", v) for k, v in enumerate(vias)], ("goal", q_goal)]:
         d = checker.distances(q)

@@ -1,0 +1,21 @@
+"""Geometry: obstacle kinds (:mod:`.obstacles`), constraint columns (:mod:`.columns`), the robot's motion bounds
+(:mod:`.motion`) and the distance model built on them (:mod:`.distance`)."""
+
+from .columns import Column, PairColumn
+from .distance import DistanceModel, ObstacleDistance
+from .motion import MotionBounds
+from .obstacles import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
+
+__all__ = [
+    "Box",
+    "Capsule",
+    "Column",
+    "Cylinder",
+    "DistanceModel",
+    "Mesh",
+    "MotionBounds",
+    "Obstacle",
+    "ObstacleDistance",
+    "PairColumn",
+    "Sphere",
+]

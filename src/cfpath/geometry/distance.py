@@ -1,0 +1,250 @@
+"""The distance model: exact robot–obstacle distances as constraint columns, with witness points, gradients and the
+motion bounds the certificate needs.
+
+The paper's Eq. 13–14 measure the distance from one point of the manipulator to each obstacle's position; cfpath
+measures the exact minimum signed distance between *every* robot collision geometry and each obstacle's surface
+(negative when they penetrate). Robot meshes are used through their convex hulls (see :func:`cfpath.load_robot`), so
+distances are exact for the hulls and never larger than the distance to the true mesh. Sphere and capsule pairs
+are analytic; pairs involving boxes, cylinders or hulls go through GJK/EPA, accurate to about 1e-6 m.
+
+A :class:`DistanceModel` is a list of constraint columns (:mod:`cfpath.geometry.columns`): today one per obstacle;
+robot–robot pairs or other constraints become more columns (``columns=``) without any change to the planner or the
+certificate, which see only columns. Get one with :meth:`cfpath.Scene.distance_model`.
+
+Determinism: Coal warm-starts GJK from the previous query of each pair, so a distance depends (at ~1e-6 m on GJK
+pairs) on the queries made before it. :meth:`DistanceModel.reset` returns the model to its freshly built state;
+:func:`cfpath.plan` calls it first, so a plan does not depend on what was computed before it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+from .columns import Column, PairColumn
+from .motion import MotionBounds
+from .obstacles import Obstacle
+
+__all__ = ["DistanceModel", "ObstacleDistance"]
+
+
+class ObstacleDistance(NamedTuple):
+    """The closest approach between the robot and one obstacle (one column).
+
+    Attributes:
+        obstacle: Obstacle (column) name.
+        distance: Minimum signed distance [m] (negative when penetrating).
+        link: Name of the robot link (body frame) that is closest.
+        robot_point: Witness point on the robot, base frame ``(3,)`` [m].
+        obstacle_point: Witness point on the obstacle, base frame ``(3,)`` [m].
+        normal: Unit vector from the robot witness point towards the obstacle ``(3,)``.
+        gradient: ∂distance/∂q ``(nq,)`` [m/rad], or ``None`` when not requested.
+        geometry: Name of the closest robot collision geometry (a link may have several).
+    """
+
+    obstacle: str
+    distance: float
+    link: str
+    robot_point: np.ndarray
+    obstacle_point: np.ndarray
+    normal: np.ndarray
+    gradient: np.ndarray | None
+    geometry: str = ""
+
+
+class DistanceModel:
+    """Minimum signed distances of one robot to a set of constraint columns, and what the planner needs of them.
+
+    Built per robot and scene (:meth:`cfpath.Scene.distance_model` caches one). Columns are indexed ``0 …
+    n_obstacles − 1`` in the order of ``obstacles`` then ``columns``. Queries take configurations ``(nq,)`` [rad]
+    (unchecked: use the Scene's methods for checked input).
+
+    Args:
+        robot: The robot.
+        obstacles: Fixed obstacles, one robot–obstacle column each.
+        names: Their names (default: ``<kind><index>``).
+        columns: More columns (see :mod:`cfpath.geometry.columns`), after the obstacles'.
+
+    Attributes:
+        model: The robot's Pinocchio model.
+        columns: The columns.
+        names: The columns' names.
+        n_obstacles: Number of columns (every kind; the name the planner and the certificate use).
+        reach: ``(nv,)`` [m]: every column's distance changes at most ``reach · |q̇|`` [m/s], for every
+            configuration (the robot's :class:`~cfpath.geometry.motion.MotionBounds` times the largest column rate).
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), names: Sequence[str] | None = None,
+                 *, columns: Sequence[Column] = ()) -> None:
+        # the Pinocchio model, not the Robot: the scene's cache is keyed weakly by Robot and must not keep it alive
+        self.model = robot.model
+        names = [ob.label(i) for i, ob in enumerate(obstacles)] if names is None else list(names)
+        if len(names) != len(obstacles):
+            raise ValueError(f"names: {len(names)} names for {len(obstacles)} obstacles")
+        base = robot.collision_model.copy()
+        base.removeAllCollisionPairs()
+        self.base_model = base
+        self.data = robot.model.createData()
+        built: list[Column] = [
+            PairColumn.robot_obstacle(name, base, ob.placement(), ob.shape(), self.model, self.data)
+            for name, ob in zip(names, obstacles)
+        ]
+        self.columns: tuple[Column, ...] = (*built, *columns)
+        self.names: tuple[str, ...] = tuple(c.name for c in self.columns)
+        self.n_obstacles = len(self.columns)
+        self._motion = MotionBounds(self.model, base)
+        self.robot_geometry = self._motion.robot_geometry
+        self._rate = max((c.rate for c in self.columns), default=1.0)
+        self.reach = self._motion.reach if self._rate == 1.0 else self._rate * self._motion.reach
+        # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
+        self._jobs = [(c.gmodel, c.gdata, c.results, c.fixed_distance) if type(c) is PairColumn else c.distances
+                      for c in self.columns]
+
+    def reset(self) -> None:
+        """Return to exactly the state of a freshly built model (forget every column's warm-start guesses).
+
+        The same queries after ``reset()`` give bitwise the same answers as on a new model; costs well under a
+        microsecond per column.
+        """
+        for column in self.columns:
+            column.reset()
+
+    def reach_within(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """A per-joint reach bound (as :attr:`reach`) valid for every configuration in the box ``[lower, upper]``
+        ``(nq,)`` [rad], usually much tighter than the configuration-independent one for real arms.
+
+        See :meth:`cfpath.geometry.motion.MotionBounds.reach_within`.
+        """
+        reach = self._motion.reach_within(lower, upper)
+        return reach if self._rate == 1.0 else self._rate * reach
+
+    def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None) -> None:
+        """Write column ``o``'s distance at ``qs[k]`` into ``out[k, o]`` [m] wherever ``need[k, o]`` (everywhere when
+        ``need`` is None); the other entries of ``out`` are left as they are (hot path).
+
+        Args:
+            qs: Configurations ``(n, nq)`` [rad].
+            out: ``(n, n_obstacles)`` [m], written in place.
+            need: ``(n, n_obstacles)`` bool, or None.
+        """
+        column = self.distance_column
+        if need is None or need.all():
+            for o in range(self.n_obstacles):  # a column at a time: one comprehension, no call per row
+                out[:, o] = column(qs, o)
+            return
+        for o in need.any(axis=0).nonzero()[0].tolist():
+            rows = need[:, o].nonzero()[0]
+            out[rows, o] = column(qs[rows], o)
+
+    def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:
+        """Column ``o``'s minimum signed distance at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]."""
+        model, data = self.model, self.data
+        job = self._jobs[o]
+        if not isinstance(job, tuple):
+            return job(model, data, qs)
+        gmodel, gdata, results, floor = job  # = PairColumn.distances, inlined
+        compute = pin.computeDistances
+        d = np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
+        return np.minimum(d, floor, out=d)
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Every column's minimum signed distance at ``q`` ``(nq,)`` → ``(n_obstacles,)`` [m]."""
+        out = np.empty((1, self.n_obstacles))
+        self.fill(q[None, :], out)
+        return out[0]
+
+    def near_pairs(self, q: np.ndarray, o: int, band: float,
+                   also: frozenset[int] = frozenset()) -> list[tuple[int, float, np.ndarray]]:
+        """Pair index, distance [m] and ∂d/∂q ``(nv,)`` [m/rad] of every pair of column ``o`` within ``band`` [m]
+        of its closest one, and of the pairs ``also`` (in a robot–obstacle column, pair p is robot geometry p).
+
+        The distance of a column is a minimum over pairs, so it has kinks where the closest pair changes; an
+        optimiser that sees all the near ones at once (and those that were near at its previous iterates,
+        ``also``) does not oscillate between them.
+        """
+        model, data = self.model, self.data
+        column = self.columns[o]
+        column.compute(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        results = column.results
+        d = [r.min_distance for r in results]
+        near = min(d) + band
+        joints = column.joints
+        return [(p, d[p], self._gradient(results[p], joints(p))) for p in range(len(d)) if d[p] <= near or p in also]
+
+    @staticmethod
+    def witness(result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Witness points of a Coal ``DistanceResult`` on its first and second geometry ``(3,)`` [m] (base frame),
+        and the unit normal from the first towards the second.
+
+        From the witness points (Coal's ``normal`` is unreliable for some pairs), falling back on ``normal`` only
+        when the points coincide.
+        """
+        p1, p2 = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+        gap = p2 - p1
+        norm = math.sqrt(float(gap @ gap))
+        if norm > 1e-9:
+            normal = gap / norm if result.min_distance >= 0.0 else -gap / norm
+        else:
+            normal = np.array(result.normal, dtype=float)
+        return p1, p2, normal
+
+    def _away_rate(self, joint: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """−nᵀ (J_lin − [r]ₓ J_ang): ∂(n · (c − p))/∂q for a fixed c and the ``point`` p moving with ``joint``
+        (``(nv,)`` [m/rad]; needs ``computeJointJacobians``)."""
+        model, data = self.model, self.data
+        J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        rx, ry, rz = (point - data.oMi[joint].translation).tolist()
+        nx, ny, nz = normal.tolist()
+        # −nᵀ (J_lin − [r]ₓ J_ang), with nᵀ [r]ₓ = (n × r)ᵀ
+        return np.array([ny * rz - nz * ry, nz * rx - nx * rz, nx * ry - ny * rx]) @ J[3:] - normal @ J[:3]
+
+    def _gradient(self, result, joints: tuple[int, int]) -> np.ndarray:
+        """∂d/∂q ``(nv,)`` [m/rad] of a pair, d = n · (p₂ − p₁) at its witness points p₁ (first geometry, moving
+        with ``joints[0]``) and p₂ (second, ``joints[1]``; 0: fixed)."""
+        first, second = joints
+        if first == 0 and second == 0:
+            return np.zeros(self.model.nv)
+        p1, p2, normal = self.witness(result)
+        if second == 0:  # robot–fixed obstacle
+            return self._away_rate(first, p1, normal)
+        if first == 0:
+            return -self._away_rate(second, p2, normal)
+        return self._away_rate(first, p1, normal) - self._away_rate(second, p2, normal)
+
+    def closest(self, q: np.ndarray, names: Sequence[str] | None = None, gradient: bool = True) -> list[ObstacleDistance]:
+        """Per column: distance, closest robot geometry, witness points, normal and (optionally) ∂d/∂q.
+
+        Args:
+            q: Configuration ``(nq,)`` [rad].
+            names: Names to report the columns by (default :attr:`names`).
+            gradient: Whether to compute ∂d/∂q.
+        """
+        model, data = self.model, self.data
+        names = self.names if names is None else names
+        if gradient:
+            pin.computeJointJacobians(model, data, q)
+        return [self._closest_of(o, q, names[o], gradient) for o in range(self.n_obstacles)]
+
+    def column_closest(self, q: np.ndarray, o: int, gradient: bool = True) -> ObstacleDistance:
+        """:meth:`closest` of column ``o`` alone."""
+        if gradient:
+            pin.computeJointJacobians(self.model, self.data, q)
+        return self._closest_of(o, q, self.names[o], gradient)
+
+    def _closest_of(self, o: int, q: np.ndarray, name: str, gradient: bool) -> ObstacleDistance:
+        model = self.model
+        column = self.columns[o]
+        p = column.compute(model, self.data, q)
+        res = column.results[p]
+        p1, p2, normal = self.witness(res)
+        go = column.geometry(p)
+        grad = self._gradient(res, column.joints(p)) if gradient else None
+        frame = go.parentFrame if go.parentFrame < len(model.frames) else None
+        link = model.frames[frame].name if frame is not None else model.names[go.parentJoint]
+        return ObstacleDistance(name, float(res.min_distance), link, p1, p2, normal, grad, go.name)

@@ -1,0 +1,294 @@
+"""Obstacle kinds: each carries its own Coal shape, placement, bounds and drawable surface.
+
+Obstacles are frozen dataclasses validated on construction, expressed in the robot's base frame; lengths in metres,
+angles in radians (roll, pitch, yaw about fixed x, y, z axes). Every kind derives from :class:`Obstacle` and
+implements four methods, so that the distance model, the viewer and the figures never switch on the type:
+
+* :meth:`Obstacle.shape` — the Coal geometry the distances are computed on,
+* :meth:`Obstacle.placement` — its pose in the base frame,
+* :meth:`Obstacle.bounds` — its axis-aligned bounding box in the base frame,
+* :meth:`Obstacle.surface` — a closed, outward-oriented triangle mesh in the base frame (to draw it).
+
+A new kind is a frozen dataclass deriving from :class:`Obstacle` with ``center`` (and ``rpy`` if it can turn) that
+implements :meth:`~Obstacle.shape`, :meth:`~Obstacle.bounds` and :meth:`~Obstacle.surface`.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .._hull import convex_hull
+from .._validate import positive
+from . import _surface
+
+__all__ = ["Box", "Capsule", "Cylinder", "Mesh", "Obstacle", "Sphere"]
+
+#: Segments around a circle in :meth:`Obstacle.surface` unless told otherwise.
+DEFAULT_RESOLUTION = 24
+
+
+def _vector(value, n: int, what: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be {n} numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{what} must be {n} numbers, got {value!r}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{what} must be finite numbers, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _cpp_message(exc: Exception) -> str:
+    """The message of a Coal/Pinocchio C++ exception without its file/function/line preamble."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    for i, line in enumerate(lines):
+        if line.startswith("message:"):
+            rest = [line[len("message:"):].strip(), *lines[i + 1 : i + 2]]
+            return " ".join(r for r in rest if r and not r.startswith("Hint"))
+    return lines[-1] if lines else str(exc)
+
+
+@dataclass(frozen=True)
+class Obstacle(abc.ABC):
+    """The base of every obstacle kind (see the module docstring for what a kind implements).
+
+    Every kind has ``center`` ``(3,)`` [m] and an optional ``name``; kinds that can turn also have ``rpy`` ``(3,)``
+    [rad]. ``kind`` is the lower-case kind name (``"sphere"``, ``"box"``, …), used for default names.
+    """
+
+    kind = "obstacle"
+
+    def __post_init__(self) -> None:
+        name = getattr(self, "name", None)
+        if name is not None and (not isinstance(name, str) or not name):
+            raise ValueError(f"{self.kind}.name must be a non-empty string or None, got {name!r}")
+        # every kind declares center (and rpy if it turns) as its own dataclass fields, in its own order
+        object.__setattr__(self, "center", _vector(self.__dict__["center"], 3, f"{self.kind}.center [m]"))
+        if "rpy" in self.__dict__:
+            object.__setattr__(self, "rpy", _vector(self.__dict__["rpy"], 3, f"{self.kind}.rpy [rad]"))
+
+    def placement(self) -> pin.SE3:
+        """Pose of the obstacle's own frame in the robot's base frame."""
+        rpy = self.__dict__.get("rpy", np.zeros(3))
+        return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(self.__dict__["center"]))
+
+    def label(self, index: int) -> str:
+        """The obstacle's name, or ``<kind><index>`` (e.g. ``sphere0``) if it has none."""
+        name = self.__dict__.get("name")
+        return name if name else f"{self.kind}{index}"
+
+    @abc.abstractmethod
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry, in the obstacle's own frame."""
+
+    @abc.abstractmethod
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The smallest axis-aligned box containing the obstacle: ``(lower, upper)``, each ``(3,)`` [m], base frame."""
+
+    @abc.abstractmethod
+    def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`surface` in the obstacle's own frame."""
+
+    def surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """A closed triangle mesh of the obstacle's surface, to draw it.
+
+        Its vertices lie on the surface the distances are computed on (the convex hull for a :class:`Mesh`); round
+        surfaces are polygonised with ``resolution`` segments around each circle (flat ones ignore it). Triangles
+        run counter-clockwise seen from outside.
+
+        Args:
+            resolution: Segments around a circle (>= 3).
+
+        Returns:
+            Vertices ``(n, 3)`` [m] in the base frame and triangles ``(m, 3)`` (int vertex indices).
+        """
+        vertices, faces = self.local_surface(_surface.resolution_of(resolution))
+        pose = self.placement()
+        return vertices @ pose.rotation.T + pose.translation, faces
+
+
+@dataclass(frozen=True)
+class Sphere(Obstacle):
+    """A sphere. Attributes: center [m], radius [m], optional name."""
+
+    center: np.ndarray
+    radius: float
+    name: str | None = None
+    kind = "sphere"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "radius", positive(self.radius, "sphere.radius", "m"))
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Sphere(self.radius)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.bounds`."""
+        return self.center - self.radius, self.center + self.radius
+
+    def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.surface`: ``resolution`` meridians, ``resolution // 2`` latitude bands."""
+        phi = np.linspace(-0.5 * math.pi, 0.5 * math.pi, max(resolution // 2, 2) + 1)
+        r = self.radius * np.cos(phi)
+        r[0] = r[-1] = 0.0
+        return _surface.revolved(r, self.radius * np.sin(phi), resolution)
+
+
+@dataclass(frozen=True)
+class Box(Obstacle):
+    """A box. Attributes: center [m], size (full edge lengths x, y, z) [m], rpy [rad], optional name."""
+
+    center: np.ndarray
+    size: np.ndarray
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    name: str | None = None
+    kind = "box"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        size = _vector(self.size, 3, "box.size [m]")
+        if np.any(size <= 0.0):
+            raise ValueError(f"box.size [m] must be > 0 on every axis, got {size.tolist()}")
+        object.__setattr__(self, "size", size)
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Box(*self.size)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.bounds`."""
+        extent = np.abs(self.placement().rotation) @ (0.5 * self.size)
+        return self.center - extent, self.center + extent
+
+    def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.surface`: the 8 corners and 12 triangles."""
+        return _surface.box(self.size)
+
+
+@dataclass(frozen=True)
+class _Elongated(Obstacle):
+    center: np.ndarray
+    radius: float
+    length: float
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "radius", positive(self.radius, f"{self.kind}.radius", "m"))
+        object.__setattr__(self, "length", positive(self.length, f"{self.kind}.length", "m"))
+
+    def _extent(self, round_ends: bool) -> np.ndarray:
+        """Half-widths of the bounding box: the axis segment's, plus the disc's (or the sphere's) [m]."""
+        axis = self.placement().rotation[:, 2]
+        radial = self.radius if round_ends else self.radius * np.sqrt(np.maximum(1.0 - axis * axis, 0.0))
+        return 0.5 * self.length * np.abs(axis) + radial
+
+
+@dataclass(frozen=True)
+class Cylinder(_Elongated):
+    """A cylinder along its local z axis. Attributes: center [m], radius [m], length [m], rpy [rad], name."""
+
+    kind = "cylinder"
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Cylinder(self.radius, self.length)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.bounds`."""
+        extent = self._extent(round_ends=False)
+        return self.center - extent, self.center + extent
+
+    def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.surface`: two rings of ``resolution`` vertices and the two cap centres."""
+        h = 0.5 * self.length
+        return _surface.revolved(np.array([0.0, self.radius, self.radius, 0.0]), np.array([-h, -h, h, h]), resolution)
+
+
+@dataclass(frozen=True)
+class Capsule(_Elongated):
+    """A capsule: a cylinder of ``length`` along local z capped by hemispheres. Attributes as :class:`Cylinder`."""
+
+    kind = "capsule"
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The Coal geometry."""
+        return coal.Capsule(self.radius, self.length)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.bounds`."""
+        extent = self._extent(round_ends=True)
+        return self.center - extent, self.center + extent
+
+    def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.surface`: two hemispheres of ``resolution // 4`` latitude bands each."""
+        phi = np.linspace(0.0, 0.5 * math.pi, max(resolution // 4, 1) + 1)  # equator → pole
+        r_cap, z_cap = self.radius * np.cos(phi), self.radius * np.sin(phi)
+        r_cap[-1] = 0.0
+        h = 0.5 * self.length
+        r = np.concatenate([r_cap[::-1], r_cap])
+        z = np.concatenate([-h - z_cap[::-1], h + z_cap])
+        return _surface.revolved(r, z, resolution)
+
+
+@dataclass(frozen=True)
+class Mesh(Obstacle):
+    """A mesh file (STL, OBJ, DAE, … anything Assimp reads), used through its convex hull.
+
+    Attributes:
+        path: Mesh file.
+        center: Position of the mesh origin [m].
+        rpy: Orientation [rad].
+        scale: Uniform scale factor applied to the file's coordinates (e.g. 0.001 for a file in mm).
+        name: Optional name.
+    """
+
+    path: Path
+    center: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    scale: float = 1.0
+    name: str | None = None
+    kind = "mesh"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        path = Path(self.path)
+        if not path.is_file():
+            raise ValueError(f"mesh.path: no such file {str(path)!r}")
+        object.__setattr__(self, "path", path)
+        object.__setattr__(self, "scale", positive(self.scale, "mesh.scale"))
+        object.__setattr__(self, "_hull", self._build_hull())  # read now: a bad file fails here, not mid-plan
+
+    def _build_hull(self) -> coal.CollisionGeometry:
+        try:
+            bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
+        except Exception as exc:
+            raise ValueError(f"mesh.path: cannot read {str(self.path)!r} as a mesh: {_cpp_message(exc)}") from exc
+        return convex_hull(bvh, f"mesh.path {str(self.path)!r} (scale {self.scale:g})")
+
+    def shape(self) -> coal.CollisionGeometry:
+        """The convex hull of the mesh as a Coal ``Convex`` (built once, on construction)."""
+        return self._hull  # type: ignore[attr-defined]
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.bounds` (of the convex hull)."""
+        vertices, _ = self.surface()
+        return vertices.min(axis=0), vertices.max(axis=0)
+
+    def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.surface`: the convex hull's triangles (``resolution`` is not used)."""
+        hull = self.shape()
+        triangles = np.array([[hull.polygons(k)[i] for i in range(3)] for k in range(hull.num_polygons)])
+        return _surface.convex(np.array(hull.points(), dtype=float), triangles)
