@@ -68,7 +68,8 @@ class DistanceModel:
         robot: The robot.
         obstacles: Fixed obstacles, one robot–obstacle column each.
         names: Their names (default: ``<kind><index>``).
-        columns: More columns (see :mod:`cfpath.geometry.columns`), after the obstacles'.
+        columns: More columns (see :mod:`cfpath.geometry.columns`) on the same robot model, after the obstacles'.
+            A column whose ``rate`` exceeds 1 scales :attr:`reach` for all, which keeps the certificate sound.
 
     Attributes:
         model: The robot's Pinocchio model.
@@ -108,8 +109,8 @@ class DistanceModel:
     def reset(self) -> None:
         """Return to exactly the state of a freshly built model (forget every column's warm-start guesses).
 
-        The same queries after ``reset()`` give bitwise the same answers as on a new model; costs well under a
-        microsecond per column.
+        The same queries after ``reset()`` give bitwise the same answers as on a new model. It computes nothing: it
+        copies back what each column saved when it was built (about 1–3 µs per column).
         """
         for column in self.columns:
             column.reset()
