@@ -11,16 +11,18 @@ How a new kind plugs in:
   most as fast as :attr:`~cfpath.geometry.motion.MotionBounds.reach` allows), passed to the ``DistanceModel`` with
   ``columns=``. :class:`PairColumn` handles pairs of two moving geometries (gradients use both Jacobians).
 * **Anything else** (moving obstacles, analytic fields, …): an object with the attributes and methods of
-  :class:`Column`. A column whose geometry moves in time needs the sample times: the planner would have to pass them
-  (``DistanceModel.fill`` has no time today), and its ``rate`` must include the obstacle's own speed.
+  :class:`Column`. A column whose geometry moves in time needs the sample times (the planner would have to pass
+  them: ``DistanceModel.fill`` has no time today), and the certificate would have to add the obstacle's own speed
+  to the robot's speed bound (a ``rate`` multiplies the robot's; an obstacle's speed adds: a new attribute then).
 
 Hidden state: Pinocchio turns Coal's GJK warm start on (``enable_cached_gjk_guess``) for every pair, so each query
 starts from the previous query's result stored in the ``GeometryData``. :meth:`PairColumn.reset` restores the state
 the column had when it was built, so that the same queries after a reset give bitwise the same answers.
 
-Coal 3.0 also keeps one process-wide value: the box support function's ``static const inflate`` (1 + 1e-10 or 1) is
-set by the *first* box support query of the process, from whether that query's direction had a zero component, and
-changes every later box distance by ~1e-11 m (enough to change a plan's low bits). This module makes that first
+Coal 3.0.3 also keeps one process-wide value: its box support function's ``inflate`` factor (1 + 1e-10 or 1; a
+function-local ``static const`` in the released sources, made non-static upstream since) is set by the *first* box
+support query of the process, from whether that query's direction had a zero component, and shifts every later box
+distance by ~1e-11 m (measured: one rotated cylinder–box query anywhere before a plan changed its low bits). This module makes that first
 query itself, on import, with an axis-aligned direction (:func:`_pin_box_support`), so the value no longer depends
 on what ran before a plan; it cannot help if Coal computed a box distance before cfpath was imported.
 """

@@ -9,8 +9,10 @@ implements four methods, so that the distance model, the viewer and the figures 
 * :meth:`Obstacle.bounds` — its axis-aligned bounding box in the base frame,
 * :meth:`Obstacle.surface` — a closed, outward-oriented triangle mesh in the base frame (to draw it).
 
-A new kind is a frozen dataclass deriving from :class:`Obstacle` with ``center`` (and ``rpy`` if it can turn) that
-implements :meth:`~Obstacle.shape`, :meth:`~Obstacle.bounds` and :meth:`~Obstacle.surface`.
+A new kind is a frozen dataclass deriving from :class:`Obstacle`, with the fields ``center`` [m], ``name`` (and ``rpy``
+[rad] if it can turn), that implements :meth:`~Obstacle.shape`, :meth:`~Obstacle.bounds` and
+:meth:`~Obstacle.local_surface` (the surface in its own frame; :meth:`~Obstacle.surface` places it). A
+:class:`cfpath.Scene` accepts any :class:`Obstacle`.
 """
 
 from __future__ import annotations
