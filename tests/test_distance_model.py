@@ -239,3 +239,28 @@ def test_the_scene_caches_one_model_per_robot(arm6, ur5):
     assert isinstance(scene.distance_model(arm6), cfpath.DistanceModel)
     with pytest.raises(ValueError, match="names"):
         cfpath.DistanceModel(arm6, [SPHERE], ["a", "b"])
+
+
+def test_other_column_types_go_through_their_own_methods(arm6):
+    """Only PairColumn itself is inlined in the hot path; any other Column (here a subclass) is called."""
+
+    class Counted(PairColumn):
+        calls = 0
+
+        def distances(self, model, data, qs):
+            Counted.calls += 1
+            return super().distances(model, data, qs)
+
+    def column(cls):
+        geometry = arm6.collision_model.copy()
+        geometry.removeAllCollisionPairs()
+        n = len(geometry.geometryObjects)
+        oid = geometry.addGeometryObject(pin.GeometryObject("obstacle/box", 0, 0, BOX.placement(), BOX.shape()))
+        return cls("box", "obstacle", geometry, [(k, oid) for k in range(n)], arm6.model, arm6.model.createData())
+
+    qs = random_configurations(arm6, 20, seed=12)
+    counted = cfpath.DistanceModel(arm6, columns=[column(Counted)])
+    plain = cfpath.DistanceModel(arm6, [BOX], ["box"])
+    np.testing.assert_array_equal(counted.distance_column(qs, 0), plain.distance_column(qs, 0))
+    assert Counted.calls == 1
+    assert counted.closest(qs[0])[0].distance == plain.closest(qs[0])[0].distance

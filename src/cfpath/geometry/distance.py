@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -103,8 +103,9 @@ class DistanceModel:
         self._rate = max((c.rate for c in self.columns), default=1.0)
         self.reach = self._motion.reach if self._rate == 1.0 else self._rate * self._motion.reach
         # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
-        self._jobs = [(c.gmodel, c.gdata, c.results, c.fixed_distance) if type(c) is PairColumn else c.distances
-                      for c in self.columns]
+        self._jobs: list[tuple[Any, Any, Any, float]] = [
+            (c.gmodel, c.gdata, c.results, c.fixed_distance) if type(c) is PairColumn
+            else (None, c.distances, None, math.inf) for c in self.columns]
 
     def reset(self) -> None:
         """Return to exactly the state of a freshly built model (forget every column's warm-start guesses).
@@ -145,10 +146,10 @@ class DistanceModel:
     def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:
         """Column ``o``'s minimum signed distance at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]."""
         model, data = self.model, self.data
-        job = self._jobs[o]
-        if not isinstance(job, tuple):
-            return job(model, data, qs)
-        gmodel, gdata, results, floor = job  # = PairColumn.distances, inlined
+        gmodel, gdata, results, floor = self._jobs[o]
+        if gmodel is None:  # not a PairColumn: gdata is its distances method
+            return gdata(model, data, qs)
+        # PairColumn.distances, inlined
         compute = pin.computeDistances
         d = np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
         return np.minimum(d, floor, out=d)
