@@ -321,7 +321,8 @@ def _clearances(scene: Scene, plant: Robot, q: np.ndarray, t: np.ndarray, stride
         idx = np.append(idx, q.shape[0] - 1)
     if len(scene) == 0:
         return t[idx], np.zeros((len(idx), 0))
-    checker = scene.checker(plant)
+    checker = scene.distance_model(plant)
+    checker.reset()  # no warm start from earlier queries: the same rollout gives the same clearances, bitwise
     return t[idx], np.array([checker.distances(q[i]) for i in idx])
 
 
