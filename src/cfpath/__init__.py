@@ -12,6 +12,7 @@ from .robot import ROBOT_NAMES, Robot, load_robot
 from .scenario import Scenario, load_scenario
 from .scene import Box, Capsule, Cylinder, Mesh, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
+from .study import Study, load_study, sweep
 from .trajectory import Trajectory, Window, paper_amplitude
 
 __version__ = "0.1.0"
@@ -30,6 +31,7 @@ __all__ = [
     "FrameNotFound",
     "load_robot",
     "load_scenario",
+    "load_study",
     "Mesh",
     "ObstacleDistance",
     "paper_amplitude",
@@ -48,6 +50,8 @@ __all__ = [
     "simulate",
     "SimulationDiverged",
     "Sphere",
+    "Study",
+    "sweep",
     "Trajectory",
     "Window",
 ]

@@ -265,6 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", help="joints, limits, masses and tool pose of a robot")
     p.add_argument("robot", nargs="?", default="arm6", help="arm6, ur5, panda, ... or a URDF path")
     p.set_defaults(func=_info)
+    from . import cli_sweep  # cfpath sweep: Monte-Carlo draws and grids on Dask (its own module)
+
+    cli_sweep.add_parser(sub)
     return parser
 
 
