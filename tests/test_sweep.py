@@ -13,16 +13,15 @@ import math
 import os
 from pathlib import Path
 
+import distributed  # the 'sweep' extra, installed by pip install '.[test]'
 import numpy as np
+import pandas as pd
 import pytest
 
-pd = pytest.importorskip("pandas")
-distributed = pytest.importorskip("distributed")
-
-import cfpath  # noqa: E402
-from cfpath import cli  # noqa: E402
-from cfpath.pipeline import run  # noqa: E402
-from cfpath.study import (  # noqa: E402
+import cfpath
+from cfpath import cli
+from cfpath.pipeline import run
+from cfpath.study import (
     STATUSES,
     TIMING_COLUMNS,
     load_study,
@@ -31,8 +30,8 @@ from cfpath.study import (  # noqa: E402
     variant_parameters,
     variant_scenario,
 )
-from cfpath.study.execute import _sweep  # noqa: E402
-from cfpath.study.output import wilson_interval  # noqa: E402
+from cfpath.study.execute import _sweep
+from cfpath.study.output import wilson_interval
 
 SCENARIO = """
 robot = "arm6"
