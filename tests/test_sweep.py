@@ -76,7 +76,7 @@ def files(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def client():
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                       dashboard_address=None, silence_logs=logging.ERROR, death_timeout=60)
+                                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, death_timeout=60)
     c = distributed.Client(cluster, timeout=60)
     c.wait_for_workers(2, timeout=60)
     yield c

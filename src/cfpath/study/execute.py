@@ -60,9 +60,9 @@ def local_cluster(workers: int | None = None, *, dashboard: bool = True) -> Iter
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise CfpathError(f"--workers {n}: need at least 1 worker")
-    address = None
-    if dashboard:
-        address = "127.0.0.1:8787" if importlib.util.find_spec("bokeh") is not None else None
+    # the scheduler's HTTP server (the dashboard when bokeh is installed) on 127.0.0.1: 8787, else any free port
+    served = dashboard and importlib.util.find_spec("bokeh") is not None
+    address = "127.0.0.1:8787" if served else "127.0.0.1:0"
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address=address, silence_logs=logging.ERROR)
     try:
@@ -134,17 +134,21 @@ def _run_on(client: Client, study: Study, variants: list[dict[str, Any]], retrie
     by_key = {f.key: p for f, p in zip(futures, variants)}
     rows = []
     try:
-        for future, result in as_completed(futures, with_results=True, raise_errors=False):
-            if isinstance(result, dict):
-                row = result
-            else:  # the task raised on its last try: (type, exception, traceback), or the exception itself
-                exc = result[1] if isinstance(result, tuple) and len(result) == 3 else result
-                exc = exc if isinstance(exc, BaseException) else RuntimeError(repr(result))
-                row = _error_row(by_key[future.key], exc, retries)
-            future.release()
-            rows.append(row)
-            if on_result is not None:
-                on_result(row)
+        # Results are gathered here, a batch of finished tasks at a time, not by as_completed(with_results=True):
+        # its background gathers can die on a Tornado stream assertion under load, and then never report.
+        for batch in as_completed(futures).batches():
+            done = [f for f in batch if f.status == "finished"]
+            results = dict(zip((f.key for f in done), client.gather(done))) if done else {}
+            for future in batch:
+                if future.key in results:
+                    row = results[future.key]
+                else:  # the task raised on its last try (or was cancelled)
+                    exc = future.exception() if future.status == "error" else RuntimeError(f"task {future.status}")
+                    row = _error_row(by_key[future.key], exc, retries)
+                rows.append(row)
+                if on_result is not None:
+                    on_result(row)
+                future.release()
     finally:
         client.cancel([f for f in futures if not f.done()])
     return rows

@@ -54,11 +54,12 @@ RESULT_COLUMNS: dict[str, Any] = {
     "saturation_time_s": math.nan,
     "position_limit_violation_rad": math.nan,
     "peak_velocity_ratio": math.nan,
-    "wall_time_s": math.nan,
+    "wall_time_s": math.nan,  # time taken by this variant, in its process
+    "cpu_time_s": math.nan,  # CPU time of its process meanwhile (its cost regardless of the host's load)
 }
 
 #: Columns that measure time taken, not results: they differ between runs of the same variant.
-TIMING_COLUMNS = ("planning_time_s", "wall_time_s")
+TIMING_COLUMNS = ("planning_time_s", "wall_time_s", "cpu_time_s")
 
 _NOISE_STREAM = 1  # the sensor-noise seed of draw k comes from SeedSequence([seed, k, 1])
 
@@ -143,27 +144,31 @@ def variant_scenario(study: Study, params: dict[str, Any]) -> Scenario:
     return dataclasses.replace(base, **changes)
 
 
+def _elapsed(t0: float, c0: float) -> dict[str, float]:
+    return {"wall_time_s": time.perf_counter() - t0, "cpu_time_s": time.process_time() - c0}
+
+
 def run_variant(study: Study, params: dict[str, Any]) -> dict[str, Any]:
     """Plan and simulate one variant; its parameters and results as one flat row (see :data:`RESULT_COLUMNS`).
 
     Raises:
         Exception: Anything but a planning failure, a divergence or an inadmissible scenario (those are rows).
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row = {**params, **RESULT_COLUMNS}
     try:
         scenario = variant_scenario(study, params)
         row["d0_m"] = scenario.clearance
         robot = scenario.load_robot()
     except (ScenarioError, ValueError) as exc:
-        row.update(status="invalid", message=str(exc), wall_time_s=time.perf_counter() - t0)
+        row.update(status="invalid", message=str(exc), **_elapsed(t0, c0))
         return row
     try:
         result = plan(robot, scenario.scene(), **scenario.plan_arguments(robot))
     except PlanningError as exc:
         row.update(status="planning_failed", failed_constraint=exc.constraint, failed_obstacle=exc.obstacle,
                    failed_amount=math.nan if exc.amount is None else float(exc.amount), message=str(exc),
-                   wall_time_s=time.perf_counter() - t0)
+                   **_elapsed(t0, c0))
         return row
     row.update(planning_time_s=result.planning_time, certified_clearance_m=result.min_clearance)
     noise = {k: params.get(k, 0.0) for k in ("q_noise", "qd_noise")}
@@ -172,7 +177,7 @@ def run_variant(study: Study, params: dict[str, Any]) -> dict[str, Any]:
         rollout = simulate(result, build_controller(robot, scenario.controller), plant=scenario.plant_robot(robot),
                            dt=scenario.dt, seed=seed, **noise)
     except SimulationDiverged as exc:
-        row.update(status="diverged", message=str(exc), wall_time_s=time.perf_counter() - t0)
+        row.update(status="diverged", message=str(exc), **_elapsed(t0, c0))
         return row
     m = rollout.metrics
     executed = math.nan if m.min_clearance is None else float(m.min_clearance)
@@ -193,6 +198,6 @@ def run_variant(study: Study, params: dict[str, Any]) -> dict[str, Any]:
         saturation_time_s=math.nan if m.saturation_time is None else m.saturation_time,
         position_limit_violation_rad=m.position_limit_violation,
         peak_velocity_ratio=float(np.max(m.peak_velocity_ratio)),
-        wall_time_s=time.perf_counter() - t0,
+        **_elapsed(t0, c0),
     )
     return row
