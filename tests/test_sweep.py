@@ -243,3 +243,33 @@ def test_bad_study_files_give_one_line_errors(files, tmp_path, capsys, text, fie
     assert len(err.splitlines()) == 1, err
     assert err.startswith(f"cfpath: error: {path}") and field in err and why in err, err
     assert not (tmp_path / "out").exists()
+
+
+def _study(folder: Path, text: str):
+    (folder / "short.toml").write_text(SCENARIO)
+    (folder / "study.toml").write_text('scenario = "short.toml"\n' + text)
+    return load_study(folder / "study.toml")
+
+
+def test_grid_and_noise_parameters_reach_the_scenario_and_the_simulation(tmp_path):
+    study = _study(tmp_path, "count = 2\nseed = 3\n[vary.q_noise]\nuniform = [0.001, 0.002]\n"
+                             "[grid]\nduration = [2.0, 3.0]\nomega = [15.0, 25.0]\n")
+    params = variant_parameters(study)
+    assert [(p["duration"], p["omega"]) for p in params[::2]] == [(2.0, 15.0), (2.0, 25.0), (3.0, 15.0), (3.0, 25.0)]
+    scenario = variant_scenario(study, params[6])
+    assert scenario.duration == 3.0 and scenario.controller["omega"] == 25.0
+    assert params[0]["noise_seed"] == params[2]["noise_seed"] != params[1]["noise_seed"]
+    first, again, other = run_variant(study, params[0]), run_variant(study, params[0]), run_variant(study, params[1])
+    assert first["tracking_error_rms_rad"] == again["tracking_error_rms_rad"]  # seeded noise: reproducible
+    assert first["tracking_error_rms_rad"] != other["tracking_error_rms_rad"]
+    quiet = run_variant(study, {k: v for k, v in params[0].items() if k not in ("q_noise", "noise_seed")})
+    assert quiet["tracking_error_rms_rad"] != first["tracking_error_rms_rad"]  # the noise did reach the rollout
+
+
+def test_an_inadmissible_variant_is_a_row_not_a_crash(tmp_path):
+    study = _study(tmp_path, "count = 4\nseed = 5\n[vary.start]\nuniform = [0, 0, 0, 0, 0, 20.0]\n")
+    frame = sweep_serial(study)
+    assert len(frame) == 4 and set(frame["status"]) <= {"ok", "invalid", "planning_failed"}
+    invalid = frame[frame["status"] == "invalid"]
+    assert len(invalid) > 0 and invalid["message"].str.contains("start").all()
+    assert not invalid["success"].any()
