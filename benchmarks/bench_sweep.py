@@ -45,7 +45,7 @@ from cfpath.study import (
     sweep_serial,
 )
 
-STUDY = Path(__file__).resolve().parents[1] / "examples" / "paper_payload_study.toml"
+STUDY = Path(__file__).resolve().parents[1] / "examples" / "studies" / "paper_payload.toml"
 
 
 def _noop(x: int) -> int:

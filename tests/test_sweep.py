@@ -24,6 +24,7 @@ from cfpath.pipeline import run
 from cfpath.study import (
     STATUSES,
     TIMING_COLUMNS,
+    execute,
     load_study,
     run_variant,
     sweep_serial,
@@ -93,7 +94,8 @@ def _numeric(frame):
     return frame.drop(columns=list(TIMING_COLUMNS)).select_dtypes(include=[np.number, "boolean", bool])
 
 
-def test_table_is_complete_and_equal_to_a_serial_run(client, files, serial):
+def test_table_is_complete_and_equal_to_a_serial_run(client, files, serial, monkeypatch):
+    monkeypatch.setattr(execute, "_WINDOW", 4)  # at most 4 tasks in flight: refilled as they finish
     frame = cfpath.sweep(str(files / "study.toml"), client=client)
     assert list(frame["index"]) == list(range(21))
     assert set(frame["status"]) <= set(STATUSES)

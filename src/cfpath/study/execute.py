@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
+import itertools
 import logging
 import os
 import uuid
@@ -30,6 +31,7 @@ __all__ = ["connect", "local_cluster", "results_table", "sweep", "sweep_serial"]
 
 Task = Callable[[Study, dict[str, Any]], dict[str, Any]]
 _BOOLEAN = ("success", "saturated")
+_WINDOW = 4000  # variants in flight at a time
 
 
 def _require_dask() -> None:
@@ -108,7 +110,13 @@ def results_table(rows: list[dict[str, Any]], study: Study) -> pd.DataFrame:
 
 def sweep_serial(study: Study | str | Path, *, on_result: Callable[[dict[str, Any]], None] | None = None,
                  task: Task = run_variant) -> pd.DataFrame:
-    """The same table as :func:`sweep`, computed in this process, one variant after the other (no Dask)."""
+    """The same table as :func:`sweep`, computed in this process, one variant after the other (no Dask).
+
+    Args:
+        study: A study file path or a :class:`Study`.
+        on_result: Called with each row as it is computed.
+        task: What computes one row from ``(study, params)`` (default :func:`run_variant`).
+    """
     study = _as_study(study)
     rows = []
     for params in variant_parameters(study):
@@ -129,14 +137,27 @@ def _run_on(client: Client, study: Study, variants: list[dict[str, Any]], retrie
     from distributed import as_completed
 
     token = uuid.uuid4().hex[:8]
-    futures = client.map(task, [study] * len(variants), variants, retries=retries, pure=False,
-                         key=[f"cfpath-variant-{p['index']}-{token}" for p in variants])
-    by_key = {f.key: p for f, p in zip(futures, variants)}
+    queue = iter(variants)
+    by_key: dict[str, dict[str, Any]] = {}
+    submitted: list[Any] = []
+    finished = as_completed()
+
+    def submit(n: int) -> None:
+        """Submit the next ``n`` variants (at most _WINDOW are in flight: the scheduler holds no million tasks)."""
+        chunk = list(itertools.islice(queue, n))
+        if chunk:
+            futures = client.map(task, [study] * len(chunk), chunk, retries=retries, pure=False,
+                                 key=[f"cfpath-variant-{p['index']}-{token}" for p in chunk])
+            by_key.update({f.key: p for f, p in zip(futures, chunk)})
+            submitted.extend(futures)
+            finished.update(futures)
+
     rows = []
     try:
+        submit(_WINDOW)
         # Results are gathered here, a batch of finished tasks at a time, not by as_completed(with_results=True):
         # its background gathers can die on a Tornado stream assertion under load, and then never report.
-        for batch in as_completed(futures).batches():
+        for batch in finished.batches():
             done = [f for f in batch if f.status == "finished"]
             results = dict(zip((f.key for f in done), client.gather(done))) if done else {}
             for future in batch:
@@ -149,8 +170,9 @@ def _run_on(client: Client, study: Study, variants: list[dict[str, Any]], retrie
                 if on_result is not None:
                     on_result(row)
                 future.release()
+            submit(len(batch))
     finally:
-        client.cancel([f for f in futures if not f.done()])
+        client.cancel([f for f in submitted if not f.done()])
     return rows
 
 

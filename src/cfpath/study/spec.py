@@ -29,7 +29,8 @@ on the grid, not both.
 
 Draw ``k`` uses ``numpy.random.default_rng([seed, k])`` (parameters in a fixed order: scalars by name, then start,
 goal, obstacles), so a variant does not depend on how many variants run, on which worker, or in which order; every
-grid point sees the same draws (common random numbers), so grid points differ only by the grid values.
+grid point sees the same draws (common random numbers), so grid points differ only by the grid values. The
+measurement noise of draw ``k`` (``q_noise``, ``qd_noise``) is seeded from ``SeedSequence([seed, k, 1])``.
 
 Every field is validated; a bad value raises :class:`~cfpath.errors.ScenarioError` naming the file, the field,
 the value and why. Unknown fields are errors.
