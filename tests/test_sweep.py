@@ -275,3 +275,18 @@ def test_an_inadmissible_variant_is_a_row_not_a_crash(tmp_path):
     invalid = frame[frame["status"] == "invalid"]
     assert len(invalid) > 0 and invalid["message"].str.contains("start").all()
     assert not invalid["success"].any()
+
+
+def _running_clusters() -> set[int]:
+    from distributed.deploy.spec import SpecCluster
+
+    return {id(c) for c in list(SpecCluster._instances) if c.status.name == "running"}
+
+
+def test_sweep_without_a_client_starts_and_closes_its_own_local_cluster(files, serial):
+    study = dataclasses.replace(load_study(files / "study.toml"), count=2, grid={"clearance": (0.05,)})
+    before = _running_clusters()
+    frame = cfpath.sweep(study, workers=1)
+    expected = serial[(serial["clearance"] == 0.05) & (serial["draw"] < 2)]
+    assert np.array_equal(frame["energy_j"].to_numpy(), expected["energy_j"].to_numpy())
+    assert _running_clusters() == before  # its own cluster is closed again
