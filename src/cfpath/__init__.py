@@ -13,6 +13,7 @@ from .scenario import Scenario, load_scenario
 from .save import save
 from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
+from .study import Study, load_study, sweep
 from .trajectory import Trajectory, Window, paper_amplitude
 
 __version__ = "0.1.0"
@@ -34,6 +35,7 @@ __all__ = [
     "InvalidArgument",
     "load_robot",
     "load_scenario",
+    "load_study",
     "Mesh",
     "Obstacle",
     "ObstacleDistance",
@@ -54,6 +56,8 @@ __all__ = [
     "simulate",
     "SimulationDiverged",
     "Sphere",
+    "Study",
+    "sweep",
     "Trajectory",
     "Window",
 ]
