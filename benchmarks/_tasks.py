@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -114,3 +115,104 @@ def arm6_clutter_task() -> Task:
 def peer_tasks() -> list[Task]:
     """The tasks of ``bench_peers``."""
     return [ur5_sphere_task(), arm6_paper_task(), arm6_three_task(), arm6_clutter_task()]
+
+
+# -- random scenes (issue 13: the headline benchmark, and the planner's fuzz test) ---------------------------------
+
+#: Robots of the random scenes, with the index that keys their seeds' streams.
+RANDOM_ROBOTS = ("arm6", "ur5", "panda")
+#: Required distance d0 of the random scenes [m].
+RANDOM_CLEARANCE = 0.03
+#: Duration of every random scene's plan [s].
+RANDOM_DURATION = 8.0
+#: The seeds of the headline benchmark.
+RANDOM_SEEDS = tuple(range(200))
+
+
+@dataclass(frozen=True)
+class RandomScene:
+    """One random planning query of :func:`random_scene`.
+
+    Attributes:
+        robot: Robot name (:func:`cfpath.load_robot`).
+        seed: Its seed.
+        start: Start configuration ``(nq,)`` [rad].
+        goal: Goal configuration ``(nq,)`` [rad].
+        obstacles: 1–3 obstacles on the straight joint path.
+        duration: T [s].
+        clearance: d0 [m].
+        draws: How many draws were made until the start and goal cleared the scene by d0 + 1 cm (1 = first).
+    """
+
+    robot: str
+    seed: int
+    start: np.ndarray
+    goal: np.ndarray
+    obstacles: tuple
+    duration: float = RANDOM_DURATION
+    clearance: float = RANDOM_CLEARANCE
+    draws: int = 1
+
+    def scene(self) -> cfpath.Scene:
+        """A fresh Scene of the obstacles."""
+        return cfpath.Scene(self.obstacles)
+
+
+def _random_fractions(rng: np.random.Generator, n: int) -> list[float]:
+    """``n`` path fractions uniform in [0.25, 0.75], pairwise at least 0.12 apart (rejection)."""
+    while True:
+        f = sorted(rng.uniform(0.25, 0.75, size=n).tolist())
+        if all(b - a >= 0.12 for a, b in itertools.pairwise(f)):
+            return f
+
+
+def _random_obstacle(rng: np.random.Generator, centre: np.ndarray):
+    """A sphere (r 2–5 cm), box (sides 3–8 cm) or cylinder (r 1.5–4 cm, length 5–12 cm), equally likely, centred
+    at ``centre`` [m]; boxes and cylinders get a uniform random roll-pitch-yaw."""
+    kind = int(rng.integers(3))
+    if kind == 0:
+        return cfpath.Sphere(centre, float(rng.uniform(0.02, 0.05)))
+    rpy = rng.uniform(-math.pi, math.pi, size=3)
+    if kind == 1:
+        return cfpath.Box(centre, rng.uniform(0.03, 0.08, size=3), rpy=rpy)
+    return cfpath.Cylinder(centre, float(rng.uniform(0.015, 0.04)), float(rng.uniform(0.05, 0.12)), rpy=rpy)
+
+
+def random_scene(robot: cfpath.Robot | str, seed: int) -> RandomScene:
+    """The random scene ``seed`` of ``robot`` (the generator of issue 13).
+
+    * Start and goal uniform in the middle 80 % of each joint's range (clipped to ±π), redrawn until the largest
+      joint move is >= 0.6 rad and the nominal quintic's peak speed (15/8 · |Δq| / T) is <= 0.8 × the velocity
+      limit at T = 8 s.
+    * 1–3 obstacles (uniform count), each a sphere (r 2–5 cm), box (sides 3–8 cm) or cylinder (r 1.5–4 cm,
+      length 5–12 cm), centred on the tool position at fractions 0.25–0.75 (>= 0.12 apart) of the straight
+      joint-space path, plus a N(0, 1.5 cm) offset per axis.
+    * d0 = 0.03 m; the whole draw (start, goal, obstacles) is repeated while the start or goal is closer than
+      d0 + 1 cm to an obstacle.
+
+    The stream is ``numpy.random.default_rng([robot index in RANDOM_ROBOTS, seed])``: deterministic per robot
+    and seed, independent across robots.
+    """
+    robot = cfpath.load_robot(robot) if isinstance(robot, str) else robot
+    name = str(robot.name)
+    index = RANDOM_ROBOTS.index(name) if name in RANDOM_ROBOTS else len(RANDOM_ROBOTS)
+    rng = np.random.default_rng([index, seed])
+    lo, hi = np.maximum(robot.lower, -math.pi), np.minimum(robot.upper, math.pi)
+    lo, hi = lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)
+    speed_cap = 0.8 * robot.velocity_limit * RANDOM_DURATION / 1.875  # largest |Δq_j| at T = 8 s
+    draws = 0
+    while True:
+        draws += 1
+        start, goal = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        move = np.abs(goal - start)
+        if move.max() < 0.6 or np.any(move > speed_cap):
+            continue
+        n = int(rng.integers(1, 4))
+        obstacles = []
+        for k, f in enumerate(_random_fractions(rng, n)):
+            centre = robot.tool_position(start + f * (goal - start)) + rng.normal(0.0, 0.015, size=3)
+            obstacles.append(_random_obstacle(rng, centre))
+        scene = cfpath.Scene(obstacles)
+        if min(scene.distance(robot, start), scene.distance(robot, goal)) < RANDOM_CLEARANCE + 0.01:
+            continue
+        return RandomScene(name, seed, start, goal, tuple(obstacles), draws=draws)

@@ -158,6 +158,137 @@ def robustness() -> list[dict]:
     return rows
 
 
+# -- random scenes (the headline) ------------------------------------------------------------------------------
+
+
+class _QueryCounter:
+    """Counts Coal distance queries (one ``pin.computeDistances`` call: one configuration × one obstacle) while
+    active, by wrapping the Pinocchio module function (the counted pass is separate from the timed one)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._original = None
+
+    def __enter__(self) -> _QueryCounter:  # noqa: PYI034
+        import pinocchio as pin
+
+        self._original = original = pin.computeDistances
+
+        def counted(*args):
+            self.count += 1
+            return original(*args)
+
+        pin.computeDistances = counted
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import pinocchio as pin
+
+        pin.computeDistances = self._original
+
+
+def _layer_recorder():
+    """Strategies that record which heuristic layers a plan used, if this cfpath has injectable strategies."""
+    try:
+        from cfpath.planning import recording_strategy
+    except ImportError:
+        return None
+    return recording_strategy()
+
+
+def _percentiles(ms: list[float]) -> dict:
+    if not ms:
+        return {k: float("nan") for k in ("median_ms", "p90_ms", "p99_ms", "worst_ms")}
+    a = np.asarray(ms)
+    return {"median_ms": float(np.median(a)), "p90_ms": float(np.percentile(a, 90)),
+            "p99_ms": float(np.percentile(a, 99)), "worst_ms": float(a.max())}
+
+
+def random_scenes(seeds, ompl: bool = True) -> dict:
+    """cfpath (and OMPL RRT-Connect + simplify, interleaved scene by scene) on the random scenes of
+    :func:`_tasks.random_scene`: per robot the solved count, time percentiles, queries per plan, the heuristic
+    layers used and the cfpath/OMPL ratio; every scene's outcome (seed, time, queries, layers) in ``scenes``."""
+    have_ompl = ompl and _peers_available()
+    out: dict = {"seeds": [int(s) for s in seeds], "clearance": _tasks.RANDOM_CLEARANCE,
+                 "duration": _tasks.RANDOM_DURATION, "robots": {}}
+    for name in _tasks.RANDOM_ROBOTS:
+        robot = cfpath.load_robot(name)
+        tasks = [_tasks.random_scene(robot, int(s)) for s in seeds]
+        scenes = [t.scene() for t in tasks]
+        peers = []
+        for task, scene in zip(tasks, scenes):
+            scene.checker(robot)  # the per-scene distance model, built outside the timing (as OMPL's model is)
+            if have_ompl:
+                from ._peers import OmplPlanner
+
+                peers.append(OmplPlanner(robot, scene, task.clearance, _tasks.PEER_ACCELERATION, None))
+        warm = _tasks.random_scene(robot, 10**6)  # one warm-up plan per robot: imports and first-call costs
+        try:
+            cfpath.plan(robot, warm.scene(), warm.start, warm.goal, warm.duration, warm.clearance)
+        except cfpath.PlanningError:
+            pass
+        rows = []
+        for k, (task, scene) in enumerate(zip(tasks, scenes)):
+            row: dict = {"seed": task.seed, "obstacles": [ob.kind for ob in task.obstacles]}
+            try:
+                p = cfpath.plan(robot, scene, task.start, task.goal, task.duration, task.clearance)
+                row.update(ok=True, ms=1e3 * p.planning_time, min_clearance=p.min_clearance,
+                           windows=len(p.windows))
+            except cfpath.PlanningError as exc:
+                row.update(ok=False, error=str(exc)[:200])
+            if have_ompl:
+                res = peers[k].plan(task.start, task.goal, seed=task.seed + 1)
+                row["ompl_ok"] = res.error is None
+                row["ompl_ms"] = 1e3 * (res.phases.get("plan", 0.0) + res.phases.get("simplify", 0.0))
+            rows.append(row)
+        # untimed second pass: queries per plan and the layers used (wrapping costs time, so not in the timed pass)
+        recorder = _layer_recorder()
+        for task, scene, row in zip(tasks, scenes, rows):
+            kwargs = {} if recorder is None else {"strategy": recorder.strategy}
+            if recorder is not None:
+                recorder.clear()
+            with _QueryCounter() as counter:
+                try:
+                    cfpath.plan(robot, scene, task.start, task.goal, task.duration, task.clearance, **kwargs)
+                except cfpath.PlanningError:
+                    pass
+            row["queries"] = counter.count
+            if recorder is not None:
+                row["layers"] = recorder.summary()
+        out["robots"][name] = {"summary": _summary(rows, have_ompl), "scenes": rows}
+    return out
+
+
+def _peers_available() -> bool:
+    try:
+        from ._peers import availability
+    except ImportError:
+        return False
+    return availability().get("ompl") is None
+
+
+def _summary(rows: list[dict], have_ompl: bool) -> dict:
+    ok = [r for r in rows if r["ok"]]
+    s = {"scenes": len(rows), "solved": len(ok), **_percentiles([r["ms"] for r in ok]),
+         "queries_median": float(np.median([r["queries"] for r in rows])),
+         "queries_p90": float(np.percentile([r["queries"] for r in rows], 90)),
+         "queries_max": int(max(r["queries"] for r in rows))}
+    if have_ompl:
+        ompl_ok = [r for r in rows if r["ompl_ok"]]
+        s["ompl_solved"] = len(ompl_ok)
+        s["ompl_median_ms"] = float(np.median([r["ompl_ms"] for r in ompl_ok])) if ompl_ok else float("nan")
+        s["ratio_of_medians"] = s["median_ms"] / s["ompl_median_ms"]
+        both = [r["ms"] / r["ompl_ms"] for r in rows if r["ok"] and r["ompl_ok"]]
+        s["median_ratio"] = float(np.median(both)) if both else float("nan")
+        s["solved_of_ompl_solved"] = sum(1 for r in ompl_ok if r["ok"])
+    layers: dict[str, int] = {}
+    for r in rows:
+        for layer in r.get("layers", ()):
+            layers[layer] = layers.get(layer, 0) + 1
+    s["layers"] = layers  # scenes whose plan ended in each layer (see _layer_recorder)
+    return s
+
+
 def plot(curves: dict[str, list[dict]], path) -> None:
     """Three panels: time vs obstacles, vs duration, vs via segments."""
     import matplotlib
@@ -199,8 +330,29 @@ def main(argv: list[str] | None = None) -> dict:
     """Measure, print the tables, plot, write ``results/bench_planner.json``; return the payload."""
     parser = argparse.ArgumentParser(prog="python -m benchmarks planner", description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=30, help="timed calls per configuration (default 30)")
+    parser.add_argument("--seeds", type=int, default=len(_tasks.RANDOM_SEEDS),
+                        help="random scenes per robot: seeds 0..N-1 (default 200)")
+    parser.add_argument("--first-seed", type=int, default=0, help="first random seed (default 0)")
+    parser.add_argument("--random-only", action="store_true", help="only the random scenes (no JSON, no plot)")
+    parser.add_argument("--no-ompl", action="store_true", help="random scenes without the OMPL comparison")
     args = parser.parse_args(argv)
     t_begin = time.perf_counter()
+
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    random_result = random_scenes(seeds, ompl=not args.no_ompl)
+    print(f"random scenes (issue 13 generator, seeds {seeds.start}-{seeds.stop - 1}, d0 = "
+          f"{_tasks.RANDOM_CLEARANCE} m, T = {_tasks.RANDOM_DURATION} s): cfpath.plan wall time (ms)")
+    random_rows = [{"robot": name, **r["summary"]} for name, r in random_result["robots"].items()]
+    cols = [("robot", ""), ("scenes", "d"), ("solved", "d"), ("median_ms", ".2f"), ("p90_ms", ".2f"),
+            ("p99_ms", ".1f"), ("worst_ms", ".1f"), ("queries_median", ".0f"), ("queries_p90", ".0f")]
+    if not args.no_ompl and "ompl_median_ms" in random_rows[0]:
+        cols += [("ompl_solved", "d"), ("ompl_median_ms", ".2f"), ("ratio_of_medians", ".2f"), ("median_ratio", ".2f")]
+    print(table(random_rows, cols))
+    for row in random_rows:
+        if row["layers"]:
+            print(f"{row['robot']}: scenes per layer used: {row['layers']}")
+    if args.random_only:
+        return random_result
 
     headline_cases, curve_cases = build_cases()
     unique = list({id(c): c for c in [*headline_cases.values(), *(c for v in curve_cases.values() for _, c in v)]}.values())
@@ -237,7 +389,7 @@ def main(argv: list[str] | None = None) -> dict:
     png = RESULTS / "bench_planner.png"
     RESULTS.mkdir(parents=True, exist_ok=True)
     plot(curves, png)
-    payload = {"headline": rows, "growth": curves, "robustness": robust, "targets_ms": TARGETS_MS,
+    payload = {"random_scenes": random_result, "headline": rows, "growth": curves, "robustness": robust, "targets_ms": TARGETS_MS,
                "repeat": args.repeat, "plot": png.name, "wall_time": time.perf_counter() - t_begin}
     path = write_results("bench_planner", payload)
     print(f"\nplot {png}\nwrote {path}")

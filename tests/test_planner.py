@@ -88,11 +88,12 @@ def test_same_on_ur5_and_panda(name, request):
     assert_reaches_clearance(plan, 0.02, ["sphere0"])
 
 
-def test_window_minimum_at_the_window_edge(panda, monkeypatch):
+def test_window_minimum_at_the_window_edge(panda):
     """The benchmark's Panda query: its window is clipped at t = 0, and an iterate clears the sphere everywhere but
     at the window's first samples, where the bump is ~0 and the gradient says nothing about the interior dip. The
     optimiser must interpolate back towards the band rather than follow that gradient across the workspace."""
-    from cfpath import planner
+    from cfpath.planning import Strategy
+    from cfpath.planning.solver import optimise_window
 
     start = panda.home.copy()
     goal = start.copy()
@@ -100,14 +101,21 @@ def test_window_minimum_at_the_window_edge(panda, monkeypatch):
     goal[3] += 0.5
     scene = cfpath.Scene([cfpath.Sphere(panda.tool_position(0.5 * (start + goal)), 0.05)])
     calls = []
-    minima = planner._WindowProblem.minima
 
-    def counted(self, a, threshold):
-        calls.append(float(np.linalg.norm(a)))
-        return minima(self, a, threshold)
+    def counting_solver(problem, served, *args, **kwargs):
+        minima = problem.minima
 
-    monkeypatch.setattr(planner._WindowProblem, "minima", counted)
-    plan = cfpath.plan(panda, scene, start, goal, 5.0, 0.02)
+        def counted(a, threshold):
+            calls.append(float(np.linalg.norm(a)))
+            return minima(a, threshold)
+
+        problem.minima = counted  # this problem only, for this solve
+        try:
+            return optimise_window(problem, served, *args, **kwargs)
+        finally:
+            del problem.minima
+
+    plan = cfpath.plan(panda, scene, start, goal, 5.0, 0.02, strategy=Strategy(solver=counting_solver))
     assert plan.windows[0].t_start == 0.0
     assert_reaches_clearance(plan, 0.02, ["sphere0"])
     assert len(calls) <= 6 and max(calls) < 0.2, f"amplitude norms of the iterates: {calls}"
@@ -168,20 +176,20 @@ def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(a
     d0 = 0.020821716612638364
     nominal = cfpath.Trajectory.quintic(start, goal, 9.877550332701059)
     from cfpath.certify import sample_distances
-    from cfpath.planner import _encounters
+    from cfpath.planning.encounters import find_encounters
 
     scan = sample_distances(scene.checker(arm6), nominal, level=d0, initial_samples=65)
-    assert len({o for e in _encounters(scan, d0) for o in e.obstacles}) == 3, "three separate encounters"
+    assert len({o for e in find_encounters(scan, d0) for o in e.obstacles}) == 3, "three separate encounters"
     plan = cfpath.plan(arm6, scene, start, goal, 9.877550332701059, d0)
     assert len(plan.windows) == 1 and set(plan.windows[0].obstacles) == {"sphere0", "sphere1", "sphere2"}
     assert_at_clearance(plan, d0)
 
 
-def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6, monkeypatch):
+def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6):
     """A random two-sphere query, 10.8 cm deep in sphere0 without deviation, on which the SQP alternates between two
     linearisations at every window layout. Amplitude vectors sampled in the limit box (the last pass over the
     layouts) find one that clears both spheres, and the segment below it one at d0."""
-    from cfpath import planner
+    from cfpath.planning import Strategy
 
     start = np.array([-0.336065532910081, -0.8162784318218252, 1.7356167544646923, 0.38689553759752915,
                       1.3194248871950893, -1.4366875846675604])
@@ -194,9 +202,8 @@ def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6, monkeypatch)
     d0, duration = 0.015798484476783795, 3.640658249133376
     plan = cfpath.plan(arm6, scene, start, goal, duration, d0)
     assert_at_clearance(plan, d0)
-    monkeypatch.setattr(planner, "_rescue_window", lambda *args, **kwargs: None)
     with pytest.raises(cfpath.PlanningError, match="sphere0"):
-        cfpath.plan(arm6, scene, start, goal, duration, d0)
+        cfpath.plan(arm6, scene, start, goal, duration, d0, strategy=Strategy(rescue=None))
 
 
 def test_the_first_pass_optimises_every_window_afresh(arm6):
@@ -216,13 +223,13 @@ def test_the_first_pass_optimises_every_window_afresh(arm6):
     assert_at_clearance(plan, 0.02)
 
 
-def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6, monkeypatch):
+def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6):
     """A stand-in SQP that returns no deviation for the first layout's window: its certificate stays below the
     clearance through every re-optimisation, so that layout fails like one whose SQP fails, and the next (1.5x
     longer) layout is planned and certified."""
-    from cfpath import planner
+    from cfpath.planning import Strategy
+    from cfpath.planning.solver import optimise_window as optimise
 
-    optimise = planner._optimise_window
     first = []
 
     def lazy_on_the_first_window(problem, served, *args, **kwargs):
@@ -232,16 +239,16 @@ def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6, monkeypatc
             return np.zeros(problem.robot.nq), served
         return optimise(problem, served, *args, **kwargs)
 
-    monkeypatch.setattr(planner, "_optimise_window", lazy_on_the_first_window)
-    plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0)
+    plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0,
+                       strategy=Strategy(solver=lazy_on_the_first_window))
     assert len(plan.windows) == 1 and plan.windows[0].period > first[0][1]
     assert_reaches_clearance(plan, D0, ["ball"])
 
 
-def test_every_window_a_rescue_pass_reaches_is_rescued(arm6, monkeypatch):
+def test_every_window_a_rescue_pass_reaches_is_rescued(arm6):
     """Three obstacles, three windows per layout, with an SQP that always fails: the first pass stops each layout at
     its first window, so the later windows are first optimised in the rescue pass; they are rescued there too."""
-    from cfpath import planner
+    from cfpath.planning import Strategy
 
     calls = []
 
@@ -253,10 +260,9 @@ def test_every_window_a_rescue_pass_reaches_is_rescued(arm6, monkeypatch):
         calls.append(("rescue", problem.t_s))
         return np.zeros(problem.robot.nq)  # accepted as an amplitude; the certificate rejects the plan later
 
-    monkeypatch.setattr(planner, "_optimise_window", failing)
-    monkeypatch.setattr(planner, "_rescue_window", rescuing)
     with pytest.raises(cfpath.PlanningError):
-        cfpath.plan(arm6, cfpath.Scene(THREE), arm6.home, ARM6_GOAL, 10.0, D0)
+        cfpath.plan(arm6, cfpath.Scene(THREE), arm6.home, ARM6_GOAL, 10.0, D0,
+                    strategy=Strategy(solver=failing, rescue=rescuing))
     first_rescue = calls.index(next(c for c in calls if c[0] == "rescue"))
     later = calls[first_rescue:]
     optimised = [k for k, (kind, _) in enumerate(later) if kind == "optimise"]
@@ -265,26 +271,29 @@ def test_every_window_a_rescue_pass_reaches_is_rescued(arm6, monkeypatch):
         assert later[k + 1] == ("rescue", later[k][1]), "a failed SQP in the rescue pass is rescued at once"
 
 
-def test_the_rescue_samples_the_box_and_lands_in_the_band(monkeypatch):
+def test_the_rescue_samples_the_box_and_lands_in_the_band():
     """A stand-in problem whose window minimum only clears the obstacle where joint 1 deviates by more than 0.5 rad
     in the negative direction (no gradient points there): the rescue finds it, deterministically, within the box."""
     from types import SimpleNamespace
 
-    from cfpath import planner
+    from cfpath.planning.fallbacks import rescue_window
 
     seen = []
+    lb, ub = np.array([-1.0, -2.0, -1.0]), np.array([1.0, 0.3, 1.0])
 
     class Problem:
         robot = SimpleNamespace(nq=3)
+        box = (lb, ub)
+
+        def amplitude_box(self):
+            return self.box
 
         def minima(self, a, threshold):
             seen.append((float(np.linalg.norm(a)), -0.01 + 0.1 * max(-a[1] - 0.5, 0.0)))
             return np.array([seen[-1][1]]), []
 
-    lb, ub = np.array([-1.0, -2.0, -1.0]), np.array([1.0, 0.3, 1.0])
-    monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (lb, ub))
     low, high = 0.0204, 0.0209
-    results = [planner._rescue_window(Problem(), {0}, low, high) for _ in range(2)]
+    results = [rescue_window(Problem(), {0}, low, high) for _ in range(2)]
     np.testing.assert_array_equal(results[0], results[1])
     # the samples come smallest first, up to the first that clears (then the band search)
     first_clear = next(k for k, (_, m) in enumerate(seen) if m >= low)
@@ -294,19 +303,19 @@ def test_the_rescue_samples_the_box_and_lands_in_the_band(monkeypatch):
     assert np.all(a >= lb) and np.all(a <= ub)
     assert low <= -0.01 + 0.1 * max(-a[1] - 0.5, 0.0) <= high
     never = type("Never", (Problem,), {"minima": lambda self, a, threshold: (np.array([-0.01]), [])})
-    assert planner._rescue_window(never(), {0}, low, high) is None
+    assert rescue_window(never(), {0}, low, high) is None
     # a nominal at its velocity limit somewhere in the window leaves an empty box for that joint: nothing to sample
-    monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (np.array([-1.0, 0.1, -1.0]), np.array([1.0, -0.1, 1.0])))
-    assert planner._rescue_window(Problem(), {0}, low, high) is None
+    empty = type("Empty", (Problem,), {"box": (np.array([-1.0, 0.1, -1.0]), np.array([1.0, -0.1, 1.0]))})
+    assert rescue_window(empty(), {0}, low, high) is None
 
 
-def test_a_rescued_amplitude_is_shrunk_to_the_minimum_norm_one(monkeypatch):
+def test_a_rescued_amplitude_is_shrunk_to_the_minimum_norm_one():
     """A stand-in window whose minimum is linear in a, m(a) = -0.01 + w·a: from an amplitude in the band that
     deviates a joint that does not matter, the minimum-norm steps reach the analytic minimum-norm amplitude
     w (target + 0.01) / |w|²."""
     from types import SimpleNamespace
 
-    from cfpath import planner
+    from cfpath.planning.fallbacks import shrink
 
     w = np.array([0.3, 0.4, 0.0])
 
@@ -324,18 +333,18 @@ def test_a_rescued_amplitude_is_shrunk_to_the_minimum_norm_one(monkeypatch):
     start = np.array([0.0, 0.0766, 0.5])
     assert low <= m(start) <= high
     lb, ub = np.full(3, -2.0), np.full(3, 2.0)
-    a = planner._shrink(Problem(), {0}, start, lb, ub, low, high)
+    a = shrink(Problem(), {0}, start, lb, ub, low, high)
     np.testing.assert_allclose(a, w * (0.5 * (low + high) + 0.01) / (w @ w), atol=1e-9)
     assert low <= m(a) <= high
 
 
-def test_shrinking_halves_a_step_that_lands_short(monkeypatch):
+def test_shrinking_halves_a_step_that_lands_short():
     """A stand-in window whose minimum drops, unseen by its linearisation at the start, as joint 2 leaves 0.5 rad:
     m(a) = -0.01 + 0.4 w·a - 0.05 (a_2 - 0.5)². The minimum-norm step (a_2 -> 0) lands short of the band, so it is
     halved until it clears; the amplitude gets smaller and stays in the band."""
     from types import SimpleNamespace
 
-    from cfpath import planner
+    from cfpath.planning.fallbacks import shrink
 
     w = np.array([0.3, 0.4, 0.0])
     evaluated = []
@@ -357,7 +366,7 @@ def test_shrinking_halves_a_step_that_lands_short(monkeypatch):
     low, high = 0.0204, 0.0209
     start = np.array([0.0, (0.5 * (low + high) + 0.01) / 0.16, 0.5])
     assert low <= m(start) <= high
-    a = planner._shrink(Problem(), {0}, start, np.full(3, -2.0), np.full(3, 2.0), low, high)
+    a = shrink(Problem(), {0}, start, np.full(3, -2.0), np.full(3, 2.0), low, high)
     assert low <= m(a) <= high
     assert np.linalg.norm(a) < np.linalg.norm(start) - 0.05
     assert any(value < low for value in evaluated), "some step landed short and was halved"
@@ -367,7 +376,8 @@ def test_shrinking_halves_a_step_that_lands_short(monkeypatch):
 def test_every_amplitude_in_the_box_passes_the_limit_check(name, request):
     """The optimiser's amplitude box keeps the between-samples allowance of the final limit check: amplitudes at
     its corners pass that check, and a dense independent sampling stays within the position and velocity limits."""
-    from cfpath import planner
+    from cfpath.planning.limits import window_limit_excess
+    from cfpath.planning.window import GRID, WindowProblem
 
     robot = request.getfixturevalue(name)
     rng = np.random.default_rng(41)
@@ -382,13 +392,13 @@ def test_every_amplitude_in_the_box_passes_the_limit_check(name, request):
         t_s = float(rng.uniform(0.0, 0.6 * T))
         period = float(rng.uniform(0.3, T - t_s))
         kind = str(rng.choice(["cosine", "smooth"]))
-        problem = planner._WindowProblem(robot, cfpath.Scene([]), nominal, t_s, period, kind, planner._GRID)
-        lb, ub = planner._amplitude_box(problem)
+        problem = WindowProblem(robot, cfpath.Scene([]), nominal, t_s, period, kind, GRID)
+        lb, ub = problem.amplitude_box()
         assert np.all(lb <= 0.0) and np.all(ub >= 0.0)
         for _ in range(4):
             a = np.where(rng.random(robot.nq) < 0.5, lb, ub)  # a corner of the box
             traj = nominal.with_windows([cfpath.Window(t_s, period, a, kind)])
-            pos, vel = planner._window_limit_excess(robot, traj, [(problem, set())])
+            pos, vel = window_limit_excess(robot, traj, [(problem, set())])
             assert pos.max() <= 1e-12 and vel.max() <= 1e-12
             q, qd, _ = traj(np.linspace(0.0, T, 20001))
             assert np.all(q <= robot.upper + 1e-12) and np.all(q >= robot.lower - 1e-12)
@@ -400,10 +410,10 @@ def test_every_amplitude_in_the_box_passes_the_limit_check(name, request):
 def test_refining_a_window_grid_near_a_dip(arm6):
     """The certificate's re-optimisation samples the window finer around the dip it found: the dip's time and the
     midpoints to its neighbouring grid samples join the grid (times outside the window are ignored)."""
-    from cfpath import planner
+    from cfpath.planning.window import GRID, WindowProblem
 
     nominal = cfpath.Trajectory.quintic(arm6.home, ARM6_GOAL, 10.0)
-    problem = planner._WindowProblem(arm6, cfpath.Scene([SPHERE]), nominal, 2.0, 4.0, "cosine", planner._GRID)
+    problem = WindowProblem(arm6, cfpath.Scene([SPHERE]), nominal, 2.0, 4.0, "cosine", GRID)
     before = problem.t.copy()
     problem.refine_near(3.3)
     left, right = before[before < 3.3].max(), before[before > 3.3].min()
@@ -512,39 +522,42 @@ def test_planning_errors_say_which_constraint_and_obstacle(arm6, kwargs, constra
         assert err.value.amount > 0
 
 
-def test_a_warm_start_far_above_the_band_is_scaled_into_it(monkeypatch):
+def test_a_warm_start_far_above_the_band_is_scaled_into_it():
     """A re-optimisation's warm start can clear every served obstacle by far: no grid sample is near enough to be
     linearised (found when the scan's bounds were loosened: ``d.min()`` of an empty array). The SQP stops and the
     band search scales the amplitude down instead. A stand-in problem whose window minimum is -0.01 + 0.5 |a|_1."""
     from types import SimpleNamespace
 
-    from cfpath import planner
+    from cfpath.planning.solver import optimise_window
 
     class Problem:
         robot = SimpleNamespace(nq=3)
         b = np.linspace(0.0, 2.0, 33)
         t_s, period = 0.0, 1.0
 
+        def amplitude_box(self):
+            return np.full(3, -10.0), np.full(3, 10.0)
+
         def minima(self, a, threshold):
             m = -0.01 + 0.5 * float(np.abs(a).sum())
             # candidates only near the band; the linearisation (never reached here) would need a checker
             return np.array([m]), ([(0, m, np.zeros(3), 1.0, True)] if m < threshold else [])
 
-    monkeypatch.setattr(planner, "_amplitude_box", lambda problem: (np.full(3, -10.0), np.full(3, 10.0)))
     low, high = 0.0204, 0.0209
-    a, served = planner._optimise_window(Problem(), {0}, 0.02, low, high, ("ball",), start=np.ones(3))
+    a, served = optimise_window(Problem(), {0}, 0.02, low, high, ("ball",), start=np.ones(3))
     assert low <= -0.01 + 0.5 * np.abs(a).sum() <= high
     assert served == {0}
 
 
-def test_each_window_layout_is_tried_once(arm6, monkeypatch):
+def test_each_window_layout_is_tried_once(arm6):
     """d0 = 0.17 m past a sphere the start is 0.172 m from: every layout fails. With a window twenty times the
     encounter, the 1.5x and 2.25x longer layouts clip to the same [0, T] window, which is not optimised again; the
     last pass (rescue by sampling) runs once for it, and reuses the window's problem."""
-    from cfpath import planner
+    from cfpath.planning import Strategy
+    from cfpath.planning.fallbacks import rescue_window as rescue
+    from cfpath.planning.solver import optimise_window as optimise
 
     optimised, rescued = [], []
-    optimise, rescue = planner._optimise_window, planner._rescue_window
 
     def recording_optimise(problem, *args, **kwargs):
         optimised.append((problem.t_s, problem.period))
@@ -554,10 +567,9 @@ def test_each_window_layout_is_tried_once(arm6, monkeypatch):
         rescued.append((problem.t_s, problem.period))
         return rescue(problem, *args, **kwargs)
 
-    monkeypatch.setattr(planner, "_optimise_window", recording_optimise)
-    monkeypatch.setattr(planner, "_rescue_window", recording_rescue)
     with pytest.raises(cfpath.PlanningError, match="ball") as err:
-        cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, 0.17, window_scale=20.0)
+        cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, 0.17, window_scale=20.0,
+                    strategy=Strategy(solver=recording_optimise, rescue=recording_rescue))
     assert err.value.constraint == "clearance"
     assert optimised == [(0.0, 10.0)]
     assert rescued == [(0.0, 10.0)]
@@ -692,7 +704,7 @@ def test_minimum_norm_step_matches_a_general_qp_solver():
     """The SQP step min ‖a‖² s.t. G a >= r, lb <= a <= ub (fast KKT path and dual NNLS) against SLSQP."""
     from scipy.optimize import minimize
 
-    from cfpath.planner import _min_norm
+    from cfpath.planning.qp import min_norm
 
     rng = np.random.default_rng(3)
     for trial in range(60):
@@ -701,7 +713,7 @@ def test_minimum_norm_step_matches_a_general_qp_solver():
         r = rng.normal(scale=0.5, size=m) + 0.3
         half = rng.uniform(0.05, 2.0, size=6) if trial % 2 else np.full(6, np.inf)  # odd trials: a binding box
         lb, ub = -half, half
-        a = _min_norm(G, r, lb, ub)
+        a = min_norm(G, r, lb, ub)
         finite = np.isfinite(half)
         ref = minimize(lambda x: x @ x, np.zeros(6), jac=lambda x: 2 * x, method="SLSQP",
                        bounds=[(lo if f else None, hi if f else None) for lo, hi, f in zip(lb, ub, finite)],
@@ -715,12 +727,13 @@ def test_minimum_norm_step_matches_a_general_qp_solver():
 
 def test_window_limit_check_bounds_the_dense_excess(arm6):
     """The limit check inside optimised windows (from the windows' own grids) bounds the densely sampled excess."""
-    from cfpath.planner import _WindowProblem, _window_limit_excess
+    from cfpath.planning.limits import window_limit_excess
+    from cfpath.planning.window import WindowProblem
 
     plan = cfpath.plan(arm6, cfpath.Scene(THREE), arm6.home, ARM6_GOAL, 10.0, D0)
-    problems = [(_WindowProblem(arm6, plan.scene, plan.nominal, w.t_start, w.period, w.bump, 17), set())
+    problems = [(WindowProblem(arm6, plan.scene, plan.nominal, w.t_start, w.period, w.bump, 17), set())
                 for w in plan.windows]
-    pos, vel = _window_limit_excess(arm6, plan.trajectory, problems)
+    pos, vel = window_limit_excess(arm6, plan.trajectory, problems)
     t = np.concatenate([np.linspace(w.t_start, w.t_end, 20001) for w in plan.windows])
     q, qd, _ = plan.trajectory(t)
     dense_pos = np.maximum(q.max(axis=0) - arm6.upper, arm6.lower - q.min(axis=0))
@@ -749,10 +762,10 @@ def test_a_loose_seeded_bound_does_not_loosen_the_certificate(arm6):
 def test_a_users_period_is_centred_on_the_whole_group_of_encounters():
     """Overlapping encounters share a window; with a user period it was centred on the first one's closest approach
     and could leave the second one's too-close stretch outside (found by an audit)."""
-    from cfpath.planner import _Encounter, _windows_for
+    from cfpath.planning.encounters import Encounter, window_spans
 
-    first = _Encounter(frozenset([0]), 2.0, 3.0, 2.2)
-    second = _Encounter(frozenset([1]), 2.8, 4.6, 4.4)
-    ((t0, length, obstacles, _),) = _windows_for([first, second], 10.0, 3.0, 2.0)
+    first = Encounter(frozenset([0]), 2.0, 3.0, 2.2)
+    second = Encounter(frozenset([1]), 2.8, 4.6, 4.4)
+    ((t0, length, obstacles, _),) = window_spans([first, second], 10.0, 3.0, 2.0)
     assert obstacles == {0, 1} and length == pytest.approx(3.0)
     assert t0 <= 2.0 and t0 + length >= 4.6  # the whole too-close stretch [2.0, 4.6] lies in the window

@@ -1,0 +1,83 @@
+"""Joint position and velocity limit checks with rigorous allowances between samples."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ..errors import PlanningError
+from ..robot import Robot
+from ..trajectory import Trajectory
+
+__all__ = ["check_limits", "limit_excess", "window_limit_excess"]
+
+
+def limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorous upper bounds of the position- and velocity-limit excess of each joint [rad, rad/s].
+
+    Sampled maxima plus what can happen between samples: ``A h² / 8`` for positions and ``A h / 2`` for velocities,
+    with A the trajectory's analytic acceleration bound and h the sample spacing.
+    """
+    t = np.linspace(0.0, traj.duration, samples)
+    q, qd = traj.positions_velocities(t)
+    return sampled_excess(robot, q, qd, t[1] - t[0], traj.acceleration_bound())
+
+def sampled_excess(robot: Robot, q: np.ndarray, qd: np.ndarray, h: float, acc: np.ndarray):
+    """The limit excess bounds of :func:`limit_excess` from samples ``q``, ``qd`` ``(n, nq)`` spaced ``h`` [s] apart
+    on a path whose accelerations are bounded by ``acc`` ``(nq,)``."""
+    pos = np.maximum(q.max(axis=0) - robot.upper, robot.lower - q.min(axis=0)) + acc * h * h / 8.0
+    vel = np.abs(qd).max(axis=0) - robot.velocity_limit + acc * h / 2.0
+    return pos, vel
+
+def window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`limit_excess` inside the windows only, from their problems' fine grids (no trajectory evaluation).
+
+    Valid when the windows are disjoint and each has its problem (optimised mode): outside the windows the path
+    is the nominal, checked exactly before. ``None`` otherwise.
+    """
+    windows = traj.windows
+    if len(problems) != len(windows) or any(w1.t_end > w2.t_start + 1e-12 for w1, w2 in itertools.pairwise(windows)):
+        return None
+    pos = np.full(robot.nq, -np.inf)
+    vel = np.full(robot.nq, -np.inf)
+    for (problem, _), w in zip(problems, windows):
+        if problem.t_s != w.t_start or problem.period != w.period:
+            return None
+        a = w.amplitude
+        q = problem.q_fine + problem.b_fine[:, None] * a
+        qd = problem.qd_fine + (problem.db_fine / w.period)[:, None] * a
+        # inside this window only its own bump adds to the nominal's acceleration (the windows are disjoint)
+        acc = problem.nominal.acceleration_bound() + w.acceleration_bound
+        pos_w, vel_w = sampled_excess(robot, q, qd, w.period / (len(problem.b_fine) - 1), acc)
+        pos, vel = np.maximum(pos, pos_w), np.maximum(vel, vel_w)
+    return pos, vel
+
+def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None:
+    """Raise PlanningError if the trajectory may leave the joint or velocity limits (bounds between samples).
+
+    ``problems``: the optimised windows' problems, if any, whose grids give the check inside the windows.
+    """
+    if not traj.windows:
+        pos = np.zeros(robot.nq) - 1.0  # quintic segments stay between their end points, checked on input
+        vel = traj.velocity_bound() - robot.velocity_limit  # exact maximum of each quintic segment
+    else:
+        fast = window_limit_excess(robot, traj, problems) if problems else None
+        pos, vel = fast if fast is not None else limit_excess(robot, traj, 257)
+        if pos.max() > 0.0 or vel.max() > 0.0:
+            pos, vel = limit_excess(robot, traj, 8193)
+    j = int(np.argmax(vel))
+    if vel[j] > 1e-9:
+        raise PlanningError(
+            f"{what} exceeds the velocity limit of joint {j} ({robot.joint_names[j]}) by up to {vel[j]:.4g} rad/s "
+            f"(limit {robot.velocity_limit[j]:.4g} rad/s): lengthen the duration or the window period",
+            constraint="velocity_limit",
+            amount=float(vel[j]),
+        )
+    j = int(np.argmax(pos))
+    if pos[j] > 1e-9:
+        raise PlanningError(
+            f"{what} may leave the limits of joint {j} ({robot.joint_names[j]}) by up to {pos[j]:.4g} rad",
+            constraint="joint_limit",
+            amount=float(pos[j]),
+        )

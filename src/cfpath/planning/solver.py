@@ -1,0 +1,188 @@
+"""Stage 2b: the window solver (sequential quadratic programming on the window minima) and the band search that
+scales a feasible amplitude into the band."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import PlanningError
+from .qp import min_norm, solve_gram
+from .window import (
+    CONSTRAINT_BAND,
+    CORRECTION_BAND,
+    EDGE_BUMP,
+    MAX_STEP,
+    PAIR_BAND,
+    PROGRESS,
+    WindowProblem,
+)
+
+__all__ = ["band_search", "optimise_window"]
+
+
+def optimise_window(problem: WindowProblem, served: set[int], clearance: float, low: float, high: float,
+                     names: tuple[str, ...], max_iterations: int = 30,
+                     start: np.ndarray | None = None) -> tuple[np.ndarray, set[int]]:
+    """Smallest amplitude vector for which every served obstacle's window minimum is >= ``low`` and the binding ones
+    lie in ``[low, high]``, within the joint position and velocity limits.
+
+    Sequential quadratic programming: each iteration linearises every served obstacle's window minimum
+    ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem), and
+    solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`min_norm`). Obstacles that
+    the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
+    minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
+    back towards the last iterate short of the band. If the iterations run out with none in the band but one that
+    clears every obstacle above it, the amplitude is searched on the segment from no deviation to that iterate
+    (:func:`band_search`): a feasible answer is never one farther than the band. ``start``: the first iterate
+    (default zero).
+    """
+    nq = problem.robot.nq
+    lb, ub = problem.amplitude_box()
+    a = np.zeros(nq) if start is None else np.minimum(np.maximum(start, lb), ub)
+    target = 0.5 * (low + high)
+    best: tuple[float, np.ndarray] | None = None
+    closest: tuple[float, np.ndarray, int] | None = None  # the iterate whose worst served minimum is the largest
+    short: tuple[float, np.ndarray] | None = None  # the last iterate with a served minimum below ``low``
+    # per obstacle, the robot geometries that have been near at some iterate: they stay constraints, so that the
+    # step cannot undo what an earlier step did for a geometry that is no longer the closest (a 2-cycle)
+    remembered: dict[int, frozenset[int]] = {}
+    cuts: tuple[np.ndarray, np.ndarray] | None = None  # the previous minimum-norm step's constraints G a >= r
+    previous_worst: float | None = None
+    edge = EDGE_BUMP * float(problem.b.max())
+    for _ in range(max_iterations):
+        mins, candidates = problem.minima(a, high + CONSTRAINT_BAND)
+        served |= set((mins < low).nonzero()[0].tolist())
+        active = sorted(served)
+        worst = min(active, key=lambda o: mins[o]) if active else int(np.argmin(mins))
+        if closest is None or mins[worst] > closest[0]:
+            closest = (float(mins[worst]), a.copy(), worst)
+        feasible = all(mins[o] >= low for o in active)
+        if feasible:
+            # feasible: the constraints that hold the amplitude (those near the band) must be inside it
+            excess = max((mins[o] - high for o in active), default=0.0)
+            norm_a = math.sqrt(float(a @ a))
+            if best is None or norm_a < best[0] - 1e-12 or (excess <= 0.0):
+                best = (norm_a, a.copy())
+            if excess <= 0.0:
+                return a, served
+            if short is not None and mins[worst] > high and all(
+                b_c < edge for o, _, _, b_c, is_window_min in candidates if is_window_min and o == worst
+            ):
+                # every served minimum is above the band, the worst one at a window edge, where the deviation
+                # barely moves it: its gradient would send a far off (the minimum would jump to the window's
+                # interior). Between the last iterate short of the band and this one the interior minimum crosses
+                # the target: interpolate linearly for the crossing (regula falsi)
+                m_short, a_short = short
+                _, _, D, need = problem.last
+                inner = need[:, worst] & (problem.b >= edge)
+                m_now = float(D[inner, worst].min()) if inner.any() else float(mins[worst])
+                aim = 0.5 * (target + high)  # the crossing is usually nearer the short end: aim above the middle
+                a = a_short + ((aim - m_short) / (m_now - m_short)) * (a - a_short)
+                continue
+        else:
+            short = (float(mins[worst]), a.copy())
+        # short of the band again without progress on the worst served minimum: the linearisations are
+        # alternating, so this step also keeps what earlier iterates saw (below)
+        stalled = not feasible and previous_worst is not None and float(mins[worst]) <= previous_worst + PROGRESS
+        previous_worst = None if feasible else float(mins[worst])
+        grads, dists, closest_rows = [], [], []
+        for o, _, q_c, b_c, is_window_min in candidates:
+            if o in served:
+                also = remembered.get(o, frozenset()) if stalled else frozenset()
+                pairs = problem.checker.near_pairs(q_c, o, PAIR_BAND, also)
+                remembered[o] = remembered.get(o, frozenset()) | {p for p, _, _ in pairs}
+                closest_rows.append((len(grads) + int(np.argmin([d_pair for _, d_pair, _ in pairs])), is_window_min))
+                for _, d_pair, g_pair in pairs:
+                    grads.append(g_pair * b_c)
+                    dists.append(d_pair)
+        if not grads:
+            break  # every served minimum is far above the band (no sample near it to linearise): see below
+        G, d = np.array(grads), np.array(dists)
+        if d.min() > target - CORRECTION_BAND:
+            # close to the band: a Gauss–Newton correction of each near-binding local minimum from the current
+            # amplitude (re-solving the minimum-norm problem would oscillate as the witness points move)
+            rows = [k for k, is_window_min in closest_rows if is_window_min or d[k] < high + CONSTRAINT_BAND]
+            Gn = G[rows]
+            a_new = a + Gn.T @ solve_gram(Gn @ Gn.T, target - d[rows])
+        else:
+            # far from it: the minimum-norm amplitude meeting every near pair's linearised constraint and the box.
+            # When stalled, also those of the previous step: the window minimum is a minimum over times and
+            # geometries and each linearisation an outer bound of where it reaches the target, so keeping the last
+            # step's cuts stops the iterates alternating between two linearisations that each undo the other
+            r = target - d + G @ a
+            if stalled and cuts is not None:
+                a_new = min_norm(np.vstack([G, cuts[0]]), np.concatenate([r, cuts[1]]), lb, ub)
+            else:
+                a_new = min_norm(G, r, lb, ub)
+            cuts = (G, r)
+        step = a_new - a
+        norm = math.sqrt(float(step @ step))
+        if not np.isfinite(step).all() or norm < 1e-10:
+            break
+        if norm > MAX_STEP:  # a poor linearisation must not throw the arm across the workspace
+            step *= MAX_STEP / norm
+        a = np.minimum(np.maximum(a + step, lb), ub)
+    if best is not None:
+        # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
+        # in a and below the band at a = 0, so somewhere between the two it lies in the band
+        a_band = band_search(problem, served, best[1], lb, ub, short, low, high)
+        return (best[1] if a_band is None else a_band), served
+    assert closest is not None
+    distance, a_closest, worst = closest
+    if distance >= clearance:
+        # clear of the clearance at the samples, short of the margin the certificate wants: let it decide
+        return a_closest, served
+    raise PlanningError(
+        f"obstacle {names[worst]!r} cannot be avoided with clearance {clearance:.4g} m by a deviation in the window "
+        f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint position and velocity limits: "
+        f"best distance {distance:.4g} m, short by {clearance - distance:.3g} m",
+        constraint="clearance",
+        obstacle=names[worst],
+        amount=float(clearance - distance),
+    )
+
+def band_search(problem: WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+                 short: tuple[float, np.ndarray] | None, low: float, high: float,
+                 max_steps: int = 30) -> np.ndarray | None:
+    """An amplitude on the segment from no deviation (or the last iterate ``short`` of it, if a = 0 is outside the
+    limit box) to ``a_over``, whose window minimum over all obstacles lies in ``[low, high]``: the minimum is
+    continuous along the segment, below ``low`` at its start and above ``high`` at its end (Illinois regula falsi,
+    which keeps a bracket). Obstacles found below ``low`` on the way join ``served``. None if the steps run out.
+
+    The segment lies in the (convex) limit box when both its ends do, so the result keeps the limits.
+    """
+    threshold = high + CONSTRAINT_BAND
+    target = 0.5 * (low + high)
+    zero = np.zeros_like(a_over)
+    a_lo = zero if np.all(lb <= 0.0) and np.all(ub >= 0.0) else (short[1] if short is not None else None)
+    if a_lo is None:
+        return None
+
+    def worst(a: np.ndarray) -> float:
+        mins, _ = problem.minima(a, threshold)
+        served.update((mins < low).nonzero()[0].tolist())
+        return float(mins.min())
+
+    f_lo, f_hi = worst(a_lo) - target, worst(a_over) - target
+    if not (f_lo + target < low and f_hi + target > high):
+        return None
+    lo, hi, side = 0.0, 1.0, 0
+    for _ in range(max_steps):
+        lam = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        a = a_lo + lam * (a_over - a_lo)
+        m = worst(a)
+        if low <= m <= high:
+            return a
+        if m < low:
+            lo, f_lo = lam, m - target
+            if side < 0:
+                f_hi *= 0.5  # Illinois: the same end moved twice, halve the other's weight
+            side = -1
+        else:
+            hi, f_hi = lam, m - target
+            if side > 0:
+                f_lo *= 0.5
+            side = 1
+    return None

@@ -1,0 +1,182 @@
+"""Stage 2a: one window's problem, the distances along it as a function of its amplitude vector, and the box of
+amplitudes the joint position and velocity limits allow."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot import Robot
+from ..scene import Scene
+from ..trajectory import BUMP_MAX_ACC, Trajectory, _bump_value, bump
+from .encounters import lower_bounds_at
+
+__all__ = ["WindowProblem", "amplitude_box", "box_side"]
+
+
+LIMIT_MARGIN = 1e-3  # [rad] kept from the joint limits by the optimised deviation
+VELOCITY_MARGIN = 1e-3  # relative margin kept from the velocity limits by the optimised deviation
+CONSTRAINT_BAND = 5e-3  # [m] local distance minima this far above the band are constraints of the SQP too
+PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest one are constraints too
+CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
+MAX_STEP = 0.5  # [rad] largest change of an amplitude vector in one SQP iteration
+GRID = 33  # samples per window in the amplitude optimisation
+MAX_GRID = 257  # at most this many in the merged windows of the fallback layouts (see window_layouts)
+ACTIVE_SET_ENUMERATION = 3  # SQP steps with at most this many constraints try their active sets before the NNLS
+FINE_STRIDE = 4  # the joint-limit grid is this many times finer (129 samples per window)
+PROGRESS = 1e-4  # [m] an SQP step that raises the worst served minimum by less than this has stalled
+EDGE_BUMP = 0.25  # a window minimum where the bump is below this fraction of its peak sits at the window's edge
+RESCUE_SAMPLES = 128  # pseudo-random amplitude vectors tried for a window whose SQP failed (last resort)
+
+class WindowProblem:
+    """The distances along one window as a function of its amplitude vector.
+
+    Distances are sampled on a uniform grid over the window; each obstacle's minimum is then refined by one extra
+    evaluation at the vertex of the parabola through the three samples around the discrete minimum.
+    """
+
+    def __init__(self, robot: Robot, scene: Scene, nominal: Trajectory, t_s: float, period: float, bump_kind: str,
+                 n_grid: int, scan=None) -> None:
+        self.robot, self.scene, self.checker = robot, scene, scene.checker(robot)
+        # the scan of the nominal bounds its distances at any time; the deviation b(t) a moves any robot point by
+        # at most b(t) Σ_j R_j |a_j|, so grid entries far from every threshold need no query
+        self.scan = scan
+        self.nominal, self.bump_kind = nominal, bump_kind
+        self.t_s, self.period = t_s, period
+        # joint limits are cheap to check: a fine grid of their own, which contains the distance grid
+        stride = FINE_STRIDE
+        n_fine = stride * (n_grid - 1) + 1
+        fine = t_s + period * (np.arange(n_fine) / (n_fine - 1))  # np.linspace costs ~10 µs
+        self.q_fine, self.qd_fine = nominal.positions_velocities(fine)
+        self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
+        self._box: tuple[np.ndarray, np.ndarray] | None = None
+        self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride])
+
+    def amplitude_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint limits (:func:`amplitude_box`; computed
+        once: it depends only on the fine grid, which :meth:`add_times` and :meth:`refine_near` leave as it is)."""
+        if self._box is None:
+            self._box = amplitude_box(self)
+        return self._box[0].copy(), self._box[1].copy()
+
+    def _set_times(self, t: np.ndarray, q_nom: np.ndarray | None = None, b: np.ndarray | None = None) -> None:
+        self.t = t
+        self.q_nom = self.nominal(t)[0] if q_nom is None else q_nom
+        self.b = bump((t - self.t_s) / self.period, self.bump_kind)[0] if b is None else b
+        n_obs = self.checker.n_obstacles
+        self.nominal_lower = np.full((len(t), n_obs), -np.inf) if self.scan is None else lower_bounds_at(self.scan, t)
+        self._previous: tuple[np.ndarray, np.ndarray] | None = None  # (a, distances) of the last call on this grid
+
+    def add_times(self, times) -> None:
+        times = np.asarray(times, dtype=float)
+        extra = times[(times > self.t_s) & (times < self.t_s + self.period)]
+        if extra.size:
+            self._set_times(np.unique(np.concatenate([self.t, extra])))
+
+    def refine_near(self, times) -> None:
+        """Add each time of ``times`` [s] inside the window and the midpoints between it and its neighbouring grid
+        samples (dips the grid missed)."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        times = times[(times > self.t_s) & (times < self.t_s + self.period)]
+        if not times.size:
+            return
+        k = np.searchsorted(self.t, times)
+        left, right = self.t[np.maximum(k - 1, 0)], self.t[np.minimum(k, len(self.t) - 1)]
+        self.add_times(np.concatenate([times, 0.5 * (left + times), 0.5 * (times + right)]))
+
+    def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
+        b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
+        return self.nominal.position(t) + b * a, b
+
+    def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[tuple[int, float, np.ndarray, float, bool]]]:
+        """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
+
+        Returns:
+            ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
+            ``(obstacle, distance [m], configuration, bump value, is the window minimum)``. Several local minima of one obstacle become
+            several constraints, so that the optimiser does not oscillate between them.
+        """
+        q = self.q_nom + self.b[:, None] * a
+        reach = self.checker.reach
+        # guaranteed lower bounds everywhere; the entries that may matter are computed below
+        D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
+        if self._previous is not None:
+            # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
+            # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
+            a_prev, D_prev = self._previous
+            bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
+            np.maximum(D, bound, out=D)
+        need = D < threshold + CONSTRAINT_BAND
+        near = need.any(axis=0)
+        self.checker.fill(q, D, need)
+        a = a.copy()
+        self._previous = (a, D)
+        # these samples are exact (or guaranteed lower bounds where not ``need``) on the trajectory with this a:
+        # the certificate can start from them (never written to again)
+        self.last = (a, self.t, D, need)
+        mins = D.min(axis=0)
+        candidates = []
+        row = np.empty(len(near))
+        last = len(self.t) - 1
+        for o in near.nonzero()[0].tolist():
+            d = D[:, o]
+            exact = need[:, o]
+            is_min = exact.copy()
+            is_min[1:] &= d[1:] <= d[:-1]
+            is_min[:-1] &= d[:-1] < d[1:]
+            keep = is_min & (d < threshold)
+            k_min = int(np.argmin(np.where(exact, d, np.inf)))
+            keep[k_min] = True  # the window minimum (of the computed entries) is always a candidate
+            for k in keep.nonzero()[0].tolist():
+                best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min)
+                if 0 < k < last and exact[k - 1 : k + 2].all():
+                    t0, t1, t2 = self.t[k - 1 : k + 2]
+                    d0, d1, d2 = d[k - 1 : k + 2]
+                    denom = (t1 - t0) * (d1 - d2) - (t1 - t2) * (d1 - d0)
+                    if denom != 0.0:
+                        tv = t1 - 0.5 * ((t1 - t0) ** 2 * (d1 - d2) - (t1 - t2) ** 2 * (d1 - d0)) / denom
+                        if t0 < tv < t2:
+                            qv, bv = self._q(tv, a)
+                            row[o] = self.checker.distance_column(qv[None, :], o)[0]
+                            if row[o] < best[1]:
+                                best = (o, float(row[o]), qv, bv, best[4])
+                mins[o] = min(mins[o], best[1])
+                candidates.append(best)
+        return mins, candidates
+
+def box_side(value: np.ndarray, slack_up: np.ndarray, slack_down: np.ndarray, slope: np.ndarray,
+              gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the a with ``value + slope a + |a| gain`` <= ``value + slack_up`` and ``value + slope a − |a| gain``
+    >= ``value − slack_down`` at every sample (rows): the interval ``[lb, ub]`` (slopes ``(n, 1)``, the rest
+    ``(n, nq)``). For a >= 0 the binding side is the one the slope pushes towards, ``(|s| + gain) a <= slack``, and
+    where ``gain > |s|`` also the other, ``(gain − |s|) a <= slack``; mirrored for a <= 0."""
+    toward = np.where(slope >= 0.0, slack_up, slack_down)  # the limit a > 0 pushes the value towards
+    away = np.where(slope >= 0.0, slack_down, slack_up)
+    steep = np.abs(slope) + gain
+    ub = (toward / steep).min(axis=0)
+    lb = -(away / steep).min(axis=0)
+    weak = (gain > np.abs(slope))[:, 0]
+    if weak.any():
+        flat = gain - np.abs(slope[weak])
+        ub = np.minimum(ub, (away[weak] / flat).min(axis=0))
+        lb = np.maximum(lb, -(toward[weak] / flat).min(axis=0))
+    return lb, ub
+
+def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint position and velocity limits.
+
+    Both limits are linear in a: ``q_nom(t) + b(t) a`` and ``q̇_nom(t) + b'(t)/T' a``, so on the fine grid they become
+    a box per joint. Between grid samples (spacing h) a position can exceed its sampled value by ``A h² / 8`` and a
+    velocity by ``A h / 2``, with ``A = A_nom + |a| β`` the acceleration bound (β = max|b''| / T'²); keeping that
+    allowance too makes every amplitude in the box pass the final limit check (:func:`window_limit_excess`).
+    """
+    robot = problem.robot
+    b, q = problem.b_fine, problem.q_fine
+    c, v = problem.db_fine / problem.period, problem.qd_fine
+    h = problem.period / (len(b) - 1)
+    acc = problem.nominal.acceleration_bound()
+    beta = BUMP_MAX_ACC[problem.bump_kind] / problem.period**2
+    p_margin = LIMIT_MARGIN + acc * h * h / 8.0
+    lb_p, ub_p = box_side(q, robot.upper - p_margin - q, q - robot.lower - p_margin, b[:, None], beta * h * h / 8.0)
+    v_slack = robot.velocity_limit * (1.0 - VELOCITY_MARGIN) - acc * h / 2.0
+    lb_v, ub_v = box_side(v, v_slack - v, v_slack + v, c[:, None], beta * h / 2.0)
+    return np.maximum(lb_p, lb_v), np.minimum(ub_p, ub_v)
