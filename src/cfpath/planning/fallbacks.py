@@ -48,7 +48,7 @@ def shrink(problem: WindowProblem, served: set[int], a: np.ndarray, lb: np.ndarr
     norm = math.sqrt(float(a @ a))
     for _ in range(steps):
         _, candidates = problem.minima(a, threshold)
-        pairs = [(g * b_c, d) for o, _, q_c, b_c, _ in candidates if o in served
+        pairs = [(g * b_c, d) for o, _, q_c, b_c, _, _ in candidates if o in served
                  for _, d, g in problem.checker.near_pairs(q_c, o, PAIR_BAND)]
         if not pairs:
             break

@@ -29,7 +29,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     lie in ``[low, high]``, within the joint position and velocity limits.
 
     Sequential quadratic programming: each iteration linearises every served obstacle's window minimum
-    ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem), and
+    ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem),
+    projected orthogonally to the path's velocity there (moving along it only re-times the path), and
     solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`min_norm`). Obstacles that
     the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
@@ -68,7 +69,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
             if excess <= 0.0:
                 return a, served
             if short is not None and mins[worst] > high and all(
-                b_c < edge for o, _, _, b_c, is_window_min in candidates if is_window_min and o == worst
+                b_c < edge for o, _, _, b_c, is_window_min, _ in candidates if is_window_min and o == worst
             ):
                 # every served minimum is above the band, the worst one at a window edge, where the deviation
                 # barely moves it: its gradient would send a far off (the minimum would jump to the window's
@@ -88,14 +89,23 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         stalled = not feasible and previous_worst is not None and float(mins[worst]) <= previous_worst + PROGRESS
         previous_worst = None if feasible else float(mins[worst])
         grads, dists, closest_rows = [], [], []
-        for o, _, q_c, b_c, is_window_min in candidates:
+        for o, _, q_c, b_c, is_window_min, t_c in candidates:
             if o in served:
                 also = remembered.get(o, frozenset()) if stalled else frozenset()
                 pairs = problem.checker.near_pairs(q_c, o, PAIR_BAND, also)
                 remembered[o] = remembered.get(o, frozenset()) | {p for p, _, _ in pairs}
                 closest_rows.append((len(grads) + int(np.argmin([d_pair for _, d_pair, _ in pairs])), is_window_min))
+                # the window minimum does not change when a moves along the path's velocity at the minimum (that
+                # only re-times the path there, to first order), so its gradient is orthogonal to that velocity.
+                # At a smooth minimum in time the pair's gradient already is; where the path runs through an
+                # obstacle's deepest point (a cone point of the distance) it is ~0 and along the path, and
+                # stepping along it would only re-time the path: project it
+                tangent = problem.tangent(t_c, a)
                 for _, d_pair, g_pair in pairs:
-                    grads.append(g_pair * b_c)
+                    g = g_pair * b_c
+                    if tangent is not None:
+                        g = g - float(g @ tangent) * tangent
+                    grads.append(g)
                     dists.append(d_pair)
         if not grads:
             break  # every served minimum is far above the band (no sample near it to linearise): see below

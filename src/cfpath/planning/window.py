@@ -83,6 +83,15 @@ class WindowProblem:
         left, right = self.t[np.maximum(k - 1, 0)], self.t[np.minimum(k, len(self.t) - 1)]
         self.add_times(np.concatenate([times, 0.5 * (left + times), 0.5 * (times + right)]))
 
+    def tangent(self, t: float, a: np.ndarray) -> np.ndarray | None:
+        """Unit direction of the velocity of the deviated path ``q_nom + b a`` at time ``t`` [s] in joint space
+        (None where it is at rest)."""
+        _, qd = self.nominal.positions_velocities(np.array([t]))
+        _, db, _ = bump(np.array([(t - self.t_s) / self.period]), self.bump_kind)
+        v = qd[0] + (db[0] / self.period) * a
+        norm = float(np.sqrt(v @ v))
+        return v / norm if norm > 1e-12 else None
+
     def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
@@ -92,7 +101,7 @@ class WindowProblem:
 
         Returns:
             ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
-            ``(obstacle, distance [m], configuration, bump value, is the window minimum)``. Several local minima of one obstacle become
+            ``(obstacle, distance [m], configuration, bump value, is the window minimum, time [s])``. Several local minima of one obstacle become
             several constraints, so that the optimiser does not oscillate between them.
         """
         q = self.q_nom + self.b[:, None] * a
@@ -127,7 +136,7 @@ class WindowProblem:
             k_min = int(np.argmin(np.where(exact, d, np.inf)))
             keep[k_min] = True  # the window minimum (of the computed entries) is always a candidate
             for k in keep.nonzero()[0].tolist():
-                best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min)
+                best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min, float(self.t[k]))
                 if 0 < k < last and exact[k - 1 : k + 2].all():
                     t0, t1, t2 = self.t[k - 1 : k + 2]
                     d0, d1, d2 = d[k - 1 : k + 2]
@@ -138,7 +147,7 @@ class WindowProblem:
                             qv, bv = self._q(tv, a)
                             row[o] = self.checker.distance_column(qv[None, :], o)[0]
                             if row[o] < best[1]:
-                                best = (o, float(row[o]), qv, bv, best[4])
+                                best = (o, float(row[o]), qv, bv, best[4], float(tv))
                 mins[o] = min(mins[o], best[1])
                 candidates.append(best)
         return mins, candidates
