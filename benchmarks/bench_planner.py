@@ -187,13 +187,37 @@ class _QueryCounter:
         pin.computeDistances = self._original
 
 
-def _layer_recorder():
-    """Strategies that record which heuristic layers a plan used, if this cfpath has injectable strategies."""
+class _LayerRecorder:
+    """A :class:`cfpath.planning.Strategy` (cfpath's defaults) that records the layers a plan goes through."""
+
+    def __init__(self) -> None:
+        from cfpath.planning import Strategy
+
+        self.events: list[str] = []
+        self.strategy = Strategy(observe=self.events.append)
+
+    def clear(self) -> None:
+        self.events.clear()
+
+    def summary(self) -> list[str]:
+        """The layers of the last plan: ``"layout k"`` (k-th distinct layout, 0 = the encounters' windows) that
+        gave the plan, ``"rescue pass"`` if the second pass did, ``"rescue"`` if a window was rescued by sampling,
+        ``"re-optimise"`` if a certificate dip was re-optimised (the last two in that layout), ``"failed"`` if no
+        layout gave a plan."""
+        ev = self.events
+        if "solved" not in ev:
+            return ["failed"]
+        k = max(i for i, e in enumerate(ev) if e.startswith("layout "))
+        out = [ev[k]] + (["rescue pass"] if "rescue pass" in ev else [])
+        return out + [extra for extra in ("rescue", "re-optimise") if extra in ev[k:]]
+
+
+def _layer_recorder() -> _LayerRecorder | None:
+    """A recorder of the heuristic layers, if this cfpath has injectable strategies (cfpath.planning)."""
     try:
-        from cfpath.planning import recording_strategy
+        return _LayerRecorder()
     except ImportError:
         return None
-    return recording_strategy()
 
 
 def _percentiles(ms: list[float]) -> dict:
