@@ -225,8 +225,8 @@ def test_the_first_pass_optimises_every_window_afresh(arm6):
 
 def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6):
     """A stand-in SQP that returns no deviation for the first layout's window: its certificate stays below the
-    clearance through every re-optimisation, so that layout fails like one whose SQP fails, and the next (1.5x
-    longer) layout is planned and certified."""
+    clearance through every re-optimisation, so that layout fails like one whose SQP fails, and the next (the
+    whole trajectory) is planned and certified."""
     from cfpath.planning import Strategy
     from cfpath.planning.solver import optimise_window as optimise
 
@@ -554,7 +554,7 @@ def test_a_warm_start_far_above_the_band_is_scaled_into_it():
 
 def test_each_window_layout_is_tried_once(arm6):
     """d0 = 0.17 m past a sphere the start is 0.172 m from: every layout fails. With a window twenty times the
-    encounter, the 1.5x and 2.25x longer layouts clip to the same [0, T] window, which is not optimised again; the
+    encounter, the first layout's window clips to [0, T], so the whole-trajectory layout is not tried again; the
     last pass (rescue by sampling) runs once for it, and reuses the window's problem."""
     from cfpath.planning import Strategy
     from cfpath.planning.fallbacks import rescue_window as rescue

@@ -16,7 +16,7 @@ from ..certify import (
 )
 from ..errors import PlanningError
 from ..robot import Robot
-from ..trajectory import Trajectory, Window
+from ..trajectory import Bump, Trajectory, Window
 from .limits import check_limits
 from .strategy import Strategy
 from .window import WindowProblem
@@ -37,7 +37,7 @@ class Certifier:
     scan: DistanceSamples
     names: tuple[str, ...]
     mode: str
-    bump_kind: str
+    bump_kind: Bump
     clearance: float
     low: float
     high: float
@@ -75,10 +75,11 @@ class Certifier:
                     a, served = self.strategy.solver(problem, served, clearance, self.low, self.high, names,
                                                      start=window.amplitude)
                 except PlanningError:
-                    a = self.strategy.rescue(problem, served, self.low, self.high) \
+                    rescued = self.strategy.rescue(problem, served, self.low, self.high) \
                         if rescue and self.strategy.rescue is not None else None
-                    if a is None:
+                    if rescued is None:
                         raise
+                    a = rescued
                     self.strategy.note("rescue")
                 new_windows.append(Window(window.t_start, window.period, a, self.bump_kind,
                                           tuple(names[o] for o in sorted(served))))

@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import PlanningError
 from ..robot import Robot
 from ..scene import Scene
-from ..trajectory import Trajectory, Window, paper_amplitude
+from ..trajectory import Bump, Trajectory, Window, paper_amplitude
 from .encounters import Encounter, window_spans
 from .window import GRID, MAX_GRID, WindowProblem
 
@@ -24,33 +24,28 @@ Span = tuple[float, float, frozenset[int], float]
 
 
 def window_layouts(encounters: list[Encounter], duration: float, period: float | None, scale: float, mode: str):
-    """The window layouts to try in turn: the encounters' windows, then (optimised mode, user period unset) the
-    same 1.5 and 2.25 times longer (a longer bump deviates more gently), one window over all of them (windows cut
-    half-way between neighbouring groups barely move the path near the cut), and one over the whole trajectory.
-    Each distinct layout once: longer windows can clip to the same ones (e.g. all to [0, T])."""
-    seen: set = set()
+    """The window layouts to try in turn: the encounters' windows, then (optimised mode, user period unset) one
+    window over all of them if there are several (windows cut half-way between neighbouring groups barely move the
+    path near the cut), and one over the whole trajectory if that is longer. Each layout differs from the others.
 
-    def distinct(spans, spacing):
-        key = tuple((t0, T, tuple(sorted(obstacles)), grid_size(T, spacing)) for t0, T, obstacles, _ in spans)
-        if key in seen:
-            return []
-        seen.add(key)
-        return [(spans, spacing)]
-
+    (Until issue 13 the encounters' windows 1.5 and 2.25 times longer came second and third. On 600 random scenes
+    of the benchmark's generator, seeds 0-99 and 1000-1099 of each robot, no scene needed them: without them the
+    same 48 of the 49 scenes that need a fallback were solved, with 13 % and 27 % fewer distance queries in all;
+    of the 14 that those layouts had solved, 13 got other amplitudes, 10 smaller (norm ratio 0.26-1.36, median
+    0.73);
+    the 16 clutter scenes of bench_planner were solved alike, with the same amplitudes.)"""
     first = window_spans(encounters, duration, period, scale, merge_shifted=(mode == "optimised"))
-    yield from distinct(first, None)
+    yield first, None
     if period is not None or mode == "fixed" or not first:
         return
-    for k in (1, 2):
-        yield from distinct(window_spans(encounters, duration, period, scale * 1.5**k), None)
     # the merged windows keep the first layout's grid spacing, so that each encounter is sampled as finely
     spacing = min(span[1] for span in first) / (GRID - 1)
     obstacles = frozenset().union(*(span[2] for span in first))
     t0, t1 = min(span[0] for span in first), max(span[0] + span[1] for span in first)
     if len(first) > 1:
-        yield from distinct([(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))], spacing)
+        yield [(t0, t1 - t0, obstacles, 0.5 * (t0 + t1))], spacing
     if t0 > 0.0 or t1 < duration:
-        yield from distinct([(0.0, duration, obstacles, 0.5 * duration)], spacing)
+        yield [(0.0, duration, obstacles, 0.5 * duration)], spacing
 
 def shortfall(error: PlanningError) -> float:
     """How far a failed layout was from the clearance [m] (infinite if unknown)."""
@@ -60,7 +55,7 @@ def grid_size(period: float, spacing: float | None) -> int:
     """Samples of a window's grid: ``GRID``, or as many as ``spacing`` [s] asks (up to ``MAX_GRID``)."""
     return GRID if spacing is None else min(MAX_GRID, max(GRID, math.ceil(period / spacing) + 1))
 
-def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: str,
+def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: Bump,
                    clearance: float, low: float, high: float, scan, spacing: float | None, tried: dict,
                    strategy: Strategy, rescue: bool = False) -> tuple[list[Window], list[tuple[WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one (on a grid of ``GRID`` samples,

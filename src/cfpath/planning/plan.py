@@ -109,8 +109,8 @@ def plan(
       quadratic programming) such that the minimum distance to each served obstacle over the window is
       ``clearance``, within ``tolerance`` (if the iterations find no such amplitude, the closest obstacle's, the
       others staying farther): no closer (safe), no farther (least deviation, least power). If that is impossible
-      within the joint limits, the windows are retried 1.5 and 2.25 times longer, then as one window over all the
-      encounters, then over the whole trajectory (without a user ``period`` only; each distinct layout once). A
+      within the joint limits, the windows are retried as one window over all the encounters, then over the whole
+      trajectory (without a user ``period`` only). A
       layout fails when a window's optimisation fails or when its certificate stays below the clearance (see
       below). If every layout fails, they are tried once more with each window whose SQP fails rescued by sampling
       (also in the re-optimisations after a failed certificate): the smallest of 128 pseudo-random amplitude

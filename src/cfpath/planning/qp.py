@@ -5,9 +5,11 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.optimize import (
-    nnls,  # here, not on first use: a plan's time must not include scipy.optimize's import
-)
+
+# imported with the planning package, not on first use: a plan's time must not include scipy.optimize's import
+# (~0.3-1 s here). proxsuite imports in ~30 ms but was not adopted: a first comparison on 400 random problems
+# like the NNLS test's (eps_abs 1e-10, some infeasible) had not finished after 10 minutes (cause not found)
+from scipy.optimize import nnls  # type: ignore[import-untyped]
 
 from .window import ACTIVE_SET_ENUMERATION
 

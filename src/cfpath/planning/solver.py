@@ -88,7 +88,9 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         # alternating, so this step also keeps what earlier iterates saw (below)
         stalled = not feasible and previous_worst is not None and float(mins[worst]) <= previous_worst + PROGRESS
         previous_worst = None if feasible else float(mins[worst])
-        grads, dists, closest_rows = [], [], []
+        grads: list[np.ndarray] = []
+        dists: list[float] = []
+        closest_rows: list[tuple[int, bool]] = []
         for o, _, q_c, b_c, is_window_min, t_c in candidates:
             if o in served:
                 also = remembered.get(o, frozenset()) if stalled else frozenset()

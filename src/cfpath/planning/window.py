@@ -7,10 +7,14 @@ import numpy as np
 
 from ..robot import Robot
 from ..scene import Scene
-from ..trajectory import BUMP_MAX_ACC, Trajectory, _bump_value, bump
+from ..trajectory import BUMP_MAX_ACC, Bump, Trajectory, _bump_value, bump
 from .encounters import lower_bounds_at
 
-__all__ = ["WindowProblem", "amplitude_box", "box_side"]
+__all__ = ["Candidate", "WindowProblem", "amplitude_box", "box_side"]
+
+#: A local minimum in time of one obstacle's distance over a window: ``(obstacle, distance [m], configuration
+#: (nq,) [rad], bump value, is the window minimum, time [s])``.
+Candidate = tuple[int, float, np.ndarray, float, bool, float]
 
 
 LIMIT_MARGIN = 1e-3  # [rad] kept from the joint limits by the optimised deviation
@@ -34,7 +38,7 @@ class WindowProblem:
     evaluation at the vertex of the parabola through the three samples around the discrete minimum.
     """
 
-    def __init__(self, robot: Robot, scene: Scene, nominal: Trajectory, t_s: float, period: float, bump_kind: str,
+    def __init__(self, robot: Robot, scene: Scene, nominal: Trajectory, t_s: float, period: float, bump_kind: Bump,
                  n_grid: int, scan=None) -> None:
         self.robot, self.scene, self.checker = robot, scene, scene.checker(robot)
         # the scan of the nominal bounds its distances at any time; the deviation b(t) a moves any robot point by
@@ -96,7 +100,7 @@ class WindowProblem:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
 
-    def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[tuple[int, float, np.ndarray, float, bool]]]:
+    def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[Candidate]]:
         """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
 
         Returns:
@@ -124,7 +128,7 @@ class WindowProblem:
         self.last = (a, self.t, D, need)
         mins = D.min(axis=0)
         candidates = []
-        row = np.empty(len(near))
+        row = np.empty(D.shape[1])
         last = len(self.t) - 1
         for o in near.nonzero()[0].tolist():
             d = D[:, o]
