@@ -71,10 +71,11 @@ def test_the_generator_follows_the_issue():
 def test_a_path_through_the_obstacles_centre_is_avoided():
     """example-robot-data's borinot flying arm (2 joints moving alike): the straight joint path runs the tool through
     the centre of a 5 cm sphere, where the distance gradient is ~0 and points along the path (a cone point of the
-    distance). Stepping along it only re-times the path, so the SQP oscillated along the path and optimised mode
-    said "cannot be avoided", although fixed mode clears 6 mm above d0 in the first window. The window minimum's
-    gradient is orthogonal to the path's velocity (time-shift invariance): projected, the SQP leaves the path
-    sideways and the plan is found and certified."""
+    distance). Stepping along it only re-times the path, so the SQP oscillated along the path in every layout and
+    optimised mode said "cannot be avoided", although fixed mode clears 6 mm above d0 in the window [1.328, 3.672]
+    s. The window minimum's gradient is orthogonal to the path's velocity (time-shift invariance): projected, the
+    SQP leaves the path sideways and the plan is found and certified (the first layout's 1.56 s window is too
+    short: no amplitude in its limit box clears d0 there; the whole-trajectory window does)."""
     path = example_robot_data_share() / "example-robot-data/robots/borinot_description/urdf/borinot_flying_arm_2.urdf"
     robot = cfpath.load_robot(str(path))
     start = robot.lower + 0.3 * (robot.upper - robot.lower)
