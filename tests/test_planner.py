@@ -327,7 +327,7 @@ def test_a_rescued_amplitude_is_shrunk_to_the_minimum_norm_one():
         checker = SimpleNamespace(near_pairs=lambda q_c, o, band: [(0, m(q_c), w)])
 
         def minima(self, a, threshold):
-            return np.array([m(a)]), [(0, m(a), np.array(a, dtype=float), 1.0, True, 0.5)]
+            return np.array([m(a)]), [(0, m(a), np.array(a, dtype=float), 1.0, True, None)]
 
     low, high = 0.0204, 0.0209
     start = np.array([0.0, 0.0766, 0.5])
@@ -361,7 +361,7 @@ def test_shrinking_halves_a_step_that_lands_short():
 
         def minima(self, a, threshold):
             evaluated.append(m(a))
-            return np.array([m(a)]), [(0, m(a), np.array(a, dtype=float), 1.0, True, 0.5)]
+            return np.array([m(a)]), [(0, m(a), np.array(a, dtype=float), 1.0, True, None)]
 
     low, high = 0.0204, 0.0209
     start = np.array([0.0, (0.5 * (low + high) + 0.01) / 0.16, 0.5])
@@ -541,10 +541,7 @@ def test_a_warm_start_far_above_the_band_is_scaled_into_it():
         def minima(self, a, threshold):
             m = -0.01 + 0.5 * float(np.abs(a).sum())
             # candidates only near the band; the linearisation (never reached here) would need a checker
-            return np.array([m]), ([(0, m, np.zeros(3), 1.0, True, 0.5)] if m < threshold else [])
-
-        def tangent(self, t, a):
-            return None
+            return np.array([m]), ([(0, m, np.zeros(3), 1.0, True, None)] if m < threshold else [])
 
     low, high = 0.0204, 0.0209
     a, served = optimise_window(Problem(), {0}, 0.02, low, high, ("ball",), start=np.ones(3))

@@ -91,7 +91,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         grads: list[np.ndarray] = []
         dists: list[float] = []
         closest_rows: list[tuple[int, bool]] = []
-        for o, _, q_c, b_c, is_window_min, t_c in candidates:
+        for o, _, q_c, b_c, is_window_min, tangent in candidates:
             if o in served:
                 also = remembered.get(o, frozenset()) if stalled else frozenset()
                 pairs = problem.checker.near_pairs(q_c, o, PAIR_BAND, also)
@@ -102,7 +102,6 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
                 # At a smooth minimum in time the pair's gradient already is; where the path runs through an
                 # obstacle's deepest point (a cone point of the distance) it is ~0 and along the path, and
                 # stepping along it would only re-time the path: project it
-                tangent = problem.tangent(t_c, a)
                 for _, d_pair, g_pair in pairs:
                     g = g_pair * b_c
                     if tangent is not None:

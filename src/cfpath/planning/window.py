@@ -3,6 +3,8 @@ amplitudes the joint position and velocity limits allow."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..robot import Robot
@@ -13,8 +15,8 @@ from .encounters import lower_bounds_at
 __all__ = ["Candidate", "WindowProblem", "amplitude_box", "box_side"]
 
 #: A local minimum in time of one obstacle's distance over a window: ``(obstacle, distance [m], configuration
-#: (nq,) [rad], bump value, is the window minimum, time [s])``.
-Candidate = tuple[int, float, np.ndarray, float, bool, float]
+#: (nq,) [rad], bump value, is the window minimum, unit direction of the path's velocity there (nq,) or None)``.
+Candidate = tuple[int, float, np.ndarray, float, bool, np.ndarray | None]
 
 
 LIMIT_MARGIN = 1e-3  # [rad] kept from the joint limits by the optimised deviation
@@ -53,7 +55,8 @@ class WindowProblem:
         self.q_fine, self.qd_fine = nominal.positions_velocities(fine)
         self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
         self._box: tuple[np.ndarray, np.ndarray] | None = None
-        self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride])
+        self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride], self.qd_fine[::stride],
+                        self.db_fine[::stride])
 
     def amplitude_box(self) -> tuple[np.ndarray, np.ndarray]:
         """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint limits (:func:`amplitude_box`; computed
@@ -62,10 +65,14 @@ class WindowProblem:
             self._box = amplitude_box(self)
         return self._box[0].copy(), self._box[1].copy()
 
-    def _set_times(self, t: np.ndarray, q_nom: np.ndarray | None = None, b: np.ndarray | None = None) -> None:
+    def _set_times(self, t: np.ndarray, q_nom: np.ndarray | None = None, b: np.ndarray | None = None,
+                   qd_nom: np.ndarray | None = None, db: np.ndarray | None = None) -> None:
         self.t = t
         self.q_nom = self.nominal(t)[0] if q_nom is None else q_nom
         self.b = bump((t - self.t_s) / self.period, self.bump_kind)[0] if b is None else b
+        # the nominal's velocity and the bump's rate on the grid: the path's direction at a candidate (see minima)
+        self.qd_nom = self.nominal.positions_velocities(t)[1] if qd_nom is None else qd_nom
+        self.rate = (bump((t - self.t_s) / self.period, self.bump_kind)[1] if db is None else db) / self.period
         n_obs = self.checker.n_obstacles
         self.nominal_lower = np.full((len(t), n_obs), -np.inf) if self.scan is None else lower_bounds_at(self.scan, t)
         self._previous: tuple[np.ndarray, np.ndarray] | None = None  # (a, distances) of the last call on this grid
@@ -87,14 +94,6 @@ class WindowProblem:
         left, right = self.t[np.maximum(k - 1, 0)], self.t[np.minimum(k, len(self.t) - 1)]
         self.add_times(np.concatenate([times, 0.5 * (left + times), 0.5 * (times + right)]))
 
-    def tangent(self, t: float, a: np.ndarray) -> np.ndarray | None:
-        """Unit direction of the velocity of the deviated path ``q_nom + b a`` at time ``t`` [s] in joint space
-        (None where it is at rest)."""
-        _, qd = self.nominal.positions_velocities(np.array([t]))
-        _, db, _ = bump(np.array([(t - self.t_s) / self.period]), self.bump_kind)
-        v = qd[0] + (db[0] / self.period) * a
-        norm = float(np.sqrt(v @ v))
-        return v / norm if norm > 1e-12 else None
 
     def _q(self, t: float, a: np.ndarray) -> tuple[np.ndarray, float]:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
@@ -105,7 +104,7 @@ class WindowProblem:
 
         Returns:
             ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
-            ``(obstacle, distance [m], configuration, bump value, is the window minimum, time [s])``. Several local minima of one obstacle become
+            ``(obstacle, distance [m], configuration, bump value, is the window minimum, path direction)``. Several local minima of one obstacle become
             several constraints, so that the optimiser does not oscillate between them.
         """
         q = self.q_nom + self.b[:, None] * a
@@ -140,7 +139,10 @@ class WindowProblem:
             k_min = int(np.argmin(np.where(exact, d, np.inf)))
             keep[k_min] = True  # the window minimum (of the computed entries) is always a candidate
             for k in keep.nonzero()[0].tolist():
-                best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min, float(self.t[k]))
+                v = self.qd_nom[k] + self.rate[k] * a  # the deviated path's velocity at grid sample k
+                speed = math.sqrt(float(v @ v))
+                tangent = v / speed if speed > 1e-12 else None
+                best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min, tangent)
                 if 0 < k < last and exact[k - 1 : k + 2].all():
                     t0, t1, t2 = self.t[k - 1 : k + 2]
                     d0, d1, d2 = d[k - 1 : k + 2]
@@ -151,7 +153,7 @@ class WindowProblem:
                             qv, bv = self._q(tv, a)
                             row[o] = self.checker.distance_column(qv[None, :], o)[0]
                             if row[o] < best[1]:
-                                best = (o, float(row[o]), qv, bv, best[4], float(tv))
+                                best = (o, float(row[o]), qv, bv, best[4], tangent)  # (tangent at t1)
                 mins[o] = min(mins[o], best[1])
                 candidates.append(best)
         return mins, candidates
