@@ -266,7 +266,12 @@ def arm6_urdf():
         A ``yourdfpy.URDF`` with links ``base_link``, ``link_1`` … ``link_6``, ``tool`` and joints ``joint_1`` …
         ``joint_6`` (revolute) and ``tool_joint`` (fixed).
     """
-    import yourdfpy as y
+    try:
+        import yourdfpy as y
+    except ModuleNotFoundError:
+        raise ModuleNotFoundError(
+            "regenerating the arm6 URDF needs yourdfpy: pip install 'cfpath[dh]' (planning uses the bundled file)"
+        ) from None
 
     grey = y.Material(name="grey", color=y.Color(rgba=np.array([0.6, 0.62, 0.66, 1.0])))
     orange = y.Material(name="orange", color=y.Color(rgba=np.array([0.95, 0.5, 0.1, 1.0])))
