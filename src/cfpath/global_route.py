@@ -1,0 +1,413 @@
+"""A global joint-space route for what one local deformation cannot clear (issue 18): OMPL's RRT-Connect on cfpath's own
+distance model, a deterministic shortcutter, then cfpath's certified trajectory through the route's via points.
+
+* **Validity.** A configuration is valid when its distance to every obstacle (cfpath's distance model, the one the
+  planner and the certificate use) is at least ``clearance + padding``; the search stays inside the joint limits (the
+  state space's bounds; straight segments between configurations inside the box stay inside it).
+* **Motions** (straight joint-space segments q(s) = a + s (b − a), s ∈ [0, 1]) are checked by *conservative
+  advancement*, per obstacle: every robot point moves by at most ``L = Σ_j R_j |b_j − a_j|`` per unit of s (R: the
+  distance model's per-joint reach over the segment's bounding box, ``reach_within``), so a distance d_o measured at s
+  keeps obstacle o at least ``clearance`` away on ``[s, s + (d_o − clearance) / L]``; the next evaluation of obstacle o
+  is at the end of that interval. A motion is accepted when every obstacle's intervals cover the segment, and rejected
+  as soon as one evaluation is closer than ``clearance + padding`` (so each step advances by at least padding / L, and
+  every sampled configuration of an accepted motion is valid). An accepted segment therefore provably keeps every
+  obstacle at least ``clearance`` away over its whole continuous length — no resolution to tune: far from obstacles
+  one evaluation covers a long segment, near them the steps shrink. The certificate of the trajectory built on the
+  route (:func:`plan_through`) is what guarantees the clearance of the timed motion; rest-to-rest vias follow the
+  route's segments exactly, so that certificate then holds without any avoidance window.
+* **Reproducibility.** The ompl 2.0.1 Python bindings let a Python class derive from ``StateSampler`` but offer no way
+  to install one for RRT-Connect (``StateSpace.setStateSamplerAllocator`` is not bound and
+  ``RealVectorStateSpace.allocDefaultStateSampler`` cannot be overridden from Python), so the samples come from
+  OMPL's own generators. Each OMPL generator takes its seed from a process-wide seed sequence when it is created;
+  ``ompl.util.RNG.setSeed(s)`` restarts that sequence from ``s`` even after generators exist (OMPL then logs an error
+  saying sampling will not be deterministic: true of the generators that already exist, not of new ones). Every
+  call therefore restarts the sequence from its seed and builds every OMPL object afresh, under a lock: the sampler
+  and the nearest-neighbour structure (GNAT, whose random pivots change the tree's layout, not its exact query
+  results) are then seeded from ``seed`` alone, and the same inputs and seed give bitwise the same route, in one
+  process or in a fresh one (tests/test_global_route.py checks both). The search is cut after ``max_iterations``
+  tree extensions (deterministic) or ``time_limit`` seconds (a safety net; a search cut by it raises). Another thread
+  creating OMPL generators *during* a call would break this; OMPL users that rely on seeding OMPL once per process
+  see their seed sequence restarted by each call.
+* **Shortcutting** is deterministic (OMPL's ``PathSimplifier`` draws random shortcuts): greedily, from each kept
+  waypoint the farthest later one reachable by a valid straight segment; then a few rounds that pull each via
+  towards the midpoint of its neighbours (fractions 1, ½, ¼), split every segment in four and shortcut greedily again
+  (the path never lengthens).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import positive
+from .errors import PlanningError
+from .planner import Plan, plan
+from .robot import Robot
+from .scene import Scene
+
+__all__ = ["Route", "find_route", "global_route", "plan_through", "route_duration"]
+
+#: OMPL's seed sequence is process-wide: one OMPL search at a time.
+_OMPL_LOCK = threading.Lock()
+#: Default extra margin of the search over the clearance [m].
+DEFAULT_PADDING = 0.01
+#: Peak |q̇| of the rest-to-rest quintic over Δq / T (15/8).
+_QUINTIC_PEAK_VELOCITY = 1.875
+
+
+@dataclass(frozen=True)
+class Route:
+    """A collision-free joint-space polyline from start to goal.
+
+    Attributes:
+        waypoints: The shortcut route, start and goal included ``(k, nq)`` [rad]; every straight segment between
+            consecutive waypoints keeps every obstacle at least ``clearance`` away (proved, see the module
+            docstring), every waypoint at least ``clearance + padding``.
+        raw_waypoints: RRT-Connect's path before shortcutting ``(m, nq)`` [rad].
+        clearance: The clearance the segments keep [m].
+        padding: The extra margin every waypoint keeps [m] (the requested one, or less if start or goal is closer).
+        seed: The seed of the search.
+        search_time: Wall time of RRT-Connect [s].
+        shortcut_time: Wall time of the shortcutter [s].
+        evaluations: Robot–obstacle distance evaluations (one obstacle at one configuration) in all.
+        iterations: RRT-Connect tree extensions.
+    """
+
+    waypoints: np.ndarray
+    raw_waypoints: np.ndarray
+    clearance: float
+    padding: float
+    seed: int
+    search_time: float
+    shortcut_time: float
+    evaluations: int
+    iterations: int
+
+    @property
+    def length(self) -> float:
+        """Euclidean joint-space length of the shortcut route [rad]."""
+        return float(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1).sum())
+
+    @property
+    def raw_length(self) -> float:
+        """Euclidean joint-space length of RRT-Connect's path [rad]."""
+        return float(np.linalg.norm(np.diff(self.raw_waypoints, axis=0), axis=1).sum())
+
+
+class _Validity:
+    """Configuration and straight-motion validity on the distance model (see the module docstring).
+
+    Per-call state only (a cache of the distances of the configurations already evaluated in full, counters).
+    """
+
+    def __init__(self, model, clearance: float, padding: float) -> None:
+        self.model = model
+        self.clearance = clearance
+        self.threshold = clearance + padding
+        self.n_obstacles = int(model.n_obstacles)
+        self.evaluations = 0
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Distance to each obstacle at ``q`` [m] (cached per configuration)."""
+        key = q.tobytes()
+        d = self._cache.get(key)
+        if d is None:
+            d = np.asarray(self.model.distances(q), dtype=float)
+            self.evaluations += self.n_obstacles
+            self._cache[key] = d
+        return d
+
+    def state(self, q: np.ndarray) -> bool:
+        """Every obstacle at least ``clearance + padding`` away."""
+        return self.n_obstacles == 0 or bool(self.distances(q).min() >= self.threshold)
+
+    def motion(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The straight segment a → b keeps every obstacle at least ``clearance`` away (and ``b`` is valid)."""
+        if self.n_obstacles == 0:
+            return True
+        d_a, d_b = self.distances(a), self.distances(b)
+        if d_b.min() < self.threshold or d_a.min() < self.threshold:
+            return False
+        delta = b - a
+        reach = np.asarray(self.model.reach_within(np.minimum(a, b), np.maximum(a, b)), dtype=float)
+        lipschitz = float(reach @ np.abs(delta))  # bound on any robot point's motion per unit of s [m]
+        if lipschitz <= 0.0:
+            return True
+        c = self.clearance
+        covered = ((d_a - c) / lipschitz).tolist()  # obstacle o is at least c away on [0, covered[o]]
+        tail = (1.0 - (d_b - c) / lipschitz).tolist()  # ... and on [tail[o], 1]
+        # the open obstacles, least covered first (ties by index: deterministic)
+        heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
+        heapq.heapify(heap)
+        column = self.model.distance_column
+        threshold = self.threshold
+        while heap:
+            s, o = heap[0]
+            d = float(column((a + s * delta)[None, :], o)[0])
+            self.evaluations += 1
+            if d < threshold:
+                return False
+            s += (d - c) / lipschitz
+            if s < tail[o]:
+                heapq.heapreplace(heap, (s, o))
+            else:
+                heapq.heappop(heap)
+        return True
+
+
+def _path_length(p: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def _shortcut(points: np.ndarray, valid: Callable[[np.ndarray, np.ndarray], bool], rounds: int = 3,
+              split: int = 4) -> np.ndarray:
+    """Deterministic shortcutting (see the module docstring); ``valid(a, b)`` checks a straight motion.
+
+    Greedy farthest-reachable first; then per round, each via pulled towards its neighbours' midpoint, every segment
+    split into ``split`` equal parts and the greedy pass again (it then shortcuts between points inside segments).
+    No step lengthens the path (a chord is never longer than the polyline it replaces, and the pull moves a via
+    along a convex function of its position towards its minimum); rounds stop when the length stops falling.
+    """
+
+    def greedy(p: np.ndarray) -> np.ndarray:
+        keep = [0]
+        i = 0
+        while i < len(p) - 1:
+            j = len(p) - 1
+            while j > i + 1 and not valid(p[i], p[j]):
+                j -= 1
+            keep.append(j)
+            i = j
+        return p[keep]
+
+    def pull(p: np.ndarray) -> np.ndarray:
+        p = p.copy()
+        for k in range(1, len(p) - 1):
+            mid = 0.5 * (p[k - 1] + p[k + 1])
+            for fraction in (1.0, 0.5, 0.25):
+                candidate = p[k] + fraction * (mid - p[k])
+                if valid(p[k - 1], candidate) and valid(candidate, p[k + 1]):
+                    p[k] = candidate
+                    break
+        return p
+
+    def densify(p: np.ndarray) -> np.ndarray:
+        f = np.arange(split)[:, None] / split
+        parts = [p[i] + f * (p[i + 1] - p[i]) for i in range(len(p) - 1)]
+        return np.vstack([*parts, p[-1:]])
+
+    p = greedy(np.array(points, dtype=float))
+    for _ in range(rounds):
+        if len(p) <= 2:
+            break
+        before = _path_length(p)
+        p = greedy(densify(pull(p)))
+        if _path_length(p) > before - 1e-6 * max(before, 1.0):
+            break
+    return p
+
+
+def _distance_model(robot: Robot, scene: Scene):
+    """cfpath's distance model of ``robot`` in ``scene`` (the planner's and the certificate's)."""
+    return scene.checker(robot)
+
+
+def _ompl_seed(seed: int) -> int:
+    """A valid OMPL seed (1 ≤ s < 2³¹) for any integer seed."""
+    return 1 + int(seed) % (2**31 - 2)
+
+
+def _search(robot: Robot, validity: _Validity, start: np.ndarray, goal: np.ndarray, seed: int, time_limit: float,
+            max_iterations: int) -> tuple[np.ndarray | None, int]:
+    """RRT-Connect from start to goal: the raw path ``(m, nq)`` or None, and the number of tree extensions."""
+    from ompl import base as ob  # type: ignore[import-untyped]
+    from ompl import geometric as og  # type: ignore[import-untyped]
+    from ompl import util as ou  # type: ignore[import-untyped]
+
+    n = robot.nq
+
+    class MotionValidator(ob.MotionValidator):
+        def checkMotion(self, s1, s2) -> bool:  # OMPL names it
+            return validity.motion(np.array([s1[i] for i in range(n)]), np.array([s2[i] for i in range(n)]))
+
+    with _OMPL_LOCK:
+        level = ou.getLogLevel()
+        ou.setLogLevel(ou.LOG_NONE)  # the core never prints; failures are raised below
+        try:
+            ou.RNG.setSeed(_ompl_seed(seed))  # restarts the seed sequence of every generator created from here on
+            space = ob.RealVectorStateSpace(n)
+            bounds = ob.RealVectorBounds(n)
+            for i in range(n):
+                bounds.setLow(i, float(robot.lower[i]))
+                bounds.setHigh(i, float(robot.upper[i]))
+            space.setBounds(bounds)
+            si = ob.SpaceInformation(space)
+            si.setStateValidityChecker(lambda s: validity.state(np.array([s[i] for i in range(n)])))
+            validator = MotionValidator(si)
+            si.setMotionValidator(validator)
+            si.setup()
+            pdef = ob.ProblemDefinition(si)
+            s, g = space.allocState(), space.allocState()
+            for i in range(n):
+                s[i], g[i] = float(start[i]), float(goal[i])
+            pdef.setStartAndGoalStates(s, g)
+            planner = og.RRTConnect(si)
+            planner.setProblemDefinition(pdef)
+            planner.setup()
+            deadline = time.perf_counter() + time_limit
+            iterations = [0]
+
+            def stop() -> bool:
+                iterations[0] += 1
+                return iterations[0] > max_iterations or time.perf_counter() > deadline
+
+            planner.solve(ob.PlannerTerminationCondition(stop))
+            path = None
+            if pdef.hasExactSolution():
+                states = pdef.getSolutionPath().getStates()
+                path = np.array([[st[i] for i in range(n)] for st in states])
+            return path, iterations[0]
+        finally:
+            ou.setLogLevel(level)
+
+
+def find_route(
+    robot: Robot,
+    scene: Scene,
+    start,
+    goal,
+    clearance: float,
+    *,
+    seed: int = 0,
+    padding: float = DEFAULT_PADDING,
+    time_limit: float = 10.0,
+    max_iterations: int = 20000,
+    shortcut_rounds: int = 3,
+) -> Route:
+    """Search a collision-free joint-space route with OMPL's RRT-Connect, then shortcut it deterministically.
+
+    Args:
+        robot: The robot.
+        scene: The obstacles.
+        start: Initial configuration ``(nq,)`` [rad].
+        goal: Final configuration ``(nq,)`` [rad].
+        clearance: Distance every segment keeps from every obstacle [m] (the plan's d0).
+        seed: Seed of the search: the same inputs and seed give the same route.
+        padding: Extra distance every waypoint keeps [m]: it makes rest-free trajectories near the route (which cut
+            its corners) likely to keep the clearance, and bounds the motion checks' smallest step (padding / L).
+            Lowered to 90 % of the margin of start or goal if either is closer than ``clearance + padding``.
+        time_limit: Wall-time safety net of the search [s]: a search cut by it raises (on a slower machine it could
+            then fail where a faster one succeeds; ``max_iterations`` is the deterministic budget).
+        max_iterations: Budget of RRT-Connect tree extensions.
+        shortcut_rounds: Rounds of the shortcutter (pull, split, greedy).
+
+    Returns:
+        The route.
+
+    Raises:
+        PlanningError: Start or goal closer than ``clearance`` to an obstacle (``constraint="clearance"``), or no
+            route within the budget (``constraint="clearance"``, ``amount=None``).
+        ValueError: Malformed arguments.
+    """
+    clearance = positive(clearance, "clearance", "m", allow_zero=True)
+    padding = positive(padding, "padding", "m")
+    time_limit = positive(time_limit, "time_limit", "s")
+    if int(max_iterations) < 1:
+        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    q_start = robot.check_configuration(start, "start")
+    q_goal = robot.check_configuration(goal, "goal")
+    model = _distance_model(robot, scene)
+    names = scene.names
+    margin = math.inf
+    for label, q in (("start", q_start), ("goal", q_goal)):
+        d = np.asarray(model.distances(q), dtype=float)
+        if d.size == 0:
+            continue
+        o = int(np.argmin(d))
+        if d[o] <= clearance:
+            raise PlanningError(
+                f"{label} is {d[o]:.4g} m from obstacle {names[o]!r}, not farther than the clearance {clearance:.4g} m "
+                f"(by {clearance - d[o]:.3g} m): no route can start there",
+                constraint="clearance", obstacle=names[o], amount=float(clearance - d[o]),
+            )
+        margin = min(margin, float(d[o] - clearance))
+    padding = min(padding, 0.9 * margin)
+    validity = _Validity(model, clearance, padding)
+
+    t0 = time.perf_counter()
+    raw: np.ndarray | None
+    if validity.motion(q_start, q_goal):
+        raw, iterations = np.array([q_start, q_goal]), 0
+    else:
+        raw, iterations = _search(robot, validity, q_start, q_goal, int(seed), time_limit, int(max_iterations))
+    t1 = time.perf_counter()
+    if raw is None:
+        cut = "the time limit" if iterations <= max_iterations else "the iteration budget"
+        raise PlanningError(
+            f"RRT-Connect found no route from start to goal keeping {clearance + padding:.4g} m (clearance "
+            f"{clearance:.4g} m + padding {padding:.4g} m) from every obstacle within {cut} ({iterations} tree "
+            f"extensions, {t1 - t0:.3g} s; time_limit = {time_limit:g} s, max_iterations = {max_iterations}); "
+            f"try another seed, a larger budget or a smaller padding",
+            constraint="clearance",
+        )
+    raw[0], raw[-1] = q_start, q_goal  # exactly the caller's configurations
+    waypoints = _shortcut(raw, validity.motion, shortcut_rounds)
+    t2 = time.perf_counter()
+    waypoints.setflags(write=False)
+    raw.setflags(write=False)
+    return Route(waypoints, raw, clearance, padding, int(seed), t1 - t0, t2 - t1, validity.evaluations, iterations)
+
+
+def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, seed: int = 0,
+                 padding: float = DEFAULT_PADDING, time_limit: float = 10.0, max_iterations: int = 20000) -> np.ndarray:
+    """The via waypoints of :func:`find_route`, start and goal included ``(k, nq)`` [rad] (same arguments)."""
+    return find_route(robot, scene, start, goal, clearance, seed=seed, padding=padding, time_limit=time_limit,
+                      max_iterations=max_iterations).waypoints
+
+
+def route_duration(robot: Robot, waypoints) -> float:
+    """Shortest duration [s] for which rest-to-rest segments through ``waypoints`` (``Trajectory.through``, which
+    times each segment in proportion to its largest joint displacement) stay within the velocity limits.
+
+    A quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with ``T_i = T span_i / Σ span`` every segment
+    then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
+        raise ValueError(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
+    dq = np.abs(np.diff(wp, axis=0))
+    span = dq.max(axis=1)
+    span = np.maximum(span, 1e-3 * max(float(span.max()), 1e-9))  # as Trajectory.through
+    ratio = dq / span[:, None] / np.asarray(robot.velocity_limit, dtype=float)[None, :]
+    return float(_QUINTIC_PEAK_VELOCITY * span.sum() * ratio.max())
+
+
+def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearance: float, **plan_kwargs) -> Plan:
+    """cfpath's certified trajectory through a route's waypoints: :func:`cfpath.plan` with the interior waypoints as
+    ``via`` (rest-to-rest segments: the nominal follows the route's straight segments exactly, so a route from
+    :func:`find_route` with the same clearance needs no avoidance window; where a segment still comes too close, the
+    planner adds companion-curve windows), certified like any plan.
+
+    Args:
+        robot: The robot.
+        scene: The obstacles.
+        waypoints: Start, vias and goal ``(k, nq)`` [rad].
+        duration: Total duration [s]; at least :func:`route_duration` for the velocity limits.
+        clearance: d0 [m].
+        **plan_kwargs: Passed to :func:`cfpath.plan` (``bump_kind``, ``tolerance``...).
+
+    Raises:
+        PlanningError: As :func:`cfpath.plan` (e.g. ``velocity_limit`` when ``duration`` is too short).
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[0] < 2:
+        raise ValueError(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
+    via = wp[1:-1] if len(wp) > 2 else None
+    return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, **plan_kwargs)
