@@ -57,6 +57,8 @@ __all__ = ["Route", "find_route", "global_route", "plan_through", "route_duratio
 _OMPL_LOCK = threading.Lock()
 #: Default extra margin of the search over the clearance [m].
 DEFAULT_PADDING = 0.01
+#: Default longest RRT-Connect extension [rad].
+DEFAULT_STEP = 2.0
 #: Peak |q̇| of the rest-to-rest quintic over Δq / T (15/8).
 _QUINTIC_PEAK_VELOCITY = 1.875
 
@@ -225,7 +227,7 @@ def _ompl_seed(seed: int) -> int:
 
 
 def _search(robot: Robot, validity: _Validity, start: np.ndarray, goal: np.ndarray, seed: int, time_limit: float,
-            max_iterations: int) -> tuple[np.ndarray | None, int]:
+            max_iterations: int, step: float | None) -> tuple[np.ndarray | None, int]:
     """RRT-Connect from start to goal: the raw path ``(m, nq)`` or None, and the number of tree extensions."""
     from ompl import base as ob  # type: ignore[import-untyped]
     from ompl import geometric as og  # type: ignore[import-untyped]
@@ -259,6 +261,8 @@ def _search(robot: Robot, validity: _Validity, start: np.ndarray, goal: np.ndarr
                 s[i], g[i] = float(start[i]), float(goal[i])
             pdef.setStartAndGoalStates(s, g)
             planner = og.RRTConnect(si)
+            if step is not None:
+                planner.setRange(float(step))
             planner.setProblemDefinition(pdef)
             planner.setup()
             deadline = time.perf_counter() + time_limit
@@ -290,6 +294,7 @@ def find_route(
     time_limit: float = 10.0,
     max_iterations: int = 20000,
     shortcut_rounds: int = 3,
+    step: float | None = DEFAULT_STEP,
 ) -> Route:
     """Search a collision-free joint-space route with OMPL's RRT-Connect, then shortcut it deterministically.
 
@@ -307,6 +312,9 @@ def find_route(
             then fail where a faster one succeeds; ``max_iterations`` is the deterministic budget).
         max_iterations: Budget of RRT-Connect tree extensions.
         shortcut_rounds: Rounds of the shortcutter (pull, split, greedy).
+        step: RRT-Connect's range, the longest tree extension [rad] (Euclidean); None: OMPL's default, a fifth of
+            the joint-limit box's diagonal (2.2 rad for arm6, 6 rad for the UR5's ±2π joints: its routes then wander
+            and come out twice as long).
 
     Returns:
         The route.
@@ -346,7 +354,8 @@ def find_route(
     if validity.motion(q_start, q_goal):
         raw, iterations = np.array([q_start, q_goal]), 0
     else:
-        raw, iterations = _search(robot, validity, q_start, q_goal, int(seed), time_limit, int(max_iterations))
+        raw, iterations = _search(robot, validity, q_start, q_goal, int(seed), time_limit, int(max_iterations),
+                                    None if step is None else positive(step, "step", "rad"))
     t1 = time.perf_counter()
     if raw is None:
         cut = "the time limit" if iterations <= max_iterations else "the iteration budget"
