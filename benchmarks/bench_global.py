@@ -1,0 +1,316 @@
+"""The global route fallback (issue 18) against the local method alone and OMPL alone, on hard seeded scenes.
+
+Scenes (per robot, ``--seeds`` seeded scenes of each kind, the robot's query from ``QUERIES``):
+
+* ``clutter-10/30/60``: that many spheres (r 2–4 cm) centred within ±8 cm of the robot's joint origins and tool at
+  random points of the straight joint-space query (its swept volume); spheres closer than 5 cm to the start or goal
+  configuration are redrawn.
+* ``wall``: a vertical wall (four 3 cm boxes) in the half-plane at the azimuth halfway between the start and goal tool
+  positions, from just outside the base column to 0.8 m further out, around a random window 0.3–0.45 m wide.
+* ``shelf``: a box open towards the robot (five 2 cm plates, inside 0.25–0.35 × 0.3–0.4 × 0.25–0.35 m) around the goal
+  tool position: the tool must reach in through the open side.
+
+Per scene, back to back (so machine load hits them alike):
+
+* ``local``: ``cfpath.plan`` (the local deformation; fails with PlanningError on many of these scenes);
+* ``global``: ``cfpath.global_route.find_route`` (RRT-Connect on cfpath's distance model, clearance + 1 cm padding,
+  deterministic shortcut) then ``plan_through`` (rest-to-rest vias, certified), duration max(D, 1.05 × the route's
+  velocity-limited duration);
+* ``local+fallback``: the local result if it succeeded, else the global one (time: both);
+* ``OMPL``: RRT-Connect + ``simplifySolution()`` + TOPP-RA (roboplan) on the same Coal model with the clearance as
+  Coal's security margin (``_peers.OmplPlanner``, the peer of ``bench_peers``).
+
+Metrics: solved counts, plan time (certificate included for cfpath), path length [rad], energy [J] (ComputedTorque
+tracking at 1 kHz on the exact model, ``cfpath.simulate``) and peak jerk [rad/s³] of ``global`` and of OMPL slowed
+uniformly to the same duration, and the certified clearance of every cfpath output.
+
+Run: ``python -m benchmarks global [--seeds N] [--robots arm6 ur5 panda] [--kinds clutter-10 wall ...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+import pinocchio as pin
+
+try:
+    from . import _peers, _tasks
+    from ._common import table, write_results
+    from .bench_peers import _slowed, _try_simulation, kinematics, tracking
+except ImportError:  # run as a script
+    import _peers  # type: ignore[no-redef]
+    import _tasks  # type: ignore[no-redef]
+    from _common import table, write_results  # type: ignore[no-redef]
+    from bench_peers import _slowed, _try_simulation, kinematics, tracking  # type: ignore[no-redef]
+
+import cfpath
+from cfpath import global_route as gr
+
+CLEARANCE = _tasks.CLEARANCE
+#: Time limit of both RRT-Connect searches (OMPL alone: its default 5 s) [s].
+ROUTE_TIME_LIMIT = 5.0
+KINDS = ("clutter-10", "clutter-30", "clutter-60", "wall", "shelf")
+#: Per robot: start, goal [rad] and the duration D cfpath plans for [s].
+QUERIES = {
+    "arm6": (np.array([0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]), _tasks.ARM6_GOAL, 10.0),
+    "ur5": (_tasks.UR5_START, _tasks.UR5_GOAL, 5.0),
+    "panda": (np.array([-0.7, -0.685, 0.0, -2.056, 0.0, 1.371, 0.785]),
+              np.array([0.9, -0.585, 0.0, -1.956, 0.0, 1.271, 0.785]), 5.0),
+}
+
+
+def _points(robot: cfpath.Robot, q: np.ndarray) -> np.ndarray:
+    """Joint origins (moving joints) and the tool position at ``q`` [m]."""
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    pts = [np.array(data.oMi[j].translation) for j in range(2, robot.model.njoints)]
+    return np.array([*pts, robot.tool_position(q)])
+
+
+def _clear(robot: cfpath.Robot, obstacles: list, start: np.ndarray, goal: np.ndarray, margin: float = 0.05) -> bool:
+    scene = cfpath.Scene(obstacles)
+    return min(scene.distance(robot, start), scene.distance(robot, goal)) >= margin
+
+
+def clutter(robot, start, goal, n: int, rng) -> list:
+    out: list = []
+    while len(out) < n:
+        q = start + rng.uniform() * (goal - start)
+        pts = _points(robot, q)
+        sphere = cfpath.Sphere(pts[rng.integers(len(pts))] + rng.uniform(-0.08, 0.08, 3), rng.uniform(0.02, 0.04))
+        if _clear(robot, [sphere], start, goal):
+            out.append(sphere)
+    return out
+
+
+def _azimuth(p: np.ndarray) -> float:
+    return math.atan2(float(p[1]), float(p[0]))
+
+
+def wall(robot, start, goal, rng) -> list:
+    ps, pg = robot.tool_position(start), robot.tool_position(goal)
+    a, b = _azimuth(ps), _azimuth(pg)
+    phi = a + 0.5 * math.remainder(b - a, 2 * math.pi)
+    u = np.array([math.cos(phi), math.sin(phi), 0.0])
+    z_lo, z_hi = min(ps[2], pg[2]) - 0.35, max(ps[2], pg[2]) + 0.35
+
+    def box(r_a, r_b, z_a, z_b):
+        c = u * (0.5 * (r_a + r_b))
+        c[2] = 0.5 * (z_a + z_b)
+        return cfpath.Box(c, [r_b - r_a, 0.03, z_b - z_a], rpy=[0.0, 0.0, phi])
+
+    for r0 in np.arange(0.12, 0.40, 0.02):
+        r1 = r0 + 0.8
+        for _ in range(20):
+            w, h = rng.uniform(0.3, 0.45, 2)
+            rc = rng.uniform(r0 + 0.05 + w / 2, r1 - 0.05 - w / 2)
+            zc = rng.uniform(z_lo + 0.05 + h / 2, z_hi - 0.05 - h / 2)
+            ra, rb, za, zb = rc - w / 2, rc + w / 2, zc - h / 2, zc + h / 2
+            obs = [box(r0, r1, z_lo, za), box(r0, r1, zb, z_hi), box(r0, ra, za, zb), box(rb, r1, za, zb)]
+            if _clear(robot, obs, start, goal):
+                return obs
+    raise RuntimeError("no wall clears the start and goal")
+
+
+def shelf(robot, start, goal, rng) -> list:
+    pts = _points(robot, goal)
+    pg = pts[-1]
+    u = pg - pts[-3]  # the approach: from the wrist towards the tool; the shelf opens towards -u
+    u /= np.linalg.norm(u)
+    v = np.cross(u, [0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.cross(u, [1.0, 0.0, 0.0])
+    v /= np.linalg.norm(v)
+    w = np.cross(u, v)
+    rpy = pin.rpy.matrixToRpy(np.column_stack([u, v, w]))
+    t = 0.02
+    for _ in range(50):
+        depth, width, height = rng.uniform(0.25, 0.35), rng.uniform(0.3, 0.4), rng.uniform(0.25, 0.35)
+        c = pg + u * (depth * rng.uniform(0.0, 0.2)) + v * rng.uniform(-0.04, 0.04) + w * rng.uniform(-0.04, 0.04)
+
+        def plate(centre, size):
+            return cfpath.Box(centre, size, rpy=rpy)
+
+        obs = [
+            plate(c + u * (depth / 2 + t / 2), [t, width + 2 * t, height + 2 * t]),  # back
+            plate(c + w * (height / 2 + t / 2), [depth, width + 2 * t, t]),  # "top" and "bottom"
+            plate(c - w * (height / 2 + t / 2), [depth, width + 2 * t, t]),
+            plate(c + v * (width / 2 + t / 2), [depth, t, height]),  # sides
+            plate(c - v * (width / 2 + t / 2), [depth, t, height]),
+        ]
+        if _clear(robot, obs, start, goal, margin=0.035):
+            return obs
+    raise RuntimeError("no shelf clears the start and goal")
+
+
+def make_scene(robot_name: str, robot, kind: str, seed: int) -> list:
+    start, goal, _ = QUERIES[robot_name]
+    rng = np.random.default_rng([list(QUERIES).index(robot_name), KINDS.index(kind), seed])
+    if kind.startswith("clutter-"):
+        return clutter(robot, start, goal, int(kind.split("-")[1]), rng)
+    return wall(robot, start, goal, rng) if kind == "wall" else shelf(robot, start, goal, rng)
+
+
+def _metrics(traj, robot, goal, sim, duration: float | None = None) -> dict:
+    if duration is not None and duration > traj.duration * (1 + 1e-9):
+        traj = _slowed(traj, duration / traj.duration)
+    out = kinematics(traj, robot, goal)
+    out.update(tracking(traj, robot, sim))
+    return {k: out[k] for k in ("duration", "path_length", "peak_jerk", "energy", "peak_velocity_ratio") if k in out}
+
+
+def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
+    start, goal, D = QUERIES[robot_name]
+    try:
+        obstacles = make_scene(robot_name, robot, kind, seed)
+    except RuntimeError as exc:  # no scene of this kind clears the start and goal for this seed
+        return {"robot": robot_name, "kind": kind, "seed": seed, "skipped": str(exc)}
+    scene = cfpath.Scene(obstacles)
+    scene.checker(robot)  # the distance model is built once per scene, outside the timing (as for the peers)
+    rec: dict = {"robot": robot_name, "kind": kind, "seed": seed, "obstacles": len(obstacles)}
+    t0 = time.perf_counter()
+    try:
+        local = cfpath.plan(robot, scene, start, goal, D, CLEARANCE)
+        rec["local"] = {"ok": True, "time": time.perf_counter() - t0, "certified": local.min_clearance}
+    except cfpath.PlanningError as exc:
+        local = None
+        rec["local"] = {"ok": False, "time": time.perf_counter() - t0, "error": str(exc)[:200]}
+    t0 = time.perf_counter()
+    glob = None
+    try:
+        route = gr.find_route(robot, scene, start, goal, CLEARANCE, seed=seed, time_limit=ROUTE_TIME_LIMIT)
+        t1 = time.perf_counter()
+        T = max(D, 1.05 * gr.route_duration(robot, route.waypoints))
+        glob = gr.plan_through(robot, scene, route.waypoints, T, CLEARANCE)
+        t2 = time.perf_counter()
+        rec["global"] = {"ok": True, "time": t2 - t0, "route_time": t1 - t0, "through_time": t2 - t1,
+                         "vias": len(route.waypoints) - 2, "raw_waypoints": len(route.raw_waypoints),
+                         "route_length": route.length, "raw_length": route.raw_length, "duration": T,
+                         "windows": len(glob.windows), "certified": glob.min_clearance,
+                         "iterations": route.iterations, "evaluations": route.evaluations,
+                         "waypoints": np.asarray(route.waypoints).tolist()}
+        # the same vias passed without stopping (C² spline; plan() cannot build it yet): does the padding suffice?
+        free = cfpath.Trajectory.through(route.waypoints, T, stop=False)
+        t_dense = np.linspace(0.0, T, 4001)
+        rec["global"]["nonstop"] = {
+            "certified": float(cfpath.certify(scene.checker(robot), free).lower_bound),
+            "peak_velocity_ratio": float((np.abs(free(t_dense)[1]) / robot.velocity_limit).max()),
+        }
+    except cfpath.PlanningError as exc:
+        rec["global"] = {"ok": False, "time": time.perf_counter() - t0, "error": str(exc)[:200]}
+    fb_ok = rec["local"]["ok"] or rec["global"]["ok"]
+    rec["fallback"] = {"ok": fb_ok, "time": rec["local"]["time"] + (0.0 if rec["local"]["ok"] else rec["global"]["time"])}
+    ompl = _peers.OmplPlanner(robot, scene, CLEARANCE, _tasks.PEER_ACCELERATION, timer)
+    res = ompl.plan(start, goal, seed + 1)
+    rec["ompl"] = {"ok": res.trajectory is not None, "time": res.time, "phases": res.phases,
+                   "waypoints": None if res.waypoints is None else len(res.waypoints), "error": res.error}
+    ompl_traj = res.resample(1e-3) if res.resample is not None and res.trajectory is not None else res.trajectory
+    if glob is not None:
+        rec["global"]["metrics"] = _metrics(glob.trajectory, robot, goal, sim)
+    if local is not None:
+        rec["local"]["metrics"] = _metrics(local.trajectory, robot, goal, sim)
+    if ompl_traj is not None:
+        rec["ompl"]["own_duration"] = float(ompl_traj.duration)
+        if glob is not None:
+            rec["ompl"]["metrics_at_global"] = _metrics(ompl_traj, robot, goal, sim, glob.duration)
+        if local is not None:
+            rec["ompl"]["metrics_at_local"] = _metrics(ompl_traj, robot, goal, sim, local.duration)
+    return rec
+
+
+def _med(values) -> float:
+    values = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.median(values)) if values else float("nan")
+
+
+def summarise(records: list[dict]) -> list[dict]:
+    rows = []
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in records:
+        if "skipped" in r:
+            continue
+        groups.setdefault((r["robot"], r["kind"]), []).append(r)
+    for (robot, kind), recs in groups.items():
+        n = len(recs)
+        both = [r for r in recs if r["global"]["ok"] and "metrics_at_global" in r["ompl"]]
+        fb_times = [r["fallback"]["time"] for r in recs if r["fallback"]["ok"]]
+        om_times = [r["ompl"]["time"] for r in recs if r["ompl"]["ok"]]
+        cert = [r[k]["certified"] >= CLEARANCE for r in recs for k in ("local", "global") if r[k]["ok"]]
+        rows.append({
+            "robot": robot, "scenes": kind, "n": n,
+            "local": f"{sum(r['local']['ok'] for r in recs)}/{n}",
+            "local+fb": f"{sum(r['fallback']['ok'] for r in recs)}/{n}",
+            "global": f"{sum(r['global']['ok'] for r in recs)}/{n}",
+            "ompl": f"{sum(r['ompl']['ok'] for r in recs)}/{n}",
+            "t_fb_ms": 1e3 * _med(fb_times), "t_glob_ms": 1e3 * _med([r["global"]["time"] for r in recs if r["global"]["ok"]]),
+            "t_ompl_ms": 1e3 * _med(om_times),
+            "x_ompl": _med(fb_times) / _med(om_times) if om_times else float("nan"),
+            "vias": _med([r["global"]["vias"] for r in recs if r["global"]["ok"]]),
+            "len_glob": _med([r["global"]["metrics"]["path_length"] for r in both]),
+            "len_ompl": _med([r["ompl"]["metrics_at_global"]["path_length"] for r in both]),
+            "E_glob": _med([r["global"]["metrics"].get("energy") for r in both]),
+            "E_ompl": _med([r["ompl"]["metrics_at_global"].get("energy") for r in both]),
+            "jerk_glob": _med([r["global"]["metrics"]["peak_jerk"] for r in both]),
+            "jerk_ompl": _med([r["ompl"]["metrics_at_global"]["peak_jerk"] for r in both]),
+            "certified": f"{sum(cert)}/{len(cert)}",
+        })
+    return rows
+
+
+COLUMNS = [("robot", "s"), ("scenes", "s"), ("local", "s"), ("local+fb", "s"), ("global", "s"), ("ompl", "s"),
+           ("t_fb_ms", ".0f"), ("t_glob_ms", ".0f"), ("t_ompl_ms", ".0f"), ("x_ompl", ".2f"), ("vias", ".0f"),
+           ("len_glob", ".2f"), ("len_ompl", ".2f"), ("E_glob", ".2f"), ("E_ompl", ".2f"), ("jerk_glob", ".1f"),
+           ("jerk_ompl", ".1f"), ("certified", "s")]
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks global", description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, default=20, help="scenes per robot and kind (default 20)")
+    parser.add_argument("--seed0", type=int, default=0)
+    parser.add_argument("--robots", nargs="+", default=list(QUERIES), choices=list(QUERIES))
+    parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=list(KINDS))
+    args = parser.parse_args(argv)
+    sim, why = _try_simulation()
+    if sim is None:
+        print(f"no tracking simulation ({why}): energy omitted")
+    available = _peers.availability()
+    if available.get("ompl") is not None:
+        raise SystemExit(f"OMPL is not importable: {available['ompl']}")
+    records = []
+    ompl_timing: dict[str, str] = {}
+    t_begin = time.perf_counter()
+    for robot_name in args.robots:
+        robot = cfpath.load_robot(robot_name)
+        timer = None
+        if available.get("roboplan") is None:
+            try:
+                timer = _peers.ToppraTimer(_peers.roboplan_scene(robot, None, 0.0, _tasks.PEER_ACCELERATION))
+            except ValueError as exc:  # the Panda's fingers: roboplan sees joints cfpath locks
+                print(f"{robot_name}: OMPL timed by rest-to-rest quintics, not TOPP-RA ({exc})")
+        ompl_timing[robot_name] = "roboplan TOPP-RA (Hermite)" if timer is not None else "rest-to-rest quintics"
+        for kind in args.kinds:
+            for seed in range(args.seed0, args.seed0 + args.seeds):
+                rec = run_scene(robot_name, robot, kind, seed, sim, timer)
+                records.append(rec)
+                if "skipped" in rec:
+                    print(f"{robot_name:6s} {kind:10s} seed {seed:2d}: skipped ({rec['skipped']})", flush=True)
+                    continue
+                print(f"{robot_name:6s} {kind:10s} seed {seed:2d}: local {rec['local']['ok']!s:5s} "
+                      f"{rec['local']['time']:6.2f} s  global {rec['global']['ok']!s:5s} {rec['global']['time']:6.2f} s"
+                      f"  ompl {rec['ompl']['ok']!s:5s} {rec['ompl']['time']:6.2f} s", flush=True)
+    rows = summarise(records)
+    print()
+    print(table(rows, COLUMNS))
+    payload = {"clearance": CLEARANCE, "padding": gr.DEFAULT_PADDING, "seeds": args.seeds,
+               "queries": {k: {"start": v[0].tolist(), "goal": v[1].tolist(), "duration": v[2]}
+                           for k, v in QUERIES.items()},
+               "ompl_timing": ompl_timing,
+               "wall_time": time.perf_counter() - t_begin, "summary": rows, "records": records}
+    path = write_results("bench_global", payload)
+    print(f"\nwrote {path}")
+    return payload
+
+
+if __name__ == "__main__":
+    main()
