@@ -47,7 +47,7 @@ except ImportError:  # run as a script
     from bench_peers import _slowed, _try_simulation, kinematics, tracking  # type: ignore[no-redef]
 
 import cfpath
-from cfpath import global_route as gr
+from cfpath.planning import global_route as gr
 
 CLEARANCE = _tasks.CLEARANCE
 #: Time limit of both RRT-Connect searches (OMPL alone: its default 5 s) [s].

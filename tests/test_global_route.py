@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath import global_route as gr
+from cfpath.planning import global_route as gr
 
 from .independent import dense_distances
 
@@ -124,7 +124,7 @@ _FRESH = """
 import sys
 import numpy as np
 import cfpath
-from cfpath import global_route as gr
+from cfpath.planning import global_route as gr
 sys.path.insert(0, {root!r})
 from tests.test_global_route import wall, GOAL, CLEARANCE
 robot = cfpath.load_robot("arm6")
@@ -170,3 +170,26 @@ def test_shortcut_straightens_a_free_zigzag_and_never_lengthens():
     assert all(outside_square(a, b) for a, b in itertools.pairwise(short))
     assert gr._path_length(short) < gr._path_length(detour) - 1.0
     np.testing.assert_array_equal(short[[0, -1]], detour[[0, -1]])
+
+
+def test_plan_falls_back_on_the_global_route_and_certifies_it(arm6, scene, route):
+    duration = max(10.0, 1.05 * gr.route_duration(arm6, route.waypoints))
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl")
+    assert plan.route == "global"
+    np.testing.assert_array_equal(plan.route_waypoints, route.waypoints)  # the same seeded route as find_route's
+    assert plan.min_clearance >= CLEARANCE
+    q = plan.trajectory(np.linspace(0.0, plan.duration, 4001))[0]
+    assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
+    again = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl")
+    np.testing.assert_array_equal(again.trajectory.waypoints, plan.trajectory.waypoints)
+    assert again.min_clearance == plan.min_clearance
+    local = cfpath.plan(arm6, cfpath.Scene([cfpath.Sphere([0.35, 0.25, 0.40], 0.05)]), arm6.home, GOAL, 10.0, 0.05,
+                        fallback="ompl")
+    assert local.route == "local" and local.route_waypoints is None
+
+
+def test_a_route_too_long_for_the_duration_says_what_it_needs(arm6, scene, route):
+    needed = gr.route_duration(arm6, route.waypoints)
+    with pytest.raises(cfpath.PlanningError, match="need a duration of at least") as info:
+        cfpath.plan(arm6, scene, arm6.home, GOAL, 0.5 * needed, CLEARANCE, fallback="ompl")
+    assert info.value.constraint == "velocity_limit"

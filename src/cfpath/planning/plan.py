@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -44,6 +45,10 @@ class Plan:
         obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
         planning_time: Wall time spent in :func:`plan`, certificate included [s].
         certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds).
+        route: ``"local"`` (the nominal deformed by avoidance windows, the paper's method) or ``"global"`` (the
+            local method failed and ``fallback="ompl"`` found a route: the trajectory runs through its via points).
+        route_waypoints: The global route's configurations ``(k, nq)`` [rad], start and goal included (``None`` for a
+            local plan).
     """
 
     robot: Robot
@@ -57,6 +62,8 @@ class Plan:
     obstacle_clearance: dict[str, float] = field(default_factory=dict)
     planning_time: float = 0.0
     certificate: Certificate | None = None
+    route: Literal["local", "global"] = "local"
+    route_waypoints: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -96,6 +103,8 @@ def plan(
     window_scale: float = 2.0,
     ik_seed: int = 0,
     strategy: Strategy = DEFAULT_STRATEGY,
+    fallback: Literal["ompl"] | None = None,
+    seed: int = 0,
 ) -> Plan:
     """Plan a certified collision-free trajectory (paper Eq. 2–14).
 
@@ -146,6 +155,12 @@ def plan(
         ik_seed: Seed of the inverse kinematics restarts (pose goals).
         strategy: The window solver, rescue and layouts (:class:`~cfpath.planning.strategy.Strategy`; cfpath's
             own by default).
+        fallback: ``"ompl"``: where the local method cannot clear an obstacle (optimised mode), search a global route
+            with OMPL's RRT-Connect on the same distance model (:mod:`cfpath.planning.global_route`: seeded,
+            deterministic, padded by 1 cm) through every via, then plan and certify the trajectory through the
+            route's via points at the same ``duration`` (rest-to-rest vias; a route too long for the velocity limits
+            in that duration raises ``velocity_limit`` saying the duration it needs). ``None`` (default): raise.
+        seed: Seed of the global route's search (same inputs and seed, same plan).
 
     Returns:
         The plan.
@@ -208,7 +223,42 @@ def plan(
             return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
                         time.perf_counter() - t_begin, cert)
     assert failure is not None
-    raise failure
+    if fallback is None or mode == "fixed":
+        raise failure
+    return _global(robot, scene, points, duration, clearance, seed, failure, t_begin, fallback,
+                   bump_kind=bump_kind, tolerance=tolerance, certificate_tolerance=certificate_tolerance,
+                   window_scale=window_scale, strategy=strategy)
+
+
+def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float, seed: int,
+            failure: PlanningError, t_begin: float, fallback: str, **plan_kwargs) -> Plan:
+    """The fallback of :func:`plan`: a global route through ``points`` (start, vias, goal), then the certified
+    trajectory through it. Raises the local ``failure`` (with the route's reason) if no route is found."""
+    if fallback != "ompl":
+        raise ValueError(f"fallback must be 'ompl' or None, got {fallback!r}")
+    from .global_route import find_route, route_duration  # OMPL is imported on first use
+
+    pieces = []
+    try:
+        for a, b in zip(points[:-1], points[1:]):
+            waypoints = find_route(robot, scene, a, b, clearance, seed=seed).waypoints
+            pieces.append(waypoints if not pieces else waypoints[1:])
+    except PlanningError as exc:
+        raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
+                            obstacle=failure.obstacle, amount=failure.amount) from exc
+    route = np.concatenate(pieces)
+    needed = route_duration(robot, route)
+    if needed > duration:
+        raise PlanningError(
+            f"{failure}; a global route exists but its rest-to-rest vias need a duration of at least {needed:.4g} s "
+            f"for the velocity limits (duration {duration:.4g} s)",
+            constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
+        )
+    result = plan(robot, scene, route[0], route[-1], duration, clearance, via=route[1:-1] if len(route) > 2 else None,
+                  **plan_kwargs)
+    route.setflags(write=False)
+    return dataclasses.replace(result, route="global", route_waypoints=route,
+                               planning_time=time.perf_counter() - t_begin)
 
 
 def _checked_arguments(duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude,

@@ -46,11 +46,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import positive
-from .errors import PlanningError
-from .planner import Plan, plan
-from .robot import Robot
-from .scene import Scene
+from .._validate import positive
+from ..errors import PlanningError
+from ..robot import Robot
+from ..scene import Scene
+from .plan import Plan, plan
 
 __all__ = ["Route", "find_route", "global_route", "plan_through", "route_duration"]
 
