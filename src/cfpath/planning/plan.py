@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -236,11 +237,12 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
     trajectory through it. Raises the local ``failure`` (with the route's reason) if no route is found."""
     if fallback != "ompl":
         raise ValueError(f"fallback must be 'ompl' or None, got {fallback!r}")
-    from .global_route import find_route, route_duration  # OMPL is imported on first use
+    # OMPL is imported on first use
+    from .global_route import find_route, route_duration
 
     pieces = []
     try:
-        for a, b in zip(points[:-1], points[1:]):
+        for a, b in itertools.pairwise(points):
             waypoints = find_route(robot, scene, a, b, clearance, seed=seed).waypoints
             pieces.append(waypoints if not pieces else waypoints[1:])
     except PlanningError as exc:
