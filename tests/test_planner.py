@@ -570,7 +570,7 @@ def test_each_window_layout_is_tried_once(arm6, monkeypatch):
         (dict(goal=[0.0, 0.0]), "goal"),
         (dict(duration=-1.0), "duration"),
         (dict(clearance=-0.01), "clearance"),
-        (dict(start=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), r"start\[2\] \(joint_3\)"),
+        (dict(start=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), r"start: joint 'joint_3' \(3rd of 6\) = 0 rad is outside"),
     ],
 )
 def test_bad_arguments(arm6, kwargs, match):

@@ -9,6 +9,7 @@ import pytest
 
 import cfpath
 from cfpath.dh import ARM6_URDF_PATH, arm6_urdf_string
+from cfpath.errors import InvalidArgument
 
 from .conftest import random_configurations
 
@@ -189,10 +190,18 @@ def test_load_by_urdf_path_and_bad_vectors(arm6):
     np.testing.assert_allclose(robot.tool_pose(q), arm6.tool_pose(q))
     with pytest.raises(ValueError, match=r"shape \(6,\)"):
         arm6.gravity(np.zeros(5))
-    with pytest.raises(ValueError, match=r"q\[2\] \(joint_3\).*outside the joint limits"):
+    with pytest.raises(InvalidArgument, match=r"^q: joint 'joint_3' \(3rd of 6\) = 0 rad is outside the joint limits "
+                                              r"\[1.0472, 2.70526\] rad$"):
         arm6.check_configuration(np.zeros(6))
-    with pytest.raises(ValueError, match="not a finite number"):
-        arm6.check_configuration([0, 0, np.nan, 0, 0, 0])
+    with pytest.raises(InvalidArgument, match=r"^goal: joint 'joint_3' \(3rd of 6\) is nan, not a finite number \[rad\]$"):
+        arm6.check_configuration([0, 0, np.nan, 0, 0, 0], "goal")
+
+
+def test_joint_labels_use_names_and_1_based_ordinals():
+    from cfpath.model.robot import ordinal
+
+    assert [ordinal(n) for n in (1, 2, 3, 4, 11, 12, 13, 21, 22, 101, 111)] == [
+        "1st", "2nd", "3rd", "4th", "11th", "12th", "13th", "21st", "22nd", "101st", "111th"]
 
 
 def test_arm6_collision_shapes_enclose_its_tubes(arm6):

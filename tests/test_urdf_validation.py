@@ -166,7 +166,7 @@ def test_prismatic_joints_speak_metres(tmp_path):
     robot = cfpath.load_robot(urdf(tmp_path, kind="prismatic", lower="-0.2"))
     assert robot.joint_units == ("m", "rad")
     assert robot.unit(0, 1) == "m/s" and robot.unit(0, -1) == "N" and robot.unit(1, -1) == "N·m"
-    with pytest.raises(ValueError, match=r"q\[0\] \(j1\) = 2 m is outside the joint limits \[-0.2, 1\] m"):
+    with pytest.raises(ValueError, match=r"q: joint 'j1' \(1st of 2\) = 2 m is outside the joint limits \[-0.2, 1\] m"):
         robot.check_configuration([2.0, 0.0])
     with pytest.raises(ValueError, match=r"velocity limit of joint 'j1' must be > 0 m/s"):
         robot.with_limits(velocity=-1.0)

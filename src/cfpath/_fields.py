@@ -1,4 +1,5 @@
-"""Primitives of the scenario reader: one-line field checks that raise :class:`~cfpath.errors.ScenarioError`."""
+"""Primitives of the scenario reader (one-line field checks that raise :class:`~cfpath.errors.ScenarioError`) and its
+``[goal]`` table."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from ._validate import MAX_COORDINATE
 from .errors import ScenarioError
+from .ik import ToolGoal
 
 _SHOW = reprlib.Repr()
 _SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxdict = 3, 8, 60, 60, 6
@@ -72,3 +74,38 @@ def _resolve(path_value: Any, name: str, base: Path) -> Path:
         raise ScenarioError(name, f"must be a file path string, got {_show(path_value)}")
     path = Path(path_value).expanduser()
     return path if path.is_absolute() else (base / path)
+
+
+def _unprefixed(exc: Exception, name: str) -> str:
+    """The message of a robot check without its leading ``"name: "`` (the ScenarioError puts the field first)."""
+    text = str(exc)
+    return text[len(name) + 2:] if text.startswith(f"{name}: ") else text
+
+
+def _goal(value: Any) -> np.ndarray | ToolGoal:
+    if isinstance(value, dict):
+        _check_keys(value, {"position", "rpy", "orientation"}, "goal")
+        if "position" not in value:
+            raise ScenarioError("goal.position", "missing (a tool goal needs position = [x, y, z] [m], and rpy = "
+                                                 '[roll, pitch, yaw] [rad] or orientation = "free")')
+        position = _vector(value["position"], "goal.position", 3, bound=MAX_COORDINATE)
+        if "orientation" in value:
+            if value["orientation"] != "free":
+                raise ScenarioError("goal.orientation", f'must be "free" (position-only IK), got '
+                                                        f'{_show(value["orientation"])}; give a fixed orientation as '
+                                                        "rpy = [roll, pitch, yaw] [rad]")
+            if "rpy" in value:
+                raise ScenarioError("goal.rpy", 'given with orientation = "free": give one or the other')
+            return ToolGoal(position)
+        if "rpy" not in value:
+            raise ScenarioError("goal.rpy", "missing (a tool-pose goal needs rpy = [roll, pitch, yaw] [rad], or "
+                                            'orientation = "free" for position-only IK: the orientation is never '
+                                            "assumed)")
+        import pinocchio as pin
+
+        rpy = _vector(value["rpy"], "goal.rpy", 3)
+        T = np.eye(4)
+        T[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
+        T[:3, 3] = position
+        return T
+    return _vector(value, "goal")

@@ -6,7 +6,9 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # tool_frame = "tool"        # default: the robot's own
     start = [0.0, 0.0, 1.5708, 0.0, 0.0, 0.0]   # rad, or "home"
     goal  = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]      # rad; or a tool pose:  [goal]  position = [x, y, z]  rpy = [r, p, y]
-    #                                           # (m and rad, base frame; rpy is required: no silent orientation)
+    #                                           # (m and rad, base frame; rpy is required: no silent orientation),
+    #                                           # or a tool position:  [goal]  position = [x, y, z]  orientation = "free"
+    #                                           # (position-only IK from the start: the least joint motion)
     # via = [[...], ...]         # rad, via configurations (rest-to-rest segments)
     duration = 10.0              # s
     clearance = 0.05             # m, the paper's d0
@@ -37,6 +39,10 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # payload_com = [0, 0, 0]    # m, in the tool frame
     # mass_scale = 1.0           # every link's mass and inertia × this
 
+A ``[goal]`` table is solved by inverse kinematics from the start (:mod:`cfpath.ik`); an unreachable one is a
+:class:`~cfpath.errors.PlanningError` that gives the goal's distance from the arm's base, the arm's reach and how
+close the tool gets.
+
 Every field is validated; a bad value raises :class:`~cfpath.errors.ScenarioError` naming the field, the value and
 why. Unknown fields are errors too (a typo must not be silently ignored). Physical ranges: positions and lengths
 within ±:data:`~cfpath._validate.MAX_COORDINATE` (1 km), ``dt`` and ``period`` at least
@@ -54,10 +60,20 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _vector
+from ._fields import (
+    _LENGTH,
+    _check_keys,
+    _goal,
+    _number,
+    _resolve,
+    _show,
+    _unprefixed,
+    _vector,
+)
 from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
+from .ik import ToolGoal, goal_configuration
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -96,7 +112,8 @@ class Scenario:
         robot: Robot spec (name or absolute URDF path).
         tool_frame: Tool frame override, or ``None``.
         start: Start configuration [rad], or ``None`` for the robot's home.
-        goal: Goal configuration [rad], or a 4×4 tool pose.
+        goal: Goal configuration [rad], a 4×4 tool pose, or a position-only :class:`~cfpath.ik.ToolGoal`
+            (``orientation = "free"``).
         via: Via configurations ``(m, nq)`` [rad] (``m`` may be 0).
         duration: Total duration [s].
         clearance: Minimum distance d0 [m].
@@ -114,7 +131,7 @@ class Scenario:
     robot: str
     tool_frame: str | None
     start: np.ndarray | None
-    goal: np.ndarray
+    goal: np.ndarray | ToolGoal
     via: np.ndarray
     duration: float
     clearance: float
@@ -134,26 +151,27 @@ class Scenario:
                 robot = load_robot(self.robot, self.tool_frame)
         except CfpathError as exc:
             raise ScenarioError("robot", str(exc)) from exc
-        for name, value in (("start", self.start), ("goal", self.goal if self.goal.ndim == 1 else None)):
+        joint_goal = self.goal if isinstance(self.goal, np.ndarray) and self.goal.ndim == 1 else None
+        for name, value in (("start", self.start), ("goal", joint_goal)):
             if value is not None and value.shape != (robot.nq,):
                 raise ScenarioError(name, f"has {value.size} values but robot {robot.name!r} has {robot.nq} joints")
             if value is not None:
                 try:
                     robot.check_configuration(value, name)
                 except ValueError as exc:
-                    raise ScenarioError(name, str(exc)) from exc
+                    raise ScenarioError(name, _unprefixed(exc, name)) from exc
         if self.via.size and self.via.shape[1] != robot.nq:
             raise ScenarioError("via", f"rows have {self.via.shape[1]} values but robot {robot.name!r} has {robot.nq} joints")
         for k, row in enumerate(self.via):
             try:
                 robot.check_configuration(row, f"via[{k}]")
             except ValueError as exc:
-                raise ScenarioError(f"via[{k}]", str(exc)) from exc
+                raise ScenarioError(f"via[{k}]", _unprefixed(exc, f"via[{k}]")) from exc
         if isinstance(self.amplitude, np.ndarray) and self.amplitude.shape != (robot.nq,):
             raise ScenarioError("amplitude", f"has {self.amplitude.size} values but robot {robot.name!r} has {robot.nq} joints")
         if self.paper_A is not None and self.paper_A.ndim == 1 and self.paper_A.shape != (robot.nq,):
             raise ScenarioError("paper_A", f"has {self.paper_A.size} values but robot {robot.name!r} has {robot.nq} joints")
-        if self.paper_A is not None and (self.goal.ndim != 1 or self.via.size):
+        if self.paper_A is not None and (joint_goal is None or self.via.size):
             raise ScenarioError("paper_A", "needs a joint-space goal and no via points (it scales θf − θi)")
         for key in ("kp", "kv"):
             gain = self.controller.get(key)
@@ -166,14 +184,22 @@ class Scenario:
         return Scene(self.obstacles)
 
     def plan_arguments(self, robot: Robot) -> dict[str, Any]:
-        """Keyword arguments for :func:`cfpath.plan` (robot and scene excluded)."""
+        """Keyword arguments for :func:`cfpath.plan` (robot and scene excluded).
+
+        A position-only goal (``orientation = "free"``) is solved here, by :func:`cfpath.ik.goal_configuration` from
+        the start with IK seed 0, and passed as a configuration; a 4×4 pose goal is passed as it is.
+
+        Raises:
+            PlanningError: ``constraint="ik"``: the position-only goal is out of reach (see :func:`cfpath.ik.solve_ik`).
+        """
         start = robot.home if self.start is None else self.start
+        goal = goal_configuration(robot, self.goal, start) if isinstance(self.goal, ToolGoal) else self.goal
         amplitude = self.amplitude
         if self.paper_A is not None:
-            amplitude = paper_amplitude(self.paper_A, start, self.goal)
+            amplitude = paper_amplitude(self.paper_A, start, goal)
         return {
             "start": start,
-            "goal": self.goal,
+            "goal": goal,
             "duration": self.duration,
             "clearance": self.clearance,
             "via": self.via if self.via.size else None,
@@ -232,24 +258,6 @@ def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
                         name=name)
     except ValueError as exc:
         raise ScenarioError(where, str(exc)) from exc
-
-
-def _goal(value: Any) -> np.ndarray:
-    if isinstance(value, dict):
-        _check_keys(value, {"position", "rpy"}, "goal")
-        for key in ("position", "rpy"):
-            if key not in value:
-                raise ScenarioError(f"goal.{key}", "missing (a tool-pose goal needs position = [x, y, z] [m] and "
-                                                   "rpy = [roll, pitch, yaw] [rad]: the orientation is never assumed)")
-        import pinocchio as pin
-
-        position = _vector(value["position"], "goal.position", 3, bound=MAX_COORDINATE)
-        rpy = _vector(value["rpy"], "goal.rpy", 3)
-        T = np.eye(4)
-        T[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
-        T[:3, 3] = position
-        return T
-    return _vector(value, "goal")
 
 
 def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | None = None) -> Scenario:

@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import FrameNotFound
+from ..errors import FrameNotFound, InvalidArgument
 from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
 from .limits import LimitSpec, effort_unit, resolve_limit, velocity_unit
 
-__all__ = ["Robot", "frame_id"]
+__all__ = ["Robot", "frame_id", "ordinal"]
 
 _FRAME_PREFERENCE = {pin.FrameType.BODY: 0, pin.FrameType.OP_FRAME: 1, pin.FrameType.FIXED_JOINT: 2,
                      pin.FrameType.JOINT: 3, pin.FrameType.SENSOR: 4}
@@ -41,6 +41,12 @@ def frame_id(model: pin.Model, name: str) -> int:
     if not matches:
         raise FrameNotFound(name, list(dict.fromkeys(f.name for f in model.frames)))
     return min(matches, key=lambda k: (_FRAME_PREFERENCE.get(model.frames[k].type, 9), k))
+
+
+def ordinal(n: int) -> str:
+    """``1st``, ``2nd``, ``3rd``, ``4th``, ... ``11th``, ``21st``."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
 
 
 class Robot:
@@ -110,6 +116,11 @@ class Robot:
         return self.model.nq
 
     @property
+    def tool_frame_id(self) -> int:
+        """Index of :attr:`tool_frame` in ``model.frames`` (the link's frame when a joint shares its name)."""
+        return self._tool_id
+
+    @property
     def joint_names(self) -> tuple[str, ...]:
         """Names of the actuated joints, in configuration order."""
         return tuple(self.model.names[1:])
@@ -171,38 +182,51 @@ class Robot:
             return x
         arr = np.asarray(x, dtype=float)
         if arr.shape != self._shape:
-            raise ValueError(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}")
+            raise InvalidArgument(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}",
+                                  argument=what)
         return arr
+
+    def joint_label(self, j: int) -> str:
+        """How messages name joint ``j`` (a 0-based index): by its name and 1-based number, ``"joint 'elbow_joint' (3rd
+        of 6)"``."""
+        return f"joint {self.model.names[j + 1]!r} ({ordinal(j + 1)} of {self.nq})"
 
     def check_configuration(self, q, what: str = "q", *, within_limits: bool = True) -> np.ndarray:
         """Validate a joint vector: shape ``(nq,)``, finite and (optionally) inside the joint limits.
 
         Args:
             q: The joint vector [rad or m per joint].
-            what: Name used in error messages.
+            what: Name used in error messages (they start with ``"{what}: "``).
             within_limits: Also require ``lower <= q <= upper``.
 
         Returns:
             ``q`` as a new float array.
 
         Raises:
-            ValueError: Naming the joint, the value and the violated bound.
+            InvalidArgument: A ``ValueError`` naming the joint (its name and 1-based number), the value with its unit
+                (rad or m) and the violated bound.
         """
-        arr = np.array(q, dtype=float)
+        try:
+            arr = np.array(q, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidArgument(f"{what}: must be {self.nq} numbers [rad or m] for robot {self.name!r}, got {q!r} "
+                                  f"({exc})", argument=what) from None
         if arr.shape != self._shape:
-            raise ValueError(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}")
+            raise InvalidArgument(f"{what}: must have shape ({self.nq},) for robot {self.name!r} (one value per joint: "
+                                  f"{', '.join(self.joint_names)}), got shape {arr.shape}", argument=what)
         bad = ~np.isfinite(arr)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"{what}[{j}] ({self.model.names[j + 1]}) is {arr[j]}, not a finite number")
+            raise InvalidArgument(f"{what}: {self.joint_label(j)} is {arr[j]}, not a finite number [{self._units[j]}]",
+                                  argument=what)
         if within_limits:
             lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
             for j in range(self.nq):
                 if not lower[j] - 1e-12 <= arr[j] <= upper[j] + 1e-12:
                     u = self._units[j]
-                    raise ValueError(
-                        f"{what}[{j}] ({self.model.names[j + 1]}) = {arr[j]:.6g} {u} is outside the joint limits "
-                        f"[{lower[j]:.6g}, {upper[j]:.6g}] {u}"
+                    raise InvalidArgument(
+                        f"{what}: {self.joint_label(j)} = {arr[j]:.6g} {u} is outside the joint limits "
+                        f"[{lower[j]:.6g}, {upper[j]:.6g}] {u}", argument=what
                     )
         return arr
 
