@@ -5,8 +5,19 @@ Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README
 
 from .compare import Comparison, compare
 from .control import ComputedTorque, Controller, PDGravity
-from .errors import ArgumentTypeError, CfpathError, FrameNotFound, InvalidArgument, PlanningError, RobotNotFound, ScenarioError, SimulationDiverged
+from .errors import (
+    ArgumentTypeError,
+    CfpathError,
+    FrameNotFound,
+    InvalidArgument,
+    PlanningError,
+    RobotError,
+    RobotNotFound,
+    ScenarioError,
+    SimulationDiverged,
+)
 from .certify import Certificate, certify
+from .ik import ToolGoal, solve_ik
 from .planner import Plan, plan
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .scenario import Scenario, load_scenario
@@ -41,6 +52,7 @@ __all__ = [
     "plan",
     "PlanningError",
     "Robot",
+    "RobotError",
     "ROBOT_NAMES",
     "RobotNotFound",
     "Rollout",
@@ -50,8 +62,10 @@ __all__ = [
     "save",
     "Scene",
     "simulate",
+    "solve_ik",
     "SimulationDiverged",
     "Sphere",
+    "ToolGoal",
     "Trajectory",
     "Window",
 ]

@@ -227,28 +227,15 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    import pinocchio as pin
-
+    from ._info import robot_list, robot_text
     from .robot import load_robot
 
+    if args.list:
+        print(robot_list())
+        return 0
     with captured_stderr():  # urdfdom prints parse errors to fd 2; the RobotError says it in one line
         robot = load_robot(args.robot)
-    pose = np.asarray(robot.tool_pose(robot.home), dtype=float)
-    print(f"robot {robot.name}: {robot.nq} joints, tool frame {robot.tool_frame!r}, URDF {robot.urdf_path}")
-    print(f"{'joint':<22}{'lower[rad]':>11}{'upper[rad]':>11}{'vel[rad/s]':>11}{'effort[Nm]':>11}{'mass[kg]':>10}{'home[rad]':>10}")
-    for j, name in enumerate(robot.joint_names):
-        print(
-            f"{name:<22}{robot.lower[j]:>11.4f}{robot.upper[j]:>11.4f}{robot.velocity_limit[j]:>11.3f}"
-            f"{robot.effort_limit[j]:>11.2f}{robot.link_masses[j]:>10.3f}{robot.home[j]:>10.4f}"
-        )
-    print(f"total moving mass {robot.total_mass:.3f} kg")
-    rpy = pin.rpy.matrixToRpy(pose[:3, :3])
-    quat = pin.Quaternion(pose[:3, :3]).coeffs()  # x, y, z, w
-    fmt = ", ".join
-    print(f"tool pose at home (base frame): position [{fmt(f'{x:.4f}' for x in pose[:3, 3])}] m, "
-          f"rpy [{fmt(f'{x:.4f}' for x in rpy)}] rad, quaternion xyzw [{fmt(f'{x:.4f}' for x in quat)}]")
-    print(f"  as a scenario goal: [goal] position = [{fmt(f'{x:.4f}' for x in pose[:3, 3])}]  "
-          f"rpy = [{fmt(f'{x:.4f}' for x in rpy)}]")
+    print(robot_text(robot))
     return 0
 
 
@@ -287,8 +274,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress messages")
     p.set_defaults(func=_view)
-    p = sub.add_parser("info", help="joints, limits, masses and tool pose of a robot")
-    p.add_argument("robot", nargs="?", default="arm6", help="arm6, ur5, panda, ... or a URDF path")
+    p = sub.add_parser("info", help="a robot's joints (units, limits), self-collision pairs, reach and tool pose")
+    p.add_argument("robot", nargs="?", default="arm6", help="arm6, ur5, panda, ... or a URDF path (default arm6)")
+    p.add_argument("--list", action="store_true", help="list the robot names cfpath knows")
     p.set_defaults(func=_info, quiet=False)
     return parser
 

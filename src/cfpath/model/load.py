@@ -79,13 +79,14 @@ def _locks(model: pin.Model, description: UrdfDescription, q_ref: np.ndarray, pr
 
 def _check_collision_geometry(model: pin.Model, gmodel: pin.GeometryModel, description: UrdfDescription) -> None:
     with_geometry = {model.frames[go.parentFrame].name for go in gmodel.geometryObjects}
-    moving = False
+    moving, moving_links = False, []
     for link in description.links:
         if not model.existFrame(link):
             continue
         joint = model.frames[frame_id(model, link)].parentJoint
         if joint == 0:
             continue
+        moving_links.append(link)
         if link in with_geometry:
             moving = True
         elif description.visuals.get(link, 0):
@@ -95,7 +96,10 @@ def _check_collision_geometry(model: pin.Model, gmodel: pin.GeometryModel, descr
                 f"visual_as_collision=[{link!r}]", link=link
             )
     if model.nq and not moving:
-        raise RobotError(f"{description.path.name}: no moving link has collision geometry; the planner needs some")
+        where = "no link" if not with_geometry else "no moving link"
+        raise RobotError(f"{description.path.name}: {where} has collision geometry (moving links: "
+                         f"{', '.join(moving_links)}); the planner needs some: add <collision> elements, or load with "
+                         "visual_as_collision=[...] to use the visual geometry", link=moving_links[0] if moving_links else None)
 
 
 def _zero_range(model: pin.Model, description: UrdfDescription) -> None:

@@ -55,7 +55,7 @@ def _ur(kind: str, limited: bool = False, gripper: bool = False) -> Preset:
     stem = f"{kind}_gripper" if gripper else f"{kind}_joint_limited_robot" if limited else f"{kind}_robot"
     srdf = {"ur5_robot": "ur5.srdf", "ur5_joint_limited_robot": "ur5_joint_limited_robot.srdf",
             "ur5_gripper": "ur5_gripper.srdf", "ur3_gripper": "ur3_gripper.srdf"}.get(stem)
-    what = "with a gripper" if gripper else "joints limited to ±π" if limited else ""
+    what = "(with a gripper)" if gripper else "(limited to ±π)" if limited else ""
     return Preset(f"ur_description/urdf/{stem}.urdf", None if srdf is None else f"ur_description/srdf/{srdf}", "tool0",
                   home=UR_HOME, summary=f"Universal Robots {kind.upper()}, 6 joints {what}".strip())
 
