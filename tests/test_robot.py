@@ -235,3 +235,31 @@ def test_with_gravity_removes_or_changes_the_gravity_load(arm6):
     np.testing.assert_allclose(lunar.gravity(q), arm6.gravity(q) * 1.62 / 9.81, atol=1e-9)
     with pytest.raises(ValueError, match="gravity"):
         arm6.with_gravity((0.0, 0.0))
+
+
+def test_a_robot_that_cannot_be_kept_clear_is_refused_when_built(tmp_path):
+    """No collision geometry, or none on a moving link: a RobotError when the Robot is built, never an IndexError in
+    the planner; no moving joint at all (everything locked): a one-line InvalidArgument from plan()."""
+    import pinocchio as pin
+
+    from cfpath.errors import RobotError
+
+    from .test_urdf_validation import urdf
+
+    path = urdf(tmp_path)
+    robot = cfpath.load_robot(path)
+    with pytest.raises(RobotError, match="robot 'x' has no collision geometry:"):
+        cfpath.Robot(robot.model, pin.GeometryModel(), pin.GeometryModel(), name="x", tool_frame="l2",
+                     home=robot.home, urdf_path=None)
+    base_only = robot.collision_model.copy()
+    for go in list(base_only.geometryObjects):
+        if go.parentJoint != 0:
+            base_only.removeGeometryObject(go.name)
+    assert base_only.ngeoms >= 1
+    with pytest.raises(RobotError, match="robot 'x' has no collision geometry on a moving link"):
+        cfpath.Robot(robot.model, base_only, pin.GeometryModel(), name="x", tool_frame="l2", home=robot.home,
+                     urdf_path=None)
+    locked = cfpath.load_robot(path, joints=[])  # a kinematic object still (tool_pose), but nothing to plan
+    assert locked.nq == 0
+    with pytest.raises(cfpath.InvalidArgument, match="start: robot 'arm' has no moving joint"):
+        cfpath.plan(locked, cfpath.Scene([cfpath.Sphere([1.0, 1.0, 1.0], 0.1)]), locked.home, locked.home, 1.0, 0.01)

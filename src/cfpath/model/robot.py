@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import FrameNotFound, InvalidArgument
+from ..errors import FrameNotFound, InvalidArgument, RobotError
 from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
 from .limits import LimitSpec, effort_unit, resolve_limit, velocity_unit
 
@@ -81,6 +81,10 @@ class Robot:
                 f"robot {name!r}: nq={model.nq} but nv={model.nv}; cfpath supports revolute and prismatic joints only "
                 "(continuous and free-flyer joints have nq != nv; load_robot can lock or bound continuous joints)"
             )
+        if model.nq and not any(int(go.parentJoint) != 0 for go in collision_model.geometryObjects):
+            where = "no collision geometry" if not collision_model.ngeoms else "no collision geometry on a moving link"
+            raise RobotError(f"robot {name!r} has {where}: the planner could not keep it clear of anything (give its "
+                             "moving links <collision> elements, or load it with visual_as_collision=[...])")
         self.model = model
         self.data = model.createData()
         self.collision_model = collision_model
@@ -97,7 +101,7 @@ class Robot:
         self._upper = np.array(model.upperPositionLimit, dtype=float)
         self._velocity = np.array(model.velocityLimit, dtype=float)
         self._effort = np.array(model.effortLimit, dtype=float)
-        self._home = self.check_configuration(home, "home")
+        self._home = self._checked(home, "home", True)
         for arr in (self._lower, self._upper, self._velocity, self._effort, self._home):
             arr.setflags(write=False)
 
@@ -204,8 +208,14 @@ class Robot:
 
         Raises:
             InvalidArgument: A ``ValueError`` naming the joint (its name and 1-based number), the value with its unit
-                (rad or m) and the violated bound.
+                (rad or m) and the violated bound; or saying that the robot has no moving joint (everything locked).
         """
+        if self.nq == 0:
+            raise InvalidArgument(f"{what}: robot {self.name!r} has no moving joint (all locked or fixed): there is "
+                                  "nothing to plan or check", argument=what)
+        return self._checked(q, what, within_limits)
+
+    def _checked(self, q, what: str, within_limits: bool) -> np.ndarray:
         try:
             arr = np.array(q, dtype=float)
         except (TypeError, ValueError) as exc:
