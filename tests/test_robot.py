@@ -198,7 +198,7 @@ def test_load_by_urdf_path_and_bad_vectors(arm6):
 
 
 def test_joint_labels_use_names_and_1_based_ordinals():
-    from cfpath.model.robot import ordinal
+    from cfpath.model.limits import ordinal
 
     assert [ordinal(n) for n in (1, 2, 3, 4, 11, 12, 13, 21, 22, 101, 111)] == [
         "1st", "2nd", "3rd", "4th", "11th", "12th", "13th", "21st", "22nd", "101st", "111th"]

@@ -55,7 +55,7 @@ def test_the_template_loads(tmp_path):
         ({'lower': "nan"}, "j1", "lower"),
         ({'shape': '<sphere radius="-inf"/>'}, "l1", "radius"),
         ({"shape": '<capsule radius="0.03" length="0.4"/>'}, "l1", "holds <capsule>"),
-        ({"visual": '<visual><geometry><cone radius="0.1"/></geometry></visual>'}, "l1", r"visual\[0\].*<cone>"),
+        ({"visual": '<visual><geometry><cone radius="0.1"/></geometry></visual>'}, "l1", r"1st <visual> \(line 4\).*<cone>"),
         ({"visual": "<visual><geometry></geometry></visual>"}, "l1", "holds nothing"),
     ],
 )

@@ -14,10 +14,16 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["LimitSpec", "effort_unit", "resolve_limit", "velocity_unit"]
+__all__ = ["LimitSpec", "effort_unit", "ordinal", "resolve_limit", "velocity_unit"]
 
 #: A limit override: one number for every joint, a sequence ``(nq,)``, or ``{joint name: value}``.
 LimitSpec = float | Sequence[float] | Mapping[str, float]
+
+
+def ordinal(n: int) -> str:
+    """A 1-based number as messages say it: ``1st``, ``2nd``, ``3rd``, ``4th``, ... ``11th``, ``21st``."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
 
 
 def velocity_unit(position_unit: str) -> str:

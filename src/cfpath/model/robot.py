@@ -19,9 +19,9 @@ import pinocchio as pin
 
 from ..errors import FrameNotFound, InvalidArgument, RobotError
 from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
-from .limits import LimitSpec, effort_unit, resolve_limit, velocity_unit
+from .limits import LimitSpec, effort_unit, ordinal, resolve_limit, velocity_unit
 
-__all__ = ["Robot", "frame_id", "ordinal"]
+__all__ = ["Robot", "frame_id"]
 
 _FRAME_PREFERENCE = {pin.FrameType.BODY: 0, pin.FrameType.OP_FRAME: 1, pin.FrameType.FIXED_JOINT: 2,
                      pin.FrameType.JOINT: 3, pin.FrameType.SENSOR: 4}
@@ -41,12 +41,6 @@ def frame_id(model: pin.Model, name: str) -> int:
     if not matches:
         raise FrameNotFound(name, list(dict.fromkeys(f.name for f in model.frames)))
     return min(matches, key=lambda k: (_FRAME_PREFERENCE.get(model.frames[k].type, 9), k))
-
-
-def ordinal(n: int) -> str:
-    """``1st``, ``2nd``, ``3rd``, ``4th``, ... ``11th``, ``21st``."""
-    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
-    return f"{n}{suffix}"
 
 
 class Robot:

@@ -27,6 +27,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from ..errors import RobotError, RobotNotFound
+from .limits import ordinal
 
 __all__ = ["UrdfDescription", "UrdfJoint", "build_models", "captured_stderr", "parse_urdf"]
 
@@ -107,7 +108,7 @@ class UrdfDescription:
 
 
 def _where(element) -> str:
-    """``link 'x' collision[1]`` / ``joint 'j'``: where an element sits in the file."""
+    """``link 'x' 2nd <collision> (line 12)`` / ``joint 'j' (line 30)``: where an element sits in the file."""
     node, parts = element, []
     while node is not None and node.tag not in ("link", "joint"):
         node = node.getparent()
@@ -116,8 +117,9 @@ def _where(element) -> str:
     for tag in ("collision", "visual", "inertial"):
         for k, child in enumerate(node.findall(tag)):
             if element is child or any(element is d for d in child.iter()):
-                parts.append(f"{tag}[{k}]" if tag != "inertial" else tag)
-    return f"{node.tag} {node.get('name')!r}" + (f" {parts[0]}" if parts else "")
+                parts.append(f"{ordinal(k + 1)} <{tag}>" if tag != "inertial" else "<inertial>")
+    line = f" (line {element.sourceline})" if element.sourceline else ""
+    return f"{node.tag} {node.get('name')!r}" + (f" {parts[0]}" if parts else "") + line
 
 
 def _owner(element) -> str | None:
