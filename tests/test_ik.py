@@ -109,9 +109,9 @@ def test_unreachable_goal_reports_the_reach_and_the_true_miss(ur5):
     r = reach(ur5)
     distance = float(np.linalg.norm(FAR - r.center))
     assert err.value.constraint == "ik"
-    assert f"out of reach by {distance - r.radius:.3g} m" in message
-    assert f"{distance:.3g} m from the origin of the first joint 'shoulder_pan_joint'" in message
-    assert f"gets at most {r.radius:.3g} m from there" in message
+    assert f"out of reach by {distance - r.radius:#.3g} m" in message
+    assert f"{distance:#.3g} m from the origin of the first joint 'shoulder_pan_joint'" in message
+    assert f"gets at most {r.radius:#.3g} m from there" in message
     nearest = float(re.search(r"nearest tool position is ([0-9.]+) m", message).group(1))
     assert abs(nearest - err.value.amount) < 5e-3
     sampled = np.linalg.norm(_sampled_positions(ur5, 5000) - FAR, axis=1).min()
@@ -146,8 +146,9 @@ def test_planar_arm_reach_and_misses_are_analytic(planar):
     a point 0.3 m above a reachable one misses by 0.3 m."""
     r = reach(planar)
     assert r.radius == pytest.approx(1.6, abs=1e-6) and r.chain_bound == pytest.approx(1.6, abs=1e-12)
-    with pytest.raises(cfpath.PlanningError, match=r"out of reach by 0\.9 m: it is 2\.5 m from the origin of the first "
-                                                   r"joint 'shoulder'.*at most 1\.6 m.*nearest tool position is 0\.9 m"):
+    with pytest.raises(cfpath.PlanningError, match=r"out of reach by 0\.900 m: it is 2\.50 m from the origin of the "
+                                                   r"first joint 'shoulder'.*at most 1\.60 m.*nearest tool position is "
+                                                   r"0\.900 m"):
         solve_ik(planar, ToolGoal([2.5, 0.0, 0.2]), [0.1, 0.1])
     with pytest.raises(cfpath.PlanningError, match="inside the reach sphere") as err:
         solve_ik(planar, ToolGoal([1.0, 0.5, 0.5]), [0.1, 0.1])

@@ -205,22 +205,22 @@ def _failure(robot: Robot, goal: ToolGoal, fid: int, ends: list[np.ndarray], bes
     r = reach(robot)
     distance = float(np.linalg.norm(goal.position - r.center))
     nearest, _ = _extremum(robot, fid, goal.position, 1.0, ends[:6])
-    where = (f"{distance:.3g} m from the origin of the first joint {r.joint!r} at {_fmt(r.center)} m"
-             if r.joint else f"{distance:.3g} m from the fixed tool frame")
-    reach_text = (f"the tool frame {robot.tool_frame!r} gets at most {r.radius:.3g} m from there within the joint "
-                  f"limits (at most {r.chain_bound:.3g} m by the sum of the link lengths)")
+    where = (f"{distance:#.3g} m from the origin of the first joint {r.joint!r} at {_fmt(r.center)} m"
+             if r.joint else f"{distance:#.3g} m from the fixed tool frame")
+    reach_text = (f"the tool frame {robot.tool_frame!r} gets at most {r.radius:#.3g} m from there within the joint "
+                  f"limits (at most {r.chain_bound:#.3g} m by the sum of the link lengths)")
     if nearest > 1e-4:
         if distance > r.radius:
-            head = f"goal position {_fmt(goal.position)} m is out of reach by {distance - r.radius:.3g} m: it is {where}"
+            head = f"goal position {_fmt(goal.position)} m is out of reach by {distance - r.radius:#.3g} m: it is {where}"
         else:
             head = (f"goal position {_fmt(goal.position)} m is not reachable within the joint limits although it is "
                     f"inside the reach sphere: it is {where}")
-        return PlanningError(f"{head}; {reach_text}; the nearest tool position is {nearest:.3g} m from the goal",
+        return PlanningError(f"{head}; {reach_text}; the nearest tool position is {nearest:#.3g} m from the goal",
                              constraint="ik", amount=nearest)
     return PlanningError(
         f"goal orientation unreachable within the joint limits at position {_fmt(goal.position)} m: the position "
         f"alone is reachable (orientation = \"free\" in a scenario, ToolGoal(position) in Python), but the best of "
-        f"{attempts} attempts with the orientation misses it by {best_pos:.3g} m and {best_rot:.3g} rad",
+        f"{attempts} attempts with the orientation misses it by {best_pos:#.3g} m and {best_rot:#.3g} rad",
         constraint="ik", amount=best_rot,
     )
 
