@@ -60,7 +60,7 @@ def test_info_gives_units_limits_and_not_given(tmp_path, capsys):
     assert rows["j2"] == ["2", "j2", "revolute", "-1 rad", "1 rad", "0 rad", "2 rad/s", "5 N·m", "0.500 kg"]
     assert "tool frame 'l2'" in out
     # base–l2 is the only pair that is neither adjacent nor fixed together, and it never touches
-    assert "self-collision: 1 link pairs checked (sampled" in out
+    assert "self-collision: 1 link pair checked (sampled" in out
     assert re.search(r"\binf\b", out) is None
 
 

@@ -62,7 +62,8 @@ def robot_text(robot: Robot) -> str:
            "sampled: links not adjacent and not always in contact")
     skipped = len(self_collision.skipped_at_home)
     extra = f"; {skipped} more in contact at home, not checked" if skipped else ""
-    lines.append(f"self-collision: {len(self_collision.pairs)} link pairs checked ({how}{extra})")
+    n = len(self_collision.pairs)
+    lines.append(f"self-collision: {n} link pair{'' if n == 1 else 's'} checked ({how}{extra})")
     r = reach(robot)
     if r.joint:
         lines.append(f"reach: the tool frame gets at most {r.radius:.3f} m from the origin of joint {r.joint!r} at "
