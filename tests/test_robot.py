@@ -9,6 +9,7 @@ import pytest
 
 import cfpath
 from cfpath.dh import ARM6_URDF_PATH, arm6_urdf_string
+from cfpath.errors import InvalidArgument
 
 from .conftest import random_configurations
 
@@ -189,10 +190,18 @@ def test_load_by_urdf_path_and_bad_vectors(arm6):
     np.testing.assert_allclose(robot.tool_pose(q), arm6.tool_pose(q))
     with pytest.raises(ValueError, match=r"shape \(6,\)"):
         arm6.gravity(np.zeros(5))
-    with pytest.raises(ValueError, match=r"q\[2\] \(joint_3\).*outside the joint limits"):
+    with pytest.raises(InvalidArgument, match=r"^q: joint 'joint_3' \(3rd of 6\) = 0 rad is outside the joint limits "
+                                              r"\[1.0472, 2.70526\] rad$"):
         arm6.check_configuration(np.zeros(6))
-    with pytest.raises(ValueError, match="not a finite number"):
-        arm6.check_configuration([0, 0, np.nan, 0, 0, 0])
+    with pytest.raises(InvalidArgument, match=r"^goal: joint 'joint_3' \(3rd of 6\) is nan, not a finite number \[rad\]$"):
+        arm6.check_configuration([0, 0, np.nan, 0, 0, 0], "goal")
+
+
+def test_joint_labels_use_names_and_1_based_ordinals():
+    from cfpath.model.limits import ordinal
+
+    assert [ordinal(n) for n in (1, 2, 3, 4, 11, 12, 13, 21, 22, 101, 111)] == [
+        "1st", "2nd", "3rd", "4th", "11th", "12th", "13th", "21st", "22nd", "101st", "111th"]
 
 
 def test_arm6_collision_shapes_enclose_its_tubes(arm6):
@@ -226,3 +235,31 @@ def test_with_gravity_removes_or_changes_the_gravity_load(arm6):
     np.testing.assert_allclose(lunar.gravity(q), arm6.gravity(q) * 1.62 / 9.81, atol=1e-9)
     with pytest.raises(ValueError, match="gravity"):
         arm6.with_gravity((0.0, 0.0))
+
+
+def test_a_robot_that_cannot_be_kept_clear_is_refused_when_built(tmp_path):
+    """No collision geometry, or none on a moving link: a RobotError when the Robot is built, never an IndexError in
+    the planner; no moving joint at all (everything locked): a one-line InvalidArgument from plan()."""
+    import pinocchio as pin
+
+    from cfpath.errors import RobotError
+
+    from .test_urdf_validation import urdf
+
+    path = urdf(tmp_path)
+    robot = cfpath.load_robot(path)
+    with pytest.raises(RobotError, match="robot 'x' has no collision geometry:"):
+        cfpath.Robot(robot.model, pin.GeometryModel(), pin.GeometryModel(), name="x", tool_frame="l2",
+                     home=robot.home, urdf_path=None)
+    base_only = robot.collision_model.copy()
+    for go in list(base_only.geometryObjects):
+        if go.parentJoint != 0:
+            base_only.removeGeometryObject(go.name)
+    assert base_only.ngeoms >= 1
+    with pytest.raises(RobotError, match="robot 'x' has no collision geometry on a moving link"):
+        cfpath.Robot(robot.model, base_only, pin.GeometryModel(), name="x", tool_frame="l2", home=robot.home,
+                     urdf_path=None)
+    locked = cfpath.load_robot(path, joints=[])  # a kinematic object still (tool_pose), but nothing to plan
+    assert locked.nq == 0
+    with pytest.raises(cfpath.InvalidArgument, match="start: robot 'arm' has no moving joint"):
+        cfpath.plan(locked, cfpath.Scene([cfpath.Sphere([1.0, 1.0, 1.0], 0.1)]), locked.home, locked.home, 1.0, 0.01)

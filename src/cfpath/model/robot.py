@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import FrameNotFound
+from ..errors import FrameNotFound, InvalidArgument, RobotError
 from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
-from .limits import LimitSpec, effort_unit, resolve_limit, velocity_unit
+from .limits import LimitSpec, effort_unit, ordinal, resolve_limit, velocity_unit
 
 __all__ = ["Robot", "frame_id"]
 
@@ -75,6 +75,10 @@ class Robot:
                 f"robot {name!r}: nq={model.nq} but nv={model.nv}; cfpath supports revolute and prismatic joints only "
                 "(continuous and free-flyer joints have nq != nv; load_robot can lock or bound continuous joints)"
             )
+        if model.nq and not any(int(go.parentJoint) != 0 for go in collision_model.geometryObjects):
+            where = "no collision geometry" if not collision_model.ngeoms else "no collision geometry on a moving link"
+            raise RobotError(f"robot {name!r} has {where}: the planner could not keep it clear of anything (give its "
+                             "moving links <collision> elements, or load it with visual_as_collision=[...])")
         self.model = model
         self.data = model.createData()
         self.collision_model = collision_model
@@ -91,7 +95,7 @@ class Robot:
         self._upper = np.array(model.upperPositionLimit, dtype=float)
         self._velocity = np.array(model.velocityLimit, dtype=float)
         self._effort = np.array(model.effortLimit, dtype=float)
-        self._home = self.check_configuration(home, "home")
+        self._home = self._checked(home, "home", True)
         for arr in (self._lower, self._upper, self._velocity, self._effort, self._home):
             arr.setflags(write=False)
 
@@ -108,6 +112,11 @@ class Robot:
     def nq(self) -> int:
         """Number of joints."""
         return self.model.nq
+
+    @property
+    def tool_frame_id(self) -> int:
+        """Index of :attr:`tool_frame` in ``model.frames`` (the link's frame when a joint shares its name)."""
+        return self._tool_id
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -171,38 +180,57 @@ class Robot:
             return x
         arr = np.asarray(x, dtype=float)
         if arr.shape != self._shape:
-            raise ValueError(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}")
+            raise InvalidArgument(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}",
+                                  argument=what)
         return arr
+
+    def joint_label(self, j: int) -> str:
+        """How messages name joint ``j`` (a 0-based index): by its name and 1-based number, ``"joint 'elbow_joint' (3rd
+        of 6)"``."""
+        return f"joint {self.model.names[j + 1]!r} ({ordinal(j + 1)} of {self.nq})"
 
     def check_configuration(self, q, what: str = "q", *, within_limits: bool = True) -> np.ndarray:
         """Validate a joint vector: shape ``(nq,)``, finite and (optionally) inside the joint limits.
 
         Args:
             q: The joint vector [rad or m per joint].
-            what: Name used in error messages.
+            what: Name used in error messages (they start with ``"{what}: "``).
             within_limits: Also require ``lower <= q <= upper``.
 
         Returns:
             ``q`` as a new float array.
 
         Raises:
-            ValueError: Naming the joint, the value and the violated bound.
+            InvalidArgument: A ``ValueError`` naming the joint (its name and 1-based number), the value with its unit
+                (rad or m) and the violated bound; or saying that the robot has no moving joint (everything locked).
         """
-        arr = np.array(q, dtype=float)
+        if self.nq == 0:
+            raise InvalidArgument(f"{what}: robot {self.name!r} has no moving joint (all locked or fixed): there is "
+                                  "nothing to plan or check", argument=what)
+        return self._checked(q, what, within_limits)
+
+    def _checked(self, q, what: str, within_limits: bool) -> np.ndarray:
+        try:
+            arr = np.array(q, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidArgument(f"{what}: must be {self.nq} numbers [rad or m] for robot {self.name!r}, got {q!r} "
+                                  f"({exc})", argument=what) from None
         if arr.shape != self._shape:
-            raise ValueError(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}")
+            raise InvalidArgument(f"{what}: must have shape ({self.nq},) for robot {self.name!r} (one value per joint: "
+                                  f"{', '.join(self.joint_names)}), got shape {arr.shape}", argument=what)
         bad = ~np.isfinite(arr)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"{what}[{j}] ({self.model.names[j + 1]}) is {arr[j]}, not a finite number")
+            raise InvalidArgument(f"{what}: {self.joint_label(j)} is {arr[j]}, not a finite number [{self._units[j]}]",
+                                  argument=what)
         if within_limits:
             lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
             for j in range(self.nq):
                 if not lower[j] - 1e-12 <= arr[j] <= upper[j] + 1e-12:
                     u = self._units[j]
-                    raise ValueError(
-                        f"{what}[{j}] ({self.model.names[j + 1]}) = {arr[j]:.6g} {u} is outside the joint limits "
-                        f"[{lower[j]:.6g}, {upper[j]:.6g}] {u}"
+                    raise InvalidArgument(
+                        f"{what}: {self.joint_label(j)} = {arr[j]:.6g} {u} is outside the joint limits "
+                        f"[{lower[j]:.6g}, {upper[j]:.6g}] {u}", argument=what
                     )
         return arr
 
