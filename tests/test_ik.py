@@ -190,3 +190,9 @@ def test_scenario_with_an_unreachable_free_goal_is_one_cli_line(tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"cfpath: error: {path}: goal position [2, 0, 0.5] m is out of reach by")
     assert not (tmp_path / "out").exists()
+
+
+def test_plan_accepts_a_position_only_tool_goal(ur5):
+    target = ur5.tool_position(np.array([0.8, -1.4, 1.8, -1.97, -1.57, 0.0]))
+    plan = cfpath.plan(ur5, cfpath.Scene(), ur5.home, cfpath.ToolGoal(target), 4.0, 0.02)
+    assert np.linalg.norm(ur5.tool_position(plan.goal) - target) < 1e-4

@@ -14,7 +14,7 @@ import numpy as np
 from .._validate import positive
 from ..certify import Certificate, certify, sample_distances
 from ..errors import PlanningError
-from ..ik import solve_ik
+from ..ik import goal_configuration
 from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Bump, Trajectory, Window
@@ -142,7 +142,8 @@ def plan(
         robot: The robot.
         scene: The obstacles.
         start: Initial configuration ``(nq,)`` [rad].
-        goal: Final configuration ``(nq,)`` [rad], or a 4×4 tool pose in the base frame solved by inverse kinematics.
+        goal: Final configuration ``(nq,)`` [rad], a 4×4 tool pose in the base frame, or a :class:`cfpath.ToolGoal`
+            (a position with or without an orientation), solved by inverse kinematics.
         duration: Total duration T [s].
         clearance: Minimum robot–obstacle distance d0 [m].
         via: Optional via configurations ``(m, nq)`` [rad]; each segment is rest-to-rest.
@@ -292,11 +293,7 @@ def _checked_arguments(duration, clearance, tolerance, certificate_tolerance, wi
 def _end_points(robot: Robot, start, goal, via, ik_seed: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
     """Start, vias and goal configurations [rad], checked (a 4×4 pose goal solved by inverse kinematics)."""
     q_start = robot.check_configuration(start, "start")
-    goal_arr = np.asarray(goal, dtype=float)
-    if goal_arr.shape == (4, 4):
-        q_goal = solve_ik(robot, goal_arr, q_start, seed=ik_seed)
-    else:
-        q_goal = robot.check_configuration(goal, "goal")
+    q_goal = goal_configuration(robot, goal, q_start, seed=ik_seed)  # a configuration, 4×4 pose or ToolGoal
     vias = [] if via is None else [robot.check_configuration(v, f"via[{k}]") for k, v in enumerate(np.atleast_2d(via))]
     return q_start, vias, q_goal
 
