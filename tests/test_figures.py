@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 
 import cfpath
 from cfpath import figures
+from cfpath.figures.power import _cumulative
 
 from .conftest import window_plan
 
@@ -163,8 +164,8 @@ def test_power_figure(arm6_plan, tmp_path):
 def test_cumulative_energy_is_the_integral_of_power():
     t = np.linspace(0.0, 3.0, 301)
     power = np.column_stack([np.full_like(t, 2.0), -np.full_like(t, 1.0), np.sin(t)])
-    consumed = figures._cumulative(t, power, regenerative=False)[-1]
-    net = figures._cumulative(t, power, regenerative=True)[-1]
+    consumed = _cumulative(t, power, regenerative=False)[-1]
+    net = _cumulative(t, power, regenerative=True)[-1]
     np.testing.assert_allclose(consumed[:2], [6.0, 3.0])
     np.testing.assert_allclose(net[:2], [6.0, -3.0])
     np.testing.assert_allclose(net[2], 1.0 - np.cos(3.0), rtol=1e-4)

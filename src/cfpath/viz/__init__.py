@@ -1,0 +1,43 @@
+"""3-D views of a plan with MeshCat: a self-contained HTML replay, or a live viewer served on 127.0.0.1.
+
+What is drawn (all in the robot's base frame, metres):
+
+* the robot's visual model, through :class:`pinocchio.visualize.MeshcatVisualizer` (mesh files ``.dae``/``.stl``/
+  ``.obj`` of example-robot-data robots, coloured primitives of the bundled ``arm6``), optionally its collision model
+  (the convex hulls the planner measures distances to);
+* the obstacles, semi-transparent red (meshes as the convex hull the planner uses);
+* the tool path of the nominal trajectory (grey), of the collision-free trajectory (blue) and, when a replayed path is
+  given (e.g. a simulated rollout), of that path (orange), drawn as thin tubes;
+* the closest approach of the plan (green): small spheres on both witness points and a segment between them;
+* the motion as a MeshCat ``Animation`` (one keyframe per frame at ``fps``), with a tool marker;
+* a ground grid of 0.1 m cells in the base's z = 0 plane (instead of MeshCat's 20 m grid of 0.5 m cells), under a
+  camera looking down on the whole scene from a raised three-quarter view.
+
+:func:`scene_html` builds the page without any server: the MeshCat commands are recorded in the scene tree a MeshCat
+server would keep and written, with the viewer's JavaScript, into one HTML file that opens in any browser from
+``file://`` (press *Open Controls* → *Animations* → *play*). :func:`live_view` starts a MeshCat server bound to
+127.0.0.1 only (stock ``meshcat-server`` serves HTTP on every interface) and returns its URL; close it when done.
+
+This package is a leaf: nothing in cfpath's core imports it, and importing it starts no process.
+
+Modules: :mod:`.draw` (drawing a plan into any MeshCat viewer), :mod:`.shapes` (obstacle and tube geometry),
+:mod:`.collada` (a COLLADA reader for robot meshes), :mod:`.framing` (camera and ground grid), :mod:`.page` (the
+self-contained HTML page), :mod:`.server` (the live server).
+"""
+
+from __future__ import annotations
+
+from .draw import draw_plan
+from .page import scene_html, write_scene_html
+from .server import LiveView, live_view
+from .style import OBSTACLE_COLOR, ROBOT_NODE
+
+__all__ = [
+    "OBSTACLE_COLOR",
+    "ROBOT_NODE",
+    "LiveView",
+    "draw_plan",
+    "live_view",
+    "scene_html",
+    "write_scene_html",
+]

@@ -1,0 +1,247 @@
+"""Drawing a plan into a MeshCat viewer: robot, obstacles, tool paths, closest approach, camera, grid, replay."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ..scene import ObstacleDistance
+from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
+from .collada import _Visualizer
+from .framing import _CAMERA_FOV, _default_camera, _grid, _local_boxes
+from .shapes import (
+    _node_name,
+    _obstacle_geometry,
+    _obstacle_points,
+    _translation,
+    _tube,
+)
+from .style import (
+    BACKGROUND_BOTTOM,
+    BACKGROUND_TOP,
+    CLOSEST_COLOR,
+    COLLISION_RGBA,
+    NOMINAL_COLOR,
+    OBSTACLE_COLOR,
+    OBSTACLE_OPACITY,
+    PLANNED_COLOR,
+    REPLAY_COLOR,
+    ROBOT_NODE,
+    TOOL_COLOR,
+)
+
+if TYPE_CHECKING:
+    from ..planner import Plan
+
+__all__ = ["draw_plan"]
+
+_PATH_SAMPLES = 400
+
+
+def _frames(plan: Plan, q_path: ArrayLike | None, times: ArrayLike | None, fps: float) -> np.ndarray:
+    """Configurations ``(n, nq)`` [rad] at ``0, 1/fps, 2/fps, …``."""
+    if not (math.isfinite(fps) and fps > 0.0):
+        raise ValueError(f"fps must be a finite number > 0 frames/s, got {fps}")
+    nq = plan.robot.nq
+    if q_path is None:
+        n = int(math.floor(plan.duration * fps + 1e-9)) + 1
+        t = np.arange(n) / fps
+        if plan.duration - t[-1] > 1e-9:
+            t = np.append(t, plan.duration)
+        return np.atleast_2d(plan.trajectory(t)[0])
+    q = np.asarray(q_path, dtype=float)
+    if q.ndim != 2 or q.shape[1] != nq or len(q) == 0:
+        raise ValueError(f"q_path must be shaped (n, {nq}) [rad] for robot {plan.robot.name!r}, got {q.shape}")
+    if not np.isfinite(q).all():
+        raise ValueError("q_path must contain finite joint values [rad]")
+    if times is None:
+        return q
+    t = np.asarray(times, dtype=float)
+    if t.shape != (len(q),) or np.any(np.diff(t) <= 0.0) or not np.isfinite(t).all():
+        raise ValueError(f"times must be {len(q)} strictly increasing finite times [s] matching q_path, got {t.shape}")
+    grid = t[0] + np.arange(int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
+    return np.column_stack([np.interp(grid, t, q[:, j]) for j in range(nq)])
+
+
+def _tool_path(plan: Plan, q: np.ndarray) -> np.ndarray:
+    return np.array([plan.robot.tool_position(qk) for qk in q])
+
+
+def _closest_approach(plan: Plan) -> ObstacleDistance | None:
+    """Witness points of the plan's minimum distance (at ``plan.min_clearance_time``), or None without obstacles."""
+    if len(plan.scene) == 0 or not math.isfinite(plan.min_clearance_time):
+        return None
+    t = min(max(plan.min_clearance_time, 0.0), plan.duration)
+    q = plan.trajectory(t)[0]
+    per_obstacle = plan.scene.closest(plan.robot, q, gradient=False)
+    return min(per_obstacle, key=lambda c: c.distance) if per_obstacle else None
+
+
+
+def draw_plan(
+    viewer: meshcat.Visualizer,
+    plan: Plan,
+    q_path: ArrayLike | None = None,
+    *,
+    times: ArrayLike | None = None,
+    fps: float = 30.0,
+    play: bool = False,
+    collision: bool = False,
+    camera_target: ArrayLike | None = None,
+    camera_position: ArrayLike | None = None,
+) -> MeshcatVisualizer:
+    """Draw a plan into any MeshCat viewer (a live one or a recording one) and set its replay animation.
+
+    Args:
+        viewer: The MeshCat visualizer to draw into (its root path, normally ``/meshcat``).
+        plan: The plan: robot, obstacles, nominal and collision-free trajectories, closest approach.
+        q_path: Configurations to replay ``(n, nq)`` [rad] instead of ``plan.trajectory`` (e.g. a rollout's ``q``);
+            its tool path is drawn in orange. Rows are frames ``1/fps`` apart unless ``times`` is given.
+        times: Times of the rows of ``q_path`` ``(n,)`` [s]; the path is then resampled at ``fps`` (linear).
+        fps: Animation frame rate [frames/s]; the animation plays in real time.
+        play: Start playing as soon as the scene loads.
+        collision: Also show the robot's collision geometry (semi-transparent green).
+        camera_target: Point the camera orbits around, base frame [m]; default: near the centre of the scene.
+        camera_position: Camera position, base frame [m]; default: a raised three-quarter view (30° above the ground,
+            35° vertical field of view) from the distance at which the robot over the whole motion, the obstacles and
+            the tool paths fit in the view with a margin, below the page's caption.
+
+    Returns:
+        The Pinocchio MeshcatVisualizer bound to ``viewer`` (use ``display(q)`` to pose the robot).
+    """
+    robot = plan.robot
+    frames = _frames(plan, q_path, times, float(fps))
+    target = None if camera_target is None else np.asarray(camera_target, dtype=float)
+    position = None if camera_position is None else np.asarray(camera_position, dtype=float)
+    if (target is not None and target.shape != (3,)) or (position is not None and position.shape != (3,)):
+        raise ValueError(
+            f"camera_target and camera_position must be 3 numbers [m], got {camera_target!r} and {camera_position!r}"
+        )
+    pviz = _Visualizer(robot.model, robot.collision_model if collision else None, robot.visual_model)
+    pviz.initViewer(viewer=viewer)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        pviz.loadViewerModel(rootNodeName=ROBOT_NODE, collision_color=list(COLLISION_RGBA) if collision else None)
+    problems = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+    if problems:
+        warnings.warn(
+            f"robot {robot.name!r}: some geometry could not be shown: " + "; ".join(problems), UserWarning, stacklevel=2
+        )
+    if collision:
+        pviz.displayCollisions(True)
+    pviz.display(frames[0])
+
+    viewer["/Background"].set_property("top_color", list(BACKGROUND_TOP))
+    viewer["/Background"].set_property("bottom_color", list(BACKGROUND_BOTTOM))
+
+    # Obstacles.
+    scene_points = [np.zeros((1, 3))]
+    for name, obstacle in zip(plan.scene.names, plan.scene.obstacles):
+        geometry, pose = _obstacle_geometry(obstacle)
+        material = mg.MeshPhongMaterial(
+            color=OBSTACLE_COLOR, opacity=OBSTACLE_OPACITY, transparent=True, depthWrite=False
+        )
+        node = viewer["obstacles"][_node_name(name)]
+        node.set_object(geometry, material)
+        node.set_transform(pose)
+        scene_points.append(_obstacle_points(obstacle))
+
+    # Tool paths.
+    t = np.linspace(0.0, plan.duration, _PATH_SAMPLES)
+    nominal = _tool_path(plan, plan.nominal(t)[0])
+    planned = _tool_path(plan, plan.trajectory(t)[0])
+    paths = {"nominal": (nominal, NOMINAL_COLOR), "planned": (planned, PLANNED_COLOR)}
+    tool_frames = _tool_path(plan, frames)
+    if q_path is not None:
+        paths["replayed"] = (tool_frames, REPLAY_COLOR)
+    scene_points += [nominal, planned, tool_frames]
+
+    # Robot extent over the replay (joint origins), to size the tubes, and its bodies, to frame the camera.
+    model, data = pviz.model, pviz.data
+    boxes = _local_boxes(pviz.visual_model)
+    body_points = []
+    for q in frames[:: max(1, len(frames) // 40)]:
+        pin.forwardKinematics(model, data, q)
+        scene_points.append(np.array([data.oMi[j].translation for j in range(model.njoints)]))
+        pin.updateGeometryPlacements(model, data, pviz.visual_model, pviz.visual_data)
+        for k, corners in boxes:
+            placement = pviz.visual_data.oMg[k]
+            body_points.append(corners @ placement.rotation.T + placement.translation)
+    points = np.concatenate(scene_points, axis=0)
+    size = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    framed = np.concatenate([points, *body_points], axis=0)
+    tube_radius = max(0.002, 0.003 * size)
+
+    # Radius factor and opacity of each tube. A replayed path usually lies on the planned one: it is drawn as an
+    # opaque core inside a translucent planned sleeve, so that neither hides the other (no z-fighting either).
+    looks = {
+        "nominal": (0.8, 1.0),
+        "planned": (1.8, 0.3) if q_path is not None else (1.0, 1.0),
+        "replayed": (0.7, 1.0),
+    }
+    for name, (path, color) in paths.items():
+        factor, opacity = looks[name]
+        tube = _tube(path, factor * tube_radius)
+        if tube is not None:
+            material = mg.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)
+            viewer["paths"][name].set_object(tube, material)
+
+    # Closest approach.
+    closest = _closest_approach(plan)
+    if closest is not None:
+        marker = mg.MeshLambertMaterial(color=CLOSEST_COLOR)
+        for label, point in (("robot_point", closest.robot_point), ("obstacle_point", closest.obstacle_point)):
+            viewer["closest"][label].set_object(mg.Sphere(4.0 * tube_radius), marker)
+            viewer["closest"][label].set_transform(_translation(point))
+        segment = _tube(np.array([closest.robot_point, closest.obstacle_point]), 1.2 * tube_radius)
+        if segment is not None:
+            viewer["closest"]["segment"].set_object(segment, marker)
+
+    # Tool marker.
+    viewer["markers"]["tool"].set_object(mg.Sphere(2.0 * tube_radius), mg.MeshLambertMaterial(color=TOOL_COLOR))
+    viewer["markers"]["tool"].set_transform(_translation(tool_frames[0]))
+
+    # Camera.
+    default_target, default_position = _default_camera(framed)
+    target = default_target if target is None else target
+    position = default_position if position is None else position
+    # MeshCat's orbit controls always orbit (and look at) the world origin, so the scene is shifted to put the
+    # target there: everything cfpath draws lives under /meshcat, which is translated by -target, and so are the grid
+    # and the axes (they stay at the robot's base).
+    shift = _translation(-target)
+    grid, _ = _grid(framed)
+    viewer["/Grid"].set_object(grid)  # replaces MeshCat's 20 m grid of 0.5 m cells
+    for node in (viewer, viewer["/Grid"], viewer["/Axes"]):
+        node.set_transform(shift)
+    offset = position - target
+    camera = viewer["/Cameras/default/rotated/<object>"]
+    camera.set_property("fov", math.degrees(_CAMERA_FOV))
+    # The camera lives in a y-up frame rotated by +90° about x: world (x, y, z) is (x, z, -y) there.
+    camera.set_property(
+        "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
+    )
+
+    # Animation: every geometry node's pose at every frame.
+    anim = Animation(default_framerate=float(fps))
+    groups: list[tuple[pin.GeometryModel, pin.GeometryData, pin.GeometryType]] = [
+        (pviz.visual_model, pviz.visual_data, pin.GeometryType.VISUAL)
+    ]
+    if collision:
+        groups.append((pviz.collision_model, pviz.collision_data, pin.GeometryType.COLLISION))
+    for i, q in enumerate(frames):
+        frame = anim.at_frame(viewer, i)
+        pin.forwardKinematics(model, data, q)
+        for gmodel, gdata, gtype in groups:
+            pin.updateGeometryPlacements(model, data, gmodel, gdata)
+            for k, go in enumerate(gmodel.geometryObjects):
+                # Rotation and translation only: the static transform set above already carries any mesh scale.
+                frame[pviz.getViewerNodeName(go, gtype)].set_transform(gdata.oMg[k].homogeneous)
+        frame["markers"]["tool"].set_transform(_translation(tool_frames[i]))
+    viewer.set_animation(anim, play=play, repetitions=1)
+    return pviz
+
