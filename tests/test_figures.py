@@ -139,14 +139,35 @@ def test_joint_figure_without_rollout_and_bad_quantity(arm6_plan, tmp_path):
         figures.joint_figure(arm6_plan, "jerk")  # type: ignore[arg-type]
 
 
+def _dashed_levels(ax) -> set[float]:
+    return {round(float(line.get_ydata()[0]), 9) for line in ax.get_lines()
+            if line.get_linestyle() == "--" and len(set(np.asarray(line.get_ydata(), float))) == 1}
+
+
+def _limit_within_reach(values: list[np.ndarray], limit: float, zoom_out: float, floor: float) -> bool:
+    lo, hi = min(float(v.min()) for v in values), max(float(v.max()) for v in values)
+    span = max(hi - lo, floor)
+    return lo - (zoom_out - 1.0) * span <= limit <= hi + (zoom_out - 1.0) * span
+
+
 def test_torque_figure_draws_effort_limits(arm6_plan, tmp_path):
+    """Effort limits are stated in every title, and dashed at exactly ±limit where the curves come within reach."""
     rollout = fake_rollout(arm6_plan.robot, arm6_plan.trajectory)
     fig = figures.torque_figure(arm6_plan, rollout)
-    assert "[N·m]" in all_labels(fig) and "effort limit" in all_labels(fig)
+    assert "[N·m]" in all_labels(fig)
     limits = arm6_plan.robot.effort_limit
+    lines_seen = 0
     for j, ax in enumerate(fig.axes[: arm6_plan.robot.nq]):
-        levels = {round(float(line.get_ydata()[0]), 9) for line in ax.get_lines() if line.get_linestyle() == "--"}
-        assert {round(limits[j], 9), round(-limits[j], 9)} <= levels
+        assert f"±{limits[j]:.3g} N·m" in ax.get_title()
+        peak = float(np.max(np.abs(rollout.tau[:, j])))
+        assert f"{100 * peak / limits[j]:.2g}"[:2] in ax.get_title()
+        for limit in (limits[j], -limits[j]):
+            drawn = round(limit, 9) in _dashed_levels(ax)
+            # the nominal curve and the scale floor only widen the span: within reach of the rollout means drawn
+            if _limit_within_reach([rollout.tau[:, j]], limit, 4.0, 1e-4):
+                assert drawn, (j, limit)
+            lines_seen += drawn
+    assert lines_seen >= 1 and "effort limit" in all_labels(fig)  # arm6 joint 2 uses a third of its limit
     assert_real_png(save(fig, tmp_path, "torque"))
     # Without a rollout: the inverse dynamics of the plan.
     assert_real_png(save(figures.torque_figure(arm6_plan), tmp_path, "torque_id"))

@@ -22,7 +22,7 @@ import umsgpack
 
 import cfpath
 from cfpath import viz
-from cfpath.viz.shapes import _obstacle_points
+from cfpath.figures.workspace import obstacle_points, workspace
 
 from .conftest import window_plan
 
@@ -166,7 +166,7 @@ def _scene_points(plan: cfpath.Plan) -> np.ndarray:
     """Obstacles, tool paths and the robot's joints over the motion, base frame [m]."""
     t = np.linspace(0.0, plan.duration, 60)
     robot = plan.robot
-    points = [_obstacle_points(o) for o in plan.scene.obstacles]
+    points = [obstacle_points(o) for o in plan.scene.obstacles]
     for traj in (plan.nominal, plan.trajectory):
         points.append(np.array([robot.tool_position(q) for q in traj(t)[0]]))
     data = robot.model.createData()

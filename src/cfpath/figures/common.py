@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
@@ -10,6 +11,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 from ..scene import ObstacleDistance
 
@@ -164,3 +166,72 @@ def _joint_label(plan: Plan, j: int, quantity: str) -> str:
     return f"{_SYMBOL[quantity].format(j=j + 1)} [{_units(plan, quantity)[j]}]"
 
 
+
+
+# -- scales and limits -----------------------------------------------------------------------------------------------
+
+#: Smallest y span a joint's axis shows, relative to the largest span of the same quantity over all joints and
+#: absolute [SI unit of the quantity]: a joint that moves by 1e-7 rad of round-off is drawn flat, not as motion.
+SCALE_FLOOR_RELATIVE = 1e-3
+SCALE_FLOOR_ABSOLUTE = 1e-4
+#: A limit is drawn as a line when the axis that shows it is at most this many times the data's span (torques: the
+#: second number, as the paper's Fig. 7–8 show the effort limits).
+LIMIT_ZOOM_OUT = 2.5
+TORQUE_LIMIT_ZOOM_OUT = 4.0
+
+
+def _span(values: Sequence[np.ndarray]) -> tuple[float, float]:
+    finite = [v[np.isfinite(v)] for v in values]
+    finite = [v for v in finite if v.size]
+    if not finite:
+        return 0.0, 0.0
+    return float(min(v.min() for v in finite)), float(max(v.max() for v in finite))
+
+
+def scale_floor(columns: Sequence[np.ndarray]) -> float:
+    """The smallest span to show for the curves of one quantity (``columns``: every joint's values) [SI]."""
+    spans = [hi - lo for lo, hi in (_span([c]) for c in columns)]
+    return max(SCALE_FLOOR_RELATIVE * max(spans, default=0.0), SCALE_FLOOR_ABSOLUTE)
+
+
+def scale_axis(
+    ax: Any, values: Sequence[np.ndarray], floor: float, lower: float = -math.inf, upper: float = math.inf,
+    zoom_out: float = LIMIT_ZOOM_OUT,
+) -> list[str]:
+    """Set the y range of ``ax`` to the curves ``values``, at least ``floor`` wide, with the limits where readable.
+
+    A finite limit within reach (the axis then spans at most ``zoom_out`` times the data) is drawn as a
+    red dashed line; one farther away is left out, so that it does not flatten the curves (callers state the limits
+    in the subplot's title). Tick labels carry the values themselves (no offset such as "−1.57" above the axis).
+
+    Returns:
+        Which limits were drawn as lines (``"lower"``, ``"upper"``).
+    """
+    lo, hi = _span(values)
+    if hi - lo < floor:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * floor, mid + 0.5 * floor
+    span = hi - lo
+    drawn = []
+    room = (zoom_out - 1.0) * span
+    for name, limit in (("lower", lower), ("upper", upper)):
+        if not math.isfinite(limit):
+            continue
+        if (name == "lower" and lo - room <= limit) or (name == "upper" and limit <= hi + room):
+            ax.axhline(limit, **LIMIT_STYLE)
+            lo, hi = min(lo, limit), max(hi, limit)
+            drawn.append(name)
+    margin = 0.06 * (hi - lo)
+    ax.set_ylim(lo - margin, hi + margin)
+    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
+    return drawn
+
+
+def limits_text(lower: float, upper: float, unit: str) -> str:
+    """``"limits −2.62 … 2.62 rad"``, ``"limit ±3.14 rad/s"``, or ``""`` without finite limits."""
+    if not (math.isfinite(lower) or math.isfinite(upper)):
+        return ""
+    if math.isfinite(lower) and math.isfinite(upper) and math.isclose(-lower, upper):
+        return f"limit ±{upper:.3g} {unit}"
+    return f"limits {lower:.3g} … {upper:.3g} {unit}".replace("-", "−")

@@ -27,7 +27,7 @@ from .common import (
     _window_handles,
 )
 from .joints import _torques
-from .path import _draw_path
+from .path import draw_path_row
 from .power import _cumulative, _nominal_energy, _power
 
 if TYPE_CHECKING:
@@ -60,17 +60,14 @@ _COMPARE_TITLE = {
 
 
 def _compare_paths(items: list[tuple[str, Plan, RolloutLike | None]]) -> Figure:
+    """One row per run: the perspective view and the three orthographic views of :func:`path_figure`."""
     n = len(items)
-    fig = _new_figure(6.0 * n, 6.8)
+    fig = _new_figure(15.0, 4.0 * n + 0.9)
+    grid = fig.add_gridspec(n, 4, width_ratios=(1.2, 1.0, 1.0, 1.0))
     labels: dict[str, Any] = {}
-    for k, (label, plan, rollout) in enumerate(items):
-        ax = fig.add_subplot(1, n, k + 1, projection="3d")
-        _draw_path(ax, plan, rollout)
-        ax.set_title(f"{label}\n{_mode_label(plan)}", fontsize=10)
-        for handle, text in zip(*ax.get_legend_handles_labels()):
-            key = "closest approach" if text.startswith("closest approach") else text
-            key = "arm at closest approach" if key.startswith("arm at t") else key
-            labels.setdefault(key, handle)
+    for row, (label, plan, rollout) in enumerate(items):
+        for handle in draw_path_row(fig, grid, row, plan, rollout, label):
+            labels.setdefault(handle.get_label(), handle)
     fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncols=min(len(labels), 5),
                fontsize=9, frameon=False)
     return fig

@@ -15,6 +15,7 @@ from .common import (
     NOMINAL_STYLE,
     PLANNED_STYLE,
     ROLLOUT_STYLE,
+    TORQUE_LIMIT_ZOOM_OUT,
     Quantity,
     RolloutLike,
     _check_rollout,
@@ -26,7 +27,11 @@ from .common import (
     _new_figure,
     _shade_windows,
     _time_grid,
+    _units,
     _window_handles,
+    limits_text,
+    scale_axis,
+    scale_floor,
 )
 
 if TYPE_CHECKING:
@@ -40,7 +45,10 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
 
     One subplot per joint: the nominal quintic (grey dashed, the paper's "desired"), the collision-free trajectory
     (blue) and, if given, the rollout's simulated joints (orange); avoidance windows shaded, the time of the closest
-    approach dotted.
+    approach dotted. The joint limits (positions: ``robot.lower``/``upper``; velocities: ``±robot.velocity_limit``;
+    accelerations have none) are in each subplot's title, and red dashed lines where they are within reach of the
+    curves. Each axis spans at least 1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint
+    that does not move is drawn flat.
 
     Args:
         plan: The plan.
@@ -62,15 +70,22 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     simulated = None
     if rollout is not None:
         simulated = np.asarray((rollout.q, rollout.qd, rollout.qdd)[index[quantity]])
+    lower, upper = _joint_limits(plan, quantity)
+    columns = [nominal, planned] + ([simulated] if simulated is not None else [])
+    floor = scale_floor([c[:, j] for c in columns for j in range(nq)])
     fig, axes = _joint_axes(nq)
     names = plan.robot.joint_names
+    units = _units(plan, quantity)
+    drawn = False
     for j, ax in enumerate(axes):
         _shade_windows(ax, plan)
         ax.plot(t, nominal[:, j], **NOMINAL_STYLE)
         ax.plot(t, planned[:, j], **PLANNED_STYLE)
         if simulated is not None:
             ax.plot(rollout.t, simulated[:, j], **ROLLOUT_STYLE)  # type: ignore[union-attr]
-        ax.set_title(names[j], fontsize=10)
+        drawn |= bool(scale_axis(ax, [c[:, j] for c in columns], floor, lower[j], upper[j]))
+        limits = limits_text(lower[j], upper[j], units[j])
+        ax.set_title(f"{names[j]} ({limits})" if limits else names[j], fontsize=10)
         ax.set_ylabel(_joint_label(plan, j, quantity))
     handles = [
         Line2D([], [], label="nominal (no avoidance)", **NOMINAL_STYLE),
@@ -78,10 +93,31 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     ]
     if simulated is not None:
         handles.append(Line2D([], [], label="simulated (CTC)", **ROLLOUT_STYLE))
+    if drawn:
+        handles.append(Line2D([], [], label="joint limit" if quantity == "position" else "velocity limit",
+                              **LIMIT_STYLE))
     handles += _window_handles(plan)
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
     fig.suptitle(f"{_QUANTITY_TITLE[quantity]} during obstacle avoidance — {_mode_label(plan)}")
     return fig
+
+
+def _joint_limits(plan: Plan, quantity: str) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper limits per joint of a quantity (``-inf``/``inf`` where there is none) [rad, rad/s]."""
+    robot = plan.robot
+    if quantity == "position":
+        return np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+    if quantity == "velocity":
+        v = np.asarray(robot.velocity_limit, dtype=float)
+        v = np.where(np.isfinite(v) & (v > 0.0), v, np.inf)
+        return -v, v
+    return np.full(robot.nq, -np.inf), np.full(robot.nq, np.inf)  # the robot has no acceleration limits
+
+
+def _percent(ratio: float) -> str:
+    """``0.1934 -> "19 %"``, ``0.0039 -> "0.39 %"``."""
+    value = 100.0 * ratio
+    return f"{value:.0f} %" if value >= 10.0 else f"{value:.2g} %"
 
 
 def _torques(plan: Plan, rollout: RolloutLike | None) -> tuple[np.ndarray, np.ndarray, str]:
@@ -97,7 +133,7 @@ def torque_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
 
     One subplot per joint: the rollout's applied torques (or, without a rollout, the inverse dynamics of the planned
     trajectory) and, grey dashed, the inverse dynamics of the nominal trajectory (what the motion would cost without
-    avoidance); ± effort limit in red dashed.
+    avoidance); ± effort limit in red dashed where within reach of the curves (always stated in the title).
 
     Args:
         plan: The plan.
@@ -114,23 +150,25 @@ def torque_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     tau_nom = _inverse_dynamics(plan, *plan.nominal(t_nom))
     limits = plan.robot.effort_limit
     style = ROLLOUT_STYLE if rollout is not None else PLANNED_STYLE
+    floor = scale_floor([c[:, j] for c in (tau, tau_nom) for j in range(nq)])
     fig, axes = _joint_axes(nq)
     names = plan.robot.joint_names
+    units = _units(plan, "torque")
+    drawn = False
     for j, ax in enumerate(axes):
         _shade_windows(ax, plan)
         ax.plot(t_nom, tau_nom[:, j], **NOMINAL_STYLE)
         ax.plot(t, tau[:, j], **style)
-        if math.isfinite(limits[j]) and limits[j] > 0.0:
-            ax.axhline(limits[j], **LIMIT_STYLE)
-            ax.axhline(-limits[j], **LIMIT_STYLE)
+        limit = limits[j] if math.isfinite(limits[j]) and limits[j] > 0.0 else math.inf
+        drawn |= bool(scale_axis(ax, [tau[:, j], tau_nom[:, j]], floor, -limit, limit, TORQUE_LIMIT_ZOOM_OUT))
         peak = float(np.max(np.abs(tau[:, j])))
-        share = f", peak {100.0 * peak / limits[j]:.0f} % of limit" if limits[j] > 0.0 else ""
+        share = f" (peak {_percent(peak / limit)} of ±{limit:.3g} {units[j]})" if math.isfinite(limit) else ""
         ax.set_title(f"{names[j]}{share}", fontsize=10)
         ax.set_ylabel(_joint_label(plan, j, "torque"))
     handles = [
         Line2D([], [], label="nominal (inverse dynamics)", **NOMINAL_STYLE),
         Line2D([], [], label=label, **style),
-        Line2D([], [], label="± effort limit", **LIMIT_STYLE),
+        *([Line2D([], [], label="± effort limit", **LIMIT_STYLE)] if drawn else []),
         *_window_handles(plan),
     ]
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)

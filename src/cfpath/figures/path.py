@@ -1,19 +1,29 @@
-"""The Cartesian tool path with the obstacles (Fig. 2, 6, 12)."""
+"""The Cartesian tool path with the obstacles (Fig. 2, 6, 12): a perspective view and three orthographic views.
+
+A single perspective view misleads: a path passing behind a sphere seems to cross it. The figure therefore adds the
+top (x–y), front (x–z) and side (y–z) projections on one scale, and in every panel draws each piece of a path and
+each obstacle in the order of their depth along the line of sight, so that what is behind an obstacle is seen
+through its tinted surface and what is in front of it is drawn over it.
+
+Only what lies in the robot's workspace is drawn (:mod:`.workspace`): farther obstacles are listed under the figure.
+"""
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from scipy.spatial import ConvexHull, QhullError
 
-from ..scene import Box, Capsule, Cylinder, Obstacle, Sphere
+from ..scene import Box, Capsule, Cylinder, Obstacle, ObstacleDistance, Sphere
 from .common import (
-    _SAMPLES,
     CLOSEST_STYLE,
     NOMINAL_STYLE,
     OBSTACLE_COLOR,
@@ -26,43 +36,193 @@ from .common import (
     _mode_label,
     _new_figure,
 )
+from .workspace import joint_origins, split_obstacles, tool_positions, workspace
 
 if TYPE_CHECKING:
-    from mpl_toolkits.mplot3d import Axes3D
-
     from ..planner import Plan
 
 __all__ = ["path_figure"]
 
+_PATH_SAMPLES = 300
+_PIECES = 60  # each path is drawn as this many pieces, each at its own depth
+_ELEVATION, _AZIMUTH_OFFSET = 25.0, -60.0  # perspective view [deg]
+#: The orthographic views: title, (horizontal, vertical) coordinate, and the direction towards the viewer.
+VIEWS: tuple[tuple[str, tuple[int, int], tuple[float, float, float]], ...] = (
+    ("top view (from +z)", (0, 1), (0.0, 0.0, 1.0)),
+    ("front view (from −y)", (0, 2), (0.0, -1.0, 0.0)),
+    ("side view (from +x)", (1, 2), (1.0, 0.0, 0.0)),
+)
+_AXIS = ("x [m]", "y [m]", "z [m]")
+_ARM_STYLE: dict[str, Any] = {"color": "#555555", "linewidth": 2.2, "marker": "o", "markersize": 3, "alpha": 0.7}
+_WITNESS_STYLE: dict[str, Any] = {"color": CLOSEST_STYLE["color"], "linewidth": 2.0, "marker": "o", "markersize": 4}
+_WINDOW_STYLE: dict[str, Any] = {"color": WINDOW_COLOR, "linewidth": 5.0, "alpha": 0.45, "solid_capstyle": "butt"}
 
-def _revolved(radius: np.ndarray, z: np.ndarray, pose: pin.SE3, sides: int = 28) -> tuple[np.ndarray, ...]:
-    """Grids X, Y, Z of the surface swept by the profile (radius, z) about the local z axis, placed by ``pose``."""
-    theta = np.linspace(0.0, 2.0 * math.pi, sides)
-    local = np.stack(
-        [np.outer(radius, np.cos(theta)), np.outer(radius, np.sin(theta)), np.outer(z, np.ones_like(theta))], axis=-1
-    )
-    world = local @ pose.rotation.T + pose.translation
-    return world[..., 0], world[..., 1], world[..., 2]
+
+@dataclass(frozen=True)
+class _PathData:
+    """What every panel of one plan draws, computed once (base frame [m])."""
+
+    paths: list[tuple[str, np.ndarray, dict[str, Any]]]  # label, points (n, 3), style
+    windows: list[np.ndarray]  # stretches of the planned path inside avoidance windows
+    start: np.ndarray
+    goal: np.ndarray
+    obstacles: list[tuple[str, Obstacle, np.ndarray]]  # name, obstacle, surface points (k, 3)
+    far: list[tuple[str, float]]  # obstacles outside the workspace: name, distance from the base [m]
+    arm: np.ndarray | None  # joint origins at the closest approach
+    approach: ObstacleDistance | None
+    lo: np.ndarray  # axis limits, same scale on every axis
+    hi: np.ndarray
 
 
-def _obstacle_profile(obstacle: Obstacle) -> tuple[np.ndarray, np.ndarray] | None:
+def _surface_points(obstacle: Obstacle) -> np.ndarray:
+    """Points on the obstacle's surface whose convex hull is the obstacle (or close to it), base frame ``(k, 3)``."""
+    pose = obstacle.placement()
+    if isinstance(obstacle, Box):
+        half = 0.5 * np.asarray(obstacle.size)
+        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    elif isinstance(obstacle, (Sphere, Cylinder, Capsule)):
+        local = np.stack([g.ravel() for g in _revolved_local(obstacle)], axis=1)
+    else:
+        local = np.array(obstacle.shape().points(), dtype=float)
+    return np.asarray(local @ pose.rotation.T + pose.translation)
+
+
+def _revolved_local(obstacle: Sphere | Cylinder | Capsule, sides: int = 28) -> tuple[np.ndarray, ...]:
+    """Grids X, Y, Z (obstacle frame) of the surface of revolution of a sphere, cylinder or capsule about z."""
     if isinstance(obstacle, Sphere):
         phi = np.linspace(-math.pi / 2.0, math.pi / 2.0, 16)
-        return obstacle.radius * np.cos(phi), obstacle.radius * np.sin(phi)
-    if isinstance(obstacle, Cylinder):
+        radius, z = obstacle.radius * np.cos(phi), obstacle.radius * np.sin(phi)
+    elif isinstance(obstacle, Cylinder):
         r, h = obstacle.radius, obstacle.length / 2.0
-        return np.array([0.0, r, r, 0.0]), np.array([-h, -h, h, h])
-    if isinstance(obstacle, Capsule):
+        radius, z = np.array([0.0, r, r, 0.0]), np.array([-h, -h, h, h])
+    else:
         phi = np.linspace(-math.pi / 2.0, 0.0, 8)
-        r = np.concatenate([obstacle.radius * np.cos(phi), obstacle.radius * np.cos(phi[::-1])])
+        radius = np.concatenate([obstacle.radius * np.cos(phi), obstacle.radius * np.cos(phi[::-1])])
         h = obstacle.length / 2.0
         z = np.concatenate([-h + obstacle.radius * np.sin(phi), h - obstacle.radius * np.sin(phi[::-1])])
-        return r, z
-    return None
+    theta = np.linspace(0.0, 2.0 * math.pi, sides)
+    return np.outer(radius, np.cos(theta)), np.outer(radius, np.sin(theta)), np.outer(z, np.ones_like(theta))
 
 
-def _obstacle_polygons(obstacle: Obstacle) -> np.ndarray:
-    """Faces ``(k, m, 3)`` of a box or of a mesh's convex hull, base frame [m]."""
+def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
+    robot = plan.robot
+    t = np.linspace(0.0, plan.duration, _PATH_SAMPLES)
+    planned = tool_positions(robot, plan.trajectory(t)[0])
+    paths = [("nominal (no avoidance)", tool_positions(robot, plan.nominal(t)[0]), NOMINAL_STYLE),
+             ("collision-free (planned)", planned, PLANNED_STYLE)]
+    if rollout is not None:
+        q = np.asarray(rollout.q)
+        paths.append(("simulated (CTC)", tool_positions(robot, q[:: max(1, len(q) // 400)]), ROLLOUT_STYLE))
+    windows = [planned[(t >= w.t_start) & (t <= w.t_end)] for w in plan.windows]
+    space = workspace(robot)
+    near, far = split_obstacles(plan, space)
+    obstacles = [(name, o, _surface_points(o)) for name, o in near]
+    closest = _closest_approach(plan)
+    arm = approach = None
+    clouds = [np.zeros((1, 3))] + [p for _, p, _ in paths]
+    if closest is not None:
+        approach, q_star = closest
+        arm = joint_origins(robot, q_star)
+        clouds.append(arm)
+        if space.reaches(approach.obstacle_point[None, :]):
+            clouds.append(approach.obstacle_point[None, :])
+    clouds += [space.clip(points) for _, _, points in obstacles]
+    points = np.concatenate(clouds)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = float(np.max(hi - lo))
+    center = 0.5 * (lo + hi)
+    half = 0.5 * max(span, 0.1) * 1.08  # one scale on every axis: a cube around the scene
+    return _PathData(paths, windows, planned[0], planned[-1], obstacles, far, arm, approach,
+                     center - half, center + half)
+
+
+def _pieces(points: np.ndarray, n: int = _PIECES) -> list[np.ndarray]:
+    """A polyline cut into ``n`` pieces that share their end points."""
+    edges = np.linspace(0, len(points) - 1, min(n, len(points) - 1) + 1).round().astype(int)
+    return [points[a : b + 1] for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _depth_order(data: _PathData, toward: np.ndarray) -> Any:
+    """The zorder of a point set: its mean depth, nearer the viewer (larger ``p · toward``) drawn later."""
+    center = 0.5 * (data.lo + data.hi)
+    scale = float(np.max(data.hi - data.lo)) or 1.0
+
+    def order(points: np.ndarray) -> float:
+        return 2.0 + float(np.mean((points - center) @ toward)) / scale
+
+    return order
+
+
+def _draw_depth_sorted(ax: Any, data: _PathData, toward: np.ndarray, project: Any, draw_obstacle: Any) -> None:
+    """Paths (in pieces), window stretches and obstacles, each at the zorder of its depth along ``toward``."""
+    order = _depth_order(data, toward)
+    for stretch in data.windows:
+        for piece in _pieces(stretch, _PIECES // 3):
+            ax.plot(*project(piece), zorder=order(piece) - 0.001, **_WINDOW_STYLE)
+    for _, points, style in data.paths:
+        # dashes restart in every piece: dashed paths in fewer, longer pieces
+        for piece in _pieces(points, _PIECES if style.get("linestyle", "-") == "-" else _PIECES // 3):
+            ax.plot(*project(piece), zorder=order(piece), **style)
+    for name, obstacle, surface in data.obstacles:
+        draw_obstacle(name, obstacle, surface, order(np.asarray(obstacle.placement().translation)[None, :]))
+
+
+def _draw_markers(ax: Any, data: _PathData, project: Any) -> None:
+    """Start, goal, the arm at the closest approach and the witness segment, above everything else."""
+    if data.arm is not None:
+        ax.plot(*project(data.arm), zorder=20, **_ARM_STYLE)
+    if data.approach is not None:
+        segment = np.array([data.approach.robot_point, data.approach.obstacle_point])
+        ax.plot(*project(segment), zorder=21, **_WITNESS_STYLE)
+    ax.plot(*project(data.start[None, :]), color="#2ca02c", marker="o", markersize=6, linestyle="", zorder=22)
+    ax.plot(*project(data.goal[None, :]), color="black", marker="X", markersize=7, linestyle="", zorder=22)
+
+
+def _draw_perspective(ax: Any, data: _PathData) -> None:
+    """The 3-D panel: depth-sorted paths and obstacles, no tick labels (the orthographic views carry the scale)."""
+    center = 0.5 * (data.lo + data.hi)
+    azimuth = _AZIMUTH_OFFSET
+    if np.linalg.norm(center[:2]) > 1e-3:
+        azimuth += math.degrees(math.atan2(center[1], center[0]))
+    ax.view_init(elev=_ELEVATION, azim=azimuth)
+    ax.computed_zorder = False  # the zorders below are the depths along the line of sight
+    e, a = math.radians(_ELEVATION), math.radians(azimuth)
+    toward = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+
+    def project(points: np.ndarray) -> tuple[np.ndarray, ...]:
+        return points[:, 0], points[:, 1], points[:, 2]
+
+    def draw_obstacle(name: str, obstacle: Obstacle, surface: np.ndarray, zorder: float) -> None:
+        pose = obstacle.placement()
+        if isinstance(obstacle, (Sphere, Cylinder, Capsule)):
+            local = np.stack(_revolved_local(obstacle), axis=-1) @ pose.rotation.T + pose.translation
+            ax.plot_surface(local[..., 0], local[..., 1], local[..., 2], color=OBSTACLE_COLOR, alpha=0.35,
+                            linewidth=0, shade=True, zorder=zorder, axlim_clip=True)
+        else:
+            ax.add_collection3d(Poly3DCollection(_faces(obstacle), facecolor=OBSTACLE_COLOR, alpha=0.3,
+                                                 edgecolor="#8c1c1c", linewidth=0.3, zorder=zorder),
+                                axlim_clip=True)
+        top = min(surface[:, 2].max(), data.hi[2])
+        anchor = surface[np.argmax(surface[:, 2])]
+        ax.text(anchor[0], anchor[1], top, f" {name}", color="#8c1c1c", fontsize=8, zorder=30)
+
+    _draw_depth_sorted(ax, data, toward, project, draw_obstacle)
+    _draw_markers(ax, data, project)
+    ax.set_xlim(data.lo[0], data.hi[0])
+    ax.set_ylim(data.lo[1], data.hi[1])
+    ax.set_zlim(data.lo[2], data.hi[2])
+    ax.set_box_aspect((1.0, 1.0, 1.0), zoom=1.15)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(nbins=4))
+        axis.set_ticklabels([])
+    ax.set_xlabel("x", labelpad=-12)
+    ax.set_ylabel("y", labelpad=-12)
+    ax.set_zlabel("z", labelpad=-12)
+    ax.set_title("perspective", fontsize=10)
+
+
+def _faces(obstacle: Obstacle) -> list[np.ndarray]:
+    """Faces of a box or of a mesh's convex hull, base frame [m]."""
     pose = obstacle.placement()
     if isinstance(obstacle, Box):
         hx, hy, hz = 0.5 * np.asarray(obstacle.size)
@@ -72,104 +232,85 @@ def _obstacle_polygons(obstacle: Obstacle) -> np.ndarray:
     else:
         hull = obstacle.shape()
         points = np.array(hull.points(), dtype=float)
-        triangles = np.array([[hull.polygons(k)[i] for i in range(3)] for k in range(hull.num_polygons)])
-        local = points[triangles]
-    return local @ pose.rotation.T + pose.translation
+        local = points[np.array([[hull.polygons(k)[i] for i in range(3)] for k in range(hull.num_polygons)])]
+    return list(local @ pose.rotation.T + pose.translation)
 
 
-def _draw_obstacles(ax: Axes3D, plan: Plan) -> list[np.ndarray]:
-    """Draw every obstacle; return point sets that bound them (for the axis limits)."""
-    bounds = []
-    for name, obstacle in zip(plan.scene.names, plan.scene.obstacles):
-        profile = _obstacle_profile(obstacle)
-        if profile is not None:
-            X, Y, Z = _revolved(*profile, obstacle.placement())
-            ax.plot_surface(X, Y, Z, color=OBSTACLE_COLOR, alpha=0.35, linewidth=0, shade=True)
-            bounds.append(np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]))
-        else:
-            polygons = _obstacle_polygons(obstacle)
-            ax.add_collection3d(
-                Poly3DCollection(
-                    list(polygons), facecolor=OBSTACLE_COLOR, alpha=0.3, edgecolor="#8c1c1c", linewidth=0.3
-                )
-            )
-            bounds.append(polygons.reshape(-1, 3))
-        top = bounds[-1][np.argmax(bounds[-1][:, 2])]
-        ax.text(*top, f" {name}", color="#8c1c1c", fontsize=8)
-    return bounds
+def _outline(points: np.ndarray) -> np.ndarray:
+    """The convex outline of 2-D points (the projection of a convex obstacle)."""
+    try:
+        return np.asarray(points[ConvexHull(points).vertices])
+    except (QhullError, ValueError):  # a flat projection (e.g. a box seen edge-on): its extreme points
+        return np.asarray(points[[np.argmin(points[:, 0]), np.argmax(points[:, 0])]])
 
 
-def _tool_path(plan: Plan, q: np.ndarray) -> np.ndarray:
-    return np.array([plan.robot.tool_position(qk) for qk in q])
+def _draw_orthographic(ax: Any, data: _PathData, view: tuple[str, tuple[int, int], tuple[float, float, float]],
+                       labels: bool = True) -> None:
+    title, (h, v), toward = view
+
+    def project(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return points[:, h], points[:, v]
+
+    def draw_obstacle(name: str, obstacle: Obstacle, surface: np.ndarray, zorder: float) -> None:
+        outline = _outline(surface[:, [h, v]])
+        ax.add_patch(Polygon(outline, closed=True, facecolor=OBSTACLE_COLOR, alpha=0.3, edgecolor="#8c1c1c",
+                             linewidth=0.6, zorder=zorder))
+        if labels:
+            top = outline[np.argmax(outline[:, 1])]
+            ax.annotate(name, top, xytext=(0, 2), textcoords="offset points", ha="center", va="bottom",
+                        color="#8c1c1c", fontsize=7, zorder=30, annotation_clip=True)
+
+    _draw_depth_sorted(ax, data, np.asarray(toward), project, draw_obstacle)
+    _draw_markers(ax, data, project)
+    ax.set_xlim(data.lo[h], data.hi[h])
+    ax.set_ylim(data.lo[v], data.hi[v])
+    ax.set_aspect("equal", adjustable="box")
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel(_AXIS[h])
+    ax.set_ylabel(_AXIS[v])
+    ax.set_title(title, fontsize=10)
 
 
-def _skeleton(plan: Plan, q: np.ndarray) -> np.ndarray:
-    """Joint origins then the tool position at ``q``, base frame ``(njoints + 1, 3)`` [m]."""
-    model = plan.robot.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, q)
-    joints = [data.oMi[j].translation.copy() for j in range(1, model.njoints)]
-    return np.array([np.zeros(3), *joints, plan.robot.tool_position(q)])
+def _legend_handles(data: _PathData) -> list[Any]:
+    handles: list[Any] = [Line2D([], [], label=label, **style) for label, _, style in data.paths]
+    if data.windows:
+        handles.append(Line2D([], [], label="avoidance window", **_WINDOW_STYLE))
+    handles += [Line2D([], [], color="#2ca02c", marker="o", linestyle="", label="start"),
+                Line2D([], [], color="black", marker="X", linestyle="", label="goal")]
+    if data.approach is not None:
+        handles += [Line2D([], [], label="arm at the closest approach", **_ARM_STYLE),
+                    Line2D([], [], label="closest approach", **_WITNESS_STYLE)]
+    if data.obstacles:
+        handles.append(Line2D([], [], color=OBSTACLE_COLOR, linewidth=6.0, alpha=0.35, label="obstacles"))
+    return handles
 
 
-def _draw_path(ax: Axes3D, plan: Plan, rollout: RolloutLike | None) -> None:
-    t = np.linspace(0.0, plan.duration, _SAMPLES // 2)
-    nominal = _tool_path(plan, plan.nominal(t)[0])
-    planned = _tool_path(plan, plan.trajectory(t)[0])
-    clouds = [nominal, planned, np.zeros((1, 3))]
-    clouds += _draw_obstacles(ax, plan)
-    ax.plot(*nominal.T, label="nominal (no avoidance)", **NOMINAL_STYLE)
-    ax.plot(*planned.T, label="collision-free (planned)", **PLANNED_STYLE)
-    if rollout is not None:
-        executed = _tool_path(plan, np.asarray(rollout.q)[:: max(1, len(rollout.q) // 400)])
-        ax.plot(*executed.T, label="simulated (CTC)", **ROLLOUT_STYLE)
-        clouds.append(executed)
-    for w in plan.windows:  # the stretch of the planned path inside each avoidance window
-        inside = (t >= w.t_start) & (t <= w.t_end)
-        if inside.any():
-            ax.plot(*planned[inside].T, color=WINDOW_COLOR, linewidth=4.0, alpha=0.45, zorder=1)
-    ax.scatter(*planned[0], color="#2ca02c", s=30, marker="o", label="start", depthshade=False)
-    ax.scatter(*planned[-1], color="black", s=40, marker="X", label="goal", depthshade=False)
-    closest = _closest_approach(plan)
-    if closest is not None:
-        approach, q_star = closest
-        arm = _skeleton(plan, q_star)
-        ax.plot(*arm.T, color="#555555", linewidth=2.2, marker="o", markersize=3, alpha=0.7,
-                label=f"arm at t = {plan.min_clearance_time:.2f} s")
-        segment = np.array([approach.robot_point, approach.obstacle_point])
-        ax.plot(*segment.T, color=CLOSEST_STYLE["color"], linewidth=2.0, marker="o", markersize=4,
-                label=f"closest approach {1e3 * approach.distance:.1f} mm")
-        clouds += [arm, segment]
-    if plan.windows:
-        ax.plot([], [], color=WINDOW_COLOR, linewidth=4.0, alpha=0.45, label="avoidance window")
-    if len(plan.scene):
-        ax.plot([], [], color=OBSTACLE_COLOR, linewidth=6.0, alpha=0.35, label="obstacles")
+def _far_note(data: _PathData) -> str:
+    if not data.far:
+        return ""
+    listed = ", ".join(f"{name} ({distance:.3g} m away)" for name, distance in data.far[:4])
+    more = f" and {len(data.far) - 4} more" if len(data.far) > 4 else ""
+    return f"not drawn, outside the robot's workspace: {listed}{more}"
 
-    points = np.concatenate(clouds, axis=0)
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    span = np.maximum(hi - lo, 0.05 * max(float(np.max(hi - lo)), 0.1))
-    lo, hi = lo - 0.05 * span, hi + 0.05 * span
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(tuple(hi - lo))  # same scale on every axis
-    center = 0.5 * (lo + hi)
-    azimuth = math.degrees(math.atan2(center[1], center[0])) - 60.0 if np.linalg.norm(center[:2]) > 1e-3 else -60.0
-    ax.view_init(elev=25.0, azim=azimuth)
-    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        axis.set_major_locator(MaxNLocator(nbins=5))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+
+def _approach_text(plan: Plan, data: _PathData) -> str:
+    if data.approach is None:
+        return "no obstacles"
+    a = data.approach
+    return (f"closest approach {1e3 * a.distance:.1f} mm ({a.link} ↔ {a.obstacle}) at t = "
+            f"{plan.min_clearance_time:.2f} s; certified ≥ {1e3 * plan.min_clearance:.1f} mm")
 
 
 def path_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
-    """The Cartesian tool path in 3-D with the obstacles (Fig. 2, 6, 12).
+    """The Cartesian tool path with the obstacles: a perspective view and the top, front and side views (Fig. 2, 6, 12).
 
     Shows the nominal (grey dashed) and collision-free (blue) tool paths, the simulated one if a rollout is given
-    (orange), the stretches inside avoidance windows, start and goal, the obstacles (spheres, boxes, cylinders and
-    capsules as surfaces, meshes as their convex hull), the arm's joint origins at the closest approach and the
-    witness segment of that closest approach. Axes share one scale [m].
+    (orange), the stretches inside avoidance windows (yellow), start and goal, the obstacles (spheres, boxes,
+    cylinders and capsules, meshes as their convex hull), the arm's joint origins at the closest approach and the
+    witness segment of that closest approach. Every panel has one scale on all axes [m] and draws paths and
+    obstacles in depth order. Obstacles outside the robot's workspace are not drawn but listed.
 
     Args:
         plan: The plan.
@@ -180,11 +321,29 @@ def path_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     """
     if rollout is not None:
         rollout = _check_rollout(rollout, plan.robot.nq)
-    fig = _new_figure(10.0, 7.0)
-    ax = fig.add_subplot(projection="3d")
-    _draw_path(ax, plan, rollout)
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside right center", fontsize=9, frameon=False)
-    fig.suptitle(f"Cartesian tool path — {_mode_label(plan)}")
+    data = _path_data(plan, rollout)
+    fig = _new_figure(11.0, 10.0)
+    grid = fig.add_gridspec(2, 2)
+    _draw_perspective(fig.add_subplot(grid[0, 0], projection="3d"), data)
+    for k, view in enumerate(VIEWS):
+        row, col = divmod(k + 1, 2)
+        _draw_orthographic(fig.add_subplot(grid[row, col]), data, view, labels=k == 0)
+    handles = _legend_handles(data)
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5), fontsize=9, frameon=False)
+    note = _far_note(data)
+    fig.suptitle(f"Cartesian tool path — {_mode_label(plan)}\n{_approach_text(plan, data)}"
+                 + (f"\n{note}" if note else ""), fontsize=11)
     return fig
 
+
+def draw_path_row(fig: Figure, grid: Any, row: int, plan: Plan, rollout: RolloutLike | None,
+                  label: str) -> list[Any]:
+    """Draw one run as a row of the four panels of :func:`path_figure` into ``grid``; return its legend handles."""
+    data = _path_data(plan, rollout)
+    ax3 = fig.add_subplot(grid[row, 0], projection="3d")
+    _draw_perspective(ax3, data)
+    ax3.set_title(f"{label}\n{_mode_label(plan)}", fontsize=10)
+    for k, view in enumerate(VIEWS):
+        _draw_orthographic(fig.add_subplot(grid[row, k + 1]), data, view, labels=k == 0)
+    return _legend_handles(data)
 

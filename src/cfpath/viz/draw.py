@@ -10,17 +10,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..figures.workspace import obstacle_points, tool_positions, workspace
 from ..scene import ObstacleDistance
 from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
 from .collada import _Visualizer
 from .framing import _CAMERA_FOV, _default_camera, _grid, _local_boxes
-from .shapes import (
-    _node_name,
-    _obstacle_geometry,
-    _obstacle_points,
-    _translation,
-    _tube,
-)
+from .shapes import _node_name, _obstacle_geometry, _translation, _tube
 from .style import (
     BACKGROUND_BOTTOM,
     BACKGROUND_TOP,
@@ -66,10 +61,6 @@ def _frames(plan: Plan, q_path: ArrayLike | None, times: ArrayLike | None, fps: 
         raise ValueError(f"times must be {len(q)} strictly increasing finite times [s] matching q_path, got {t.shape}")
     grid = t[0] + np.arange(int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
     return np.column_stack([np.interp(grid, t, q[:, j]) for j in range(nq)])
-
-
-def _tool_path(plan: Plan, q: np.ndarray) -> np.ndarray:
-    return np.array([plan.robot.tool_position(qk) for qk in q])
 
 
 def _closest_approach(plan: Plan) -> ObstacleDistance | None:
@@ -139,7 +130,8 @@ def draw_plan(
     viewer["/Background"].set_property("top_color", list(BACKGROUND_TOP))
     viewer["/Background"].set_property("bottom_color", list(BACKGROUND_BOTTOM))
 
-    # Obstacles.
+    # Obstacles: all drawn; those reaching into the robot's workspace framed by their part inside it.
+    space = workspace(robot)
     scene_points = [np.zeros((1, 3))]
     for name, obstacle in zip(plan.scene.names, plan.scene.obstacles):
         geometry, pose = _obstacle_geometry(obstacle)
@@ -149,17 +141,19 @@ def draw_plan(
         node = viewer["obstacles"][_node_name(name)]
         node.set_object(geometry, material)
         node.set_transform(pose)
-        scene_points.append(_obstacle_points(obstacle))
+        bounds = obstacle_points(obstacle)
+        if space.reaches(bounds):
+            scene_points.append(space.clip(bounds))
 
     # Tool paths.
     t = np.linspace(0.0, plan.duration, _PATH_SAMPLES)
-    nominal = _tool_path(plan, plan.nominal(t)[0])
-    planned = _tool_path(plan, plan.trajectory(t)[0])
+    nominal = tool_positions(robot, plan.nominal(t)[0])
+    planned = tool_positions(robot, plan.trajectory(t)[0])
     paths = {"nominal": (nominal, NOMINAL_COLOR), "planned": (planned, PLANNED_COLOR)}
-    tool_frames = _tool_path(plan, frames)
+    tool_frames = tool_positions(robot, frames)
     if q_path is not None:
         paths["replayed"] = (tool_frames, REPLAY_COLOR)
-    scene_points += [nominal, planned, tool_frames]
+    scene_points += [space.clip(p) for p in (nominal, planned, tool_frames)]
 
     # Robot extent over the replay (joint origins), to size the tubes, and its bodies, to frame the camera.
     model, data = pviz.model, pviz.data
@@ -167,11 +161,11 @@ def draw_plan(
     body_points = []
     for q in frames[:: max(1, len(frames) // 40)]:
         pin.forwardKinematics(model, data, q)
-        scene_points.append(np.array([data.oMi[j].translation for j in range(model.njoints)]))
+        scene_points.append(space.clip(np.array([data.oMi[j].translation for j in range(model.njoints)])))
         pin.updateGeometryPlacements(model, data, pviz.visual_model, pviz.visual_data)
         for k, corners in boxes:
             placement = pviz.visual_data.oMg[k]
-            body_points.append(corners @ placement.rotation.T + placement.translation)
+            body_points.append(space.clip(corners @ placement.rotation.T + placement.translation))
     points = np.concatenate(scene_points, axis=0)
     size = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
     framed = np.concatenate([points, *body_points], axis=0)

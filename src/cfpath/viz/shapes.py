@@ -98,26 +98,6 @@ def _obstacle_geometry(obstacle: Obstacle) -> tuple[mg.Geometry, np.ndarray]:
     raise TypeError(f"unsupported obstacle type {type(obstacle).__name__}")
 
 
-def _obstacle_points(obstacle: Obstacle) -> np.ndarray:
-    """Points whose bounding box contains the obstacle, base frame ``(k, 3)`` [m]."""
-    center = np.asarray(obstacle.center, dtype=float)
-    if isinstance(obstacle, Sphere):
-        extent = obstacle.radius
-    elif isinstance(obstacle, Box):
-        extent = 0.5 * float(np.linalg.norm(obstacle.size))
-    elif isinstance(obstacle, Cylinder):
-        extent = math.hypot(obstacle.radius, obstacle.length / 2.0)
-    elif isinstance(obstacle, Capsule):
-        extent = obstacle.radius + obstacle.length / 2.0
-    else:
-        hull = obstacle.shape()
-        local = np.array(hull.points(), dtype=float)
-        pose = obstacle.placement()
-        return local @ pose.rotation.T + pose.translation
-    return center + extent * np.vstack([np.eye(3), -np.eye(3)])
-
-
-
 def _translation(p: np.ndarray) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
