@@ -60,7 +60,7 @@ def ur5_html(ur5_plan) -> str:
 
 def commands(page: str) -> list[dict]:
     """The MeshCat commands embedded in a scene_html page, decoded."""
-    match = re.search(r"var cfpathCommands = \[\n(.*?)\n\];", page, re.S)
+    match = re.search(r"var cfpathCommands = \[\n(.*?)\n\];", page, re.DOTALL)
     assert match, "no command list in the page"
     return [umsgpack.unpackb(base64.b64decode(blob)) for blob in re.findall(r'"([A-Za-z0-9+/=]+)"', match.group(1))]
 
@@ -214,6 +214,29 @@ def test_default_camera_frames_the_whole_scene_from_above(name, request):
     assert np.abs(x).max() < 0.95 and np.abs(y).max() < 0.95, (np.abs(x).max(), np.abs(y).max())
     assert y.max() < 0.75  # below the caption at the top left
     assert max(np.ptp(x), np.ptp(y)) > 0.8
+
+
+def test_far_obstacle_does_not_blow_up_the_page(arm6, arm6_plan, arm6_html):
+    """A sphere 1e9 m away is drawn where it is, but the grid and the camera still fit the robot's workspace."""
+    near = cfpath.Sphere([0.35, 0.1, 0.45], 0.05)
+    far = cfpath.Sphere([1e9, 0.0, 0.0], 0.5, name="far")
+    plan = make_plan(arm6, cfpath.Scene([near, far]), ARM6_GOAL, [0.0, -0.12, 0.1, 0.0, 0.0, 0.0])
+    page = viz.scene_html(plan, fps=FPS)
+    assert len(page) < 1.05 * len(arm6_html)  # one more small sphere; same grid, same replay
+    cmds = commands(page)
+    transforms = by_type(cmds, "set_transform")
+    pose = np.array(transforms["/meshcat/obstacles/far"]["matrix"]).reshape(4, 4).T
+    np.testing.assert_allclose(pose[:3, 3], [1e9, 0.0, 0.0])
+    half = workspace(arm6).half
+    grid = by_type(cmds, "set_object")["/Grid"]["object"]
+    vertices = np.frombuffer(grid["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32)
+    vertices = vertices.reshape(-1, 3)
+    assert np.abs(vertices).max() <= 1.5 * half + 0.6 + 0.5 and len(vertices) <= 2 * 2 * 81 * 80
+    target, position, _ = _camera(cmds)
+    assert np.linalg.norm(target) < half and np.linalg.norm(position - target) < 10.0 * half
+    near_target, near_position, _ = _camera(commands(arm6_html))
+    np.testing.assert_allclose(target, near_target, atol=1e-9)  # framed exactly as without the far sphere
+    np.testing.assert_allclose(position, near_position, atol=1e-9)
 
 
 def test_ur5_meshes_load_whole(ur5_plan, ur5_html):
@@ -461,3 +484,79 @@ def test_browser_renders_ur5_meshes(browser, ur5_html, tmp_path):
     assert _fraction(_red(full)) > 0.002
     dark = (full < 0.3).all(axis=2) & changed  # the UR5's black and blue-grey housings
     assert _fraction(dark) > 0.01
+
+
+def _load(driver, page: Path) -> None:
+    driver.get(page.as_uri())
+    deadline = time.monotonic() + 20.0
+    while not driver.execute_script("return window.cfpathSceneLoaded === true"):
+        assert time.monotonic() < deadline, "the scene did not load"
+        time.sleep(0.05)
+
+
+_TOOL_MARKER = "var o = viewer.scene_tree.find(['meshcat', 'markers', 'tool']).object; o.updateMatrixWorld(true);" \
+    "var m = viewer.scene_tree.find(['meshcat']).object.matrixWorld.clone().invert().multiply(o.matrixWorld);" \
+    "return [m.elements[12], m.elements[13], m.elements[14]];"
+
+
+def test_browser_play_pause_and_slider(browser, arm6_plan, tmp_path):
+    """The page has a visible play/pause button and time slider, opens at the closest approach, and plays."""
+    from selenium.webdriver.common.by import By
+
+    page = tmp_path / "scene.html"
+    page.write_text(viz.scene_html(arm6_plan, fps=FPS), encoding="utf-8")
+    _load(browser, page)
+    button = browser.find_element(By.ID, "cfpath-play")
+    slider = browser.find_element(By.ID, "cfpath-slider")
+    closest = browser.find_element(By.ID, "cfpath-closest")
+    height = browser.execute_script("return window.innerHeight")
+    for element in (button, slider, closest):
+        assert element.is_displayed() and element.size["width"] > 20, element.get_attribute("id")
+        assert 0 <= element.location["y"] <= height - element.size["height"]  # inside the window
+    assert float(slider.get_attribute("max")) == pytest.approx(math.floor(arm6_plan.duration * FPS) / FPS, abs=1e-6)
+    # Paused at the closest approach: the arm (its tool marker) stands where the plan is at that time.
+    t_star = round(arm6_plan.min_clearance_time * FPS) / FPS
+    assert not browser.execute_script("return cfpathControls.playing()")
+    assert float(slider.get_attribute("value")) == pytest.approx(t_star, abs=1e-6)
+    assert f"t = {t_star:.2f} s" in browser.find_element(By.ID, "cfpath-time").text
+    tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(t_star)[0])
+    np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
+    # The slider moves the arm.
+    browser.execute_script(
+        "var s = document.getElementById('cfpath-slider'); s.value = 1.0; s.dispatchEvent(new Event('input'));"
+    )
+    tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(1.0)[0])
+    np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
+    # Play, then pause: time advances while playing and stands still once paused. (Slowed down: software WebGL on
+    # a busy machine renders a frame per second or so, and each WebDriver call waits for one.)
+    state = "return [cfpathControls.time(), cfpathControls.playing(), document.getElementById('cfpath-play').textContent]"
+    browser.execute_script("viewer.animator.mixer.timeScale = 0.1;")
+    button.click()
+    deadline = time.monotonic() + 10.0
+    while (now := browser.execute_script(state))[0] <= 1.01:
+        assert time.monotonic() < deadline, f"the replay does not advance: {now}"
+        time.sleep(0.02)
+    assert now[1] and "pause" in now[2], now
+    button.click()
+    paused_at, playing, text = browser.execute_script(state)
+    assert not playing and "play" in text and paused_at > 1.01
+    time.sleep(0.3)
+    assert browser.execute_script(state)[0] == paused_at
+    assert float(slider.get_attribute("value")) == pytest.approx(paused_at, abs=1e-3)
+    # Played to the end (fast), the replay stops there; play again starts from the beginning.
+    browser.execute_script("viewer.animator.mixer.timeScale = 25;")
+    button.click()
+    deadline = time.monotonic() + 10.0
+    while (now := browser.execute_script(state))[1]:
+        assert time.monotonic() < deadline, f"the replay does not end: {now}"
+        time.sleep(0.02)
+    assert now[0] == pytest.approx(float(slider.get_attribute("max")), abs=1e-6) and "play" in now[2]
+    browser.execute_script("viewer.animator.mixer.timeScale = 0;")  # frozen: play shows the restart at 0
+    button.click()
+    assert browser.execute_script(state)[:2] == [0, True]
+    button.click()
+    # The closest-approach button returns there.
+    closest.click()
+    assert browser.execute_script("return cfpathControls.time()") == pytest.approx(t_star, abs=1e-9)
+    errors = [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+    assert not errors, errors

@@ -13,9 +13,14 @@ What is drawn (all in the robot's base frame, metres):
 * a ground grid of 0.1 m cells in the base's z = 0 plane (instead of MeshCat's 20 m grid of 0.5 m cells), under a
   camera looking down on the whole scene from a raised three-quarter view.
 
+The grid and the camera frame the robot's workspace (:mod:`cfpath.figures.workspace`: a cube of 1.25 × the robot's
+reach + 0.1 m around its base) and the parts of obstacles inside it, not the farthest obstacle: an obstacle 1e9 m
+away is drawn where it is but sets neither. The grid has at most 40 cells each side of the base (coarser cells for
+large robots), so the page's size depends on the robot's meshes and the replay's length, not on the obstacles.
+
 :func:`scene_html` builds the page without any server: the MeshCat commands are recorded in the scene tree a MeshCat
 server would keep and written, with the viewer's JavaScript, into one HTML file that opens in any browser from
-``file://`` (press *Open Controls* → *Animations* → *play*). :func:`live_view` starts a MeshCat server bound to
+``file://``, with a play/pause button and a time slider, opened at the closest approach. :func:`live_view` starts a MeshCat server bound to
 127.0.0.1 only (stock ``meshcat-server`` serves HTTP on every interface) and returns its URL; close it when done.
 
 This package is a leaf: nothing in cfpath's core imports it, and importing it starts no process.

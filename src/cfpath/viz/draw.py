@@ -39,7 +39,7 @@ _PATH_SAMPLES = 400
 
 
 def _frames(plan: Plan, q_path: ArrayLike | None, times: ArrayLike | None, fps: float) -> np.ndarray:
-    """Configurations ``(n, nq)`` [rad] at ``0, 1/fps, 2/fps, …``."""
+    """Configurations ``(n, nq)`` [rad] at ``0, 1/fps, 2/fps, …`` (after :func:`replay_start`)."""
     if not (math.isfinite(fps) and fps > 0.0):
         raise ValueError(f"fps must be a finite number > 0 frames/s, got {fps}")
     nq = plan.robot.nq
@@ -61,6 +61,20 @@ def _frames(plan: Plan, q_path: ArrayLike | None, times: ArrayLike | None, fps: 
         raise ValueError(f"times must be {len(q)} strictly increasing finite times [s] matching q_path, got {t.shape}")
     grid = t[0] + np.arange(int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
     return np.column_stack([np.interp(grid, t, q[:, j]) for j in range(nq)])
+
+
+def replay_start(q_path: ArrayLike | None, times: ArrayLike | None) -> float:
+    """The trajectory time of the replay's first frame [s]: ``times[0]`` if given, else 0."""
+    if q_path is None or times is None:
+        return 0.0
+    return float(np.asarray(times, dtype=float).ravel()[0])
+
+
+def closest_frame(plan: Plan, n_frames: int, fps: float, start: float) -> int | None:
+    """The replay frame nearest to the plan's closest approach (``plan.min_clearance_time``), or None without one."""
+    if len(plan.scene) == 0 or not math.isfinite(plan.min_clearance_time):
+        return None
+    return int(np.clip(round((plan.min_clearance_time - start) * fps), 0, n_frames - 1))
 
 
 def _closest_approach(plan: Plan) -> ObstacleDistance | None:
@@ -125,7 +139,9 @@ def draw_plan(
         )
     if collision:
         pviz.displayCollisions(True)
-    pviz.display(frames[0])
+    # The still pose is the closest approach (the witness markers touch the arm), else the first frame.
+    still = closest_frame(plan, len(frames), float(fps), replay_start(q_path, times)) or 0
+    pviz.display(frames[still])
 
     viewer["/Background"].set_property("top_color", list(BACKGROUND_TOP))
     viewer["/Background"].set_property("bottom_color", list(BACKGROUND_BOTTOM))
@@ -198,7 +214,7 @@ def draw_plan(
 
     # Tool marker.
     viewer["markers"]["tool"].set_object(mg.Sphere(2.0 * tube_radius), mg.MeshLambertMaterial(color=TOOL_COLOR))
-    viewer["markers"]["tool"].set_transform(_translation(tool_frames[0]))
+    viewer["markers"]["tool"].set_transform(_translation(tool_frames[still]))
 
     # Camera.
     default_target, default_position = _default_camera(framed)
