@@ -268,12 +268,12 @@ def test_compare_figure_rejects_bad_input(arm6_plan):
 def test_save_figures_writes_the_standard_set(arm6_plan, tmp_path):
     rollout = fake_rollout(arm6_plan.robot, arm6_plan.trajectory)
     written = figures.save_figures(arm6_plan, rollout, tmp_path / "out", dpi=70, prefix="opt_")
-    assert set(written) == {"path", "position", "velocity", "acceleration", "torque", "power", "tracking"}
+    assert set(written) == {"path", "position", "velocity", "acceleration", "torque", "power", "clearance", "tracking"}
     for name, path in written.items():
         assert path == tmp_path / "out" / f"opt_{name}.png"
         assert_real_png(path)
     without = figures.save_figures(arm6_plan, None, tmp_path / "plan_only", dpi=60)
-    assert set(without) == {"path", "position", "velocity", "acceleration", "torque", "power"}
+    assert set(without) == {"path", "position", "velocity", "acceleration", "torque", "power", "clearance"}
 
 
 def test_save_comparison(arm6_plan, arm6_fixed, tmp_path):

@@ -7,6 +7,8 @@
 * :func:`torque_figure` — joint torques with the effort limits dashed (Fig. 7–8).
 * :func:`power_figure` — power per joint and cumulative energy (Fig. 10–11).
 * :func:`tracking_figure` — tracking error of a rollout.
+* :func:`clearance_figure` — distance to each obstacle over time (planned, nominal, executed) with d0 and the
+  certified lower bound.
 * :func:`compare_figure` — several runs side by side (e.g. fixed vs optimised) for any of the above quantities.
 * :func:`save_figures` / :func:`save_comparison` — write the standard sets as PNG files.
 
@@ -23,6 +25,7 @@ freed when no longer referenced. Units are SI throughout.
 """
 
 
+from .clearance import clearance_figure
 from .common import CompareKind, Quantity, RolloutLike
 from .compare import compare_figure
 from .joints import joint_figure, torque_figure, tracking_figure
@@ -34,6 +37,7 @@ __all__ = [
     "CompareKind",
     "Quantity",
     "RolloutLike",
+    "clearance_figure",
     "compare_figure",
     "joint_figure",
     "path_figure",

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from matplotlib.figure import Figure
 
+from .clearance import clearance_figure
 from .common import CompareKind, RolloutLike
 from .compare import compare_figure
 from .joints import joint_figure, torque_figure, tracking_figure
@@ -38,7 +39,8 @@ def save_figures(
     """Write the standard figure set as PNG files.
 
     Files (in ``out_dir``, created if needed): ``path.png`` (Fig. 2/6/12), ``position.png``, ``velocity.png``,
-    ``acceleration.png`` (Fig. 3–5/9), ``torque.png`` (Fig. 7–8), ``power.png`` (Fig. 10–11) and, with a rollout,
+    ``acceleration.png`` (Fig. 3–5/9), ``torque.png`` (Fig. 7–8), ``power.png`` (Fig. 10–11), with obstacles
+    ``clearance.png`` (distance to each obstacle over time, d0, certified bound) and, with a rollout,
     ``tracking.png``; each name preceded by ``prefix``.
 
     Args:
@@ -61,6 +63,8 @@ def save_figures(
         "torque": lambda: torque_figure(plan, rollout),
         "power": lambda: power_figure(plan, rollout),
     }
+    if len(plan.scene):
+        makers["clearance"] = lambda: clearance_figure(plan, rollout)
     if rollout is not None:
         makers["tracking"] = lambda: tracking_figure(plan, rollout)
     return {name: _save(make(), out / f"{prefix}{name}.png", dpi) for name, make in makers.items()}
