@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -12,9 +11,11 @@ from matplotlib.lines import Line2D
 
 from .common import (
     LIMIT_STYLE,
+    LIMIT_ZOOM_OUT,
     NOMINAL_STYLE,
     PLANNED_STYLE,
     ROLLOUT_STYLE,
+    TORQUE_LIMIT_ZOOM_OUT,
     CompareKind,
     RolloutLike,
     _check_rollout,
@@ -24,9 +25,13 @@ from .common import (
     _new_figure,
     _shade_windows,
     _time_grid,
+    _units,
     _window_handles,
+    limits_text,
+    scale_axis,
+    scale_floor,
 )
-from .joints import _torques
+from .joints import _joint_limits, _torques
 from .path import draw_path_row
 from .power import _cumulative, _nominal_energy, _power
 
@@ -74,22 +79,28 @@ def _compare_paths(items: list[tuple[str, Plan, RolloutLike | None]]) -> Figure:
 
 
 def _compare_joints(items: list[tuple[str, Plan, RolloutLike | None]], kind: str) -> Figure:
-    """One row per joint, one column per run; rows share their y scale."""
+    """One row per joint, one column per run; rows share their y scale, limits drawn where within reach."""
     n = len(items)
     nq = max(plan.robot.nq for _, plan, _ in items)
     fig = _new_figure(4.6 * n + 0.6, 1.9 * nq + 1.2)
     axes = fig.subplots(nq, n, sharex=True, sharey="row", squeeze=False)
     series = [_joint_series(plan, rollout, kind) for _, plan, rollout in items]
-    row_values = [[v for (_, v), (_, plan, _) in zip(series, items) if j < plan.robot.nq] for j in range(nq)]
+    references = []
+    for _, plan, rollout in items:
+        t_ref = _time_grid(plan, rollout)
+        if kind == "torque":
+            references.append((t_ref, _inverse_dynamics(plan, *plan.nominal(t_ref))))
+        else:
+            references.append((t_ref, plan.nominal(t_ref)[("position", "velocity", "acceleration").index(kind)]))
+    columns = [v for (_, v) in series] + [r for (_, r) in references]
+    floor = scale_floor([c[:, j] for c in columns for j in range(c.shape[1])])
+    zoom = TORQUE_LIMIT_ZOOM_OUT if kind == "torque" else LIMIT_ZOOM_OUT
+    unit = {"position": "rad", "velocity": "rad/s", "acceleration": "rad/s²", "torque": "N·m"}[kind]
     limits_drawn = False
     for c, (label, plan, rollout) in enumerate(items):
         t, values = series[c]
-        if kind == "torque":
-            t_ref = _time_grid(plan, rollout)
-            reference = _inverse_dynamics(plan, *plan.nominal(t_ref))
-        else:
-            t_ref = _time_grid(plan, rollout)
-            reference = plan.nominal(t_ref)[("position", "velocity", "acceleration").index(kind)]
+        t_ref, reference = references[c]
+        lower, upper = _limits(plan, kind)
         style = ROLLOUT_STYLE if rollout is not None else PLANNED_STYLE
         for j in range(nq):
             ax = axes[j, c]
@@ -99,23 +110,22 @@ def _compare_joints(items: list[tuple[str, Plan, RolloutLike | None]], kind: str
             _shade_windows(ax, plan)
             ax.plot(t_ref, reference[:, j], **NOMINAL_STYLE)
             ax.plot(t, values[:, j], **style)
-            if kind == "torque":  # limits drawn where they are within reach, noted otherwise (readable curves)
-                limit = plan.robot.effort_limit[j]
-                row_peak = max(float(np.max(np.abs(v[:, j]))) for v in row_values[j]) if row_values[j] else 0.0
-                if math.isfinite(limit) and 0.0 < limit <= 2.0 * max(row_peak, 1e-12):
-                    limits_drawn = True
-                    ax.axhline(limit, **LIMIT_STYLE)
-                    ax.axhline(-limit, **LIMIT_STYLE)
-                elif math.isfinite(limit) and limit > 0.0:
-                    ax.text(0.01, 0.96, f"limit ±{limit:.3g} N·m off scale", transform=ax.transAxes,
-                            fontsize=7, color=LIMIT_STYLE["color"], va="top")
+            row = [col[:, j] for col in columns if j < col.shape[1]]
+            limits_drawn |= bool(scale_axis(ax, row, floor, lower[j], upper[j], zoom))
             ax.grid(True, alpha=0.3)
             if c == 0:
                 ax.set_ylabel(_joint_label(plan, j, kind), fontsize=9)
+                text = limits_text(lower[j], upper[j], _units(plan, kind)[j])
+                ax.text(0.01, 0.96, f"{plan.robot.joint_names[j]}" + (f" ({text})" if text else ""),
+                        transform=ax.transAxes, fontsize=7, va="top", color="#333333",
+                        bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1.0})
             if j == 0:
-                peak = float(np.max(np.abs(values)))
-                unit = {"position": "rad", "velocity": "rad/s", "acceleration": "rad/s²", "torque": "N·m"}[kind]
-                ax.set_title(f"{label} — peak {peak:.3g} {unit}\n{_mode_label(plan)}", fontsize=10)
+                if kind == "position":
+                    deviation = float(np.max(np.abs(plan.trajectory(t_ref)[0] - reference)))
+                    summary = f"max |q − q_nominal| {deviation:.3g} {unit}"
+                else:
+                    summary = f"peak {float(np.max(np.abs(values))):.3g} {unit}"
+                ax.set_title(f"{label} — {summary}\n{_mode_label(plan)}", fontsize=10)
         axes[nq - 1, c].set_xlabel("time [s]")
     first_plan = items[0][1]
     measured = any(rollout is not None for _, _, rollout in items)
@@ -126,10 +136,19 @@ def _compare_joints(items: list[tuple[str, Plan, RolloutLike | None]], kind: str
                **(ROLLOUT_STYLE if measured else PLANNED_STYLE)),
     ]
     if limits_drawn:
-        handles.append(Line2D([], [], label="± effort limit", **LIMIT_STYLE))
+        handles.append(Line2D([], [], label={"torque": "± effort limit", "velocity": "± velocity limit"}.get(
+            kind, "joint limit"), **LIMIT_STYLE))
     handles += _window_handles(first_plan)
     fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 1 + n), frameon=False)
     return fig
+
+
+def _limits(plan: Plan, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    if kind == "torque":
+        e = np.asarray(plan.robot.effort_limit, dtype=float)
+        e = np.where(np.isfinite(e) & (e > 0.0), e, np.inf)
+        return -e, e
+    return _joint_limits(plan, kind)
 
 
 def _compare_power(items: list[tuple[str, Plan, RolloutLike | None]], kind: str) -> Figure:
@@ -144,14 +163,14 @@ def _compare_power(items: list[tuple[str, Plan, RolloutLike | None]], kind: str)
         for j, name in enumerate(plan.robot.joint_names):
             ax.plot(t, values[:, j], linewidth=1.3, label=name)
         total = np.abs(values).sum(axis=1) if kind == "power" else values.sum(axis=1)
-        label = r"total $\sum_j |P_j|$" if kind == "power" else "total"
-        ax.plot(t, total, color="black", linewidth=1.8 if kind == "power" else 2.2, label=label)
+        total_label = r"total $\sum_j |P_j|$" if kind == "power" else "total"
+        ax.plot(t, total, color="black", linewidth=1.8 if kind == "power" else 2.2, label=total_label)
         if kind == "energy":
             t_nom, e_nom = _nominal_energy(plan, float(t[-1]), False)
             ax.plot(t_nom, e_nom, label="nominal total", **NOMINAL_STYLE)
-            summary = f"total {total[-1]:.3g} J (nominal {e_nom[-1]:.3g} J)"
+            summary = f"total {total[-1]:#.3g} J (nominal {e_nom[-1]:#.3g} J)"
         else:
-            summary = f"peak |P| {float(np.max(np.abs(values))):.3g} W"
+            summary = f"peak total {float(np.max(total)):.3g} W"
         ax.set_title(f"{label} — {summary}\n{_mode_label(plan)}", fontsize=10)
         ax.set_xlabel("time [s]")
         ax.grid(True, alpha=0.3)

@@ -10,6 +10,7 @@ Only what lies in the robot's workspace is drawn (:mod:`.workspace`): farther ob
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -139,7 +140,7 @@ def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
 def _pieces(points: np.ndarray, n: int = _PIECES) -> list[np.ndarray]:
     """A polyline cut into ``n`` pieces that share their end points."""
     edges = np.linspace(0, len(points) - 1, min(n, len(points) - 1) + 1).round().astype(int)
-    return [points[a : b + 1] for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    return [points[a : b + 1] for a, b in itertools.pairwise(edges) if b > a]
 
 
 def _depth_order(data: _PathData, toward: np.ndarray) -> Any:

@@ -75,9 +75,9 @@ def power_figure(plan: Plan, rollout: RolloutLike | None = None, *, regenerative
         ax_p.plot(t, power.sum(axis=1), color="black", linewidth=1.6, label=r"total $\sum_j P_j$")
     else:  # the rate of the energy consumed below
         ax_p.plot(t, np.abs(power).sum(axis=1), color="black", linewidth=1.6, label=r"total $\sum_j |P_j|$")
-    ax_e.plot(t, energy.sum(axis=1), color="black", linewidth=2.0, label=f"total ({energy[-1].sum():.3g} J)")
+    ax_e.plot(t, energy.sum(axis=1), color="black", linewidth=2.0, label=f"total ({energy[-1].sum():#.3g} J)")
     t_nom, e_nom = _nominal_energy(plan, float(t[-1]), regenerative)
-    ax_e.plot(t_nom, e_nom, label=f"nominal total ({e_nom[-1]:.3g} J)", **NOMINAL_STYLE)
+    ax_e.plot(t_nom, e_nom, label=f"nominal total ({e_nom[-1]:#.3g} J)", **NOMINAL_STYLE)
     for ax in (ax_p, ax_e):
         _shade_windows(ax, plan)
         ax.grid(True, alpha=0.3)
