@@ -192,10 +192,10 @@ def test_path_views_draw_in_depth_order(ur5):
     center = mid + np.array([0.0, 0.0, 0.15])
     plan = window_plan(ur5, cfpath.Scene([cfpath.Sphere(center, 0.05)]), goal)
     views = _view_axes(figures.path_figure(plan))
+    above = below = 0
     for name, axis, sign in (("top", 2, 1.0), ("front", 1, -1.0), ("side", 0, 1.0)):
         ax = views[name]
         (sphere,) = ax.patches
-        above = below = 0
         for piece in _lines(ax, PLANNED_COLOR):
             x, y = np.asarray(piece.get_xdata()), np.asarray(piece.get_ydata())
             t = np.linspace(0.0, 5.0, 300)
@@ -207,7 +207,7 @@ def test_path_views_draw_in_depth_order(ur5):
                 assert (piece.get_zorder() > sphere.get_zorder()) == (depth > 0), (name, depth)
                 above += depth > 0
                 below += depth < 0
-        assert above + below > 10
+    assert above >= 1 and below >= 1, (above, below)  # the path passes in front of and behind the sphere
 
 
 def test_far_obstacle_leaves_the_path_figure_at_the_robots_scale(arm6, tmp_path):

@@ -10,6 +10,7 @@ Only what lies in the robot's workspace is drawn (:mod:`.workspace`): farther ob
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from dataclasses import dataclass
@@ -143,29 +144,50 @@ def _pieces(points: np.ndarray, n: int = _PIECES) -> list[np.ndarray]:
     return [points[a : b + 1] for a, b in itertools.pairwise(edges) if b > a]
 
 
-def _depth_order(data: _PathData, toward: np.ndarray) -> Any:
-    """The zorder of a point set: its mean depth, nearer the viewer (larger ``p · toward``) drawn later."""
+def _depth(data: _PathData, toward: np.ndarray) -> Any:
+    """The mean depth of a point set towards the viewer (larger: nearer)."""
     center = 0.5 * (data.lo + data.hi)
-    scale = float(np.max(data.hi - data.lo)) or 1.0
 
-    def order(points: np.ndarray) -> float:
-        return 2.0 + float(np.mean((points - center) @ toward)) / scale
+    def depth(points: np.ndarray) -> float:
+        return float(np.mean((points - center) @ toward))
 
-    return order
+    return depth
+
+
+def _merged_by_layer(pieces: list[np.ndarray], layers: list[int]) -> list[tuple[np.ndarray, int]]:
+    """Consecutive pieces in the same depth layer joined into one polyline (fewer artists, same picture)."""
+    out: list[tuple[np.ndarray, int]] = []
+    for piece, layer in zip(pieces, layers):
+        if out and out[-1][1] == layer:
+            out[-1] = (np.concatenate([out[-1][0], piece[1:]]), layer)
+        else:
+            out.append((piece, layer))
+    return out
 
 
 def _draw_depth_sorted(ax: Any, data: _PathData, toward: np.ndarray, project: Any, draw_obstacle: Any) -> None:
-    """Paths (in pieces), window stretches and obstacles, each at the zorder of its depth along ``toward``."""
-    order = _depth_order(data, toward)
+    """Paths, window stretches and obstacles in the order of their depth along ``toward``.
+
+    Obstacles are sorted by the depth of their centres; each piece of a path is put in the layer between the
+    obstacles just behind and just in front of it (consecutive pieces of one layer are drawn as one line).
+    """
+    depth = _depth(data, toward)
+    centres = sorted(depth(np.asarray(o.placement().translation)[None, :]) for _, o, _ in data.obstacles)
+
+    def layer(piece: np.ndarray) -> int:
+        return bisect.bisect(centres, depth(piece))
+
     for stretch in data.windows:
-        for piece in _pieces(stretch, _PIECES // 3):
-            ax.plot(*project(piece), zorder=order(piece) - 0.001, **_WINDOW_STYLE)
+        pieces = _pieces(stretch, _PIECES // 3)
+        for line, k in _merged_by_layer(pieces, [layer(p) for p in pieces]):
+            ax.plot(*project(line), zorder=2.0 + k - 0.01, **_WINDOW_STYLE)
     for _, points, style in data.paths:
-        # dashes restart in every piece: dashed paths in fewer, longer pieces
-        for piece in _pieces(points, _PIECES if style.get("linestyle", "-") == "-" else _PIECES // 3):
-            ax.plot(*project(piece), zorder=order(piece), **style)
+        pieces = _pieces(points)
+        for line, k in _merged_by_layer(pieces, [layer(p) for p in pieces]):
+            ax.plot(*project(line), zorder=2.0 + k, **style)
     for name, obstacle, surface in data.obstacles:
-        draw_obstacle(name, obstacle, surface, order(np.asarray(obstacle.placement().translation)[None, :]))
+        rank = bisect.bisect_left(centres, depth(np.asarray(obstacle.placement().translation)[None, :]))
+        draw_obstacle(name, obstacle, surface, 2.5 + rank)
 
 
 def _draw_markers(ax: Any, data: _PathData, project: Any) -> None:
