@@ -97,16 +97,25 @@ def test_clearance_figure_draws_the_distances_d0_and_the_certified_bound(planned
 
 
 def test_clearance_figure_shows_the_nearest_obstacles(arm6):
-    spheres = [cfpath.Sphere([5.0 + k, 0.0, 0.0], 0.1, name=f"far{k}") for k in range(8)]
-    scene = cfpath.Scene([*spheres, cfpath.Sphere([0.35, 0.1, 0.45], 0.05, name="near"), cfpath.Sphere([1e9, 0, 0], 1)])
+    """Panels for the nearest obstacles in the workspace; the farther ones and those outside it are listed."""
+    ring = [cfpath.Sphere([0.0, -0.5 - 0.06 * k, 0.2], 0.02, name=f"ring{k}") for k in range(8)]
+    scene = cfpath.Scene([*ring, cfpath.Sphere([0.35, 0.1, 0.45], 0.05, name="near"),
+                          cfpath.Sphere([1e9, 0, 0], 1, name="moon")])
     plan = window_plan(arm6, scene, ARM6_GOAL)
     fig = figures.clearance_figure(plan)
     titles = [ax.get_title().split(":")[0] for ax in fig.axes if ax.get_visible()]
     assert len(titles) == figures.clearance.MAX_OBSTACLE_PANELS
-    assert "near" in titles and "sphere9" not in titles and "far7" not in titles
-    assert "sphere9" in fig.get_suptitle()  # listed as not shown
+    distances = {name: float(np.min(figures.clearance.planned_clearance(plan, np.linspace(0, 5, 100))[:, k]))
+                 for k, name in enumerate(scene.names)}
+    nearest = sorted((d, name) for name, d in distances.items() if name != "moon")[: len(titles)]
+    assert set(titles) == {name for _, name in nearest}
+    hidden = [name for name in scene.names if name not in titles and name != "moon"]
+    assert all(name in fig.get_suptitle() for name in hidden)  # listed as not shown
+    assert "moon" in fig.get_suptitle() and "outside the robot's workspace" in fig.get_suptitle()
     empty = figures.clearance_figure(window_plan(arm6, cfpath.Scene(), ARM6_GOAL))
     assert "no obstacles" in " ".join(t.get_text() for ax in empty.axes for t in ax.texts)
+    only_far = figures.clearance_figure(window_plan(arm6, cfpath.Scene([scene.obstacles[-1]]), ARM6_GOAL))
+    assert "moon" in " ".join(t.get_text() for ax in only_far.axes for t in ax.texts)
 
 
 # -- joint figures: limits and scale ---------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from .common import (
     _shade_windows,
     _window_handles,
 )
+from .workspace import split_obstacles, workspace
 
 if TYPE_CHECKING:
     from ..planner import Plan
@@ -59,6 +60,11 @@ def executed_clearance(plan: Plan, rollout: Any) -> tuple[np.ndarray, np.ndarray
     return t, d[:, order]
 
 
+def _far_list(far: list[tuple[str, float]]) -> str:
+    listed = ", ".join(f"{name} ≥ {distance:.3g} m away" for name, distance in far[:4])
+    return listed + (f" and {len(far) - 4} more" if len(far) > 4 else "")
+
+
 def _bounds(plan: Plan) -> np.ndarray:
     """The certified lower bound per obstacle [m]: the certificate's, else the plan's overall bound for all."""
     n = len(plan.scene)
@@ -82,7 +88,8 @@ def _y_range(curves: list[np.ndarray], levels: list[float], clearance: float) ->
 def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     """The distance from the robot to each obstacle over time, with d0 and the certified bound.
 
-    One panel per obstacle (the :data:`MAX_OBSTACLE_PANELS` nearest): the signed distance of the collision-free
+    One panel per obstacle in the robot's workspace (the :data:`MAX_OBSTACLE_PANELS` nearest; the others are listed
+    in the title, as are obstacles outside the workspace, see :mod:`.workspace`): the signed distance of the collision-free
     trajectory (blue), of the nominal trajectory without avoidance (grey dashed; below zero it collides), of the
     executed rollout if given and it carries clearance samples (orange), the clearance d0 (red dashed), the
     certified lower bound of the distance to that obstacle over the continuous trajectory (green dash-dot,
@@ -111,7 +118,18 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     nominal = planned_clearance(plan, t, nominal=True)
     executed = executed_clearance(plan, rollout) if rollout is not None else None
     bounds = _bounds(plan)
-    shown = sorted(np.argsort(planned.min(axis=0), kind="stable")[:MAX_OBSTACLE_PANELS].tolist())
+    near, far = split_obstacles(plan, workspace(plan.robot))
+    near_names = {name for name, _ in near}
+    inside = [o for o in np.argsort(planned.min(axis=0), kind="stable").tolist() if plan.scene.names[o] in near_names]
+    shown = sorted(inside[:MAX_OBSTACLE_PANELS])
+    if not shown:
+        fig = _new_figure(9.0, 3.0)
+        ax = fig.add_subplot()
+        ax.text(0.5, 0.5, f"no obstacle within the robot's workspace ({_far_list(far)})", ha="center", va="center",
+                transform=ax.transAxes, wrap=True)
+        ax.set_axis_off()
+        fig.suptitle(f"Clearance — {_mode_label(plan)}")
+        return fig
     ncols = 1 if len(shown) <= 3 else 2
     nrows = math.ceil(len(shown) / ncols)
     fig = _new_figure(9.5 if ncols == 1 else 13.0, 2.4 * nrows + 1.4)
@@ -154,7 +172,9 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
         *_window_handles(plan),
     ]
     fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 4), fontsize=9, frameon=False)
-    hidden = [plan.scene.names[o] for o in range(n_obstacles) if o not in shown]
+    hidden = [plan.scene.names[o] for o in inside[MAX_OBSTACLE_PANELS:]]
     note = f"\nnot shown (farther): {', '.join(hidden[:6])}{' …' if len(hidden) > 6 else ''}" if hidden else ""
+    if far:
+        note += f"\noutside the robot's workspace: {_far_list(far)}"
     fig.suptitle(f"Clearance to each obstacle — {_mode_label(plan)}{note}")
     return fig
