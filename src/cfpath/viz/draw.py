@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import html
+import json
 import math
 import warnings
 from typing import TYPE_CHECKING
@@ -14,6 +16,7 @@ from ..figures.workspace import obstacle_points, tool_positions, workspace
 from ..scene import ObstacleDistance
 from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
 from .collada import _Visualizer
+from .controls import REPLAY_NODE, REPLAY_PROPERTY
 from .framing import _CAMERA_FOV, _default_camera, _grid, _local_boxes
 from .shapes import _node_name, _obstacle_geometry, _translation, _tube
 from .style import (
@@ -88,6 +91,35 @@ def _closest_approach(plan: Plan) -> ObstacleDistance | None:
 
 
 
+def _swatch(color: int, label: str) -> str:
+    return f'<span class="cfpath-swatch" style="background:#{color:06x}"></span>{html.escape(label)}'
+
+
+def _info_html(plan: Plan, closest: ObstacleDistance | None, replayed: bool, title: str) -> str:
+    lines = [f"<b>{html.escape(title)}</b>"]
+    lines.append(
+        html.escape(
+            f"{plan.robot.name} · {plan.mode} · d₀ = {1e3 * plan.clearance:.1f} mm · "
+            f"duration {plan.duration:.2f} s"
+        )
+    )
+    if closest is not None:
+        lines.append(
+            html.escape(
+                f"closest approach {1e3 * closest.distance:.1f} mm at t = {plan.min_clearance_time:.2f} s "
+                f"({closest.link} ↔ {closest.obstacle}); certified ≥ {1e3 * plan.min_clearance:.1f} mm"
+            )
+        )
+    legend = [_swatch(NOMINAL_COLOR, "nominal"), _swatch(PLANNED_COLOR, "planned")]
+    if replayed:
+        legend.append(_swatch(REPLAY_COLOR, "replayed"))
+    legend += [_swatch(OBSTACLE_COLOR, "obstacles"), _swatch(CLOSEST_COLOR, "closest approach")]
+    lines.append("".join(legend))
+    lines.append(html.escape("Replay: ▶ play below, or drag the time slider; the page opens at the closest approach"
+                             if closest is not None else "Replay: ▶ play below, or drag the time slider"))
+    return "<br>".join(lines)
+
+
 def draw_plan(
     viewer: meshcat.Visualizer,
     plan: Plan,
@@ -99,6 +131,7 @@ def draw_plan(
     collision: bool = False,
     camera_target: ArrayLike | None = None,
     camera_position: ArrayLike | None = None,
+    title: str | None = None,
 ) -> MeshcatVisualizer:
     """Draw a plan into any MeshCat viewer (a live one or a recording one) and set its replay animation.
 
@@ -115,6 +148,7 @@ def draw_plan(
         camera_position: Camera position, base frame [m]; default: a raised three-quarter view (30° above the ground,
             35° vertical field of view) from the distance at which the robot over the whole motion, the obstacles and
             the tool paths fit in the view with a margin, below the page's caption.
+        title: The caption's title; default ``"cfpath — <robot>"``.
 
     Returns:
         The Pinocchio MeshcatVisualizer bound to ``viewer`` (use ``display(q)`` to pose the robot).
@@ -253,5 +287,13 @@ def draw_plan(
                 frame[pviz.getViewerNodeName(go, gtype)].set_transform(gdata.oMg[k].homogeneous)
         frame["markers"]["tool"].set_transform(_translation(tool_frames[i]))
     viewer.set_animation(anim, play=play, repetitions=1)
+
+    # What the page's controls and caption show (see .controls).
+    start = replay_start(q_path, times)
+    k = closest_frame(plan, len(frames), float(fps), start)
+    caption = _info_html(plan, closest, q_path is not None, title if title is not None else f"cfpath — {robot.name}")
+    replay = {"duration": (len(frames) - 1) / fps, "start": start, "closest": None if k is None else k / fps,
+              "info": caption}
+    viewer[REPLAY_NODE].set_property(REPLAY_PROPERTY, json.dumps(replay))
     return pviz
 
