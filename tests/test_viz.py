@@ -560,3 +560,29 @@ def test_browser_play_pause_and_slider(browser, arm6_plan, tmp_path):
     assert browser.execute_script("return cfpathControls.time()") == pytest.approx(t_star, abs=1e-9)
     errors = [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
     assert not errors, errors
+
+
+def test_browser_live_view_has_the_controls(browser, arm6_plan):
+    """The live viewer's page shows the caption and the replay controls once the scene arrives over its websocket."""
+    from selenium.webdriver.common.by import By
+
+    with viz.live_view(arm6_plan, fps=10.0, play=False) as view:
+        browser.get(view.url)
+        deadline = time.monotonic() + 30.0
+        while not browser.execute_script("return !!window.cfpathControls && cfpathControls.ready()"):
+            assert time.monotonic() < deadline, "the live scene did not arrive"
+            time.sleep(0.1)
+        for name in ("cfpath-play", "cfpath-slider", "cfpath-closest"):
+            assert browser.find_element(By.ID, name).is_displayed(), name
+        assert "closest approach" in browser.find_element(By.ID, "cfpath-info").text
+        t_star = round(arm6_plan.min_clearance_time * 10.0) / 10.0
+        assert browser.execute_script("return cfpathControls.time()") == pytest.approx(t_star, abs=1e-9)
+        tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(t_star)[0])
+        np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
+        browser.execute_script("viewer.animator.mixer.timeScale = 0.1;")
+        browser.find_element(By.ID, "cfpath-play").click()
+        deadline = time.monotonic() + 10.0
+        while browser.execute_script("return cfpathControls.time()") <= t_star:
+            assert time.monotonic() < deadline, "the live replay does not advance"
+            time.sleep(0.05)
+        assert browser.execute_script("return cfpathControls.playing()")

@@ -15,6 +15,7 @@ import zmq
 from numpy.typing import ArrayLike
 
 from ._meshcat import MeshcatVisualizer, ViewerWindow, meshcat
+from .controls import page
 from .draw import draw_plan
 
 if TYPE_CHECKING:
@@ -23,17 +24,29 @@ if TYPE_CHECKING:
 __all__ = ["LiveView", "live_view"]
 
 #: Runs MeshCat's ZMQ/websocket bridge with its HTTP server bound to one address (stock meshcat-server calls
-#: ``app.listen(port)``, which listens on every interface).
+#: ``app.listen(port)``, which listens on every interface), serving cfpath's page (read from stdin: MeshCat's viewer
+#: with the replay controls) at ``/static/`` instead of MeshCat's bare index.
 _SERVER_CODE = r"""
 import os, sys
+import tornado.web
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
 HOST = sys.argv[1]
+PAGE = sys.stdin.read()
+sys.stdin.close()
+
+
+class PageHandler(tornado.web.RequestHandler):
+    def get(self):
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+        self.write(PAGE)
 
 
 class LocalBridge(ZMQWebSocketBridge):
     def make_app(self):
         app = super().make_app()
+        app.add_handlers(r".*", [(r"/static/", PageHandler)])  # tried before MeshCat's own routes
         listen = app.listen
 
         def listen_local(port, **kwargs):
@@ -68,6 +81,15 @@ bridge.run()
 """
 
 _LOCALHOST = "127.0.0.1"
+#: The live page: MeshCat's viewer script from the server, connected to its websocket, with cfpath's controls.
+_LIVE_PAGE = page(
+    "cfpath — live view",
+    'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
+    "viewer.connect();\n"
+    "cfpathStartControls(viewer);\n"
+    "window.cfpathLivePage = true;",
+    main_src="main.min.js",
+)
 
 
 def _stop_process(proc: subprocess.Popen[bytes]) -> None:
@@ -86,11 +108,17 @@ def _start_server(timeout: float) -> tuple[subprocess.Popen[bytes], str, str]:
     """Start the bridge subprocess on 127.0.0.1 and read its ZMQ and web URLs."""
     proc = subprocess.Popen(
         [sys.executable, "-u", "-c", _SERVER_CODE, _LOCALHOST],
-        stdin=subprocess.DEVNULL,
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
+    assert proc.stdin is not None
+    try:
+        proc.stdin.write(_LIVE_PAGE.encode("utf-8"))
+        proc.stdin.close()
+    except BrokenPipeError:  # the server died at once: reported below
+        pass
     lines: queue.Queue[str] = queue.Queue()
 
     def reader() -> None:
@@ -201,7 +229,9 @@ def live_view(
     """Start a MeshCat server on 127.0.0.1, draw the plan in it and replay the trajectory.
 
     Nothing is printed: show ``view.url`` to the user. The server runs in a subprocess until ``view.close()`` (also
-    called at interpreter exit). A browser connecting later receives the whole scene, animation included.
+    called at interpreter exit). A browser connecting later receives the whole scene, animation included. The page
+    at ``view.url`` is MeshCat's viewer with cfpath's caption and replay controls (play/pause, time slider, closest
+    approach; see :mod:`.controls`); with ``play=False`` it opens paused at the closest approach.
 
     Args:
         plan: The plan to show.
