@@ -505,6 +505,16 @@ def test_browser_play_pause_and_slider(browser, arm6_plan, tmp_path):
 
     page = tmp_path / "scene.html"
     page.write_text(viz.scene_html(arm6_plan, fps=FPS), encoding="utf-8")
+    browser.set_window_size(800, 500)  # software WebGL: a small window renders (and answers WebDriver) faster
+    try:
+        _check_controls(browser, page, arm6_plan)
+    finally:
+        browser.set_window_size(1200, 800)
+
+
+def _check_controls(browser, page: Path, arm6_plan: cfpath.Plan) -> None:
+    from selenium.webdriver.common.by import By
+
     _load(browser, page)
     button = browser.find_element(By.ID, "cfpath-play")
     slider = browser.find_element(By.ID, "cfpath-slider")
@@ -527,33 +537,35 @@ def test_browser_play_pause_and_slider(browser, arm6_plan, tmp_path):
     )
     tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(1.0)[0])
     np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
-    # Play, then pause: time advances while playing and stands still once paused. (Slowed down: software WebGL on
-    # a busy machine renders a frame per second or so, and each WebDriver call waits for one.)
-    state = "return [cfpathControls.time(), cfpathControls.playing(), document.getElementById('cfpath-play').textContent]"
+    # Play, then pause: time advances while playing and stands still once paused. Software WebGL renders about a
+    # frame a second here and every WebDriver call waits for one, so the waiting happens inside the page (slowed down).
+    state = "[cfpathControls.time(), cfpathControls.playing(), document.getElementById('cfpath-play').textContent]"
     browser.execute_script("viewer.animator.mixer.timeScale = 0.1;")
     button.click()
-    deadline = time.monotonic() + 10.0
-    while (now := browser.execute_script(state))[0] <= 1.01:
-        assert time.monotonic() < deadline, f"the replay does not advance: {now}"
-        time.sleep(0.02)
-    assert now[1] and "pause" in now[2], now
-    button.click()
-    paused_at, playing, text = browser.execute_script(state)
-    assert not playing and "play" in text and paused_at > 1.01
+    playing, paused = browser.execute_async_script(
+        "var done = arguments[0], t0 = cfpathControls.time();"
+        "(function wait() {"
+        "  if (cfpathControls.time() <= t0) return requestAnimationFrame(wait);"
+        f"  var playing = {state};"
+        "  document.getElementById('cfpath-play').click();"
+        f"  done([playing, {state}]);"
+        "})();"
+    )
+    assert playing[0] > 1.0 and playing[1] and "pause" in playing[2], playing
+    assert not paused[1] and "play" in paused[2] and paused[0] >= playing[0], paused
     time.sleep(0.3)
-    assert browser.execute_script(state)[0] == paused_at
-    assert float(slider.get_attribute("value")) == pytest.approx(paused_at, abs=1e-3)
+    assert browser.execute_script(f"return {state}")[0] == paused[0]
+    assert float(slider.get_attribute("value")) == pytest.approx(paused[0], abs=1e-3)
     # Played to the end (fast), the replay stops there; play again starts from the beginning.
-    browser.execute_script("viewer.animator.mixer.timeScale = 25;")
-    button.click()
-    deadline = time.monotonic() + 10.0
-    while (now := browser.execute_script(state))[1]:
-        assert time.monotonic() < deadline, f"the replay does not end: {now}"
-        time.sleep(0.02)
-    assert now[0] == pytest.approx(float(slider.get_attribute("max")), abs=1e-6) and "play" in now[2]
+    end = browser.execute_async_script(
+        "var done = arguments[0]; viewer.animator.mixer.timeScale = 25;"
+        "document.getElementById('cfpath-play').click();"
+        f"(function wait() {{ if (cfpathControls.playing()) return requestAnimationFrame(wait); done({state}); }})();"
+    )
+    assert end[0] == pytest.approx(float(slider.get_attribute("max")), abs=1e-6) and "play" in end[2], end
     browser.execute_script("viewer.animator.mixer.timeScale = 0;")  # frozen: play shows the restart at 0
     button.click()
-    assert browser.execute_script(state)[:2] == [0, True]
+    assert browser.execute_script(f"return {state}")[:2] == [0, True]
     button.click()
     # The closest-approach button returns there.
     closest.click()
