@@ -290,10 +290,14 @@ def draw_plan(
 
     # What the page's controls and caption show (see .controls).
     start = replay_start(q_path, times)
-    k = closest_frame(plan, len(frames), float(fps), start)
+    k_closest = closest_frame(plan, len(frames), float(fps), start)
     caption = _info_html(plan, closest, q_path is not None, title if title is not None else f"cfpath — {robot.name}")
-    replay = {"duration": (len(frames) - 1) / fps, "start": start, "closest": None if k is None else k / fps,
-              "info": caption}
+    replay = {
+        "duration": (len(frames) - 1) / fps,
+        "start": start,
+        "closest": None if k_closest is None else k_closest / fps,
+        "info": caption,
+    }
     viewer[REPLAY_NODE].set_property(REPLAY_PROPERTY, json.dumps(replay))
     return pviz
 
