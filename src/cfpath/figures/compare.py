@@ -178,7 +178,9 @@ def _compare_power(items: list[tuple[str, Plan, RolloutLike | None]], kind: str)
             ax.set_ylabel(r"power $P_j = \tau_j \dot q_j$ [W]" if kind == "power"
                           else r"energy consumed $\int |P_j|\,dt$ [J]")
             handles, _ = ax.get_legend_handles_labels()
-            ax.legend(handles=handles + _window_handles(plan), fontsize=8, loc="upper left", ncols=2)
+            handles += _window_handles(plan)
+            fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5), fontsize=8,
+                       frameon=False)  # under the axes, not over the curves
     return fig
 
 

@@ -98,7 +98,8 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
                               **LIMIT_STYLE))
     handles += _window_handles(plan)
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
-    fig.suptitle(f"{_QUANTITY_TITLE[quantity]} during obstacle avoidance — {_mode_label(plan)}")
+    note = "\n(the robot model defines no acceleration limits)" if quantity == "acceleration" else ""
+    fig.suptitle(f"{_QUANTITY_TITLE[quantity]} during obstacle avoidance — {_mode_label(plan)}{note}")
     return fig
 
 

@@ -65,7 +65,7 @@ def power_figure(plan: Plan, rollout: RolloutLike | None = None, *, regenerative
         rollout = _check_rollout(rollout, plan.robot.nq)
     t, power, source = _power(plan, rollout)
     energy = _cumulative(t, power, regenerative)
-    fig = _new_figure(9.0, 7.0)
+    fig = _new_figure(11.0, 7.0)
     ax_p, ax_e = fig.subplots(2, 1, sharex=True)
     names = plan.robot.joint_names
     for j in range(plan.robot.nq):
@@ -85,8 +85,9 @@ def power_figure(plan: Plan, rollout: RolloutLike | None = None, *, regenerative
     kind = r"net work $\int P_j\,dt$" if regenerative else r"energy consumed $\int |P_j|\,dt$"
     ax_e.set_ylabel(f"{kind} [J]")
     ax_e.set_xlabel("time [s]")
-    ax_p.legend(ncols=min(plan.robot.nq + 1, 4), fontsize=8, loc="upper right")
-    ax_e.legend(ncols=2, fontsize=8, loc="upper left")
+    # Beside the axes, not over the curves: the joints' colours are the same in both panels.
+    ax_p.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax_e.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, title="energy", title_fontsize=8)
     ax_p.set_title(f"power per joint ({source})", fontsize=10)
     fig.suptitle(f"Power consumed during obstacle avoidance — {_mode_label(plan)}")
     return fig
