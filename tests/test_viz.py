@@ -239,6 +239,18 @@ def test_far_obstacle_does_not_blow_up_the_page(arm6, arm6_plan, arm6_html):
     np.testing.assert_allclose(position, near_position, atol=1e-9)
 
 
+def test_grid_size_is_capped():
+    """Whatever it is asked to cover, the ground grid has at most 40 cells each side of the base."""
+    from cfpath.viz.framing import GRID_MAX_CELLS, _grid
+
+    for reach in (0.5, 3.0, 1e9):
+        grid, cell = _grid(np.array([[reach, 0.0, 0.0], [-reach, 0.0, 0.0]]))
+        vertices = grid.geometry.position.T
+        assert len(vertices) <= 2 * 2 * (2 * GRID_MAX_CELLS + 1) * 2 * GRID_MAX_CELLS
+        assert np.abs(vertices).max() <= GRID_MAX_CELLS * cell + 1e-6
+        assert np.abs(vertices).max() >= min(1.5 * reach, GRID_MAX_CELLS * cell) - 1e-6  # and it covers what it can
+
+
 def test_ur5_meshes_load_whole(ur5_plan, ur5_html):
     """example-robot-data .dae meshes become vertex-coloured triangle meshes (MeshCat drops multi-material ones)."""
     objects = by_type(commands(ur5_html), "set_object")

@@ -21,6 +21,8 @@ _FRAME_TOP = 0.6
 _FRAME_BOTTOM = 0.8
 _ASSUMED_ASPECT = 1.35
 _FRAME_PAD = 0.02
+#: The ground grid has at most this many cells on each side of the base (so at most 2 × 81 lines of 80 segments).
+GRID_MAX_CELLS = 40
 _GRID_AXIS_RGB = (0.35, 0.35, 0.38)
 _GRID_MAJOR_RGB = (0.55, 0.56, 0.60)
 _GRID_MINOR_RGB = (0.74, 0.76, 0.80)
@@ -102,15 +104,18 @@ def _default_camera(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _grid(points: np.ndarray) -> tuple[mg.LineSegments, float]:
     """A ground grid in the base's z = 0 plane reaching well past the scene, and its cell size [m].
 
-    Cells are 0.1 m (0.5 m, 1 m, 5 m, … for large scenes), every fifth line darker, the base's x and y axes darkest.
+    Cells are 0.1 m (0.5 m, 1 m, 5 m, … for large scenes), every fifth line darker, the base's x and y axes darkest;
+    at most :data:`GRID_MAX_CELLS` cells each side of the base, whatever ``points`` (callers pass the robot's
+    workspace, so the grid's size does not depend on far obstacles).
     Every line is cut into cell-long segments: a renderer that drops line segments crossing the camera plane (headless
     Chromium's SwiftShader does: MeshCat's own 20 m grid then shows only its far lines) loses only the cells behind
     the camera.
     """
     reach = float(np.max(np.abs(points[:, :2]))) if len(points) else 0.5
     half = 1.5 * reach + 0.6
-    cell = next((c * 10.0**e for e in range(-1, 6) for c in (1.0, 5.0) if half / (c * 10.0**e) <= 40.0), 1e6)
-    n = int(math.ceil(half / cell))
+    cell = next((c * 10.0**e for e in range(-1, 6) for c in (1.0, 5.0) if half / (c * 10.0**e) <= GRID_MAX_CELLS),
+                1e6)
+    n = min(math.ceil(half / cell), GRID_MAX_CELLS)
     ticks = cell * np.arange(-n, n + 1)
     index = np.arange(-n, n + 1)
     shade = np.where(
