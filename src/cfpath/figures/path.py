@@ -185,15 +185,17 @@ def _draw_depth_sorted(ax: Any, data: _PathData, toward: np.ndarray, project: An
         pieces = _pieces(points)
         for line, k in _merged_by_layer(pieces, [layer(p) for p in pieces]):
             ax.plot(*project(line), zorder=2.0 + k, **style)
+    if data.arm is not None:  # the arm at the closest approach, segment by segment
+        segments = [data.arm[k : k + 2] for k in range(len(data.arm) - 1)]
+        for line, k in _merged_by_layer(segments, [layer(p) for p in segments]):
+            ax.plot(*project(line), zorder=2.0 + k + 0.02, **_ARM_STYLE)
     for name, obstacle, surface in data.obstacles:
         rank = bisect.bisect_left(centres, depth(np.asarray(obstacle.placement().translation)[None, :]))
         draw_obstacle(name, obstacle, surface, 2.5 + rank)
 
 
 def _draw_markers(ax: Any, data: _PathData, project: Any) -> None:
-    """Start, goal, the arm at the closest approach and the witness segment, above everything else."""
-    if data.arm is not None:
-        ax.plot(*project(data.arm), zorder=20, **_ARM_STYLE)
+    """Start, goal and the witness segment of the closest approach, above everything else."""
     if data.approach is not None:
         segment = np.array([data.approach.robot_point, data.approach.obstacle_point])
         ax.plot(*project(segment), zorder=21, **_WITNESS_STYLE)
