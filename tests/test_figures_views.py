@@ -229,8 +229,9 @@ def test_far_obstacle_leaves_the_path_figure_at_the_robots_scale(arm6, tmp_path)
             assert max(abs(lim[0]), abs(lim[1])) <= half
     assert "moon" in fig.get_suptitle() and "outside the robot's workspace" in fig.get_suptitle()
     assert all(len(ax.patches) == 1 for ax in _view_axes(fig).values())  # only the near sphere is drawn
-    written = figures.save_figures(plan, None, tmp_path, dpi=50)
-    assert max(Path(p).stat().st_size for p in written.values()) < 400_000
+    for name, made in (("path", fig), ("clearance", figures.clearance_figure(plan))):  # the figures with obstacles
+        made.savefig(tmp_path / f"{name}.png", dpi=50)
+        assert (tmp_path / f"{name}.png").stat().st_size < 400_000
 
 
 def test_robot_reach_bounds_every_point_of_the_robot(any_robot):
