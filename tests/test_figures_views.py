@@ -3,7 +3,6 @@ bound, joint limits and scale floors, the orthographic path views in depth order
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
