@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 
 import cfpath
 from cfpath import figures
+from cfpath.figures.power import _cumulative
 
 from .conftest import window_plan
 
@@ -138,14 +139,35 @@ def test_joint_figure_without_rollout_and_bad_quantity(arm6_plan, tmp_path):
         figures.joint_figure(arm6_plan, "jerk")  # type: ignore[arg-type]
 
 
+def _dashed_levels(ax) -> set[float]:
+    return {round(float(line.get_ydata()[0]), 9) for line in ax.get_lines()
+            if line.get_linestyle() == "--" and len(set(np.asarray(line.get_ydata(), float))) == 1}
+
+
+def _limit_within_reach(values: list[np.ndarray], limit: float, zoom_out: float, floor: float) -> bool:
+    lo, hi = min(float(v.min()) for v in values), max(float(v.max()) for v in values)
+    span = max(hi - lo, floor)
+    return lo - (zoom_out - 1.0) * span <= limit <= hi + (zoom_out - 1.0) * span
+
+
 def test_torque_figure_draws_effort_limits(arm6_plan, tmp_path):
+    """Effort limits are stated in every title, and dashed at exactly ±limit where the curves come within reach."""
     rollout = fake_rollout(arm6_plan.robot, arm6_plan.trajectory)
     fig = figures.torque_figure(arm6_plan, rollout)
-    assert "[N·m]" in all_labels(fig) and "effort limit" in all_labels(fig)
+    assert "[N·m]" in all_labels(fig)
     limits = arm6_plan.robot.effort_limit
+    lines_seen = 0
     for j, ax in enumerate(fig.axes[: arm6_plan.robot.nq]):
-        levels = {round(float(line.get_ydata()[0]), 9) for line in ax.get_lines() if line.get_linestyle() == "--"}
-        assert {round(limits[j], 9), round(-limits[j], 9)} <= levels
+        assert f"±{limits[j]:.3g} N·m" in ax.get_title()
+        peak = float(np.max(np.abs(rollout.tau[:, j])))
+        assert f"{100 * peak / limits[j]:.2g}"[:2] in ax.get_title()
+        for limit in (limits[j], -limits[j]):
+            drawn = round(limit, 9) in _dashed_levels(ax)
+            # the nominal curve and the scale floor only widen the span: within reach of the rollout means drawn
+            if _limit_within_reach([rollout.tau[:, j]], limit, 4.0, 1e-4):
+                assert drawn, (j, limit)
+            lines_seen += drawn
+    assert lines_seen >= 1 and "effort limit" in all_labels(fig)  # arm6 joint 2 uses a third of its limit
     assert_real_png(save(fig, tmp_path, "torque"))
     # Without a rollout: the inverse dynamics of the plan.
     assert_real_png(save(figures.torque_figure(arm6_plan), tmp_path, "torque_id"))
@@ -163,8 +185,8 @@ def test_power_figure(arm6_plan, tmp_path):
 def test_cumulative_energy_is_the_integral_of_power():
     t = np.linspace(0.0, 3.0, 301)
     power = np.column_stack([np.full_like(t, 2.0), -np.full_like(t, 1.0), np.sin(t)])
-    consumed = figures._cumulative(t, power, regenerative=False)[-1]
-    net = figures._cumulative(t, power, regenerative=True)[-1]
+    consumed = _cumulative(t, power, regenerative=False)[-1]
+    net = _cumulative(t, power, regenerative=True)[-1]
     np.testing.assert_allclose(consumed[:2], [6.0, 3.0])
     np.testing.assert_allclose(net[:2], [6.0, -3.0])
     np.testing.assert_allclose(net[2], 1.0 - np.cos(3.0), rtol=1e-4)
@@ -246,12 +268,12 @@ def test_compare_figure_rejects_bad_input(arm6_plan):
 def test_save_figures_writes_the_standard_set(arm6_plan, tmp_path):
     rollout = fake_rollout(arm6_plan.robot, arm6_plan.trajectory)
     written = figures.save_figures(arm6_plan, rollout, tmp_path / "out", dpi=70, prefix="opt_")
-    assert set(written) == {"path", "position", "velocity", "acceleration", "torque", "power", "tracking"}
+    assert set(written) == {"path", "position", "velocity", "acceleration", "torque", "power", "clearance", "tracking"}
     for name, path in written.items():
         assert path == tmp_path / "out" / f"opt_{name}.png"
         assert_real_png(path)
     without = figures.save_figures(arm6_plan, None, tmp_path / "plan_only", dpi=60)
-    assert set(without) == {"path", "position", "velocity", "acceleration", "torque", "power"}
+    assert set(without) == {"path", "position", "velocity", "acceleration", "torque", "power", "clearance"}
 
 
 def test_save_comparison(arm6_plan, arm6_fixed, tmp_path):

@@ -22,6 +22,7 @@ import umsgpack
 
 import cfpath
 from cfpath import viz
+from cfpath.figures.workspace import obstacle_points, workspace
 
 from .conftest import window_plan
 
@@ -59,7 +60,7 @@ def ur5_html(ur5_plan) -> str:
 
 def commands(page: str) -> list[dict]:
     """The MeshCat commands embedded in a scene_html page, decoded."""
-    match = re.search(r"var cfpathCommands = \[\n(.*?)\n\];", page, re.S)
+    match = re.search(r"var cfpathCommands = \[\n(.*?)\n\];", page, re.DOTALL)
     assert match, "no command list in the page"
     return [umsgpack.unpackb(base64.b64decode(blob)) for blob in re.findall(r'"([A-Za-z0-9+/=]+)"', match.group(1))]
 
@@ -165,7 +166,7 @@ def _scene_points(plan: cfpath.Plan) -> np.ndarray:
     """Obstacles, tool paths and the robot's joints over the motion, base frame [m]."""
     t = np.linspace(0.0, plan.duration, 60)
     robot = plan.robot
-    points = [viz._obstacle_points(o) for o in plan.scene.obstacles]
+    points = [obstacle_points(o) for o in plan.scene.obstacles]
     for traj in (plan.nominal, plan.trajectory):
         points.append(np.array([robot.tool_position(q) for q in traj(t)[0]]))
     data = robot.model.createData()
@@ -213,6 +214,41 @@ def test_default_camera_frames_the_whole_scene_from_above(name, request):
     assert np.abs(x).max() < 0.95 and np.abs(y).max() < 0.95, (np.abs(x).max(), np.abs(y).max())
     assert y.max() < 0.75  # below the caption at the top left
     assert max(np.ptp(x), np.ptp(y)) > 0.8
+
+
+def test_far_obstacle_does_not_blow_up_the_page(arm6, arm6_plan, arm6_html):
+    """A sphere 1e9 m away is drawn where it is, but the grid and the camera still fit the robot's workspace."""
+    near = cfpath.Sphere([0.35, 0.1, 0.45], 0.05)
+    far = cfpath.Sphere([1e9, 0.0, 0.0], 0.5, name="far")
+    plan = make_plan(arm6, cfpath.Scene([near, far]), ARM6_GOAL, [0.0, -0.12, 0.1, 0.0, 0.0, 0.0])
+    page = viz.scene_html(plan, fps=FPS)
+    assert len(page) < 1.05 * len(arm6_html)  # one more small sphere; same grid, same replay
+    cmds = commands(page)
+    transforms = by_type(cmds, "set_transform")
+    pose = np.array(transforms["/meshcat/obstacles/far"]["matrix"]).reshape(4, 4).T
+    np.testing.assert_allclose(pose[:3, 3], [1e9, 0.0, 0.0])
+    half = workspace(arm6).half
+    grid = by_type(cmds, "set_object")["/Grid"]["object"]
+    vertices = np.frombuffer(grid["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32)
+    vertices = vertices.reshape(-1, 3)
+    assert np.abs(vertices).max() <= 1.5 * half + 0.6 + 0.5 and len(vertices) <= 2 * 2 * 81 * 80
+    target, position, _ = _camera(cmds)
+    assert np.linalg.norm(target) < half and np.linalg.norm(position - target) < 10.0 * half
+    near_target, near_position, _ = _camera(commands(arm6_html))
+    np.testing.assert_allclose(target, near_target, atol=1e-9)  # framed exactly as without the far sphere
+    np.testing.assert_allclose(position, near_position, atol=1e-9)
+
+
+def test_grid_size_is_capped():
+    """Whatever it is asked to cover, the ground grid has at most 40 cells each side of the base."""
+    from cfpath.viz.framing import GRID_MAX_CELLS, _grid
+
+    for reach in (0.5, 3.0, 1e9):
+        grid, cell = _grid(np.array([[reach, 0.0, 0.0], [-reach, 0.0, 0.0]]))
+        vertices = grid.geometry.position.T
+        assert len(vertices) <= 2 * 2 * (2 * GRID_MAX_CELLS + 1) * 2 * GRID_MAX_CELLS
+        assert np.abs(vertices).max() <= GRID_MAX_CELLS * cell + 1e-6
+        assert np.abs(vertices).max() >= min(1.5 * reach, GRID_MAX_CELLS * cell) - 1e-6  # and it covers what it can
 
 
 def test_ur5_meshes_load_whole(ur5_plan, ur5_html):
@@ -460,3 +496,117 @@ def test_browser_renders_ur5_meshes(browser, ur5_html, tmp_path):
     assert _fraction(_red(full)) > 0.002
     dark = (full < 0.3).all(axis=2) & changed  # the UR5's black and blue-grey housings
     assert _fraction(dark) > 0.01
+
+
+def _load(driver, page: Path) -> None:
+    driver.get(page.as_uri())
+    deadline = time.monotonic() + 20.0
+    while not driver.execute_script("return window.cfpathSceneLoaded === true"):
+        assert time.monotonic() < deadline, "the scene did not load"
+        time.sleep(0.05)
+
+
+_TOOL_MARKER = "var o = viewer.scene_tree.find(['meshcat', 'markers', 'tool']).object; o.updateMatrixWorld(true);" \
+    "var m = viewer.scene_tree.find(['meshcat']).object.matrixWorld.clone().invert().multiply(o.matrixWorld);" \
+    "return [m.elements[12], m.elements[13], m.elements[14]];"
+
+
+def test_browser_play_pause_and_slider(browser, arm6_plan, tmp_path):
+    """The page has a visible play/pause button and time slider, opens at the closest approach, and plays."""
+    from selenium.webdriver.common.by import By
+
+    page = tmp_path / "scene.html"
+    page.write_text(viz.scene_html(arm6_plan, fps=FPS), encoding="utf-8")
+    browser.set_window_size(800, 500)  # software WebGL: a small window renders (and answers WebDriver) faster
+    try:
+        _check_controls(browser, page, arm6_plan)
+    finally:
+        browser.set_window_size(1200, 800)
+
+
+def _check_controls(browser, page: Path, arm6_plan: cfpath.Plan) -> None:
+    from selenium.webdriver.common.by import By
+
+    _load(browser, page)
+    button = browser.find_element(By.ID, "cfpath-play")
+    slider = browser.find_element(By.ID, "cfpath-slider")
+    closest = browser.find_element(By.ID, "cfpath-closest")
+    height = browser.execute_script("return window.innerHeight")
+    for element in (button, slider, closest):
+        assert element.is_displayed() and element.size["width"] > 20, element.get_attribute("id")
+        assert 0 <= element.location["y"] <= height - element.size["height"]  # inside the window
+    assert float(slider.get_attribute("max")) == pytest.approx(math.floor(arm6_plan.duration * FPS) / FPS, abs=1e-6)
+    # Paused at the closest approach: the arm (its tool marker) stands where the plan is at that time.
+    t_star = round(arm6_plan.min_clearance_time * FPS) / FPS
+    assert not browser.execute_script("return cfpathControls.playing()")
+    assert float(slider.get_attribute("value")) == pytest.approx(t_star, abs=1e-6)
+    assert f"t = {t_star:.2f} s" in browser.find_element(By.ID, "cfpath-time").text
+    tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(t_star)[0])
+    np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
+    # The slider moves the arm.
+    browser.execute_script(
+        "var s = document.getElementById('cfpath-slider'); s.value = 1.0; s.dispatchEvent(new Event('input'));"
+    )
+    tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(1.0)[0])
+    np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
+    # Play, then pause: time advances while playing and stands still once paused. Software WebGL renders about a
+    # frame a second here and every WebDriver call waits for one, so the waiting happens inside the page (slowed down).
+    state = "[cfpathControls.time(), cfpathControls.playing(), document.getElementById('cfpath-play').textContent]"
+    browser.execute_script("viewer.animator.mixer.timeScale = 0.1;")
+    button.click()
+    playing, paused = browser.execute_async_script(
+        "var done = arguments[0], t0 = cfpathControls.time();"
+        "(function wait() {"
+        "  if (cfpathControls.time() <= t0) return requestAnimationFrame(wait);"
+        f"  var playing = {state};"
+        "  document.getElementById('cfpath-play').click();"
+        f"  done([playing, {state}]);"
+        "})();"
+    )
+    assert playing[0] > 1.0 and playing[1] and "pause" in playing[2], playing
+    assert not paused[1] and "play" in paused[2] and paused[0] >= playing[0], paused
+    time.sleep(0.3)
+    assert browser.execute_script(f"return {state}")[0] == paused[0]
+    assert float(slider.get_attribute("value")) == pytest.approx(paused[0], abs=1e-3)
+    # Played to the end (fast), the replay stops there; play again starts from the beginning.
+    end = browser.execute_async_script(
+        "var done = arguments[0]; viewer.animator.mixer.timeScale = 25;"
+        "document.getElementById('cfpath-play').click();"
+        f"(function wait() {{ if (cfpathControls.playing()) return requestAnimationFrame(wait); done({state}); }})();"
+    )
+    assert end[0] == pytest.approx(float(slider.get_attribute("max")), abs=1e-6) and "play" in end[2], end
+    browser.execute_script("viewer.animator.mixer.timeScale = 0;")  # frozen: play shows the restart at 0
+    button.click()
+    assert browser.execute_script(f"return {state}")[:2] == [0, True]
+    button.click()
+    # The closest-approach button returns there.
+    closest.click()
+    assert browser.execute_script("return cfpathControls.time()") == pytest.approx(t_star, abs=1e-9)
+    errors = [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+    assert not errors, errors
+
+
+def test_browser_live_view_has_the_controls(browser, arm6_plan):
+    """The live viewer's page shows the caption and the replay controls once the scene arrives over its websocket."""
+    from selenium.webdriver.common.by import By
+
+    with viz.live_view(arm6_plan, fps=10.0, play=False) as view:
+        browser.get(view.url)
+        deadline = time.monotonic() + 30.0
+        while not browser.execute_script("return !!window.cfpathControls && cfpathControls.ready()"):
+            assert time.monotonic() < deadline, "the live scene did not arrive"
+            time.sleep(0.1)
+        for name in ("cfpath-play", "cfpath-slider", "cfpath-closest"):
+            assert browser.find_element(By.ID, name).is_displayed(), name
+        assert "closest approach" in browser.find_element(By.ID, "cfpath-info").text
+        t_star = round(arm6_plan.min_clearance_time * 10.0) / 10.0
+        assert browser.execute_script("return cfpathControls.time()") == pytest.approx(t_star, abs=1e-9)
+        tool = arm6_plan.robot.tool_position(arm6_plan.trajectory(t_star)[0])
+        np.testing.assert_allclose(browser.execute_script(_TOOL_MARKER), tool, atol=1e-5)
+        browser.execute_script("viewer.animator.mixer.timeScale = 0.1;")
+        browser.find_element(By.ID, "cfpath-play").click()
+        deadline = time.monotonic() + 10.0
+        while browser.execute_script("return cfpathControls.time()") <= t_star:
+            assert time.monotonic() < deadline, "the live replay does not advance"
+            time.sleep(0.05)
+        assert browser.execute_script("return cfpathControls.playing()")

@@ -1,0 +1,237 @@
+"""What every figure shares: styles, the rollout protocol, time grids, labels, window shading, joint grids."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
+
+from ..scene import ObstacleDistance
+
+if TYPE_CHECKING:
+    from ..planner import Plan
+
+Quantity = Literal["position", "velocity", "acceleration"]
+CompareKind = Literal["path", "position", "velocity", "acceleration", "torque", "power", "energy"]
+
+NOMINAL_STYLE: dict[str, Any] = {"color": "#7f7f7f", "linestyle": "--", "linewidth": 1.3}
+PLANNED_STYLE: dict[str, Any] = {"color": "#1f77b4", "linestyle": "-", "linewidth": 1.8}
+ROLLOUT_STYLE: dict[str, Any] = {"color": "#ff7f0e", "linestyle": "-", "linewidth": 1.1}
+LIMIT_STYLE: dict[str, Any] = {"color": "#d62728", "linestyle": "--", "linewidth": 1.0}
+CLOSEST_STYLE: dict[str, Any] = {"color": "#2ca02c", "linestyle": ":", "linewidth": 1.2}
+WINDOW_COLOR = "#ffbf00"
+OBSTACLE_COLOR = "#d62728"
+_SAMPLES = 600
+
+
+
+class RolloutLike(Protocol):
+    """What the figures read from a rollout (all arrays; ``t`` is ``(n,)``, the others ``(n, nq)``)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    q_des: np.ndarray
+    qd_des: np.ndarray
+
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _check_rollout(rollout: Any, nq: int) -> RolloutLike:
+    missing = [name for name in ("t", "q", "qd", "qdd", "tau", "q_des", "qd_des") if not hasattr(rollout, name)]
+    if missing:
+        raise TypeError(f"rollout lacks the attributes {', '.join(missing)} (need t, q, qd, qdd, tau, q_des, qd_des)")
+    n = np.shape(rollout.t)
+    if len(n) != 1 or n[0] < 2:
+        raise ValueError(f"rollout.t must be a 1-D array of >= 2 times [s], got shape {n}")
+    for name in ("q", "qd", "qdd", "tau", "q_des", "qd_des"):
+        shape = np.shape(getattr(rollout, name))
+        if shape != (n[0], nq):
+            raise ValueError(f"rollout.{name} must have shape ({n[0]}, {nq}), got {shape}")
+    return rollout
+
+
+def _is_prismatic(plan: Plan) -> list[bool]:
+    model = plan.robot.model
+    return [model.joints[j].shortname().startswith("JointModelP") for j in range(1, model.njoints)]
+
+
+def _units(plan: Plan, quantity: str) -> list[str]:
+    table = {
+        "position": ("rad", "m"),
+        "velocity": ("rad/s", "m/s"),
+        "acceleration": ("rad/s²", "m/s²"),
+        "torque": ("N·m", "N"),
+        "error": ("rad", "m"),
+    }
+    revolute, prismatic = table[quantity]
+    return [prismatic if p else revolute for p in _is_prismatic(plan)]
+
+
+_SYMBOL = {
+    "position": r"$q_{{{j}}}$",
+    "velocity": r"$\dot q_{{{j}}}$",
+    "acceleration": r"$\ddot q_{{{j}}}$",
+    "torque": r"$\tau_{{{j}}}$",
+    "error": r"$q_{{{j}}} - q_{{{j},\mathrm{{des}}}}$",
+}
+_QUANTITY_TITLE = {
+    "position": "Joint displacement",
+    "velocity": "Joint velocity",
+    "acceleration": "Joint acceleration",
+    "torque": "Joint torques",
+}
+
+
+def _mode_label(plan: Plan) -> str:
+    mode = "optimised amplitude" if plan.mode == "optimised" else "fixed amplitude"
+    return f"{plan.robot.name}, {mode}, d₀ = {1e3 * plan.clearance:.0f} mm"
+
+
+def _time_grid(plan: Plan, rollout: RolloutLike | None) -> np.ndarray:
+    end = plan.duration
+    if rollout is not None:
+        end = max(end, float(np.asarray(rollout.t)[-1]))
+    return np.linspace(0.0, end, _SAMPLES)
+
+
+def _inverse_dynamics(plan: Plan, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    robot = plan.robot
+    return np.array([robot.inverse_dynamics(q[k], qd[k], qdd[k]) for k in range(len(q))])
+
+
+def _closest_approach(plan: Plan) -> tuple[ObstacleDistance, np.ndarray] | None:
+    """The witness points at ``plan.min_clearance_time`` and the configuration there, or None without obstacles."""
+    if len(plan.scene) == 0 or not math.isfinite(plan.min_clearance_time):
+        return None
+    t = min(max(plan.min_clearance_time, 0.0), plan.duration)
+    q = plan.trajectory(t)[0]
+    per_obstacle = plan.scene.closest(plan.robot, q, gradient=False)
+    if not per_obstacle:
+        return None
+    return min(per_obstacle, key=lambda c: c.distance), q
+
+
+def _shade_windows(ax: Any, plan: Plan, closest_time: bool = True) -> None:
+    for w in plan.windows:
+        ax.axvspan(w.t_start, w.t_end, color=WINDOW_COLOR, alpha=0.15, linewidth=0)
+    if closest_time and len(plan.scene) and math.isfinite(plan.min_clearance_time):
+        ax.axvline(plan.min_clearance_time, **CLOSEST_STYLE)
+
+
+def _window_handles(plan: Plan) -> list[Any]:
+    handles: list[Any] = []
+    if plan.windows:
+        handles.append(Patch(color=WINDOW_COLOR, alpha=0.3, label="avoidance window"))
+    if len(plan.scene) and math.isfinite(plan.min_clearance_time):
+        handles.append(Line2D([], [], label="closest approach", **CLOSEST_STYLE))
+    return handles
+
+
+def _grid_shape(nq: int) -> tuple[int, int]:
+    ncols = nq if nq <= 3 else (3 if nq <= 6 or nq == 9 else 4)
+    return math.ceil(nq / ncols), ncols
+
+
+def _joint_axes(nq: int) -> tuple[Figure, list[Any]]:
+    """A new figure with one subplot per joint, sized for the grid."""
+    nrows, ncols = _grid_shape(nq)
+    fig = _new_figure(4.0 * ncols, 2.6 * nrows + 0.9)
+    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False).ravel()
+    for ax in axes[nq:]:
+        ax.set_visible(False)
+    for k, ax in enumerate(axes[:nq]):
+        ax.grid(True, alpha=0.3)
+        if k >= nq - ncols:
+            ax.set_xlabel("time [s]")
+            ax.tick_params(labelbottom=True)
+    return fig, list(axes[:nq])
+
+
+def _joint_label(plan: Plan, j: int, quantity: str) -> str:
+    return f"{_SYMBOL[quantity].format(j=j + 1)} [{_units(plan, quantity)[j]}]"
+
+
+
+
+# -- scales and limits -----------------------------------------------------------------------------------------------
+
+#: Smallest y span a joint's axis shows, relative to the largest span of the same quantity over all joints and
+#: absolute [SI unit of the quantity]: a joint that moves by 1e-7 rad of round-off is drawn flat, not as motion.
+SCALE_FLOOR_RELATIVE = 1e-3
+SCALE_FLOOR_ABSOLUTE = 1e-4
+#: A limit is drawn as a line when the axis that shows it is at most this many times the data's span (torques: the
+#: second number, as the paper's Fig. 7–8 show the effort limits).
+LIMIT_ZOOM_OUT = 2.5
+TORQUE_LIMIT_ZOOM_OUT = 4.0
+
+
+def _span(values: Sequence[np.ndarray]) -> tuple[float, float]:
+    finite = [v[np.isfinite(v)] for v in values]
+    finite = [v for v in finite if v.size]
+    if not finite:
+        return 0.0, 0.0
+    return float(min(v.min() for v in finite)), float(max(v.max() for v in finite))
+
+
+def scale_floor(columns: Sequence[np.ndarray]) -> float:
+    """The smallest span to show for the curves of one quantity (``columns``: every joint's values) [SI]."""
+    spans = [hi - lo for lo, hi in (_span([c]) for c in columns)]
+    return max(SCALE_FLOOR_RELATIVE * max(spans, default=0.0), SCALE_FLOOR_ABSOLUTE)
+
+
+def scale_axis(
+    ax: Any, values: Sequence[np.ndarray], floor: float, lower: float = -math.inf, upper: float = math.inf,
+    zoom_out: float = LIMIT_ZOOM_OUT,
+) -> list[str]:
+    """Set the y range of ``ax`` to the curves ``values``, at least ``floor`` wide, with the limits where readable.
+
+    A finite limit within reach (the axis then spans at most ``zoom_out`` times the data) is drawn as a
+    red dashed line; one farther away is left out, so that it does not flatten the curves (callers state the limits
+    in the subplot's title). Tick labels carry the values themselves (no offset such as "−1.57" above the axis).
+
+    Returns:
+        Which limits were drawn as lines (``"lower"``, ``"upper"``).
+    """
+    lo, hi = _span(values)
+    if hi - lo < floor:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * floor, mid + 0.5 * floor
+    span = hi - lo
+    drawn = []
+    room = (zoom_out - 1.0) * span
+    for name, limit in (("lower", lower), ("upper", upper)):
+        if not math.isfinite(limit):
+            continue
+        if (name == "lower" and lo - room <= limit) or (name == "upper" and limit <= hi + room):
+            ax.axhline(limit, **LIMIT_STYLE)
+            lo, hi = min(lo, limit), max(hi, limit)
+            drawn.append(name)
+    margin = 0.06 * (hi - lo)
+    ax.set_ylim(lo - margin, hi + margin)
+    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
+    return drawn
+
+
+def limits_text(lower: float, upper: float, unit: str) -> str:
+    """``"limits −2.62 … 2.62 rad"``, ``"limit ±3.14 rad/s"``, or ``""`` without finite limits."""
+    if not (math.isfinite(lower) or math.isfinite(upper)):
+        return ""
+    if math.isfinite(lower) and math.isfinite(upper) and math.isclose(-lower, upper):
+        return f"limit ±{upper:.3g} {unit}"
+    return f"limits {lower:.3g} … {upper:.3g} {unit}".replace("-", "−")
