@@ -11,7 +11,7 @@ import pytest
 import cfpath
 from cfpath import figures
 from cfpath.figures.common import LIMIT_ZOOM_OUT, SCALE_FLOOR_RELATIVE
-from cfpath.figures.workspace import robot_reach, tool_positions, workspace
+from cfpath.figures.workspace import robot_reach, workspace
 
 from .conftest import window_plan
 
@@ -180,7 +180,7 @@ def test_path_views_project_the_tool_path(planned, tmp_path):
     views = _view_axes(fig)
     assert set(views) == {"top", "front", "side"}
     t = np.linspace(0.0, planned.duration, 300)
-    tool = tool_positions(planned.robot, planned.trajectory(t)[0])
+    tool = planned.robot.tool_positions(planned.trajectory(t)[0])
     for name, (h, v) in (("top", (0, 1)), ("front", (0, 2)), ("side", (1, 2))):
         ax = views[name]
         pieces = _lines(ax, PLANNED_COLOR)
@@ -207,7 +207,7 @@ def test_path_views_draw_in_depth_order(ur5):
         for piece in _lines(ax, PLANNED_COLOR):
             x, y = np.asarray(piece.get_xdata()), np.asarray(piece.get_ydata())
             t = np.linspace(0.0, 5.0, 300)
-            tool = tool_positions(ur5, plan.trajectory(t)[0])
+            tool = ur5.tool_positions(plan.trajectory(t)[0])
             h, v = {"top": (0, 1), "front": (0, 2), "side": (1, 2)}[name]
             k = [int(np.argmin(np.hypot(tool[:, h] - xi, tool[:, v] - yi))) for xi, yi in zip(x, y)]
             depth = sign * (tool[k, axis].mean() - center[axis])  # towards the viewer

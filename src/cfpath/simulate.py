@@ -283,17 +283,6 @@ def _integrate(
 # -- post-processing ---------------------------------------------------------------------------------------------
 
 
-def _tool_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
-    model, data = robot.model, robot.model.createData()
-    fid = model.getFrameId(robot.tool_frame)
-    fk, place = pin.forwardKinematics, pin.updateFramePlacement
-    out = np.empty((q.shape[0], 3))
-    for i in range(q.shape[0]):
-        fk(model, data, q[i])
-        out[i] = place(model, data, fid).translation
-    return out
-
-
 def _base_wrenches(robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Wrench of the arm on its base ``(n, 6)`` [N, N·m] and the arm's centre of mass ``(n, 3)`` [m]."""
     model, data = robot.model, robot.model.createData()
@@ -512,8 +501,8 @@ def simulate(
     states, tau, cmd = _integrate(law, plant, q0, qd0, n_steps, dt, integrator, continuous, lower, upper, noise)
     q, qd, qdd = (np.ascontiguousarray(states[:, i]) for i in (0, 1, 3))
 
-    tool = _tool_positions(plant, q)
-    tool_des = _tool_positions(plant, q_des)
+    tool = plant.tool_positions(q)
+    tool_des = plant.tool_positions(q_des)
     wrench, centre = _base_wrenches(plant, q, qd, qdd)
     weight = plant.total_mass * np.array(plant.model.gravity.linear)
     wrench_dyn = wrench - np.hstack([np.broadcast_to(weight, centre.shape), np.cross(centre, weight)])

@@ -24,7 +24,7 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from scipy.spatial import ConvexHull, QhullError
 
-from ..scene import Box, Capsule, Cylinder, Obstacle, ObstacleDistance, Sphere
+from ..scene import Obstacle, ObstacleDistance
 from .common import (
     CLOSEST_STYLE,
     NOMINAL_STYLE,
@@ -38,7 +38,7 @@ from .common import (
     _mode_label,
     _new_figure,
 )
-from .workspace import joint_origins, split_obstacles, tool_positions, workspace
+from .workspace import joint_origins, split_obstacles, workspace
 
 if TYPE_CHECKING:
     from ..planner import Plan
@@ -76,45 +76,31 @@ class _PathData:
     hi: np.ndarray
 
 
+#: Segments around each circle of a round obstacle in the figures.
+_FIGURE_RESOLUTION = 24
+
+
 def _surface_points(obstacle: Obstacle) -> np.ndarray:
-    """Points on the obstacle's surface whose convex hull is the obstacle (or close to it), base frame ``(k, 3)``."""
-    pose = obstacle.placement()
-    if isinstance(obstacle, Box):
-        half = 0.5 * np.asarray(obstacle.size)
-        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
-    elif isinstance(obstacle, (Sphere, Cylinder, Capsule)):
-        local = np.stack([g.ravel() for g in _revolved_local(obstacle)], axis=1)
-    else:
-        local = np.array(obstacle.shape().points(), dtype=float)
-    return np.asarray(local @ pose.rotation.T + pose.translation)
+    """The vertices of the obstacle's triangulated surface (its kind's :meth:`~cfpath.Obstacle.surface`), base frame
+    ``(k, 3)`` [m]."""
+    return obstacle.surface(_FIGURE_RESOLUTION)[0]
 
 
-def _revolved_local(obstacle: Sphere | Cylinder | Capsule, sides: int = 28) -> tuple[np.ndarray, ...]:
-    """Grids X, Y, Z (obstacle frame) of the surface of revolution of a sphere, cylinder or capsule about z."""
-    if isinstance(obstacle, Sphere):
-        phi = np.linspace(-math.pi / 2.0, math.pi / 2.0, 16)
-        radius, z = obstacle.radius * np.cos(phi), obstacle.radius * np.sin(phi)
-    elif isinstance(obstacle, Cylinder):
-        r, h = obstacle.radius, obstacle.length / 2.0
-        radius, z = np.array([0.0, r, r, 0.0]), np.array([-h, -h, h, h])
-    else:
-        phi = np.linspace(-math.pi / 2.0, 0.0, 8)
-        radius = np.concatenate([obstacle.radius * np.cos(phi), obstacle.radius * np.cos(phi[::-1])])
-        h = obstacle.length / 2.0
-        z = np.concatenate([-h + obstacle.radius * np.sin(phi), h - obstacle.radius * np.sin(phi[::-1])])
-    theta = np.linspace(0.0, 2.0 * math.pi, sides)
-    return np.outer(radius, np.cos(theta)), np.outer(radius, np.sin(theta)), np.outer(z, np.ones_like(theta))
+def _triangles(obstacle: Obstacle) -> np.ndarray:
+    """The obstacle's surface triangles ``(m, 3, 3)`` [m], base frame."""
+    vertices, faces = obstacle.surface(_FIGURE_RESOLUTION)
+    return vertices[faces]
 
 
 def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
     robot = plan.robot
     t = np.linspace(0.0, plan.duration, _PATH_SAMPLES)
-    planned = tool_positions(robot, plan.trajectory(t)[0])
-    paths = [("nominal (no avoidance)", tool_positions(robot, plan.nominal(t)[0]), NOMINAL_STYLE),
+    planned = robot.tool_positions(plan.trajectory(t)[0])
+    paths = [("nominal (no avoidance)", robot.tool_positions(plan.nominal(t)[0]), NOMINAL_STYLE),
              ("collision-free (planned)", planned, PLANNED_STYLE)]
     if rollout is not None:
         q = np.asarray(rollout.q)
-        paths.append(("simulated (CTC)", tool_positions(robot, q[:: max(1, len(q) // 400)]), ROLLOUT_STYLE))
+        paths.append(("simulated (CTC)", robot.tool_positions(q[:: max(1, len(q) // 400)]), ROLLOUT_STYLE))
     windows = [planned[(t >= w.t_start) & (t <= w.t_end)] for w in plan.windows]
     space = workspace(robot)
     near, far = split_obstacles(plan, space)
@@ -218,15 +204,8 @@ def _draw_perspective(ax: Any, data: _PathData) -> None:
         return points[:, 0], points[:, 1], points[:, 2]
 
     def draw_obstacle(name: str, obstacle: Obstacle, surface: np.ndarray, zorder: float) -> None:
-        pose = obstacle.placement()
-        if isinstance(obstacle, (Sphere, Cylinder, Capsule)):
-            local = np.stack(_revolved_local(obstacle), axis=-1) @ pose.rotation.T + pose.translation
-            ax.plot_surface(local[..., 0], local[..., 1], local[..., 2], color=OBSTACLE_COLOR, alpha=0.35,
-                            linewidth=0, shade=True, zorder=zorder, axlim_clip=True)
-        else:
-            ax.add_collection3d(Poly3DCollection(_faces(obstacle), facecolor=OBSTACLE_COLOR, alpha=0.3,
-                                                 edgecolor="#8c1c1c", linewidth=0.3, zorder=zorder),
-                                axlim_clip=True)
+        ax.add_collection3d(Poly3DCollection(_triangles(obstacle), facecolor=OBSTACLE_COLOR, alpha=0.3,
+                                             edgecolor="none", linewidth=0.0, zorder=zorder), axlim_clip=True)
         top = min(surface[:, 2].max(), data.hi[2])
         anchor = surface[np.argmax(surface[:, 2])]
         ax.text(anchor[0], anchor[1], top, f" {name}", color="#8c1c1c", fontsize=8, zorder=30)
@@ -244,21 +223,6 @@ def _draw_perspective(ax: Any, data: _PathData) -> None:
     ax.set_ylabel("y", labelpad=-12)
     ax.set_zlabel("z", labelpad=-12)
     ax.set_title("perspective", fontsize=10)
-
-
-def _faces(obstacle: Obstacle) -> list[np.ndarray]:
-    """Faces of a box or of a mesh's convex hull, base frame [m]."""
-    pose = obstacle.placement()
-    if isinstance(obstacle, Box):
-        hx, hy, hz = 0.5 * np.asarray(obstacle.size)
-        corners = np.array([[sx * hx, sy * hy, sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        faces = np.array([[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]])
-        local = corners[faces]
-    else:
-        hull = obstacle.shape()
-        points = np.array(hull.points(), dtype=float)
-        local = points[np.array([[hull.polygons(k)[i] for i in range(3)] for k in range(hull.num_polygons)])]
-    return list(local @ pose.rotation.T + pose.translation)
 
 
 def _outline(points: np.ndarray) -> np.ndarray:

@@ -6,19 +6,18 @@ cube centred on the robot's base of half-side ``WORKSPACE_FACTOR × reach + WORK
 bounds the distance from the base of any point of the robot (:func:`robot_reach`). Obstacles that reach into the
 cube are framed by the part of their bounding box inside it.
 
-Also the tool-position and joint-origin loops the figures and the viewer share (one home until ``Robot`` has them).
+Also the joint-origin loop the figures and the viewer share.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ..scene import Box, Capsule, Cylinder, Obstacle, Sphere
+from ..scene import Obstacle
 
 if TYPE_CHECKING:
     from ..planner import Plan
@@ -31,26 +30,12 @@ __all__ = [
     "joint_origins",
     "obstacle_points",
     "robot_reach",
-    "tool_positions",
     "workspace",
 ]
 
 #: The workspace cube's half-side is this many times the robot's reach, plus :data:`WORKSPACE_PAD` [m].
 WORKSPACE_FACTOR = 1.25
 WORKSPACE_PAD = 0.1
-
-
-def tool_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Tool-frame positions of the configurations ``q`` ``(n, nq)`` [rad]: ``(n, 3)`` [m], base frame."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    model = robot.model
-    data = model.createData()
-    frame = model.getFrameId(robot.tool_frame)
-    out = np.empty((len(q), 3))
-    for k, qk in enumerate(q):
-        pin.forwardKinematics(model, data, qk)
-        out[k] = pin.updateFramePlacement(model, data, frame).translation
-    return out
 
 
 def joint_origins(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -102,22 +87,10 @@ def robot_reach(robot: Robot) -> float:
 
 
 def obstacle_points(obstacle: Obstacle) -> np.ndarray:
-    """Points whose bounding box contains the obstacle, base frame ``(k, 3)`` [m]."""
-    center = np.asarray(obstacle.center, dtype=float)
-    if isinstance(obstacle, Sphere):
-        extent = obstacle.radius
-    elif isinstance(obstacle, Box):
-        extent = 0.5 * float(np.linalg.norm(obstacle.size))
-    elif isinstance(obstacle, Cylinder):
-        extent = math.hypot(obstacle.radius, obstacle.length / 2.0)
-    elif isinstance(obstacle, Capsule):
-        extent = obstacle.radius + obstacle.length / 2.0
-    else:
-        hull = obstacle.shape()
-        local = np.array(hull.points(), dtype=float)
-        pose = obstacle.placement()
-        return np.asarray(local @ pose.rotation.T + pose.translation)
-    return np.asarray(center + extent * np.vstack([np.eye(3), -np.eye(3)]))
+    """The two corners of the obstacle's axis-aligned bounding box (its kind's :meth:`~cfpath.Obstacle.bounds`),
+    base frame ``(2, 3)`` [m]."""
+    lower, upper = obstacle.bounds()
+    return np.array([lower, upper], dtype=float)
 
 
 @dataclass(frozen=True)

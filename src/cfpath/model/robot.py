@@ -272,6 +272,20 @@ class Robot:
         pin.framesForwardKinematics(self.model, self.data, self._vec(q, "q"))
         return self.data.oMf[self._tool_id].translation.copy()
 
+    def tool_positions(self, q) -> np.ndarray:
+        """Tool-frame positions of many configurations ``q`` ``(n, nq)`` [rad] → ``(n, 3)`` [m], base frame (one
+        forward-kinematics pass each, on a workspace of its own: unchecked input, the hot path of figures and
+        rollouts)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        model = self.model
+        data = model.createData()
+        fk, place, frame = pin.forwardKinematics, pin.updateFramePlacement, self._tool_id
+        out = np.empty((len(q), 3))
+        for k in range(len(q)):
+            fk(model, data, q[k])
+            out[k] = place(model, data, frame).translation
+        return out
+
     def jacobian(self, q) -> np.ndarray:
         """Tool-frame Jacobian ``(6, nq)``: linear rows first [m/rad], then angular [rad/rad], base-aligned axes."""
         return pin.computeFrameJacobian(

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..figures.workspace import obstacle_points, tool_positions, workspace
+from ..figures.workspace import obstacle_points, workspace
 from ..scene import ObstacleDistance
 from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
 from .collada import _Visualizer
@@ -197,10 +197,10 @@ def draw_plan(
 
     # Tool paths.
     t = np.linspace(0.0, plan.duration, _PATH_SAMPLES)
-    nominal = tool_positions(robot, plan.nominal(t)[0])
-    planned = tool_positions(robot, plan.trajectory(t)[0])
+    nominal = robot.tool_positions(plan.nominal(t)[0])
+    planned = robot.tool_positions(plan.trajectory(t)[0])
     paths = {"nominal": (nominal, NOMINAL_COLOR), "planned": (planned, PLANNED_COLOR)}
-    tool_frames = tool_positions(robot, frames)
+    tool_frames = robot.tool_positions(frames)
     if q_path is not None:
         paths["replayed"] = (tool_frames, REPLAY_COLOR)
     scene_points += [space.clip(p) for p in (nominal, planned, tool_frames)]

@@ -6,42 +6,11 @@ import math
 
 import numpy as np
 
-from ..scene import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
+from ..scene import Obstacle
 from ._meshcat import mg
 
-
-def _revolution(radius: np.ndarray, z: np.ndarray, sides: int = 32) -> tuple[np.ndarray, np.ndarray]:
-    """Triangles of the surface swept by the profile ``(radius[k], z[k])`` around the z axis."""
-    theta = np.linspace(0.0, 2.0 * math.pi, sides, endpoint=False)
-    ring = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    vertices = np.concatenate(
-        [np.column_stack([r * ring, np.full(sides, zk)]) for r, zk in zip(radius, z)], axis=0
-    )
-    faces = []
-    for k in range(len(radius) - 1):
-        a = k * sides + np.arange(sides)
-        b = k * sides + (np.arange(sides) + 1) % sides
-        c, d = a + sides, b + sides
-        faces.append(np.column_stack([a, b, d]))
-        faces.append(np.column_stack([a, d, c]))
-    return vertices, np.concatenate(faces, axis=0)
-
-
-def _capsule_mesh(radius: float, length: float, sides: int = 32, rings: int = 10) -> mg.TriangularMeshGeometry:
-    """A capsule along z: a cylinder of ``length`` capped by hemispheres of ``radius`` [m]."""
-    phi = np.linspace(-math.pi / 2.0, 0.0, rings)
-    r = np.concatenate([radius * np.cos(phi), radius * np.cos(phi[::-1])])
-    z = np.concatenate([-length / 2.0 + radius * np.sin(phi), length / 2.0 - radius * np.sin(phi[::-1])])
-    vertices, faces = _revolution(r, z, sides)
-    return mg.TriangularMeshGeometry(vertices, faces)
-
-
-def _hull_mesh(obstacle: Mesh) -> mg.TriangularMeshGeometry:
-    """The convex hull the planner uses for a mesh obstacle, in the obstacle's own frame."""
-    hull = obstacle.shape()
-    vertices = np.array(hull.points(), dtype=float)
-    faces = np.array([[hull.polygons(k)[i] for i in range(3)] for k in range(hull.num_polygons)], dtype=np.uint32)
-    return mg.TriangularMeshGeometry(vertices, faces)
+#: Segments around each circle of a round obstacle in the viewer.
+VIEWER_RESOLUTION = 32
 
 
 def _tube(points: np.ndarray, radius: float, sides: int = 10) -> mg.TriangularMeshGeometry | None:
@@ -81,21 +50,10 @@ def _tube(points: np.ndarray, radius: float, sides: int = 10) -> mg.TriangularMe
 
 
 def _obstacle_geometry(obstacle: Obstacle) -> tuple[mg.Geometry, np.ndarray]:
-    """MeshCat geometry of an obstacle and the pose to give its node (4×4, base frame)."""
-    pose = obstacle.placement().homogeneous
-    if isinstance(obstacle, Sphere):
-        return mg.Sphere(obstacle.radius), pose
-    if isinstance(obstacle, Box):
-        return mg.Box([float(s) for s in obstacle.size]), pose
-    if isinstance(obstacle, Cylinder):
-        # three.js cylinders run along their local y axis; cfpath's along z.
-        y_to_z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
-        return mg.Cylinder(obstacle.length, obstacle.radius), pose @ y_to_z
-    if isinstance(obstacle, Capsule):
-        return _capsule_mesh(obstacle.radius, obstacle.length), pose
-    if isinstance(obstacle, Mesh):
-        return _hull_mesh(obstacle), pose
-    raise TypeError(f"unsupported obstacle type {type(obstacle).__name__}")
+    """MeshCat geometry of an obstacle (its kind's own triangulated surface, in its frame: any kind, user-defined
+    ones included) and the pose to give its node (4×4, base frame)."""
+    vertices, faces = obstacle.local_surface(VIEWER_RESOLUTION)
+    return mg.TriangularMeshGeometry(np.asarray(vertices, dtype=float), np.asarray(faces)), obstacle.placement().homogeneous
 
 
 def _translation(p: np.ndarray) -> np.ndarray:
