@@ -769,3 +769,13 @@ def test_a_users_period_is_centred_on_the_whole_group_of_encounters():
     ((t0, length, obstacles, _),) = window_spans([first, second], 10.0, 3.0, 2.0)
     assert obstacles == {0, 1} and length == pytest.approx(3.0)
     assert t0 <= 2.0 and t0 + length >= 4.6  # the whole too-close stretch [2.0, 4.6] lies in the window
+
+
+def test_plan_reads_short_and_its_summary_lists_windows_and_obstacles(arm6):
+    scene = cfpath.Scene([cfpath.Sphere([0.35, 0.25, 0.40], 0.05, name="ball")])
+    plan = cfpath.plan(arm6, scene, arm6.home, [1.2, 0.4, 1.9, 0, 0.5, 0], 10.0, 0.05)
+    text = repr(plan)
+    assert len(text) < 200 and "optimised" in text and f"{plan.min_clearance:.4g}" in text
+    table = plan.summary().splitlines()
+    assert any(f"{plan.windows[0].t_start:.3f}" in line and "ball" in line for line in table)
+    assert any(line.startswith("ball") and f"{plan.obstacle_clearance['ball']:.5g}" in line for line in table)

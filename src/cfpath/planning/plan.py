@@ -86,6 +86,30 @@ class Plan:
         """Final configuration [rad]."""
         return self.trajectory.goal
 
+    def __repr__(self) -> str:
+        return (f"Plan({self.mode} on {self.robot.name!r}, {self.duration:.4g} s, {len(self.windows)} window(s), "
+                f"certified >= {self.min_clearance:.4g} m (d0 {self.clearance:.4g} m), {self.route} route, "
+                f"planned in {1e3 * self.planning_time:.3g} ms)")
+
+    def summary(self) -> str:
+        """A readable table: the plan's numbers with their units, one row per avoidance window, one per obstacle."""
+        lines = [
+            f"{self.mode} plan on {self.robot.name!r} ({self.route} route): {self.duration:.4g} s, "
+            f"{len(self.trajectory.times) - 2} via(s), planned in {1e3 * self.planning_time:.3g} ms",
+            f"certified clearance >= {self.min_clearance:.5g} m over the continuous motion (d0 = {self.clearance:.4g} m);"
+            f" sampled minimum at t = {self.min_clearance_time:.3f} s",
+        ]
+        if self.windows:
+            lines.append(f"{'window':>6}  {'t_s [s]':>8}  {"T' [s]":>11}  {'|a| [rad]':>9}  {'bump':<6}  obstacles")
+            for k, w in enumerate(self.windows):
+                lines.append(f"{k:>6}  {w.t_start:>8.3f}  {w.period:>11.3f}  {float(np.linalg.norm(w.amplitude)):>9.4f}  "
+                             f"{w.bump:<6}  {', '.join(w.obstacles) or '-'}")
+        if self.obstacle_clearance:
+            width = max(len("obstacle"), *(len(name) for name in self.obstacle_clearance))
+            lines.append(f"{'obstacle':<{width}}  sampled minimum [m]")
+            lines.extend(f"{name:<{width}}  {d:.5g}" for name, d in self.obstacle_clearance.items())
+        return "\n".join(lines)
+
 
 def plan(
     robot: Robot,
