@@ -94,13 +94,14 @@ class Plan:
     def summary(self) -> str:
         """A readable table: the plan's numbers with their units, one row per avoidance window, one per obstacle."""
         lines = [
-            f"{self.mode} plan on {self.robot.name!r} ({self.route} route): {self.duration:.4g} s, "
-            f"{len(self.trajectory.times) - 2} via(s), planned in {1e3 * self.planning_time:.3g} ms",
-            f"certified clearance >= {self.min_clearance:.5g} m over the continuous motion (d0 = {self.clearance:.4g} m);"
-            f" sampled minimum at t = {self.min_clearance_time:.3f} s",
+            (f"{self.mode} plan on {self.robot.name!r} ({self.route} route): {self.duration:.4g} s, "
+             f"{len(self.trajectory.times) - 2} via(s), planned in {1e3 * self.planning_time:.3g} ms"),
+            (f"certified clearance >= {self.min_clearance:.5g} m over the continuous motion "
+             f"(d0 = {self.clearance:.4g} m); sampled minimum at t = {self.min_clearance_time:.3f} s"),
         ]
         if self.windows:
-            lines.append(f"{'window':>6}  {'t_s [s]':>8}  {"T' [s]":>11}  {'|a| [rad]':>9}  {'bump':<6}  obstacles")
+            header = ("window", "t_s [s]", "T' [s]", "|a| [rad]", "bump")
+            lines.append("{:>6}  {:>8}  {:>11}  {:>9}  {:<6}  obstacles".format(*header))
             for k, w in enumerate(self.windows):
                 lines.append(f"{k:>6}  {w.t_start:>8.3f}  {w.period:>11.3f}  {float(np.linalg.norm(w.amplitude)):>9.4f}  "
                              f"{w.bump:<6}  {', '.join(w.obstacles) or '-'}")
