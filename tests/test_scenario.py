@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -134,3 +135,25 @@ def test_plant_payload_com_needs_a_payload_and_via_must_be_inside_the_limits(tmp
     with pytest.raises(cfpath.ScenarioError) as err:
         load_scenario(write(tmp_path, text)).load_robot()
     assert err.value.field == "via[0]" and "outside the joint limits" in str(err.value)
+
+
+def test_fallback_and_seed_fields():
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    from cfpath.scenario import parse_scenario as parse_dict
+
+    def parse_scenario(text):
+        return parse_dict(tomllib.loads(text))
+
+    base = 'robot = "arm6"\nstart = "home"\ngoal = [1.2, 0.4, 1.9, 0, 0.5, 0]\nduration = 10.0\nclearance = 0.05\n'
+    scenario = parse_scenario(base + 'fallback = "ompl"\nseed = 7\n')
+    robot = scenario.load_robot()
+    arguments = scenario.plan_arguments(robot)
+    assert arguments["fallback"] == "ompl" and arguments["seed"] == 7
+    assert parse_scenario(base).plan_arguments(robot)["fallback"] is None
+    with pytest.raises(cfpath.ScenarioError, match="fallback"):
+        parse_scenario(base + 'fallback = "rrt"\n')
+    with pytest.raises(cfpath.ScenarioError, match="seed"):
+        parse_scenario(base + "seed = -1\n")

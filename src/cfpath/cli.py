@@ -82,6 +82,7 @@ def _summary_rows(runs: dict) -> list[dict]:
             {
                 "run": label,
                 "mode": run.plan.mode,
+                "route": run.plan.route,
                 "plan [ms]": 1e3 * run.plan.planning_time,
                 "certified >= [m]": run.plan.min_clearance,
                 "sampled [m]": min(run.plan.obstacle_clearance.values(), default=float("inf")),

@@ -43,6 +43,8 @@ def plan_report(plan: Plan) -> dict[str, Any]:
             "robot": plan.robot.name,
             "joint_names": list(plan.robot.joint_names),
             "mode": plan.mode,
+            "route": plan.route,
+            "route_waypoints_rad": plan.route_waypoints,
             "duration_s": plan.duration,
             "clearance_m": plan.clearance,
             "start_rad": plan.start,

@@ -18,6 +18,8 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # paper_A = [0, 0.4, 0.25, 0, 0, 0]     # fixed mode, alternative: per-joint A of the literal a = A ⊙ (θf − θi)
     # period = 4.0               # s, window period T'
     # dt = 0.001                 # s, control and integration step (>= 1 µs, <= duration / 10)
+    # fallback = "ompl"          # where the local method cannot clear: a global route (OMPL RRT-Connect), certified
+    # seed = 0                   # seed of that route's search (same file, same plan)
 
     [[obstacles]]
     type = "sphere"              # sphere | box | cylinder | capsule | mesh
@@ -90,7 +92,7 @@ __all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
 MAX_FILE_BYTES = 1 << 20
 
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
-        "dt",
+        "dt", "fallback", "seed",
         "obstacles", "controller", "plant"}
 _OBSTACLE_FIELDS = {
     "sphere": ({"center", "radius"}, set()),
@@ -122,6 +124,8 @@ class Scenario:
         paper_A: Fixed-mode per-joint A of the literal form ``a = A ⊙ (θf − θi)``, or ``None``.
         period: Window period T' [s] or ``None``.
         dt: Control and integration step [s].
+        fallback: ``"ompl"`` for the global route where the local method fails (see :func:`cfpath.plan`), or ``None``.
+        seed: Seed of the global route's search.
         obstacles: The obstacles.
         controller: ``{"type": "ctc"|"pd", "omega": ..., "kp": ..., "kv": ...}`` (gains may be absent).
         plant: ``{"payload": kg, "payload_com": (3,), "mass_scale": factor}``.
@@ -140,6 +144,8 @@ class Scenario:
     paper_A: np.ndarray | None = None
     period: float | None = None
     dt: float = 1e-3
+    fallback: str | None = None
+    seed: int = 0
     obstacles: tuple[Obstacle, ...] = ()
     controller: dict[str, Any] = field(default_factory=lambda: {"type": "ctc"})
     plant: dict[str, Any] = field(default_factory=dict)
@@ -206,6 +212,8 @@ class Scenario:
             "amplitude": amplitude,
             "period": self.period,
             "bump_kind": self.bump,
+            "fallback": self.fallback,
+            "seed": self.seed,
         }
 
     def plant_robot(self, robot: Robot) -> Robot:
@@ -313,6 +321,12 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if duration / dt > MAX_STEPS:
         raise ScenarioError("dt", f"duration / dt = {duration:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
                                   "rollout may take (cfpath.simulate.MAX_STEPS)")
+    fallback = data.get("fallback")
+    if fallback is not None and fallback != "ompl":
+        raise ScenarioError("fallback", f'must be "ompl" (a global route where the local method fails), got {_show(fallback)}')
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise ScenarioError("seed", f"must be an integer in [0, 2**32), got {_show(seed)}")
     obstacles_value = data.get("obstacles", [])
     if not isinstance(obstacles_value, list):
         raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
@@ -362,8 +376,8 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
 
     return Scenario(
         source=source, robot=robot, tool_frame=tool_frame, start=start, goal=goal, via=via, duration=duration,
-        clearance=clearance, bump=bump, amplitude=amplitude, paper_A=paper_A, period=period, dt=dt, obstacles=obstacles,
-        controller=controller, plant=plant,
+        clearance=clearance, bump=bump, amplitude=amplitude, paper_A=paper_A, period=period, dt=dt, fallback=fallback,
+        seed=seed, obstacles=obstacles, controller=controller, plant=plant,
     )
 
 
