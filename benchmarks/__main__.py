@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         except SystemExit as exc:  # argparse errors
             if exc.code not in (0, None):
                 failed.append(name)
-        except Exception:
+        except Exception:  # noqa: BLE001 - one benchmark failing must not stop the others
             traceback.print_exc()
             failed.append(name)
         print(f"=== bench_{name}: {time.perf_counter() - t0:.1f} s ===", flush=True)

@@ -21,6 +21,7 @@ negative number. Any distance ``<= 0`` is reported as 0 and counted as a collisi
 from __future__ import annotations
 
 import heapq
+import itertools
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -145,7 +146,7 @@ class MeshChecker:
         t, q, M = self.grid(trajectory)
         n = len(t)
         d = np.full(n, np.nan)
-        stride = max(1, int(round(self.coarse_dt / max(t[1] - t[0], 1e-12))))
+        stride = max(1, round(self.coarse_dt / max(t[1] - t[0], 1e-12)))
         seeds = sorted(set(range(0, n, stride)) | {n - 1})
         for k in seeds:
             d[k] = self.distance(q[k])
@@ -156,7 +157,7 @@ class MeshChecker:
             if b - a > 1:
                 heapq.heappush(heap, (0.5 * (d[a] + d[b] - (M[b] - M[a])), a, b))
 
-        for a, b in zip(seeds[:-1], seeds[1:]):
+        for a, b in itertools.pairwise(seeds):
             push(a, b)
         while heap:
             lb, a, b = heapq.heappop(heap)

@@ -51,15 +51,15 @@ def availability() -> dict[str, str | None]:
         from ompl import base, geometric, util  # noqa: F401
 
         out["ompl"] = None
-    except Exception as exc:  # ImportError, or a broken binary wheel
+    except Exception as exc:  # noqa: BLE001 - ImportError, or a broken binary wheel
         out["ompl"] = f"{type(exc).__name__}: {exc}"
     try:
-        import roboplan.core  # noqa: F401
-        import roboplan.rrt  # noqa: F401
+        import roboplan.core
+        import roboplan.rrt
         import roboplan.toppra  # noqa: F401
 
         out["roboplan"] = None
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 - any failure to import is reported
         out["roboplan"] = f"{type(exc).__name__}: {exc}"
     return out
 
@@ -124,10 +124,10 @@ class SampledTrajectory(cfpath.Trajectory):
         return SampledTrajectory(self.times * factor, self.waypoints, self.velocities / factor,
                                  self.accelerations / factor**2)
 
-    def acceleration_bound(self) -> np.ndarray:  # noqa: D102 - not rigorous for sampled trajectories
+    def acceleration_bound(self) -> np.ndarray:  # (not rigorous for sampled trajectories)
         raise NotImplementedError("SampledTrajectory has no rigorous acceleration bound")
 
-    def velocity_bound(self) -> np.ndarray:  # noqa: D102
+    def velocity_bound(self) -> np.ndarray:
         raise NotImplementedError("SampledTrajectory has no rigorous velocity bound")
 
 

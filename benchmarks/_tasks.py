@@ -209,7 +209,7 @@ def random_scene(robot: cfpath.Robot | str, seed: int) -> RandomScene:
             continue
         n = int(rng.integers(1, 4))
         obstacles = []
-        for k, f in enumerate(_random_fractions(rng, n)):
+        for _k, f in enumerate(_random_fractions(rng, n)):
             centre = robot.tool_position(start + f * (goal - start)) + rng.normal(0.0, 0.015, size=3)
             obstacles.append(_random_obstacle(rng, centre))
         scene = cfpath.Scene(obstacles)

@@ -49,11 +49,11 @@ def evaluation_rows() -> list[dict]:
         xq, xv = x[:n], x[n : 2 * n]
         q_d, v_d, a_d = ref[:, 7]
 
-        cases = {
-            "bound law": lambda: law(7, x, xq, xv),
-            "torque()": lambda: ctc.torque(q, v, q_d, v_d, a_d),
+        cases = {  # (default arguments bind this robot's values: the closures are timed within this iteration)
+            "bound law": lambda law=law, x=x, xq=xq, xv=xv: law(7, x, xq, xv),
+            "torque()": lambda ctc=ctc, q=q, v=v, q_d=q_d, v_d=v_d, a_d=a_d: ctc.torque(q, v, q_d, v_d, a_d),
         }
-        bare = lambda: pin.rnea(m, d, q, v, a)  # noqa: E731
+        bare = lambda m=m, d=d, q=q, v=v, a=a: pin.rnea(m, d, q, v, a)  # noqa: E731
         for case, fn in cases.items():
             w, b = [], []
             for _ in range(5):  # interleave so machine load affects both alike

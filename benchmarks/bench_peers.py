@@ -52,7 +52,7 @@ def _try_simulation():
     try:
         from cfpath.control import ComputedTorque
         from cfpath.simulate import simulate
-    except Exception as exc:  # not finished yet
+    except Exception as exc:  # noqa: BLE001 - not finished yet
         return None, f"{type(exc).__name__}: {exc}"
     return (ComputedTorque, simulate), None
 
@@ -63,7 +63,7 @@ def kinematics(traj, robot: cfpath.Robot, goal: np.ndarray) -> dict:
     n = int(np.ceil(duration / SAMPLE_DT)) + 1
     t = np.linspace(0.0, duration, n)
     q, qd, qdd = traj(t)
-    lag = max(1, int(round(JERK_WINDOW / (t[1] - t[0]))))
+    lag = max(1, round(JERK_WINDOW / (t[1] - t[0])))
     jerk = (qdd[lag:] - qdd[:-lag]) / (t[lag] - t[0]) if n > lag else np.zeros((1, robot.nq))
     excess = np.maximum(q - robot.upper, robot.lower - q).max()
     return {

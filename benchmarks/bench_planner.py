@@ -169,7 +169,7 @@ class _QueryCounter:
         self.count = 0
         self._original = None
 
-    def __enter__(self) -> _QueryCounter:  # noqa: PYI034
+    def __enter__(self) -> _QueryCounter:
         import pinocchio as pin
 
         self._original = original = pin.computeDistances

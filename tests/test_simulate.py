@@ -261,7 +261,7 @@ def test_the_law_gets_the_homogeneous_measured_state(arm6, move, kwargs):
     continuous, noisy = kwargs.get("hold") == "continuous", "seed" in kwargs
     calls = recorder.calls[1:]  # the first is the shape probe
     assert len(calls) == (n + 3 * (n - 1) if continuous else n)
-    for k, x, views, q, qd in recorder.calls:
+    for _k, x, views, q, qd in recorder.calls:
         assert x.shape == (2 * nq + 1,) and x[-1] == 1.0  # exactly: noise never touches the homogeneous entry
         assert views
         np.testing.assert_array_equal(q, x[:nq])
@@ -314,7 +314,7 @@ def test_executed_clearance_is_the_scene_distance_along_the_simulated_path(arm6,
     assert rollout.clearance_t[-1] == rollout.t[-1]
     assert rollout.obstacle_names == scene.names
     for i in range(0, len(rollout.clearance_t), 17):
-        k = int(round(rollout.clearance_t[i] / rollout.dt))
+        k = round(rollout.clearance_t[i] / rollout.dt)
         np.testing.assert_allclose(rollout.clearance[i], scene.distances(arm6, rollout.q[k]), atol=1e-12)
     i, o = np.unravel_index(np.argmin(rollout.clearance), rollout.clearance.shape)
     assert rollout.metrics.min_clearance == rollout.clearance[i, o]

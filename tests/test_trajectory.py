@@ -17,7 +17,7 @@ def fd(f, t, h=1e-6):
 
 def test_quintic_is_the_papers_polynomial_and_its_coefficients():
     tau = np.linspace(0, 1, 101)
-    p, dp, ddp = quintic(tau)
+    p, _dp, _ddp = quintic(tau)
     np.testing.assert_allclose(p, 6 * tau**5 - 15 * tau**4 + 10 * tau**3, atol=1e-14)
     # Eq. 4–8: b3 = 10/tf³ Δ, b4 = −15/tf⁴ Δ, b5 = 6/tf⁵ Δ
     tf, q0, qf = 3.0, 0.2, 1.1
@@ -68,7 +68,7 @@ def test_window_is_the_papers_companion_curve_and_its_acceleration_jump_is_measu
 
 
 def test_smooth_bump_has_no_acceleration_jump_and_the_same_peak():
-    b, db, ddb = bump(np.array([0.0, 0.5, 1.0]), "smooth")
+    b, _db, ddb = bump(np.array([0.0, 0.5, 1.0]), "smooth")
     np.testing.assert_allclose(b, [0, 2, 0], atol=1e-12)
     np.testing.assert_allclose(ddb[[0, 2]], 0, atol=1e-12)
     w = Window(1.0, 2.0, np.array([0.3]), "smooth")
@@ -106,7 +106,7 @@ def test_through_via_points_and_sampling():
     traj = Trajectory.through([[0.0], [1.0], [0.5]], 3.0)
     assert traj.times[0] == 0 and traj.times[-1] == 3.0
     np.testing.assert_allclose(traj(traj.times[1])[0], [1.0])
-    t, q, qd, qdd = traj.sample(0.01)
+    t, q, _qd, _qdd = traj.sample(0.01)
     assert t[-1] == pytest.approx(3.0) and q.shape == (len(t), 1)
 
 

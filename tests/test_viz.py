@@ -114,7 +114,7 @@ def test_scene_html_carries_the_replay_animation(arm6_plan, arm6_html):
     assert cmds[-1]["type"] == "set_animation"  # after every object it animates
     assert cmds[-1]["options"]["play"] is False
     tracks = animation(cmds)
-    n_frames = int(math.floor(arm6_plan.duration * FPS + 1e-9)) + 1
+    n_frames = math.floor(arm6_plan.duration * FPS + 1e-9) + 1
     for path in [*visual_paths(arm6_plan.robot), "/meshcat/markers/tool"]:
         assert set(tracks[path]) == {".position", ".quaternion"}, path
         assert [k["time"] for k in tracks[path][".position"]] == list(range(n_frames))
@@ -273,7 +273,7 @@ def test_replay_a_rollout_path(arm6_plan):
     cmds = commands(viz.scene_html(arm6_plan, q, times=t, fps=20.0))
     assert "/meshcat/paths/replayed" in by_type(cmds, "set_object")
     tool = animation(cmds)["/meshcat/markers/tool"][".position"]
-    assert len(tool) == int(round(arm6_plan.duration * 20.0)) + 1
+    assert len(tool) == round(arm6_plan.duration * 20.0) + 1
     np.testing.assert_allclose(tool[0]["value"], arm6_plan.robot.tool_position(q[0]), atol=1e-12)
     frames = animation(commands(viz.scene_html(arm6_plan, q[:10])))  # rows taken as frames
     assert len(frames["/meshcat/markers/tool"][".position"]) == 10
@@ -491,7 +491,7 @@ def test_browser_renders_arm6_and_obstacle(browser, arm6_html, tmp_path):
 
 
 def test_browser_renders_ur5_meshes(browser, ur5_html, tmp_path):
-    full, empty, changed = _render_page(browser, ur5_html, tmp_path, "ur5")
+    full, _empty, changed = _render_page(browser, ur5_html, tmp_path, "ur5")
     assert _fraction(changed) > 0.03
     assert _fraction(_red(full)) > 0.002
     dark = (full < 0.3).all(axis=2) & changed  # the UR5's black and blue-grey housings
@@ -506,14 +506,15 @@ def _load(driver, page: Path) -> None:
         time.sleep(0.05)
 
 
-_TOOL_MARKER = "var o = viewer.scene_tree.find(['meshcat', 'markers', 'tool']).object; o.updateMatrixWorld(true);" \
-    "var m = viewer.scene_tree.find(['meshcat']).object.matrixWorld.clone().invert().multiply(o.matrixWorld);" \
+_TOOL_MARKER = (
+    "var o = viewer.scene_tree.find(['meshcat', 'markers', 'tool']).object; o.updateMatrixWorld(true);"
+    "var m = viewer.scene_tree.find(['meshcat']).object.matrixWorld.clone().invert().multiply(o.matrixWorld);"
     "return [m.elements[12], m.elements[13], m.elements[14]];"
+)
 
 
 def test_browser_play_pause_and_slider(browser, arm6_plan, tmp_path):
     """The page has a visible play/pause button and time slider, opens at the closest approach, and plays."""
-    from selenium.webdriver.common.by import By
 
     page = tmp_path / "scene.html"
     page.write_text(viz.scene_html(arm6_plan, fps=FPS), encoding="utf-8")

@@ -3,6 +3,7 @@
 Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README for a tour.
 """
 
+from .certify import Certificate, certify
 from .compare import Comparison, compare
 from .control import ComputedTorque, Controller, PDGravity
 from .errors import (
@@ -16,12 +17,11 @@ from .errors import (
     ScenarioError,
     SimulationDiverged,
 )
-from .certify import Certificate, certify
 from .ik import ToolGoal, solve_ik
 from .planner import Plan, plan
 from .robot import ROBOT_NAMES, Robot, load_robot
-from .scenario import Scenario, load_scenario
 from .save import save
+from .scenario import Scenario, load_scenario
 from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
 from .study import Study, load_study, sweep
@@ -30,13 +30,12 @@ from .trajectory import Trajectory, Window, paper_amplitude
 __version__ = "0.1.0"
 
 __all__ = [
+    "ROBOT_NAMES",
     "ArgumentTypeError",
     "Box",
     "Capsule",
     "Certificate",
-    "certify",
     "CfpathError",
-    "compare",
     "Comparison",
     "ComputedTorque",
     "Controller",
@@ -44,34 +43,35 @@ __all__ = [
     "DistanceModel",
     "FrameNotFound",
     "InvalidArgument",
-    "load_robot",
-    "load_scenario",
-    "load_study",
     "Mesh",
     "Obstacle",
     "ObstacleDistance",
-    "paper_amplitude",
     "PDGravity",
     "Plan",
-    "plan",
     "PlanningError",
     "Robot",
     "RobotError",
-    "ROBOT_NAMES",
     "RobotNotFound",
     "Rollout",
     "RolloutMetrics",
     "Scenario",
     "ScenarioError",
-    "save",
     "Scene",
-    "simulate",
-    "solve_ik",
     "SimulationDiverged",
     "Sphere",
     "Study",
-    "sweep",
     "ToolGoal",
     "Trajectory",
     "Window",
+    "certify",
+    "compare",
+    "load_robot",
+    "load_scenario",
+    "load_study",
+    "paper_amplitude",
+    "plan",
+    "save",
+    "simulate",
+    "solve_ik",
+    "sweep",
 ]

@@ -15,7 +15,7 @@ import numpy as np
 from .planner import Plan
 from .simulate import Rollout
 
-__all__ = ["plan_report", "rollout_report", "trajectory_table", "rollout_table", "write_csv", "write_json"]
+__all__ = ["plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json"]
 
 
 def _jsonable(value: Any) -> Any:

@@ -423,7 +423,7 @@ class Trajectory:
         """
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a finite number > 0 s, got {dt}")
-        n = int(math.floor(self.duration / dt + 1e-9)) + 1
+        n = math.floor(self.duration / dt + 1e-9) + 1
         t = np.arange(n) * dt
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
             t = np.append(t, self.duration)

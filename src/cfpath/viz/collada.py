@@ -208,7 +208,7 @@ class _Visualizer(MeshcatVisualizer):
                 override = tuple(float(c) for c in np.clip(geometry_object.meshColor[:3], 0.0, 1.0))
             try:
                 mesh = _collada_mesh(geometry_object.meshPath, override)  # type: ignore[arg-type]
-            except Exception:  # malformed or exotic COLLADA: fall back to the triangles Pinocchio loaded
+            except Exception:  # noqa: BLE001 - malformed or exotic COLLADA: fall back to the triangles Pinocchio loaded
                 mesh = None
             if mesh is None:
                 mesh = _bvh_mesh(geometry_object)

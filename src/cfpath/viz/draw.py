@@ -47,7 +47,7 @@ def _frames(plan: Plan, q_path: ArrayLike | None, times: ArrayLike | None, fps: 
         raise ValueError(f"fps must be a finite number > 0 frames/s, got {fps}")
     nq = plan.robot.nq
     if q_path is None:
-        n = int(math.floor(plan.duration * fps + 1e-9)) + 1
+        n = math.floor(plan.duration * fps + 1e-9) + 1
         t = np.arange(n) / fps
         if plan.duration - t[-1] > 1e-9:
             t = np.append(t, plan.duration)
@@ -62,7 +62,7 @@ def _frames(plan: Plan, q_path: ArrayLike | None, times: ArrayLike | None, fps: 
     t = np.asarray(times, dtype=float)
     if t.shape != (len(q),) or np.any(np.diff(t) <= 0.0) or not np.isfinite(t).all():
         raise ValueError(f"times must be {len(q)} strictly increasing finite times [s] matching q_path, got {t.shape}")
-    grid = t[0] + np.arange(int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
+    grid = t[0] + np.arange(math.floor((t[-1] - t[0]) * fps + 1e-9) + 1) / fps
     return np.column_stack([np.interp(grid, t, q[:, j]) for j in range(nq)])
 
 

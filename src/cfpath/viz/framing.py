@@ -35,7 +35,7 @@ def _local_boxes(geometry_model: pin.GeometryModel) -> list[tuple[int, np.ndarra
         try:
             go.geometry.computeLocalAABB()
             lo, hi = np.asarray(go.geometry.aabb_local.min_), np.asarray(go.geometry.aabb_local.max_)
-        except Exception:  # a geometry without a bounding box: framed by its joint origin only
+        except Exception:  # noqa: BLE001 - a geometry without a bounding box: framed by its joint origin only
             continue
         if lo.shape == (3,) and np.isfinite(lo).all() and np.isfinite(hi).all() and (hi >= lo).all():
             corners = [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
