@@ -197,7 +197,7 @@ def _tube(start: np.ndarray, end: np.ndarray, r_out: float, wall: float) -> _Sol
 
 def _combine(solids: list[_Solid]) -> _Solid:
     mass = sum(s.mass for s in solids)
-    com = sum(s.mass * s.com for s in solids) / mass
+    com = np.sum([s.mass * s.com for s in solids], axis=0) / mass
     inertia = np.zeros((3, 3))
     for s in solids:
         r = s.com - com

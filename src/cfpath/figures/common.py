@@ -35,13 +35,20 @@ _SAMPLES = 600
 class RolloutLike(Protocol):
     """What the figures read from a rollout (all arrays; ``t`` is ``(n,)``, the others ``(n, nq)``)."""
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    tau: np.ndarray
-    q_des: np.ndarray
-    qd_des: np.ndarray
+    @property
+    def t(self) -> np.ndarray: ...
+    @property
+    def q(self) -> np.ndarray: ...
+    @property
+    def qd(self) -> np.ndarray: ...
+    @property
+    def qdd(self) -> np.ndarray: ...
+    @property
+    def tau(self) -> np.ndarray: ...
+    @property
+    def q_des(self) -> np.ndarray: ...
+    @property
+    def qd_des(self) -> np.ndarray: ...
 
 
 

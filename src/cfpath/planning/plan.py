@@ -266,7 +266,7 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
     # OMPL is imported on first use
     from .global_route import find_route, route_duration
 
-    pieces = []
+    pieces: list[np.ndarray] = []
     try:
         for a, b in itertools.pairwise(points):
             waypoints = find_route(robot, scene, a, b, clearance, seed=seed).waypoints

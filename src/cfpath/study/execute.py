@@ -148,7 +148,7 @@ def _run_on(client: Client, study: Study, variants: list[dict[str, Any]], retrie
         if chunk:
             futures = client.map(task, [study] * len(chunk), chunk, retries=retries, pure=False,
                                  key=[f"cfpath-variant-{p['index']}-{token}" for p in chunk])
-            by_key.update({f.key: p for f, p in zip(futures, chunk)})
+            by_key.update({str(f.key): p for f, p in zip(futures, chunk)})
             submitted.extend(futures)
             finished.update(futures)
 

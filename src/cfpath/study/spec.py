@@ -351,7 +351,7 @@ def parse_study(data: dict[str, Any], base: Path = Path("."), source: Path | Non
         if scenario.start is None:
             scenario = dataclasses.replace(scenario, start=robot.home.copy())
     if "goal" in vary_table:
-        if scenario.goal.ndim != 1:
+        if not isinstance(scenario.goal, np.ndarray) or scenario.goal.ndim != 1:
             raise ScenarioError("vary.goal", "needs a joint-space goal; the base scenario's goal is a tool pose")
         goal = _perturbation(vary_table["goal"], robot.nq, "vary.goal", "rad")
     obstacle_names = tuple(scenario.scene().names)
