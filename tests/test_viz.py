@@ -611,3 +611,18 @@ def test_browser_live_view_has_the_controls(browser, arm6_plan):
             assert time.monotonic() < deadline, "the live replay does not advance"
             time.sleep(0.05)
         assert browser.execute_script("return cfpathControls.playing()")
+
+
+def test_live_view_listens_on_the_port_asked_for_and_refuses_bad_addresses(arm6_plan):
+    import socket
+
+    with socket.socket() as probe:  # a port that is free now
+        probe.bind(("127.0.0.1", 0))
+        free = probe.getsockname()[1]
+    with viz.live_view(arm6_plan, fps=5.0, play=False, port=free) as view:
+        assert view.url == f"http://127.0.0.1:{free}/static/"
+        assert "MeshCat" in urllib.request.urlopen(view.url, timeout=10).read().decode("utf-8")
+    with pytest.raises(cfpath.InvalidArgument, match="port"):
+        viz.live_view(arm6_plan, port=70000)
+    with pytest.raises(cfpath.InvalidArgument, match="host"):
+        viz.live_view(arm6_plan, host="")

@@ -216,7 +216,10 @@ def _view(args: argparse.Namespace) -> int:
         result = plan(robot, scenario.scene(), **scenario.plan_arguments(robot))
     except CfpathError as exc:
         raise _prefixed(exc, args.scenario) from exc
-    with handle_signals(), viz.live_view(result, play=True) as view:  # SIGTERM/SIGHUP also stop the server
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        _progress(f"warning: the viewer listens on {args.host}: anyone who can reach this machine can connect")
+    # SIGTERM/SIGHUP also stop the server
+    with handle_signals(), viz.live_view(result, play=True, host=args.host, port=args.port) as view:
         if args.seconds is None:
             print(f"MeshCat viewer: {view.url}  (Ctrl-C to stop)", flush=True)
         else:
@@ -270,9 +273,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: ./<scenario>-out)")
     output_options(p)
     p.set_defaults(func=_plan)
-    p = sub.add_parser("view", help="live MeshCat viewer on 127.0.0.1 replaying a scenario's trajectory")
+    p = sub.add_parser("view", help="live MeshCat viewer (127.0.0.1 by default) replaying a scenario's trajectory")
     p.add_argument("scenario", help="scenario file (TOML)")
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, help="port of the web page (default: the first free one from 7000)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress messages")
     p.set_defaults(func=_view)
     p = sub.add_parser("info", help="a robot's joints (units, limits), self-collision pairs, reach and tool pose")

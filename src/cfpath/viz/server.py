@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import zmq
 from numpy.typing import ArrayLike
 
+from ..errors import InvalidArgument
 from ._meshcat import MeshcatVisualizer, ViewerWindow, meshcat
 from .controls import page
 from .draw import draw_plan
@@ -32,6 +33,7 @@ import tornado.web
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
 HOST = sys.argv[1]
+PORT = int(sys.argv[2]) if len(sys.argv) > 2 and sys.argv[2] else None
 PAGE = sys.stdin.read()
 sys.stdin.close()
 
@@ -57,7 +59,7 @@ class LocalBridge(ZMQWebSocketBridge):
         return app
 
 
-bridge = LocalBridge(host=HOST)
+bridge = LocalBridge(host=HOST, port=PORT)
 
 # Exit with the process that started us, even if it dies without closing us (e.g. SIGKILL).
 import tornado.ioloop
@@ -104,10 +106,12 @@ def _stop_process(proc: subprocess.Popen[bytes]) -> None:
         proc.stdout.close()
 
 
-def _start_server(timeout: float) -> tuple[subprocess.Popen[bytes], str, str]:
-    """Start the bridge subprocess on 127.0.0.1 and read its ZMQ and web URLs."""
+def _start_server(timeout: float, host: str = _LOCALHOST, port: int | None = None
+                  ) -> tuple[subprocess.Popen[bytes], str, str]:
+    """Start the bridge subprocess on ``host`` (web page on ``port``, or the first free port from 7000) and read its
+    ZMQ and web URLs."""
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_CODE, _LOCALHOST],
+        [sys.executable, "-u", "-c", _SERVER_CODE, host, "" if port is None else str(port)],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
@@ -225,8 +229,11 @@ def live_view(
     timeout: float = 30.0,
     camera_target: ArrayLike | None = None,
     camera_position: ArrayLike | None = None,
+    host: str = _LOCALHOST,
+    port: int | None = None,
 ) -> LiveView:
-    """Start a MeshCat server on 127.0.0.1, draw the plan in it and replay the trajectory.
+    """Start a MeshCat server (on 127.0.0.1 unless ``host`` says otherwise), draw the plan in it and replay the
+    trajectory.
 
     Nothing is printed: show ``view.url`` to the user. The server runs in a subprocess until ``view.close()`` (also
     called at interpreter exit). A browser connecting later receives the whole scene, animation included. The page
@@ -244,6 +251,9 @@ def live_view(
         timeout: How long to wait for the server to start and to answer each command [s].
         camera_target: Point the camera orbits around, base frame [m].
         camera_position: Camera position, base frame [m].
+        host: Address the server listens on (default loopback: only this machine can connect; ``"0.0.0.0"`` opens
+            it to the network, without authentication).
+        port: Port of the web page (default: the first free one from 7000; its ZMQ port is chosen freely).
 
     Returns:
         The running :class:`LiveView`.
@@ -251,7 +261,11 @@ def live_view(
     Raises:
         RuntimeError: If the server does not start in time.
     """
-    proc, zmq_url, web_url = _start_server(timeout)
+    if not isinstance(host, str) or not host or any(c.isspace() for c in host):
+        raise InvalidArgument(f"host must be an address such as 127.0.0.1, got {host!r}")
+    if port is not None and (isinstance(port, bool) or not isinstance(port, int) or not 0 < port < 65536):
+        raise InvalidArgument(f"port must be an integer in [1, 65535], got {port!r}")
+    proc, zmq_url, web_url = _start_server(timeout, host, port)
     window = _ServerWindow(proc, zmq_url, web_url, timeout)
     try:
         viewer = meshcat.Visualizer(window=window)
