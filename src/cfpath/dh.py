@@ -24,6 +24,16 @@ Assumptions (the paper gives no masses, inertias or actuator limits):
   (13.2 N·m for joint 2, 4.9 N·m for joint 3, 0.7 N·m for joints 4–5), leaving room for a ~1 kg payload and
   acceleration; joint 1 (no gravity load) and joint 6 sized for inertia alone. Velocity limits
   are typical of small harmonic-drive arms (2 rad/s for the three proximal joints, 3 rad/s for the wrist).
+* Acceleration limits :data:`ARM6_ACCELERATION` [17, 18, 26, 50, 50, 50] rad/s²: half the effort left after the
+  largest static gravity torque over the joint range, over the largest diagonal entry of the mass matrix over the
+  range, ``0.5 (τ_max − max|G_j|) / max D_jj`` (20000 uniform samples of the range: max D_jj = 0.569, 0.577, 0.135,
+  0.0096, 0.0091, 0.00038 kg·m²; max|G_j| = 0, 13.2, 4.9, 0.69, 0.69, 0 N·m; ratios 17.6, 18.9, 26.1, 120, 127,
+  2609 rad/s²), rounded down to two digits and capped at 50 rad/s² (the light wrist joints would otherwise be allowed
+  hundreds). The other half of the effort is left for the Coriolis terms and the tracking controller.
+* Jerk limits :data:`ARM6_JERK` [170, 180, 260, 500, 500, 500] rad/s³: ten times the acceleration limit per second
+  (the full acceleration is reached in no less than 0.1 s, a typical bandwidth of a harmonic-drive joint's current
+  loop and of its structure). Both are checked on every arm6 plan; the paper's study (10 s, peaks below 2 rad/s²)
+  is far inside them.
 * Collision geometry: cylinders 5 mm wider than each tube and spheres enclosing each motor (Coal primitives: exact and
   fast distances). Visual geometry is the same shapes, coloured.
 
@@ -39,8 +49,10 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "ARM6_ACCELERATION",
     "ARM6_DH",
     "ARM6_HOME",
+    "ARM6_JERK",
     "ARM6_URDF_PATH",
     "DHRow",
     "arm6_urdf",
@@ -122,6 +134,11 @@ ARM6_DH: tuple[DHRow, ...] = (
 
 #: Home configuration [rad]: upper arm horizontal, forearm at 90° (inside joint 3's 60°…155° range).
 ARM6_HOME = np.array([0.0, 0.0, math.pi / 2, 0.0, 0.0, 0.0])
+
+#: Acceleration limits of arm6 [rad/s²] (derivation in the module docstring).
+ARM6_ACCELERATION = np.array([17.0, 18.0, 26.0, 50.0, 50.0, 50.0])
+#: Jerk limits of arm6 [rad/s³]: ten times the acceleration limits per second.
+ARM6_JERK = 10.0 * ARM6_ACCELERATION
 
 _COLLISION_MARGIN = 0.005  # [m] added to tube radii for the enclosing collision cylinders
 _GRIPPER_MASS = 0.4  # [kg]

@@ -4,6 +4,16 @@ A URDF ``velocity`` or ``effort`` of zero, or none at all, means "not given" (ur
 and no real actuator has a zero limit). Such a limit is taken from the override the caller passes
 (``load_robot(..., velocity_limit=..., effort_limit=...)`` or :meth:`cfpath.Robot.with_limits`); without one it is
 ``inf`` — unlimited — and a warning names the joints. It is never a hard zero.
+
+Acceleration and jerk limits (URDFs have none): arm6 carries documented values derived from its effort limits and
+inertia (:data:`cfpath.dh.ARM6_ACCELERATION`, :data:`cfpath.dh.ARM6_JERK`); any robot can be given others with
+:meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) or a scenario's ``[limits]`` table. Given limits are
+checked by every plan, like velocity limits. A robot without given ones gets the generic :data:`DEFAULT_ACCELERATION`
+and :data:`DEFAULT_JERK` (5 rad/s², 50 rad/s³; m/s², m/s³ for prismatic joints), which bound the durations that
+``duration="min-time"`` and ``"min-energy"`` find but are *not* checked on a plan of a given duration: on the
+benchmark's random scenes (8 s, cosine windows) plans reach 7.4 rad/s² (UR5) and 19 rad/s² (Panda) with short
+windows, so a default check would refuse plans that the paper's method and the benchmark accept; a user who knows
+the arm's limits gives them, and then they hold.
 """
 
 from __future__ import annotations
@@ -11,10 +21,17 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LimitSpec", "effort_unit", "resolve_limit", "velocity_unit"]
+__all__ = ["DEFAULT_ACCELERATION", "DEFAULT_JERK", "LimitSpec", "MotionLimits", "effort_unit", "motion_limits",
+           "resolve_limit", "velocity_unit"]
+
+#: Generic acceleration limit of a robot without given ones [rad/s² or m/s²] (timing only, see the module docstring).
+DEFAULT_ACCELERATION = 5.0
+#: Generic jerk limit of a robot without given ones [rad/s³ or m/s³].
+DEFAULT_JERK = 50.0
 
 #: A limit override: one number for every joint, a sequence ``(nq,)``, or ``{joint name: value}``.
 LimitSpec = float | Sequence[float] | Mapping[str, float]
@@ -30,6 +47,36 @@ def effort_unit(position_unit: str) -> str:
     return "N" if position_unit == "m" else "N·m"
 
 
+@dataclass(frozen=True)
+class MotionLimits:
+    """A robot's acceleration and jerk limits ``(nq,)`` and whether each was given (else the generic defaults)."""
+
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    given: tuple[bool, bool]
+
+
+def motion_limits(nq: int, units: Sequence[str], acceleration, jerk) -> MotionLimits:
+    """The acceleration and jerk limits of a robot: the given vectors ``(nq,)`` (> 0, ``inf`` for none), or the
+    generic defaults where ``None``."""
+    out = []
+    for kind, value, default in (("acceleration", acceleration, DEFAULT_ACCELERATION), ("jerk", jerk, DEFAULT_JERK)):
+        arr = np.full(nq, default) if value is None else np.array(value, dtype=float)
+        if arr.shape != (nq,) or not (arr > 0.0).all():  # also refuses NaN
+            raise ValueError(f"{kind} limits must be {nq} numbers > 0 (inf for none), got {value!r}")
+        arr.setflags(write=False)
+        out.append(arr)
+    return MotionLimits(out[0], out[1], (acceleration is not None, jerk is not None))
+
+
+def _unit(kind: str, position_unit: str) -> str:
+    if kind == "velocity":
+        return velocity_unit(position_unit)
+    if kind == "effort":
+        return effort_unit(position_unit)
+    return f"{position_unit}/s²" if kind == "acceleration" else f"{position_unit}/s³"
+
+
 def resolve_limit(
     kind: str,
     names: Sequence[str],
@@ -43,7 +90,7 @@ def resolve_limit(
     """One limit per joint, from the URDF values and an override.
 
     Args:
-        kind: ``"velocity"`` or ``"effort"`` (for messages).
+        kind: ``"velocity"``, ``"effort"``, ``"acceleration"`` or ``"jerk"`` (for messages).
         names: Joint names.
         units: Position unit per joint (``"rad"`` or ``"m"``).
         given: The URDF value per joint; ``None`` or 0 means not given.
@@ -57,7 +104,9 @@ def resolve_limit(
     Raises:
         ValueError: An override that is not > 0, of the wrong length, or naming an unknown joint.
     """
-    unit = velocity_unit if kind == "velocity" else effort_unit
+    def unit(position_unit: str) -> str:
+        return _unit(kind, position_unit)
+
     out = np.array([np.nan if g is None or g == 0.0 else float(g) for g in given], dtype=float)
 
     def check(value, j: int) -> float:

@@ -157,7 +157,7 @@ def load_robot(
             degenerate mesh), a free mimic or continuous joint, a bad ``lock``.
         FrameNotFound: Unknown tool frame (the message lists the model's frames).
     """
-    from ..dh import ARM6_HOME, ARM6_URDF_PATH
+    from ..dh import ARM6_ACCELERATION, ARM6_HOME, ARM6_JERK, ARM6_URDF_PATH
 
     name, preset, names = str(spec), None, robot_names()
     dirs = [str(d) for d in package_dirs]
@@ -210,8 +210,11 @@ def load_robot(
     model.effortLimit = resolve_limit("effort", joint_names, units, [j.effort for j in given], effort_limit,
                                       only_missing=True, robot=name)
 
+    motion: dict = {}
     if name == "arm6" and preset is None and str(spec) == "arm6":
         home = np.asarray(ARM6_HOME, dtype=float)
+        if model.nq == len(ARM6_ACCELERATION):  # documented limits of the bundled arm (not after locking joints)
+            motion = {"acceleration": ARM6_ACCELERATION, "jerk": ARM6_JERK}
         default_tool: str | None = "tool"
     else:
         home = np.array([_joint_value(model_full, q_ref, n) for n in joint_names])
@@ -231,4 +234,4 @@ def load_robot(
     if convex_hulls:
         collision = convexify(model, collision)
     return Robot(model, collision, visual, name=name, tool_frame=tool, home=home, urdf_path=Path(urdf),
-                 srdf_path=srdf_path)
+                 srdf_path=srdf_path, **motion)

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from ..errors import FrameNotFound
 from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
-from .limits import LimitSpec, effort_unit, resolve_limit, velocity_unit
+from .limits import LimitSpec, effort_unit, motion_limits, resolve_limit, velocity_unit
 
 __all__ = ["Robot", "frame_id"]
 
@@ -69,6 +69,8 @@ class Robot:
         urdf_path: Path | None,
         srdf_path: Path | None = None,
         self_collision: SelfCollision | None = None,
+        acceleration: np.ndarray | None = None,
+        jerk: np.ndarray | None = None,
     ) -> None:
         if model.nq != model.nv:
             raise ValueError(
@@ -92,6 +94,8 @@ class Robot:
         self._velocity = np.array(model.velocityLimit, dtype=float)
         self._effort = np.array(model.effortLimit, dtype=float)
         self._home = self.check_configuration(home, "home")
+        # acceleration and jerk limits: given (checked by every plan) or the generic defaults (used by timing only)
+        self._motion = motion_limits(model.nq, self._units, acceleration, jerk)
         for arr in (self._lower, self._upper, self._velocity, self._effort, self._home):
             arr.setflags(write=False)
 
@@ -124,7 +128,7 @@ class Robot:
         base = self._units[j]
         if derivative == -1:
             return effort_unit(base)
-        return {0: base, 1: velocity_unit(base), 2: f"{base}/s²"}[derivative]
+        return {0: base, 1: velocity_unit(base), 2: f"{base}/s²", 3: f"{base}/s³"}[derivative]
 
     @property
     def lower(self) -> np.ndarray:
@@ -145,6 +149,27 @@ class Robot:
     def effort_limit(self) -> np.ndarray:
         """Effort limits ``(nq,)`` [N·m or N]; ``inf`` where the URDF gives none (see :meth:`with_limits`)."""
         return self._effort
+
+    @property
+    def acceleration_limit(self) -> np.ndarray:
+        """Acceleration limits ``(nq,)`` [rad/s² or m/s²]: the given ones (arm6: documented in :mod:`cfpath.dh`;
+        :meth:`with_limits`, a scenario's ``[limits]``), else the generic default
+        :data:`~cfpath.model.limits.DEFAULT_ACCELERATION` (see :attr:`motion_limits_given`)."""
+        return self._motion.acceleration
+
+    @property
+    def jerk_limit(self) -> np.ndarray:
+        """Jerk limits ``(nq,)`` [rad/s³ or m/s³], like :attr:`acceleration_limit` (default
+        :data:`~cfpath.model.limits.DEFAULT_JERK`)."""
+        return self._motion.jerk
+
+    @property
+    def motion_limits_given(self) -> tuple[bool, bool]:
+        """Whether the acceleration and the jerk limits were given (True) or are the generic defaults (False).
+
+        :func:`cfpath.plan` checks the given ones on every plan; the defaults only bound ``duration="min-time"``
+        and ``"min-energy"`` (see :mod:`cfpath.model.limits` for why)."""
+        return self._motion.given
 
     @property
     def home(self) -> np.ndarray:
@@ -299,7 +324,8 @@ class Robot:
 
     # -- derived robots ----------------------------------------------------------------------------------------
 
-    def _derived(self, model: pin.Model, suffix: str) -> Robot:
+    def _derived(self, model: pin.Model, suffix: str, acceleration=None, jerk=None) -> Robot:
+        m = self._motion
         return Robot(
             model,
             self.collision_model,
@@ -310,15 +336,20 @@ class Robot:
             urdf_path=self.urdf_path,
             srdf_path=self.srdf_path,
             self_collision=self._self_collision,
+            acceleration=acceleration if acceleration is not None else (m.acceleration if m.given[0] else None),
+            jerk=jerk if jerk is not None else (m.jerk if m.given[1] else None),
         )
 
-    def with_limits(self, velocity: LimitSpec | None = None, effort: LimitSpec | None = None) -> Robot:
-        """A new Robot with other velocity and/or effort limits; this one is unchanged.
+    def with_limits(self, velocity: LimitSpec | None = None, effort: LimitSpec | None = None,
+                    acceleration: LimitSpec | None = None, jerk: LimitSpec | None = None) -> Robot:
+        """A new Robot with other velocity, effort, acceleration and/or jerk limits; this one is unchanged.
 
         Args:
             velocity: One number for every joint, ``(nq,)`` numbers, or ``{joint: value}`` [rad/s or m/s], > 0
                 (``inf`` for unlimited).
             effort: Same for efforts [N·m or N].
+            acceleration: Same for accelerations [rad/s² or m/s²]; once given, every plan checks them.
+            jerk: Same for jerks [rad/s³ or m/s³]; once given, every plan of a C² trajectory checks them.
         """
         model = pin.Model(self.model)
         names = self.joint_names
@@ -328,7 +359,12 @@ class Robot:
         if effort is not None:
             model.effortLimit = resolve_limit("effort", names, self._units, list(self._effort), effort,
                                               only_missing=False, robot=self.name)
-        return self._derived(model, "")
+        acc = None if acceleration is None else resolve_limit(
+            "acceleration", names, self._units, list(self._motion.acceleration), acceleration, only_missing=False,
+            robot=self.name)
+        jrk = None if jerk is None else resolve_limit(
+            "jerk", names, self._units, list(self._motion.jerk), jerk, only_missing=False, robot=self.name)
+        return self._derived(model, "", acc, jrk)
 
     def with_payload(self, mass: float, com: Sequence[float] = (0.0, 0.0, 0.0)) -> Robot:
         """A new Robot whose tool carries an extra point mass; this one is unchanged.

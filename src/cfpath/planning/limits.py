@@ -1,4 +1,11 @@
-"""Joint position and velocity limit checks with rigorous allowances between samples."""
+"""Joint position, velocity, acceleration and jerk limit checks with rigorous allowances between samples.
+
+Acceleration and jerk limits are checked where the robot has them given (:attr:`cfpath.Robot.motion_limits_given`:
+arm6's documented ones, :meth:`~cfpath.Robot.with_limits`, a scenario's ``[limits]``). The jerk is checked on C²
+trajectories only (quintic segments, smooth bumps, non-stop vias): the paper's cosine bump jumps in acceleration at
+its window edges (unbounded jerk), and those jumps are checked against the acceleration limit instead (the
+acceleration is sampled on both sides of every window edge).
+"""
 
 from __future__ import annotations
 
@@ -8,9 +15,10 @@ import numpy as np
 
 from ..errors import PlanningError
 from ..robot import Robot
+from ..timing import _bounds, _grid, acceleration_jumps, derivatives
 from ..trajectory import Trajectory
 
-__all__ = ["check_limits", "limit_excess", "window_limit_excess"]
+__all__ = ["check_limits", "check_motion_limits", "limit_excess", "motion_excess", "window_limit_excess"]
 
 
 def limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -53,12 +61,61 @@ def window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.nd
         pos, vel = np.maximum(pos, pos_w), np.maximum(vel, vel_w)
     return pos, vel
 
+def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[np.ndarray, np.ndarray | None]:
+    """Rigorous upper bounds of the acceleration- and jerk-limit excess of each joint [rad/s², rad/s³] (jerk:
+    ``None`` when a cosine window makes it unbounded).
+
+    First the analytic bounds of the whole trajectory (triangle inequality over segments and windows); where they
+    exceed a limit, sampled maxima (both sides of every via and window edge) plus the next derivative's bound times
+    half the sample spacing.
+    """
+    smooth = not np.any(acceleration_jumps(traj) > 0.0)
+    acc = traj.acceleration_bound() - robot.acceleration_limit
+    jerk_bound, snap_bound = _bounds(traj)
+    jerk = jerk_bound - robot.jerk_limit if smooth else None
+    if acc.max() > 0.0 or (jerk is not None and jerk.max() > 0.0):
+        t = _grid(traj, samples)
+        h = float(np.diff(t).max())
+        _, _, qdd, q3 = derivatives(traj, t)
+        acc = np.minimum(acc, np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0 - robot.acceleration_limit)
+        if jerk is not None:
+            jerk = np.minimum(jerk, np.abs(q3).max(axis=0) + snap_bound * h / 2.0 - robot.jerk_limit)
+    return acc, jerk
+
+
+def check_motion_limits(robot: Robot, traj: Trajectory, what: str) -> None:
+    """Raise PlanningError (``constraint="acceleration_limit"`` or ``"jerk_limit"``, ``amount`` the excess) if the
+    trajectory may exceed a given acceleration or jerk limit (see the module docstring)."""
+    check_acc, check_jerk = robot.motion_limits_given
+    if not (check_acc or check_jerk):
+        return
+    acc, jerk = motion_excess(robot, traj)
+    if (check_acc and acc.max() > 1e-9) or (check_jerk and jerk is not None and jerk.max() > 1e-9):
+        acc, jerk = motion_excess(robot, traj, 8193)  # closer samples: a tighter allowance
+    for kind, excess, limit, order, on in (("acceleration", acc, robot.acceleration_limit, 2, check_acc),
+                                           ("jerk", jerk, robot.jerk_limit, 3, check_jerk)):
+        if not on or excess is None:
+            continue
+        j = int(np.argmax(excess))
+        if excess[j] > 1e-9:
+            unit = robot.unit(j, order)
+            jumps = " (including the acceleration jumps at the cosine windows' edges)" \
+                if kind == "acceleration" and np.any(acceleration_jumps(traj) > 0.0) else ""
+            raise PlanningError(
+                f"{what} exceeds the {kind} limit of joint {j} ({robot.joint_names[j]}) by up to {excess[j]:.4g} "
+                f"{unit} (limit {limit[j]:.4g} {unit}){jumps}: lengthen the duration or the window period",
+                constraint=f"{kind}_limit",
+                amount=float(excess[j]),
+            )
+
+
 def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None:
-    """Raise PlanningError if the trajectory may leave the joint or velocity limits (bounds between samples).
+    """Raise PlanningError if the trajectory may leave the joint, velocity, acceleration or jerk limits (bounds
+    between samples; acceleration and jerk where given, see the module docstring).
 
     ``problems``: the optimised windows' problems, if any, whose grids give the check inside the windows.
     """
-    if not traj.windows:
+    if not traj.windows and traj.stops:
         pos = np.zeros(robot.nq) - 1.0  # quintic segments stay between their end points, checked on input
         vel = traj.velocity_bound() - robot.velocity_limit  # exact maximum of each quintic segment
     else:
@@ -81,3 +138,4 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None
             constraint="joint_limit",
             amount=float(pos[j]),
         )
+    check_motion_limits(robot, traj, what)

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -17,6 +17,7 @@ from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Bump, Trajectory, Window
 from .certificate import Certifier
+from .duration import EnergyCurve, RetimedPlan, retimed_plan, timed_plan
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
@@ -44,6 +45,13 @@ class Plan:
         obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
         planning_time: Wall time spent in :func:`plan`, certificate included [s].
         certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds).
+        limiting: With ``duration="min-time"`` or ``"min-energy"``: ``(limit, joint name)`` that set the duration
+            (``limit`` one of ``"velocity"``, ``"acceleration"``, ``"jerk"``, ``"effort"``; or ``("energy", None)``
+            when the least-energy duration is longer than the shortest one, ``("deadline", None)`` at
+            ``max_duration``); ``None`` for a given duration.
+        energy_curve: With ``duration="min-energy"``: energy, peak power and peak torque against the duration.
+        reference_duration: With ``duration="min-time"``/``"min-energy"``: the duration planned at before the
+            uniform scaling [s] (see :mod:`cfpath.planning.duration`).
     """
 
     robot: Robot
@@ -57,6 +65,16 @@ class Plan:
     obstacle_clearance: dict[str, float] = field(default_factory=dict)
     planning_time: float = 0.0
     certificate: Certificate | None = None
+    limiting: tuple[str, str | None] | None = None
+    energy_curve: EnergyCurve | None = None
+    reference_duration: float | None = None
+
+    def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
+                effort_margin: float = 0.0) -> RetimedPlan:
+        """The same path re-timed time-optimally by TOPP-RA within the velocity, acceleration and (``effort``)
+        effort limits (:func:`cfpath.retime.retime`): the configurations are those of this plan, so its clearance
+        certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`."""
+        return retimed_plan(self, method, gridpoints, effort, effort_margin)
 
     @property
     def duration(self) -> float:
@@ -84,10 +102,13 @@ def plan(
     scene: Scene,
     start,
     goal,
-    duration: float,
+    duration: float | Literal["min-time", "min-energy"],
     clearance: float,
     *,
     via=None,
+    stop: bool = True,
+    max_duration: float | None = None,
+    effort_margin: float = 0.0,
     amplitude=None,
     period: float | None = None,
     bump_kind: Bump = "cosine",
@@ -133,9 +154,18 @@ def plan(
         scene: The obstacles.
         start: Initial configuration ``(nq,)`` [rad].
         goal: Final configuration ``(nq,)`` [rad], or a 4×4 tool pose in the base frame solved by inverse kinematics.
-        duration: Total duration T [s].
+        duration: Total duration T [s]; or ``"min-time"``, the shortest duration within the velocity,
+            acceleration, jerk and effort limits, or ``"min-energy"``, the least-energy duration up to
+            ``max_duration`` (both: planned once at a reference duration, then scaled uniformly and re-certified;
+            see :mod:`cfpath.planning.duration`; ``plan.limiting`` says what set it).
         clearance: Minimum robot–obstacle distance d0 [m].
-        via: Optional via configurations ``(m, nq)`` [rad]; each segment is rest-to-rest.
+        via: Optional via configurations ``(m, nq)`` [rad].
+        stop: With ``via``: rest at every via (rest-to-rest segments, the paper's form; the default, so plans
+            through vias are unchanged), or ``False``: one C² trajectory that keeps moving through the vias
+            (:meth:`Trajectory.through` with ``stop=False``); windows may lie on any segment.
+        max_duration: The deadline of ``duration="min-energy"`` [s] (required there); with ``"min-time"`` a
+            PlanningError if the shortest duration is longer.
+        effort_margin: Fraction of the effort limits kept free by ``"min-time"``/``"min-energy"``, in [0, 1).
         amplitude: Fixed mode: scalar A (paper's literal form) or amplitude vector ``(nq,)`` [rad].
         period: Window period T' [s]; default from the encounter's length.
         bump_kind: ``"cosine"`` (Eq. 12) or ``"smooth"`` (C², see :mod:`cfpath.trajectory`).
@@ -152,15 +182,23 @@ def plan(
 
     Raises:
         PlanningError: Start, via or goal closer than ``clearance`` to an obstacle; obstacle unavoidable within the
-            joint limits; velocity limits exceeded; IK failure; fixed-mode trajectory closer than ``clearance``.
+            joint limits; velocity, acceleration or jerk limits exceeded (``constraint="velocity_limit"``,
+            ``"acceleration_limit"``, ``"jerk_limit"``); IK failure; fixed-mode trajectory closer than ``clearance``;
+            ``"min-time"`` longer than ``max_duration``.
         ValueError: Malformed arguments (shapes, non-finite numbers, non-positive duration...).
     """
     t_begin = time.perf_counter()
+    if isinstance(duration, str):
+        return _timed(robot, scene, start, goal, duration, clearance, max_duration, effort_margin, t_begin,
+                      {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
+                       "tolerance": tolerance, "certificate_tolerance": certificate_tolerance,
+                       "window_scale": window_scale, "ik_seed": ik_seed, "strategy": strategy})
     duration, clearance, tolerance, certificate_tolerance, window_scale, period = _checked_arguments(
         duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude, bump_kind)
     q_start, vias, q_goal = _end_points(robot, start, goal, via, ik_seed)
     points = np.array([q_start, *vias, q_goal])
-    nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration)
+    nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration,
+                                                                                                 stop=bool(stop))
     check_limits(robot, nominal, "the nominal trajectory")
     checker = scene.checker(robot)
     checker.reset()  # no warm start from earlier queries: a plan is a function of its inputs
@@ -209,6 +247,28 @@ def plan(
                         time.perf_counter() - t_begin, cert)
     assert failure is not None
     raise failure
+
+
+def _timed(robot, scene, start, goal, mode, clearance, max_duration, effort_margin, t_begin, kwargs) -> Plan:
+    """:func:`plan` with ``duration="min-time"`` or ``"min-energy"`` (see :mod:`cfpath.planning.duration`)."""
+    if mode not in ("min-time", "min-energy"):
+        raise ValueError(f'duration must be a number of seconds, "min-time" or "min-energy", got {mode!r}')
+    if max_duration is not None:
+        max_duration = positive(max_duration, "max_duration", "s")
+    elif mode == "min-energy":
+        raise ValueError('duration="min-energy" needs max_duration= (the deadline [s])')
+    if not 0.0 <= float(effort_margin) < 1.0:
+        raise ValueError(f"effort_margin must be in [0, 1), got {effort_margin!r}")
+    if kwargs["period"] is not None:
+        raise ValueError(f"period is in seconds of a given duration: with duration={mode!r} leave it to the planner")
+    q_start, vias, q_goal = _end_points(robot, start, goal, kwargs["via"], kwargs["ik_seed"])
+    nominal = Trajectory.through(np.array([q_start, *vias, q_goal]), 1.0, stop=bool(kwargs["stop"]))
+    if kwargs["via"] is not None:
+        kwargs = {**kwargs, "via": np.array(vias)}
+    found = timed_plan(lambda T: plan(robot, scene, q_start, q_goal, T, clearance, **kwargs), robot, mode,
+                       max_duration, float(effort_margin), nominal, kwargs["certificate_tolerance"],
+                       kwargs["tolerance"])
+    return replace(found, planning_time=time.perf_counter() - t_begin)
 
 
 def _checked_arguments(duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude,

@@ -1,0 +1,282 @@
+"""``duration="min-time"`` and ``"min-energy"``: plan once at a reference duration, then time the path uniformly.
+
+A uniform time scaling keeps the geometric path (the same configurations in the same order; see
+:mod:`cfpath.timing`), so the planner runs once, at a reference duration :func:`reference_duration` at which the
+nominal's peak joint speed is :data:`REFERENCE_SPEED_FRACTION` (10 %) of the velocity limits: far from the velocity
+limits, so the planner's own velocity-limit boxes on the window amplitudes (:func:`cfpath.planning.window.amplitude_box`)
+do not bind and the windows are those of the obstacles alone. The planned path is then scaled:
+
+* ``"min-time"``: to the shortest duration at which the whole trajectory (nominal and windows) keeps the velocity,
+  acceleration, jerk (C² trajectories only) and effort limits (:func:`cfpath.timing.min_time`; the torques from
+  RNEA with the robot's model at 2001 samples, within ``1 − effort_margin`` of the effort limits). The robot's
+  acceleration and jerk limits apply here even when they are the generic defaults (:mod:`cfpath.model.limits`).
+* ``"min-energy"``: to the duration in ``[min-time, max_duration]`` that minimises the energy
+  ``∫ Σ |τ_j q̇_j| dt`` of the computed-torque reference (the paper's Fig. 10–11 measure): a grid of
+  :data:`ENERGY_GRID` durations then a golden-section refinement, each duration a vector sum over one dynamics
+  pass (:class:`EnergyCurve` holds the grid, with the peak power and torque, for :mod:`cfpath.timing_figure`).
+
+The scaled trajectory is re-checked against the limits and re-certified (:func:`cfpath.certify.certify` on the
+scaled trajectory: its configurations are those of the certified plan, its motion bounds are not), and the
+clearance it proves must reach the requested one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..certify import certify
+from ..errors import PlanningError
+from ..retime import Retimed, retime
+from ..robot import Robot
+from ..scene import Scene
+from ..timing import (
+    JointLimits,
+    _bounds,
+    _effort_factor,
+    _grid,
+    _ratio,
+    _torque_parts,
+    acceleration_jumps,
+    derivatives,
+    scaled,
+)
+from ..trajectory import Trajectory
+
+__all__ = ["ENERGY_GRID", "REFERENCE_SPEED_FRACTION", "EnergyCurve", "RetimedPlan", "energy_curve",
+           "reference_duration", "retimed_plan", "timed_plan"]
+
+#: The reference duration makes the nominal's peak speed this fraction of the velocity limits.
+REFERENCE_SPEED_FRACTION = 0.1
+#: Durations of the energy grid of ``duration="min-energy"`` (before the golden-section refinement).
+ENERGY_GRID = 64
+#: Uniform samples of the kinematic peaks (plus both sides of every via and window edge; the allowances between
+#: samples make the peaks rigorous).
+SAMPLES = 2001
+#: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy). The torques are
+#: sampled, not bounded between samples: ``effort_margin`` covers what the samples miss.
+DYNAMICS_SAMPLES = 401
+
+
+@dataclass(frozen=True)
+class EnergyCurve:
+    """Energy, peak power and peak torque of one path against its duration (uniform time scaling).
+
+    Attributes:
+        durations: Durations T ``(n,)`` [s], increasing.
+        energy: ``∫ Σ_j |τ_j q̇_j| dt`` of the inverse-dynamics reference at each T ``(n,)`` [J].
+        peak_power: ``max_t Σ_j |τ_j q̇_j|`` at each T ``(n,)`` [W].
+        peak_torque: The largest |τ_j| over time and joints at each T ``(n,)`` [N·m].
+        chosen: The duration the plan took [s].
+    """
+
+    durations: np.ndarray
+    energy: np.ndarray
+    peak_power: np.ndarray
+    peak_torque: np.ndarray
+    chosen: float
+
+
+class _Dynamics:
+    """One dynamics pass on a path: evaluates energy, peak power and peak torque for any duration."""
+
+    def __init__(self, robot: Robot, trajectory: Trajectory, samples: int = DYNAMICS_SAMPLES) -> None:
+        self.T0 = trajectory.duration
+        self.t = np.linspace(0.0, self.T0, samples)
+        q, qd, qdd = trajectory(self.t)
+        self.h, self.g = _torque_parts(robot, q, qd, qdd)
+        self.speed = np.abs(qd)
+
+    def at(self, T: float) -> tuple[float, float, float]:
+        """``(energy [J], peak power [W], peak torque [N·m])`` of the path run in ``T`` [s]."""
+        k = self.T0 / T
+        tau = k * k * self.h + self.g
+        p = (np.abs(tau) * self.speed).sum(axis=1)  # power / k, at the original times
+        # ∫ k p dt_new with dt_new = dt / k: the energy is ∫ p dt over the original time
+        return float(np.trapezoid(p, self.t)), float(k * p.max()), float(np.abs(tau).max())
+
+
+def energy_curve(robot: Robot, trajectory: Trajectory, durations, chosen: float) -> EnergyCurve:
+    """The :class:`EnergyCurve` of ``trajectory`` (any timing of the path) at ``durations`` [s]."""
+    dyn = _Dynamics(robot, trajectory)
+    Ts = np.sort(np.asarray(durations, dtype=float))
+    rows = np.array([dyn.at(float(T)) for T in Ts])
+    return EnergyCurve(Ts, rows[:, 0], rows[:, 1], rows[:, 2], float(chosen))
+
+
+def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics
+             ) -> tuple[float, str, int]:
+    """The shortest duration of the path within the limits and ``(limit, joint)`` that sets it: the factors of
+    :func:`cfpath.timing.limit_report`, the kinematic peaks on :data:`SAMPLES` samples, the torques of ``dyn``.
+
+    Raises:
+        PlanningError: Gravity alone exceeds an effort limit on the path, or the path does not move.
+    """
+    limits = _limits(robot)
+    t = _grid(trajectory, SAMPLES)
+    h = float(np.diff(t).max())
+    _, qd, qdd, jerk = derivatives(trajectory, t)
+    jerk_bound, snap_bound = _bounds(trajectory)
+    factor = {
+        "velocity": _ratio(limits.velocity, np.abs(qd).max(axis=0) + trajectory.acceleration_bound() * h / 2.0, 1.0),
+        "acceleration": _ratio(limits.acceleration, np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0, 2.0),
+    }
+    if not np.any(acceleration_jumps(trajectory) > 0.0):  # C²: the jerk is bounded
+        factor["jerk"] = _ratio(limits.jerk, np.abs(jerk).max(axis=0) + snap_bound * h / 2.0, 3.0)
+    factor["effort"] = _effort_factor(dyn.h, dyn.g, limits.effort * (1.0 - effort_margin))
+    name, joint, k = "velocity", 0, math.inf
+    for kind, f in factor.items():
+        j = int(np.argmin(f))
+        if f[j] < k:
+            name, joint, k = kind, j, float(f[j])
+    if k == 0.0:
+        raise PlanningError(f"joint {joint} ({robot.joint_names[joint]}): gravity alone exceeds its effort limit "
+                            f"(with effort_margin = {effort_margin}) on this path; no duration can keep it",
+                            constraint="effort_limit")
+    if not math.isfinite(k):
+        raise PlanningError("no limit constrains this path (it does not move): its duration is arbitrary",
+                            constraint="velocity_limit")
+    return trajectory.duration / k, name, joint
+
+
+def reference_duration(robot: Robot, nominal: Trajectory) -> float:
+    """The duration [s] at which ``nominal`` (any timing) peaks at :data:`REFERENCE_SPEED_FRACTION` of the velocity
+    limits (of the acceleration limits where no joint has a finite velocity limit), at least 0.1 s."""
+    speed = nominal.velocity_bound() * nominal.duration  # at T = 1 s
+    finite = np.isfinite(robot.velocity_limit)
+    if finite.any() and speed[finite].max() > 0.0:
+        T = float((speed[finite] / (REFERENCE_SPEED_FRACTION * robot.velocity_limit[finite])).max())
+    else:
+        acc = nominal.acceleration_bound() * nominal.duration**2
+        T = math.sqrt(float((acc / (REFERENCE_SPEED_FRACTION * robot.acceleration_limit)).max()))
+    return max(T, 0.1)
+
+
+def _golden(f, lo: float, hi: float, iterations: int = 60) -> tuple[float, float]:
+    """Minimum of ``f`` on ``[lo, hi]`` by golden-section search: ``(x, f(x))``."""
+    r = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - r * (hi - lo), lo + r * (hi - lo)
+    fa, fb = f(a), f(b)
+    for _ in range(iterations):
+        if hi - lo <= 1e-7 * hi:
+            break
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - r * (hi - lo)
+            fa = f(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + r * (hi - lo)
+            fb = f(b)
+    return (a, fa) if fa < fb else (b, fb)
+
+
+def _limits(robot: Robot) -> JointLimits:
+    return JointLimits(robot.velocity_limit, robot.acceleration_limit, robot.jerk_limit, robot.effort_limit)
+
+
+def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, effort_margin: float, nominal: Trajectory,
+               certificate_tolerance: float, tolerance: float):
+    """:func:`cfpath.plan` for ``duration="min-time"`` or ``"min-energy"`` (see the module docstring).
+
+    Args:
+        planner: ``planner(T)`` plans at the fixed duration T [s] (the other arguments of :func:`cfpath.plan` bound).
+        robot: The robot.
+        mode: ``"min-time"`` or ``"min-energy"``.
+        max_duration: The deadline of ``"min-energy"`` [s] (required there; an upper bound for ``"min-time"``).
+        effort_margin: Fraction of the effort limits kept free, in [0, 1).
+        nominal: The nominal trajectory at any timing (for the reference duration).
+        certificate_tolerance: The plan's certificate tolerance [m].
+        tolerance: The plan's clearance tolerance [m].
+
+    Returns:
+        The plan at the duration found, with ``limiting`` and (min-energy) ``energy_curve`` set.
+    """
+    from .limits import check_limits
+
+    reference = planner(reference_duration(robot, nominal))
+    dyn = _Dynamics(robot, reference.trajectory)
+    t_min, limit, joint = shortest(robot, reference.trajectory, effort_margin, dyn)
+    t_min *= 1.0 + 1e-6  # the factors are exact; keep round-off on the admissible side
+    limiting: tuple[str, str | None] = (limit, robot.joint_names[joint])
+    if max_duration is not None and t_min > max_duration:
+        raise PlanningError(
+            f"duration={mode!r}: the shortest duration within the limits is {t_min:.4g} s (set by the {limit} limit "
+            f"of joint {joint} ({robot.joint_names[joint]})), longer than max_duration = {max_duration:.4g} s",
+            constraint=f"{limit}_limit", amount=float(t_min - max_duration))
+    T, curve = t_min, None
+    if mode == "min-energy":
+        assert max_duration is not None
+        grid = np.linspace(t_min, max_duration, ENERGY_GRID)
+        E = np.array([dyn.at(float(x))[0] for x in grid])
+        i = int(np.argmin(E))
+        best, best_E = _golden(lambda x: dyn.at(x)[0], float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)]))
+        T = best if best_E < E[i] else float(grid[i])
+        rows = np.array([dyn.at(float(x)) for x in grid])
+        curve = EnergyCurve(grid, rows[:, 0], rows[:, 1], rows[:, 2], T)
+        if T >= max_duration * (1.0 - 1e-9):
+            limiting = ("deadline", None)
+        elif T > t_min * (1.0 + 1e-6):
+            limiting = ("energy", None)
+    traj = scaled(reference.trajectory, T)
+    check_limits(robot, traj, f"the {mode} trajectory")
+    checker = reference.scene.checker(robot)
+    checker.reset()
+    cert = certify(checker, traj, tolerance=certificate_tolerance, sufficient=reference.clearance, max_gap=tolerance)
+    if cert.lower_bound < reference.clearance:  # the path is the certified one: only round-off could do this
+        raise PlanningError(
+            f"duration={mode!r}: the re-certified {T:.4g} s trajectory proves only {cert.lower_bound:.4g} m, below the "
+            f"clearance {reference.clearance:.4g} m", constraint="clearance",
+            amount=float(reference.clearance - cert.lower_bound))
+    names = reference.scene.names
+    per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(names)}
+    return replace(reference, trajectory=traj, nominal=scaled(reference.nominal, T), min_clearance=cert.lower_bound,
+                   min_clearance_time=cert.t_min, obstacle_clearance=per_obstacle, certificate=cert,
+                   limiting=limiting, energy_curve=curve, reference_duration=reference.duration)
+
+
+@dataclass(frozen=True)
+class RetimedPlan:
+    """A certified plan's path re-timed by TOPP-RA (:meth:`cfpath.Plan.retimed`): what :func:`cfpath.simulate`
+    tracks (its ``trajectory``, with the ``scene`` for the executed clearance).
+
+    Attributes:
+        robot: The robot.
+        scene: The obstacles.
+        trajectory: The re-timed motion (same configurations as ``plan.trajectory``, another timing).
+        plan: The certified plan; its ``min_clearance`` holds for ``trajectory`` too (same configurations).
+        method: ``"toppra"``.
+    """
+
+    robot: Robot
+    scene: Scene
+    trajectory: Retimed
+    plan: object
+    method: str = "toppra"
+
+    @property
+    def duration(self) -> float:
+        """Duration of the re-timed motion [s]."""
+        return self.trajectory.duration
+
+    @property
+    def min_clearance(self) -> float:
+        """The plan's certified clearance [m] (the path is the same)."""
+        return float(self.plan.min_clearance)  # type: ignore[attr-defined]
+
+
+def retimed_plan(plan, method: str, gridpoints: int, effort: bool, effort_margin: float) -> RetimedPlan:
+    """:meth:`cfpath.Plan.retimed`: TOPP-RA within the robot's velocity, acceleration and effort limits (the
+    acceleration limits apply even when they are the generic defaults, as for ``"min-time"``)."""
+    if method != "toppra":
+        raise ValueError(f'retiming method must be "toppra", got {method!r}')
+    if not 0.0 <= float(effort_margin) < 1.0:
+        raise ValueError(f"effort_margin must be in [0, 1), got {effort_margin!r}")
+    robot = plan.robot
+    limits = _limits(robot)
+    if effort_margin:
+        limits = replace(limits, effort=limits.effort * (1.0 - effort_margin))
+    return RetimedPlan(robot, plan.scene, retime(robot, plan.trajectory, limits, gridpoints=gridpoints,
+                                                 effort=effort), plan)
