@@ -82,6 +82,8 @@ def _summary_rows(runs: dict) -> list[dict]:
             {
                 "run": label,
                 "mode": run.plan.mode,
+                "T [s]": run.plan.duration,
+                "T set by": _set_by(run.plan),
                 "plan [ms]": 1e3 * run.plan.planning_time,
                 "certified >= [m]": run.plan.min_clearance,
                 "sampled [m]": min(run.plan.obstacle_clearance.values(), default=float("inf")),
@@ -94,6 +96,16 @@ def _summary_rows(runs: dict) -> list[dict]:
             }
         )
     return rows
+
+
+def _set_by(plan) -> str:
+    """What set the duration: "given", or the limit and joint of duration = "min-time"/"min-energy"; a cosine
+    window's acceleration jumps count against the acceleration limit (its jerk is unbounded: no jerk limit)."""
+    if plan.limiting is None:
+        return "given"
+    limit, joint = plan.limiting
+    jumps = "+jumps" if limit == "acceleration" and any(w.bump == "cosine" for w in plan.windows) else ""
+    return f"{limit}{jumps} {joint}" if joint else limit
 
 
 def _format_rows(rows: list[dict]) -> str:
@@ -149,7 +161,7 @@ def _demo(args: argparse.Namespace) -> int:
     runs = {}
     with OutputFolder(out) as tmp:
         for label, scenario in scenarios.items():
-            _progress(f"{label}: planning and simulating ({scenario.duration:g} s at dt = {scenario.dt:g} s)")
+            _progress(f"{label}: planning and simulating ({scenario.duration} s at dt = {scenario.dt:g} s)")
             runs[label] = run(scenario)
             _warn_about(label, runs[label])
         rows = _summary_rows(runs)
@@ -195,6 +207,13 @@ def _plan(args: argparse.Namespace) -> int:
             raise _prefixed(exc, args.scenario) from exc
         _warn_about(label, result)
         print(_format_rows(_summary_rows({label: result})), flush=True)
+        if any(w.bump == "cosine" for w in result.plan.windows):
+            print("cosine windows: their acceleration jumps are checked against the acceleration limit; "
+                  "no jerk limit applies (unbounded jerk at the window edges)", flush=True)
+        if result.plan.energy_curve is not None and not getattr(args, "no_figures", False):
+            from .timing_figure import save_energy_figure
+
+            save_energy_figure(result.plan.energy_curve, tmp / "energy_vs_duration.png")
         _progress(f"writing {_written(args)}")
         _save(result, tmp, args, f"cfpath — {label}")
     _progress(f"wrote {out.resolve()}: {_written(args)}")

@@ -52,6 +52,13 @@ def plan_report(plan: Plan) -> dict[str, Any]:
             "min_clearance_time_s": plan.min_clearance_time,
             "obstacle_min_sampled_m": plan.obstacle_clearance,
             "certificate_samples": None if cert is None else cert.samples,
+            # what set the duration (duration = "min-time"/"min-energy"): {"limit", "joint"}; None for a given one
+            "duration_set_by": None if plan.limiting is None else {"limit": plan.limiting[0],
+                                                                   "joint": plan.limiting[1]},
+            "reference_duration_s": plan.reference_duration,
+            "energy_curve": None if plan.energy_curve is None else {
+                "duration_s": plan.energy_curve.durations, "energy_J": plan.energy_curve.energy,
+                "peak_power_W": plan.energy_curve.peak_power, "peak_torque_Nm": plan.energy_curve.peak_torque},
             "obstacles": list(plan.scene.names),
             "windows": [
                 {

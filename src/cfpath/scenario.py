@@ -8,7 +8,10 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     goal  = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]      # rad; or a tool pose:  [goal]  position = [x, y, z]  rpy = [r, p, y]
     #                                           # (m and rad, base frame; rpy is required: no silent orientation)
     # via = [[...], ...]         # rad, via configurations (rest-to-rest segments)
-    duration = 10.0              # s
+    # stop = true                # false: one C² trajectory that keeps moving through the vias
+    duration = 10.0              # s; or "min-time" (shortest within the limits) or "min-energy" (needs max_duration)
+    # max_duration = 6.0         # s, the deadline of "min-energy" (an upper bound for "min-time")
+    # effort_margin = 0.0        # fraction of the effort limits "min-time"/"min-energy" keep free, in [0, 1)
     clearance = 0.05             # m, the paper's d0
     # bump = "cosine"            # "cosine" (Eq. 12) or "smooth" (C²)
     # amplitude = [0, 0.16, 0.08, 0, 0, 0]  # fixed mode: amplitude vector a [rad], or a scalar A = the paper's
@@ -16,6 +19,10 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # paper_A = [0, 0.4, 0.25, 0, 0, 0]     # fixed mode, alternative: per-joint A of the literal a = A ⊙ (θf − θi)
     # period = 4.0               # s, window period T'
     # dt = 0.001                 # s, control and integration step (>= 1 µs, <= duration / 10)
+
+    [limits]                     # optional, per joint: one number or a list (rad or m based units)
+    # acceleration = 5.0         # rad/s²: once given, checked by every plan (arm6 has documented ones)
+    # jerk = 50.0                # rad/s³: checked on C² trajectories (smooth bump, no cosine window)
 
     [[obstacles]]
     type = "sphere"              # sphere | box | cylinder | capsule | mesh
@@ -74,8 +81,9 @@ __all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
 MAX_FILE_BYTES = 1 << 20
 
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
-        "dt",
+        "dt", "stop", "max_duration", "effort_margin", "limits",
         "obstacles", "controller", "plant"}
+_LIMITS = {"acceleration", "jerk"}
 _OBSTACLE_FIELDS = {
     "sphere": ({"center", "radius"}, set()),
     "box": ({"center", "size"}, {"rpy"}),
@@ -98,7 +106,7 @@ class Scenario:
         start: Start configuration [rad], or ``None`` for the robot's home.
         goal: Goal configuration [rad], or a 4×4 tool pose.
         via: Via configurations ``(m, nq)`` [rad] (``m`` may be 0).
-        duration: Total duration [s].
+        duration: Total duration [s], or ``"min-time"`` / ``"min-energy"``.
         clearance: Minimum distance d0 [m].
         bump: ``"cosine"`` or ``"smooth"``.
         amplitude: Fixed-mode amplitude (scalar A or vector [rad]) or ``None`` (optimised mode).
@@ -108,6 +116,10 @@ class Scenario:
         obstacles: The obstacles.
         controller: ``{"type": "ctc"|"pd", "omega": ..., "kp": ..., "kv": ...}`` (gains may be absent).
         plant: ``{"payload": kg, "payload_com": (3,), "mass_scale": factor}``.
+        stop: Rest at every via (default) or keep moving through them.
+        max_duration: Deadline of ``"min-energy"`` [s], or ``None``.
+        effort_margin: Fraction of the effort limits kept free by ``"min-time"``/``"min-energy"``.
+        limits: ``{"acceleration": ..., "jerk": ...}`` overrides (a number or ``(nq,)``), possibly empty.
     """
 
     source: Path | None
@@ -116,7 +128,7 @@ class Scenario:
     start: np.ndarray | None
     goal: np.ndarray
     via: np.ndarray
-    duration: float
+    duration: float | str
     clearance: float
     bump: str = "cosine"
     amplitude: float | np.ndarray | None = None
@@ -126,6 +138,10 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     controller: dict[str, Any] = field(default_factory=lambda: {"type": "ctc"})
     plant: dict[str, Any] = field(default_factory=dict)
+    stop: bool = True
+    max_duration: float | None = None
+    effort_margin: float = 0.0
+    limits: dict[str, Any] = field(default_factory=dict)
 
     def load_robot(self) -> Robot:
         """The scenario's robot, with its nq checked against start, goal, via and amplitude."""
@@ -134,6 +150,11 @@ class Scenario:
                 robot = load_robot(self.robot, self.tool_frame)
         except CfpathError as exc:
             raise ScenarioError("robot", str(exc)) from exc
+        if self.limits:
+            try:
+                robot = robot.with_limits(**self.limits)
+            except ValueError as exc:
+                raise ScenarioError("limits", str(exc)) from exc
         for name, value in (("start", self.start), ("goal", self.goal if self.goal.ndim == 1 else None)):
             if value is not None and value.shape != (robot.nq,):
                 raise ScenarioError(name, f"has {value.size} values but robot {robot.name!r} has {robot.nq} joints")
@@ -180,6 +201,9 @@ class Scenario:
             "amplitude": amplitude,
             "period": self.period,
             "bump_kind": self.bump,
+            "stop": self.stop,
+            "max_duration": self.max_duration,
+            "effort_margin": self.effort_margin,
         }
 
     def plant_robot(self, robot: Robot) -> Robot:
@@ -281,7 +305,32 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if via_rows and len({len(v) for v in via_rows}) != 1:
         raise ScenarioError("via", "all via configurations must have the same number of joints")
     via = np.array(via_rows) if via_rows else np.zeros((0, 0))
-    duration = _number(data["duration"], "duration", positive=True)
+    duration: float | str
+    if isinstance(data["duration"], str):
+        duration = data["duration"]
+        if duration not in ("min-time", "min-energy"):
+            raise ScenarioError("duration", f'must be a number of seconds, "min-time" or "min-energy", got {_show(duration)}')
+    else:
+        duration = _number(data["duration"], "duration", positive=True)
+    max_duration = None if "max_duration" not in data else _number(data["max_duration"], "max_duration", positive=True)
+    if duration == "min-energy" and max_duration is None:
+        raise ScenarioError("max_duration", 'missing: duration = "min-energy" needs a deadline max_duration [s]')
+    effort_margin = _number(data.get("effort_margin", 0.0), "effort_margin", nonnegative=True)
+    if effort_margin >= 1.0:
+        raise ScenarioError("effort_margin", f"must be in [0, 1), got {_show(data['effort_margin'])}")
+    stop = data.get("stop", True)
+    if not isinstance(stop, bool):
+        raise ScenarioError("stop", f"must be true or false, got {_show(stop)}")
+    limits_value = data.get("limits", {})
+    if not isinstance(limits_value, dict):
+        raise ScenarioError("limits", "must be a table ([limits])")
+    _check_keys(limits_value, _LIMITS, "limits")
+    limits = {key: _vector(v, f"limits.{key}") if isinstance(v, list) else _number(v, f"limits.{key}", positive=True)
+              for key, v in limits_value.items()}
+    for key, v in limits.items():
+        if np.any(np.asarray(v) <= 0.0):
+            raise ScenarioError(f"limits.{key}", f"must be > 0, got {_show(limits_value[key])}")
+    horizon = duration if isinstance(duration, float) else max_duration
     clearance = _number(data["clearance"], "clearance", nonnegative=True)
     bump = data.get("bump", "cosine")
     if bump not in ("cosine", "smooth"):
@@ -297,13 +346,16 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     period = data.get("period")
     if period is not None:
         period = _number(period, "period", positive=True, bound=(MIN_STEP, math.inf, "s"))
+        if isinstance(duration, str):
+            raise ScenarioError("period", f"is in seconds of a given duration: with duration = {duration!r} leave it "
+                                          "to the planner")
         if period > duration:
             raise ScenarioError("period", f"{period} s is longer than the duration {duration} s")
     dt = _number(data.get("dt", 1e-3), "dt", positive=True, bound=(MIN_STEP, math.inf, "s"))
-    if dt > 0.1 * duration:
+    if isinstance(duration, float) and dt > 0.1 * duration:
         raise ScenarioError("dt", f"{dt} s is too coarse for a {duration} s trajectory (at most duration / 10)")
-    if duration / dt > MAX_STEPS:
-        raise ScenarioError("dt", f"duration / dt = {duration:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
+    if horizon is not None and horizon / dt > MAX_STEPS:
+        raise ScenarioError("dt", f"duration / dt = {horizon:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
                                   "rollout may take (cfpath.simulate.MAX_STEPS)")
     obstacles_value = data.get("obstacles", [])
     if not isinstance(obstacles_value, list):
@@ -355,7 +407,8 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     return Scenario(
         source=source, robot=robot, tool_frame=tool_frame, start=start, goal=goal, via=via, duration=duration,
         clearance=clearance, bump=bump, amplitude=amplitude, paper_A=paper_A, period=period, dt=dt, obstacles=obstacles,
-        controller=controller, plant=plant,
+        controller=controller, plant=plant, stop=stop, max_duration=max_duration, effort_margin=effort_margin,
+        limits=limits,
     )
 
 
