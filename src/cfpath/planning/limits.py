@@ -83,10 +83,11 @@ def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[
     return acc, jerk
 
 
-def check_motion_limits(robot: Robot, traj: Trajectory, what: str) -> None:
+def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = True) -> None:
     """Raise PlanningError (``constraint="acceleration_limit"`` or ``"jerk_limit"``, ``amount`` the excess) if the
-    trajectory may exceed a given acceleration or jerk limit (see the module docstring)."""
+    trajectory may exceed a given acceleration or (``jerk``) jerk limit (see the module docstring)."""
     check_acc, check_jerk = robot.motion_limits_given
+    check_jerk = check_jerk and jerk
     if not (check_acc or check_jerk):
         return
     acc, jerk = motion_excess(robot, traj)
@@ -109,11 +110,12 @@ def check_motion_limits(robot: Robot, traj: Trajectory, what: str) -> None:
             )
 
 
-def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None:
+def check_limits(robot: Robot, traj: Trajectory, what: str, problems=(), *, jerk: bool = True) -> None:
     """Raise PlanningError if the trajectory may leave the joint, velocity, acceleration or jerk limits (bounds
     between samples; acceleration and jerk where given, see the module docstring).
 
     ``problems``: the optimised windows' problems, if any, whose grids give the check inside the windows.
+    ``jerk=False``: no jerk check (the nominal of a plan whose windows may be cosine bumps, unbounded in jerk).
     """
     if not traj.windows and traj.stops:
         pos = np.zeros(robot.nq) - 1.0  # quintic segments stay between their end points, checked on input
@@ -138,4 +140,4 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None
             constraint="joint_limit",
             amount=float(pos[j]),
         )
-    check_motion_limits(robot, traj, what)
+    check_motion_limits(robot, traj, what, jerk)

@@ -199,7 +199,7 @@ def plan(
     points = np.array([q_start, *vias, q_goal])
     nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration,
                                                                                                  stop=bool(stop))
-    check_limits(robot, nominal, "the nominal trajectory")
+    check_limits(robot, nominal, "the nominal trajectory", jerk=len(scene) == 0)  # windows may make it unbounded
     checker = scene.checker(robot)
     checker.reset()  # no warm start from earlier queries: a plan is a function of its inputs
     labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]

@@ -1,0 +1,246 @@
+"""Issue 16 through plan(): acceleration and jerk limits, duration="min-time"/"min-energy", non-stop vias, retiming.
+
+Checked against independent math: dense samples of the trajectory with finite-difference jerks, torques from plain
+Pinocchio RNEA, energies integrated on dense samples of each scaled trajectory, distances from plain Coal
+(tests/independent.py), and the closed-form peaks of the quintic (|P''| = 10/√3, |P'''| = 60).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import cfpath
+from cfpath.scenario import parse_scenario
+from cfpath.timing import scaled
+
+from .independent import dense_distances
+
+GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
+SPHERE = cfpath.Sphere([0.35, 0.25, 0.40], 0.05)
+
+
+def dense(traj, n: int = 20001):
+    """``t, q, qd, qdd, jerk`` on ``n`` samples; the jerk by central differences of the accelerations."""
+    t = np.linspace(0.0, traj.duration, n)
+    q, qd, qdd = traj(t)
+    h = 1e-5 * traj.duration
+    jerk = (traj(np.clip(t + h, 0, traj.duration))[2] - traj(np.clip(t - h, 0, traj.duration))[2]) / (2 * h)
+    return t, q, qd, qdd, jerk
+
+
+def torques(robot, q, qd, qdd) -> np.ndarray:
+    model, data = robot.model, robot.model.createData()
+    return np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+
+
+def energy_of(robot, traj, n: int = 801) -> float:
+    t = np.linspace(0.0, traj.duration, n)
+    q, qd, qdd = traj(t)
+    return float(np.trapezoid((np.abs(torques(robot, q, qd, qdd) * qd)).sum(axis=1), t))
+
+
+# -- limits on the robot --------------------------------------------------------------------------------------------
+
+
+def test_arm6_has_documented_motion_limits_and_others_the_defaults(arm6, ur5):
+    from cfpath.dh import ARM6_ACCELERATION, ARM6_JERK
+
+    np.testing.assert_array_equal(arm6.acceleration_limit, ARM6_ACCELERATION)
+    np.testing.assert_array_equal(arm6.jerk_limit, ARM6_JERK)
+    assert arm6.motion_limits_given == (True, True)
+    assert arm6.with_payload(1.0).motion_limits_given == (True, True)  # derived robots keep them
+    np.testing.assert_array_equal(ur5.acceleration_limit, 5.0)
+    np.testing.assert_array_equal(ur5.jerk_limit, 50.0)
+    assert ur5.motion_limits_given == (False, False)
+    r = ur5.with_limits(acceleration={"elbow_joint": 2.0}, jerk=[30.0] * 6)
+    assert r.motion_limits_given == (True, True)
+    assert r.acceleration_limit[ur5.joint_names.index("elbow_joint")] == 2.0
+    np.testing.assert_array_equal(r.jerk_limit, 30.0)
+    with pytest.raises(ValueError, match="acceleration"):
+        ur5.with_limits(acceleration=-1.0)
+    # the derivation of cfpath.dh: half the effort left after gravity over the largest diagonal inertia, capped at 50
+    rng = np.random.default_rng(3)
+    qs = rng.uniform(arm6.lower, arm6.upper, size=(2000, 6))
+    d = np.array([np.diag(arm6.mass_matrix(q)) for q in qs]).max(axis=0)
+    g = np.array([np.abs(arm6.gravity(q)) for q in qs]).max(axis=0)
+    assert np.all(ARM6_ACCELERATION <= np.minimum(0.5 * (arm6.effort_limit - g) / d, 50.0) + 1e-9)
+
+
+def test_acceleration_limit_is_checked_with_context(ur5):
+    start, goal = ur5.home, ur5.home + np.array([0.6, 0, 0, 0, 0, 0])
+    peak = 0.6 * 10.0 / math.sqrt(3.0) / 2.0**2  # the quintic's analytic peak acceleration in 2 s
+    robot = ur5.with_limits(acceleration=0.5 * peak)
+    with pytest.raises(cfpath.PlanningError, match="acceleration limit of joint 0") as info:
+        cfpath.plan(robot, cfpath.Scene([]), start, goal, 2.0, 0.02)
+    assert info.value.constraint == "acceleration_limit"
+    assert 0.5 * peak - 1e-9 <= info.value.amount <= 0.5 * peak * 1.01
+    assert ur5.joint_names[0] in str(info.value)
+    cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # the generic default is not checked ...
+    cfpath.plan(ur5.with_limits(acceleration=1.01 * peak), cfpath.Scene([]), start, goal, 2.0, 0.02)  # ... a given one
+
+
+def test_jerk_limit_applies_to_c2_trajectories_only(arm6):
+    start = arm6.home
+    jerk_peak = 60.0 * 1.2 / 3.0**3  # joint 0 moves 1.2 rad in 3 s: |q'''| peaks at 60 Δ / T³
+    robot = arm6.with_limits(jerk=0.5 * jerk_peak)
+    with pytest.raises(cfpath.PlanningError) as info:
+        cfpath.plan(robot, cfpath.Scene([]), start, GOAL, 3.0, 0.05)
+    assert info.value.constraint == "jerk_limit" and info.value.amount >= 0.5 * jerk_peak - 1e-9
+    # a cosine window (fixed mode) makes the jerk unbounded: no jerk limit, its jumps count as accelerations
+    scene = cfpath.Scene([SPHERE])
+    amp = np.array([0.0, 0.4, 0.25, 0.0, 0.0, 0.0]) * (GOAL - start)  # the demo's paper_fixed window
+    p = cfpath.plan(arm6.with_limits(jerk=1e-3), scene, start, GOAL, 10.0, 0.0, amplitude=amp, period=6.0)
+    assert p.windows and p.windows[0].bump == "cosine"
+    jump = p.windows[0].acceleration_jump.max()
+    with pytest.raises(cfpath.PlanningError, match="cosine windows' edges") as info:
+        cfpath.plan(arm6.with_limits(acceleration=0.9 * jump), scene, start, GOAL, 10.0, 0.0, amplitude=amp,
+                    period=6.0)
+    assert info.value.constraint == "acceleration_limit"
+
+
+# -- min-time ---------------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def fast(arm6):
+    robot = arm6.with_limits(acceleration=3.0, jerk=40.0)
+    return robot, cfpath.plan(robot, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.05, bump_kind="smooth",
+                              effort_margin=0.1)
+
+
+def test_min_time_keeps_every_limit_at_dense_samples(fast):
+    robot, p = fast
+    assert p.limiting is not None and p.limiting[0] in ("velocity", "acceleration", "jerk", "effort")
+    assert p.limiting[1] in robot.joint_names
+    assert p.duration < 0.5 * p.reference_duration
+    _, q, qd, qdd, jerk = dense(p.trajectory)
+    assert np.all(np.abs(qd) <= robot.velocity_limit * (1 + 1e-9))
+    assert np.all(np.abs(qdd) <= robot.acceleration_limit * (1 + 1e-9))
+    assert np.all(np.abs(jerk) <= robot.jerk_limit * (1 + 1e-4))
+    tau = torques(robot, q[::10], qd[::10], qdd[::10])
+    assert np.all(np.abs(tau) <= 0.9 * robot.effort_limit * (1 + 1e-3))
+    assert np.all(q <= robot.upper + 1e-9) and np.all(q >= robot.lower - 1e-9)
+
+
+def test_min_time_is_tight(fast):
+    """The same path 3 % faster exceeds the reported limit at the reported joint."""
+    robot, p = fast
+    limit, joint = p.limiting
+    j = robot.joint_names.index(joint)
+    _, q, qd, qdd, jerk = dense(scaled(p.trajectory, 0.97 * p.duration))
+    if limit == "effort":
+        peak, bound = np.abs(torques(robot, q[::10], qd[::10], qdd[::10])[:, j]).max(), 0.9 * robot.effort_limit[j]
+    else:
+        values = {"velocity": qd, "acceleration": qdd, "jerk": jerk}[limit]
+        peak, bound = np.abs(values[:, j]).max(), getattr(robot, f"{limit}_limit")[j]
+    assert peak > bound
+
+
+def test_min_time_is_recertified(fast):
+    robot, p = fast
+    assert p.min_clearance >= p.clearance
+    assert p.certificate is not None
+    t = np.linspace(0.0, p.duration, 1501)
+    d = dense_distances(robot, p.scene, p.trajectory(t)[0])
+    assert p.min_clearance <= d.min() + 1e-9
+    # the same configurations as a plan at the reference duration
+    ref = cfpath.plan(robot, p.scene, p.start, p.goal, p.reference_duration, 0.05, bump_kind="smooth")
+    s = np.linspace(0.0, 1.0, 301)
+    np.testing.assert_allclose(p.trajectory(s * p.duration)[0], ref.trajectory(s * ref.duration)[0], atol=1e-12)
+
+
+def test_min_time_longer_than_a_deadline_is_refused(fast):
+    robot, p = fast
+    with pytest.raises(cfpath.PlanningError, match="max_duration"):
+        cfpath.plan(robot, p.scene, p.start, p.goal, "min-time", 0.05, bump_kind="smooth", effort_margin=0.1,
+                    max_duration=0.9 * p.duration)
+    with pytest.raises(ValueError, match="max_duration"):
+        cfpath.plan(robot, p.scene, p.start, p.goal, "min-energy", 0.05)
+    with pytest.raises(ValueError, match="min-time"):
+        cfpath.plan(robot, p.scene, p.start, p.goal, "fastest", 0.05)
+
+
+# -- min-energy --------------------------------------------------------------------------------------------------------
+
+
+def test_min_energy_is_the_argmin_over_a_fine_grid(ur5):
+    """A UR5 move whose energy has an interior minimum in T (near 1.4 s, above the shortest duration once the
+    limits are raised): plan's T against 120 independently integrated T."""
+    robot = ur5.with_limits(velocity=10.0, acceleration=100.0, jerk=1e4)
+    rng = np.random.default_rng(1)
+    lo, hi = np.maximum(ur5.lower, -3), np.minimum(ur5.upper, 3)
+    for _ in range(4):
+        rng.uniform(0.2, 0.8, 6), rng.uniform(0.2, 0.8, 6)
+    a, b = lo + (hi - lo) * rng.uniform(0.2, 0.8, 6), lo + (hi - lo) * rng.uniform(0.2, 0.8, 6)
+    p = cfpath.plan(robot, cfpath.Scene([]), a, b, "min-energy", 0.0, max_duration=6.0)
+    t_min = cfpath.plan(robot, cfpath.Scene([]), a, b, "min-time", 0.0).duration
+    curve = p.energy_curve
+    assert curve is not None and curve.chosen == p.duration
+    assert curve.durations[0] == pytest.approx(t_min) and curve.durations[-1] == pytest.approx(6.0)
+    grid = np.linspace(t_min, 6.0, 120)
+    E = np.array([energy_of(robot, scaled(p.trajectory, T)) for T in grid])
+    i = int(np.argmin(E))
+    assert 0 < i < len(grid) - 1, "the test needs an interior minimum"
+    assert abs(p.duration - grid[i]) <= grid[1] - grid[0]
+    assert energy_of(robot, p.trajectory) <= E[i] + 1e-3 * E[i]
+    assert p.limiting == ("energy", None)
+
+
+# -- non-stop vias, retiming, scenarios ------------------------------------------------------------------------------
+
+
+def test_nonstop_vias_through_plan_are_c2_and_pass_the_vias(arm6):
+    via = np.array([[0.6, 0.5, 1.9, 0.0, 0.3, 0.0]])
+    p = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, 10.0, 0.05, via=via, stop=False,
+                    bump_kind="smooth")
+    assert not p.trajectory.stops
+    t_via = p.trajectory.times[1]
+    np.testing.assert_allclose(p.nominal(t_via)[0], via[0], atol=1e-12)
+    if not any(w.t_start <= t_via <= w.t_end for w in p.windows):
+        np.testing.assert_allclose(p.trajectory(t_via)[0], via[0], atol=1e-12)
+    assert np.abs(p.nominal(t_via)[1]).max() > 0.01  # it keeps moving through the via
+    t = np.linspace(0.001, 9.999, 4001)
+    h = 1e-6
+    q, qd, qdd = p.trajectory(t)
+    np.testing.assert_allclose(qd, (p.trajectory(t + h)[0] - p.trajectory(t - h)[0]) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(qdd, (p.trajectory(t + h)[1] - p.trajectory(t - h)[1]) / (2 * h), atol=1e-5)
+    assert np.abs(np.diff(qdd, axis=0)).max() < 1e-2  # no acceleration jumps anywhere (C²)
+    assert p.min_clearance >= 0.05
+    stopped = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, 10.0, 0.05, via=via)
+    assert stopped.trajectory.stops  # the default is unchanged
+
+
+def test_retimed_keeps_the_path_and_its_clearance(arm6):
+    p = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, 10.0, 0.05)
+    r = p.retimed()
+    assert r.duration < p.duration
+    t = np.linspace(0.0, r.duration, 801)
+    theta = r.trajectory.times_on_path(t)
+    assert np.all(np.diff(theta) >= -1e-12)
+    np.testing.assert_allclose(r.trajectory(t)[0], p.trajectory(theta)[0], atol=1e-6)
+    d = dense_distances(arm6, p.scene, r.trajectory(t)[0])
+    assert d.min() >= p.min_clearance - 1e-6
+    rollout = cfpath.simulate(r, cfpath.ComputedTorque(arm6), dt=2e-3)
+    assert rollout.metrics.min_clearance is not None
+
+
+def test_scenario_duration_modes_and_limits():
+    base = {"robot": "arm6", "start": "home", "goal": list(GOAL), "clearance": 0.05,
+            "obstacles": [{"type": "sphere", "center": [0.35, 0.25, 0.40], "radius": 0.05}]}
+    sc = parse_scenario({**base, "duration": "min-energy", "max_duration": 8.0, "limits": {"acceleration": 4.0}})
+    robot = sc.load_robot()
+    np.testing.assert_array_equal(robot.acceleration_limit, 4.0)
+    args = sc.plan_arguments(robot)
+    assert args["duration"] == "min-energy" and args["max_duration"] == 8.0
+    for bad, field in (({"duration": "min-energy"}, "max_duration"), ({"duration": "soon"}, "duration"),
+                       ({"duration": 5.0, "limits": {"snap": 1.0}}, "limits"),
+                       ({"duration": 5.0, "limits": {"jerk": -1.0}}, "limits.jerk"),
+                       ({"duration": "min-time", "period": 2.0}, "period"),
+                       ({"duration": 5.0, "stop": "no"}, "stop")):
+        with pytest.raises(cfpath.ScenarioError) as info:
+            parse_scenario({**base, **bad})
+        assert info.value.field.startswith(field)
