@@ -2,7 +2,7 @@
 
 Every ``benchmarks/bench_<name>.py`` module is a benchmark; it exposes ``main(argv=None) -> dict``, prints its tables
 and writes ``benchmarks/results/bench_<name>.json``. With no NAME all of them run, in the order
-``dynamics, control, planner, peers, sweep`` then any others alphabetically.
+``dynamics, control, planner, peers, sweep, timing`` then any others alphabetically.
 
 Examples::
 
@@ -20,7 +20,7 @@ import time
 import traceback
 from pathlib import Path
 
-ORDER = ("dynamics", "control", "planner", "peers", "sweep")
+ORDER = ("dynamics", "control", "planner", "peers", "sweep", "timing")
 
 
 def available() -> list[str]:
