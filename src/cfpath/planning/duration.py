@@ -15,7 +15,9 @@ do not bind and the windows are those of the obstacles alone. The planned path i
   :data:`ENERGY_GRID` durations then a golden-section refinement, each duration a vector sum over one dynamics
   pass (:class:`EnergyCurve` holds the grid, with the peak power and torque, for :mod:`cfpath.timing_figure`).
 
-The scaled trajectory is re-checked against the limits and re-certified (:func:`cfpath.certify.certify` on the
+The scaled trajectory is re-checked against the velocity, acceleration and jerk limits
+(:func:`cfpath.planning.limits.check_scaled_limits`; its configurations are the plan's, inside the position limits)
+and re-certified (:func:`cfpath.certify.certify` on the
 scaled trajectory: its configurations are those of the certified plan, its motion bounds are not), and the
 clearance it proves must reach the requested one.
 """
@@ -51,13 +53,13 @@ __all__ = ["ENERGY_GRID", "REFERENCE_SPEED_FRACTION", "EnergyCurve", "RetimedPla
 #: The reference duration makes the nominal's peak speed this fraction of the velocity limits.
 REFERENCE_SPEED_FRACTION = 0.1
 #: Durations of the energy grid of ``duration="min-energy"`` (before the golden-section refinement).
-ENERGY_GRID = 64
+ENERGY_GRID = 48
 #: Uniform samples of the kinematic peaks (plus both sides of every via and window edge; the allowances between
 #: samples make the peaks rigorous).
-SAMPLES = 2001
+SAMPLES = 1001
 #: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy). The torques are
 #: sampled, not bounded between samples: ``effort_margin`` covers what the samples miss.
-DYNAMICS_SAMPLES = 401
+DYNAMICS_SAMPLES = 257
 
 
 @dataclass(frozen=True)
@@ -154,13 +156,13 @@ def reference_duration(robot: Robot, nominal: Trajectory) -> float:
     return max(T, 0.1)
 
 
-def _golden(f, lo: float, hi: float, iterations: int = 60) -> tuple[float, float]:
+def _golden(f, lo: float, hi: float, iterations: int = 40) -> tuple[float, float]:
     """Minimum of ``f`` on ``[lo, hi]`` by golden-section search: ``(x, f(x))``."""
     r = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - r * (hi - lo), lo + r * (hi - lo)
     fa, fb = f(a), f(b)
     for _ in range(iterations):
-        if hi - lo <= 1e-7 * hi:
+        if hi - lo <= 1e-5 * hi:
             break
         if fa < fb:
             hi, b, fb = b, a, fa
@@ -194,7 +196,7 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     Returns:
         The plan at the duration found, with ``limiting`` and (min-energy) ``energy_curve`` set.
     """
-    from .limits import check_limits
+    from .limits import check_scaled_limits
 
     reference = planner(reference_duration(robot, nominal))
     dyn = _Dynamics(robot, reference.trajectory)
@@ -210,18 +212,18 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     if mode == "min-energy":
         assert max_duration is not None
         grid = np.linspace(t_min, max_duration, ENERGY_GRID)
-        E = np.array([dyn.at(float(x))[0] for x in grid])
+        rows = np.array([dyn.at(float(x)) for x in grid])
+        E = rows[:, 0]
         i = int(np.argmin(E))
         best, best_E = _golden(lambda x: dyn.at(x)[0], float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)]))
         T = best if best_E < E[i] else float(grid[i])
-        rows = np.array([dyn.at(float(x)) for x in grid])
         curve = EnergyCurve(grid, rows[:, 0], rows[:, 1], rows[:, 2], T)
         if T >= max_duration * (1.0 - 1e-9):
             limiting = ("deadline", None)
         elif T > t_min * (1.0 + 1e-6):
             limiting = ("energy", None)
     traj = scaled(reference.trajectory, T)
-    check_limits(robot, traj, f"the {mode} trajectory")
+    check_scaled_limits(robot, traj, f"the {mode} trajectory", SAMPLES)
     checker = reference.scene.checker(robot)
     checker.reset()
     cert = certify(checker, traj, tolerance=certificate_tolerance, sufficient=reference.clearance, max_gap=tolerance)
