@@ -126,18 +126,30 @@ def test_min_time_keeps_every_limit_at_dense_samples(fast):
     assert np.all(q <= robot.upper + 1e-9) and np.all(q >= robot.lower - 1e-9)
 
 
-def test_min_time_is_tight(fast):
-    """The same path 3 % faster exceeds the reported limit at the reported joint."""
-    robot, p = fast
+@pytest.mark.parametrize(("limits", "margin", "expected"), [
+    ({"acceleration": 3.0, "jerk": 40.0}, 0.1, "acceleration"),
+    ({"jerk": 5.0}, 0.0, "jerk"),
+    ({}, 0.0, "velocity"),
+    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort"),
+])
+def test_min_time_is_tight(arm6, limits, margin, expected):
+    """Whichever limit binds, the same path 3 % faster exceeds it at the reported joint."""
+    robot = arm6.with_limits(**limits)
+    p = cfpath.plan(robot, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.05, bump_kind="smooth",
+                    effort_margin=margin)
     limit, joint = p.limiting
+    assert limit == expected
     j = robot.joint_names.index(joint)
-    _, q, qd, qdd, jerk = dense(scaled(p.trajectory, 0.97 * p.duration))
-    if limit == "effort":
-        peak, bound = np.abs(torques(robot, q[::10], qd[::10], qdd[::10])[:, j]).max(), 0.9 * robot.effort_limit[j]
-    else:
-        values = {"velocity": qd, "acceleration": qdd, "jerk": jerk}[limit]
-        peak, bound = np.abs(values[:, j]).max(), getattr(robot, f"{limit}_limit")[j]
-    assert peak > bound
+    for factor, faster in ((1.0, False), (0.97, True)):
+        _, q, qd, qdd, jerk = dense(scaled(p.trajectory, factor * p.duration))
+        if limit == "effort":
+            peak = np.abs(torques(robot, q[::5], qd[::5], qdd[::5])[:, j]).max()
+            # torques are sampled (refined near their peaks), not bounded between samples: 1e-5 relative
+            bound = (1.0 - margin) * robot.effort_limit[j] * (1.0 + (1e-5 if not faster else 0.0))
+        else:
+            values = {"velocity": qd, "acceleration": qdd, "jerk": jerk}[limit]
+            peak, bound = np.abs(values[:, j]).max(), getattr(robot, f"{limit}_limit")[j]
+        assert (peak > bound) == faster, (factor, peak, bound)
 
 
 def test_min_time_is_recertified(fast):
@@ -205,7 +217,7 @@ def test_nonstop_vias_through_plan_are_c2_and_pass_the_vias(arm6):
     assert np.abs(p.nominal(t_via)[1]).max() > 0.01  # it keeps moving through the via
     t = np.linspace(0.001, 9.999, 4001)
     h = 1e-6
-    q, qd, qdd = p.trajectory(t)
+    _, qd, qdd = p.trajectory(t)
     np.testing.assert_allclose(qd, (p.trajectory(t + h)[0] - p.trajectory(t - h)[0]) / (2 * h), atol=1e-6)
     np.testing.assert_allclose(qdd, (p.trajectory(t + h)[1] - p.trajectory(t - h)[1]) / (2 * h), atol=1e-5)
     assert np.abs(np.diff(qdd, axis=0)).max() < 1e-2  # no acceleration jumps anywhere (C²)

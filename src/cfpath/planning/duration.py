@@ -7,8 +7,10 @@ limits, so the planner's own velocity-limit boxes on the window amplitudes (:fun
 do not bind and the windows are those of the obstacles alone. The planned path is then scaled:
 
 * ``"min-time"``: to the shortest duration at which the whole trajectory (nominal and windows) keeps the velocity,
-  acceleration, jerk (C² trajectories only) and effort limits (:func:`cfpath.timing.min_time`; the torques from
-  RNEA with the robot's model at 2001 samples, within ``1 − effort_margin`` of the effort limits). The robot's
+  acceleration, jerk (C² trajectories only) and effort limits (the factors of :func:`cfpath.timing.limit_report`:
+  rigorous kinematic peaks on :data:`SAMPLES` samples; torques from RNEA with the robot's model on
+  :data:`DYNAMICS_SAMPLES` samples refined around their peaks, within ``1 − effort_margin`` of the effort limits —
+  sampled, not bounded: dense re-checks find them within 1e-5 of it, relative). The robot's
   acceleration and jerk limits apply here even when they are the generic defaults (:mod:`cfpath.model.limits`).
 * ``"min-energy"``: to the duration in ``[min-time, max_duration]`` that minimises the energy
   ``∫ Σ |τ_j q̇_j| dt`` of the computed-torque reference (the paper's Fig. 10–11 measure): a grid of
@@ -58,8 +60,11 @@ ENERGY_GRID = 48
 #: samples make the peaks rigorous).
 SAMPLES = 1001
 #: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy). The torques are
-#: sampled, not bounded between samples: ``effort_margin`` covers what the samples miss.
+#: sampled (refined near their peaks, see :data:`REFINE_PEAKS`), not bounded between samples.
 DYNAMICS_SAMPLES = 257
+#: Around the lowest per-sample effort factors (:data:`REFINE_PEAKS` per joint), :data:`REFINE_POINTS` more samples
+#: on each side: the torque peak that sets a duration is found between the uniform samples.
+REFINE_PEAKS, REFINE_POINTS = 2, 8
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,24 @@ def energy_curve(robot: Robot, trajectory: Trajectory, durations, chosen: float)
     return EnergyCurve(Ts, rows[:, 0], rows[:, 1], rows[:, 2], float(chosen))
 
 
+def _refined_effort_factor(robot: Robot, trajectory: Trajectory, dyn: _Dynamics, effort: np.ndarray) -> np.ndarray:
+    """The effort factor per joint from the uniform samples of ``dyn``, refined around the binding samples: for each
+    joint, :data:`REFINE_POINTS` more samples on both intervals next to each of its :data:`REFINE_PEAKS` lowest
+    per-sample factors (the torque peaks between the uniform samples that set the duration)."""
+    h, g = dyn.h, dyn.g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(h > 0.0, (effort - g) / h, np.where(h < 0.0, (effort + g) / -h, np.inf))
+    if not np.isfinite(effort).any() or np.any(np.abs(g) > effort):
+        return _effort_factor(h, g, effort)
+    dt = dyn.t[1] - dyn.t[0]
+    centres = np.unique(dyn.t[np.argsort(room, axis=0)[:REFINE_PEAKS][:, np.isfinite(effort)].ravel()])
+    extra = np.unique(np.clip((centres[:, None] + np.linspace(-dt, dt, 2 * REFINE_POINTS + 1)[None]).ravel(),
+                              0.0, dyn.T0))
+    q, qd, qdd = trajectory(extra)
+    h2, g2 = _torque_parts(robot, q, qd, qdd)
+    return _effort_factor(np.vstack([h, h2]), np.vstack([g, g2]), effort)
+
+
 def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics
              ) -> tuple[float, str, int]:
     """The shortest duration of the path within the limits and ``(limit, joint)`` that sets it: the factors of
@@ -127,7 +150,7 @@ def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _D
     }
     if not np.any(acceleration_jumps(trajectory) > 0.0):  # C²: the jerk is bounded
         factor["jerk"] = _ratio(limits.jerk, np.abs(jerk).max(axis=0) + snap_bound * h / 2.0, 3.0)
-    factor["effort"] = _effort_factor(dyn.h, dyn.g, limits.effort * (1.0 - effort_margin))
+    factor["effort"] = _refined_effort_factor(robot, trajectory, dyn, limits.effort * (1.0 - effort_margin))
     name, joint, k = "velocity", 0, math.inf
     for kind, f in factor.items():
         j = int(np.argmin(f))

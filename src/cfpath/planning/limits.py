@@ -91,11 +91,11 @@ def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = 
     check_jerk = check_jerk and jerk
     if not (check_acc or check_jerk):
         return
-    acc, jerk = motion_excess(robot, traj)
-    if (check_acc and acc.max() > 1e-9) or (check_jerk and jerk is not None and jerk.max() > 1e-9):
-        acc, jerk = motion_excess(robot, traj, 8193)  # closer samples: a tighter allowance
+    acc, jrk = motion_excess(robot, traj)
+    if (check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9):
+        acc, jrk = motion_excess(robot, traj, 8193)  # closer samples: a tighter allowance
     for kind, excess, limit, order, on in (("acceleration", acc, robot.acceleration_limit, 2, check_acc),
-                                           ("jerk", jerk, robot.jerk_limit, 3, check_jerk)):
+                                           ("jerk", jrk, robot.jerk_limit, 3, check_jerk)):
         if not on or excess is None:
             continue
         j = int(np.argmax(excess))
