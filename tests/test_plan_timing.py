@@ -256,3 +256,23 @@ def test_scenario_duration_modes_and_limits():
         with pytest.raises(cfpath.ScenarioError) as info:
             parse_scenario({**base, **bad})
         assert info.value.field.startswith(field)
+
+
+def test_cli_plan_reports_what_set_the_duration(tmp_path, monkeypatch, capsys):
+    import json
+
+    from cfpath import cli
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fast.toml").write_text(
+        'robot = "arm6"\nstart = "home"\ngoal = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]\nduration = "min-energy"\n'
+        'max_duration = 4.0\nclearance = 0.05\n\n[limits]\nacceleration = 3.0\n\n'
+        '[[obstacles]]\ntype = "sphere"\ncenter = [0.35, 0.25, 0.40]\nradius = 0.05\n')
+    code = cli.main(["plan", "fast.toml", "--out", "out", "--no-html", "--csv-rate", "0"])
+    out = capsys.readouterr().out
+    assert code == 0
+    report = json.loads((tmp_path / "out" / "report.json").read_text())["plan"]
+    assert report["duration_s"] <= 4.0 and report["duration_set_by"]["limit"] in ("energy", "deadline")
+    assert len(report["energy_curve"]["energy_J"]) == len(report["energy_curve"]["duration_s"]) > 10
+    assert "T set by" in out and "acceleration jumps are checked against the acceleration limit" in out
+    assert (tmp_path / "out" / "energy_vs_duration.png").stat().st_size > 10_000

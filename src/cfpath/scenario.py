@@ -309,7 +309,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if isinstance(data["duration"], str):
         duration = data["duration"]
         if duration not in ("min-time", "min-energy"):
-            raise ScenarioError("duration", f'must be a number of seconds, "min-time" or "min-energy", got {_show(duration)}')
+            raise ScenarioError("duration", f'must be a number, got {_show(duration)} (or "min-time", "min-energy")')
     else:
         duration = _number(data["duration"], "duration", positive=True)
     max_duration = None if "max_duration" not in data else _number(data["max_duration"], "max_duration", positive=True)
