@@ -58,13 +58,13 @@ REFERENCE_SPEED_FRACTION = 0.1
 ENERGY_GRID = 48
 #: Uniform samples of the kinematic peaks (plus both sides of every via and window edge; the allowances between
 #: samples make the peaks rigorous).
-SAMPLES = 1001
+SAMPLES = 513
 #: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy). The torques are
 #: sampled (refined near their peaks, see :data:`REFINE_PEAKS`), not bounded between samples.
-DYNAMICS_SAMPLES = 257
+DYNAMICS_SAMPLES = 193
 #: Around the lowest per-sample effort factors (:data:`REFINE_PEAKS` per joint), :data:`REFINE_POINTS` more samples
 #: on each side: the torque peak that sets a duration is found between the uniform samples.
-REFINE_PEAKS, REFINE_POINTS = 2, 8
+REFINE_PEAKS, REFINE_POINTS = 1, 6
 
 
 @dataclass(frozen=True)
@@ -246,6 +246,8 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
         elif T > t_min * (1.0 + 1e-6):
             limiting = ("energy", None)
     traj = scaled(reference.trajectory, T)
+    if curve is not None:
+        curve = replace(curve, chosen=traj.duration)
     check_scaled_limits(robot, traj, f"the {mode} trajectory", SAMPLES)
     checker = reference.scene.checker(robot)
     checker.reset()
