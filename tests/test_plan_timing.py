@@ -174,6 +174,8 @@ def test_min_time_longer_than_a_deadline_is_refused(fast):
         cfpath.plan(robot, p.scene, p.start, p.goal, "min-energy", 0.05)
     with pytest.raises(ValueError, match="min-time"):
         cfpath.plan(robot, p.scene, p.start, p.goal, "fastest", 0.05)
+    with pytest.raises(ValueError, match="max_duration"):
+        cfpath.plan(robot, p.scene, p.start, p.goal, 5.0, 0.05, max_duration=6.0)
 
 
 # -- min-energy --------------------------------------------------------------------------------------------------------
@@ -252,7 +254,8 @@ def test_scenario_duration_modes_and_limits():
                        ({"duration": 5.0, "limits": {"snap": 1.0}}, "limits"),
                        ({"duration": 5.0, "limits": {"jerk": -1.0}}, "limits.jerk"),
                        ({"duration": "min-time", "period": 2.0}, "period"),
-                       ({"duration": 5.0, "stop": "no"}, "stop")):
+                       ({"duration": 5.0, "stop": "no"}, "stop"),
+                       ({"duration": 5.0, "max_duration": 6.0}, "max_duration")):
         with pytest.raises(cfpath.ScenarioError) as info:
             parse_scenario({**base, **bad})
         assert info.value.field.startswith(field)

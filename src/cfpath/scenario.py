@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 
 from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _vector
+from ._scenario_timing import timing_fields
 from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
@@ -83,7 +84,6 @@ MAX_FILE_BYTES = 1 << 20
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
         "dt", "stop", "max_duration", "effort_margin", "limits",
         "obstacles", "controller", "plant"}
-_LIMITS = {"acceleration", "jerk"}
 _OBSTACLE_FIELDS = {
     "sphere": ({"center", "radius"}, set()),
     "box": ({"center", "size"}, {"rpy"}),
@@ -305,31 +305,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if via_rows and len({len(v) for v in via_rows}) != 1:
         raise ScenarioError("via", "all via configurations must have the same number of joints")
     via = np.array(via_rows) if via_rows else np.zeros((0, 0))
-    duration: float | str
-    if isinstance(data["duration"], str):
-        duration = data["duration"]
-        if duration not in ("min-time", "min-energy"):
-            raise ScenarioError("duration", f'must be a number, got {_show(duration)} (or "min-time", "min-energy")')
-    else:
-        duration = _number(data["duration"], "duration", positive=True)
-    max_duration = None if "max_duration" not in data else _number(data["max_duration"], "max_duration", positive=True)
-    if duration == "min-energy" and max_duration is None:
-        raise ScenarioError("max_duration", 'missing: duration = "min-energy" needs a deadline max_duration [s]')
-    effort_margin = _number(data.get("effort_margin", 0.0), "effort_margin", nonnegative=True)
-    if effort_margin >= 1.0:
-        raise ScenarioError("effort_margin", f"must be in [0, 1), got {_show(data['effort_margin'])}")
-    stop = data.get("stop", True)
-    if not isinstance(stop, bool):
-        raise ScenarioError("stop", f"must be true or false, got {_show(stop)}")
-    limits_value = data.get("limits", {})
-    if not isinstance(limits_value, dict):
-        raise ScenarioError("limits", "must be a table ([limits])")
-    _check_keys(limits_value, _LIMITS, "limits")
-    limits = {key: _vector(v, f"limits.{key}") if isinstance(v, list) else _number(v, f"limits.{key}", positive=True)
-              for key, v in limits_value.items()}
-    for key, v in limits.items():
-        if np.any(np.asarray(v) <= 0.0):
-            raise ScenarioError(f"limits.{key}", f"must be > 0, got {_show(limits_value[key])}")
+    duration, max_duration, effort_margin, stop, limits = timing_fields(data)
     horizon = duration if isinstance(duration, float) else max_duration
     clearance = _number(data["clearance"], "clearance", nonnegative=True)
     bump = data.get("bump", "cosine")

@@ -193,6 +193,9 @@ def plan(
                       {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
                        "tolerance": tolerance, "certificate_tolerance": certificate_tolerance,
                        "window_scale": window_scale, "ik_seed": ik_seed, "strategy": strategy})
+    if max_duration is not None or effort_margin:
+        raise ValueError("max_duration and effort_margin apply to duration=\"min-time\" or \"min-energy\" only, "
+                         f"not to a given duration of {duration!r} s")
     duration, clearance, tolerance, certificate_tolerance, window_scale, period = _checked_arguments(
         duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude, bump_kind)
     q_start, vias, q_goal = _end_points(robot, start, goal, via, ik_seed)
