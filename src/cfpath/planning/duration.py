@@ -252,7 +252,9 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     checker = reference.scene.checker(robot)
     checker.reset()
     cert = certify(checker, traj, tolerance=certificate_tolerance, sufficient=reference.clearance, max_gap=tolerance)
-    if cert.lower_bound < reference.clearance:  # the path is the certified one: only round-off could do this
+    # the configurations are the certified ones: with static obstacles only round-off could fail this; obstacles
+    # that move in time meet the path at other times, and this certificate is then the one that counts
+    if cert.lower_bound < reference.clearance:
         raise PlanningError(
             f"duration={mode!r}: the re-certified {T:.4g} s trajectory proves only {cert.lower_bound:.4g} m, below the "
             f"clearance {reference.clearance:.4g} m", constraint="clearance",
