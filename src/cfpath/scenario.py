@@ -10,7 +10,10 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     #                                           # or a tool position:  [goal]  position = [x, y, z]  orientation = "free"
     #                                           # (position-only IK from the start: the least joint motion)
     # via = [[...], ...]         # rad, via configurations (rest-to-rest segments)
-    duration = 10.0              # s
+    # stop = true                # false: one C² trajectory that keeps moving through the vias
+    duration = 10.0              # s; or "min-time" (shortest within the limits) or "min-energy" (needs max_duration)
+    # max_duration = 6.0         # s, the deadline of "min-energy" (an upper bound for "min-time")
+    # effort_margin = 0.0        # fraction of the effort limits "min-time"/"min-energy" keep free, in [0, 1)
     clearance = 0.05             # m, the paper's d0
     # bump = "cosine"            # "cosine" (Eq. 12) or "smooth" (C²)
     # amplitude = [0, 0.16, 0.08, 0, 0, 0]  # fixed mode: amplitude vector a [rad], or a scalar A = the paper's
@@ -20,6 +23,10 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # dt = 0.001                 # s, control and integration step (>= 1 µs, <= duration / 10)
     # fallback = "ompl"          # where the local method cannot clear: a global route (OMPL RRT-Connect), certified
     # seed = 0                   # seed of that route's search (same file, same plan)
+
+    [limits]                     # optional, per joint: one number or a list (rad or m based units)
+    # acceleration = 5.0         # rad/s²: once given, checked by every plan (arm6 has documented ones)
+    # jerk = 50.0                # rad/s³: checked on C² trajectories (smooth bump, no cosine window)
 
     [[obstacles]]
     type = "sphere"              # sphere | box | cylinder | capsule | mesh
@@ -72,6 +79,7 @@ from ._fields import (
     _unprefixed,
     _vector,
 )
+from ._scenario_timing import timing_fields
 from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
@@ -92,7 +100,7 @@ __all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
 MAX_FILE_BYTES = 1 << 20
 
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
-        "dt", "fallback", "seed",
+        "dt", "fallback", "seed", "stop", "max_duration", "effort_margin", "limits",
         "obstacles", "controller", "plant"}
 _OBSTACLE_FIELDS = {
     "sphere": ({"center", "radius"}, set()),
@@ -117,7 +125,7 @@ class Scenario:
         goal: Goal configuration [rad], a 4×4 tool pose, or a position-only :class:`~cfpath.ik.ToolGoal`
             (``orientation = "free"``).
         via: Via configurations ``(m, nq)`` [rad] (``m`` may be 0).
-        duration: Total duration [s].
+        duration: Total duration [s], or ``"min-time"`` / ``"min-energy"``.
         clearance: Minimum distance d0 [m].
         bump: ``"cosine"`` or ``"smooth"``.
         amplitude: Fixed-mode amplitude (scalar A or vector [rad]) or ``None`` (optimised mode).
@@ -129,6 +137,10 @@ class Scenario:
         obstacles: The obstacles.
         controller: ``{"type": "ctc"|"pd", "omega": ..., "kp": ..., "kv": ...}`` (gains may be absent).
         plant: ``{"payload": kg, "payload_com": (3,), "mass_scale": factor}``.
+        stop: Rest at every via (default) or keep moving through them.
+        max_duration: Deadline of ``"min-energy"`` [s], or ``None``.
+        effort_margin: Fraction of the effort limits kept free by ``"min-time"``/``"min-energy"``.
+        limits: ``{"acceleration": ..., "jerk": ...}`` overrides (a number or ``(nq,)``), possibly empty.
     """
 
     source: Path | None
@@ -137,7 +149,7 @@ class Scenario:
     start: np.ndarray | None
     goal: np.ndarray | ToolGoal
     via: np.ndarray
-    duration: float
+    duration: float | str
     clearance: float
     bump: str = "cosine"
     amplitude: float | np.ndarray | None = None
@@ -149,6 +161,10 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     controller: dict[str, Any] = field(default_factory=lambda: {"type": "ctc"})
     plant: dict[str, Any] = field(default_factory=dict)
+    stop: bool = True
+    max_duration: float | None = None
+    effort_margin: float = 0.0
+    limits: dict[str, Any] = field(default_factory=dict)
 
     def load_robot(self) -> Robot:
         """The scenario's robot, with its nq checked against start, goal, via and amplitude."""
@@ -157,6 +173,11 @@ class Scenario:
                 robot = load_robot(self.robot, self.tool_frame)
         except CfpathError as exc:
             raise ScenarioError("robot", str(exc)) from exc
+        if self.limits:
+            try:
+                robot = robot.with_limits(**self.limits)
+            except ValueError as exc:
+                raise ScenarioError("limits", str(exc)) from exc
         joint_goal = self.goal if isinstance(self.goal, np.ndarray) and self.goal.ndim == 1 else None
         for name, value in (("start", self.start), ("goal", joint_goal)):
             if value is not None and value.shape != (robot.nq,):
@@ -214,6 +235,9 @@ class Scenario:
             "bump_kind": self.bump,
             "fallback": self.fallback,
             "seed": self.seed,
+            "stop": self.stop,
+            "max_duration": self.max_duration,
+            "effort_margin": self.effort_margin,
         }
 
     def plant_robot(self, robot: Robot) -> Robot:
@@ -297,7 +321,8 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if via_rows and len({len(v) for v in via_rows}) != 1:
         raise ScenarioError("via", "all via configurations must have the same number of joints")
     via = np.array(via_rows) if via_rows else np.zeros((0, 0))
-    duration = _number(data["duration"], "duration", positive=True)
+    duration, max_duration, effort_margin, stop, limits = timing_fields(data)
+    horizon = duration if isinstance(duration, float) else max_duration
     clearance = _number(data["clearance"], "clearance", nonnegative=True)
     bump = data.get("bump", "cosine")
     if bump not in ("cosine", "smooth"):
@@ -313,13 +338,16 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     period = data.get("period")
     if period is not None:
         period = _number(period, "period", positive=True, bound=(MIN_STEP, math.inf, "s"))
+        if isinstance(duration, str):
+            raise ScenarioError("period", f"is in seconds of a given duration: with duration = {duration!r} leave it "
+                                          "to the planner")
         if period > duration:
             raise ScenarioError("period", f"{period} s is longer than the duration {duration} s")
     dt = _number(data.get("dt", 1e-3), "dt", positive=True, bound=(MIN_STEP, math.inf, "s"))
-    if dt > 0.1 * duration:
+    if isinstance(duration, float) and dt > 0.1 * duration:
         raise ScenarioError("dt", f"{dt} s is too coarse for a {duration} s trajectory (at most duration / 10)")
-    if duration / dt > MAX_STEPS:
-        raise ScenarioError("dt", f"duration / dt = {duration:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
+    if horizon is not None and horizon / dt > MAX_STEPS:
+        raise ScenarioError("dt", f"duration / dt = {horizon:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
                                   "rollout may take (cfpath.simulate.MAX_STEPS)")
     fallback = data.get("fallback")
     if fallback is not None and fallback != "ompl":
@@ -377,7 +405,8 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     return Scenario(
         source=source, robot=robot, tool_frame=tool_frame, start=start, goal=goal, via=via, duration=duration,
         clearance=clearance, bump=bump, amplitude=amplitude, paper_A=paper_A, period=period, dt=dt, fallback=fallback,
-        seed=seed, obstacles=obstacles, controller=controller, plant=plant,
+        seed=seed, obstacles=obstacles, controller=controller, plant=plant, stop=stop, max_duration=max_duration,
+        effort_margin=effort_margin, limits=limits,
     )
 
 
