@@ -7,6 +7,8 @@
 * :mod:`.layouts` — the window layouts tried in turn, and one layout's windows;
 * :mod:`.limits` — joint position and velocity limit checks;
 * :mod:`.certificate` — the certificate of a layout, with re-optimisation where it falls short;
+* :mod:`.global_route` — the fallback route through OMPL's RRT-Connect where no local deformation clears;
+* :mod:`.duration` — ``duration="min-time"``/``"min-energy"``: one plan at a reference duration, scaled, re-certified;
 * :mod:`.plan` — :func:`plan` and :class:`Plan`;
 * :mod:`.strategy` — :class:`Strategy`, the injectable solver, rescue and layouts.
 """
