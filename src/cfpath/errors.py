@@ -100,14 +100,17 @@ class PlanningError(CfpathError, ValueError):
 
     Attributes:
         constraint: Which constraint failed (e.g. ``"clearance"``, ``"joint_limit"``, ``"velocity_limit"``, ``"ik"``).
-        obstacle: Name of the obstacle involved, if any.
+        obstacle: Name of the obstacle involved, if any (for a self-collision pair: ``"link_a/link_b"``).
         amount: By how much the constraint is violated, in the constraint's SI unit, if known.
+        link: Name of the robot link involved, if known (a clearance error names the link closest to the obstacle).
     """
 
-    def __init__(self, message: str, *, constraint: str, obstacle: str | None = None, amount: float | None = None) -> None:
+    def __init__(self, message: str, *, constraint: str, obstacle: str | None = None, amount: float | None = None,
+                 link: str | None = None) -> None:
         self.constraint = constraint
         self.obstacle = obstacle
         self.amount = amount
+        self.link = link
         super().__init__(message)
 
 

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .geometry.cell import skipped_geometries
 from .geometry.distance import DistanceModel, ObstacleDistance
 from .geometry.obstacles import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
 from .robot import Robot
@@ -33,11 +34,17 @@ __all__ = [
 class Scene:
     """A set of fixed obstacles, expressed in the robot's base frame.
 
+    Robot geometry fixed to the world (the base) is never planned against a static obstacle (the contact cannot
+    change; one warning names the link and obstacle when they touch), see :mod:`cfpath.geometry.cell`.
+
     Args:
         obstacles: The obstacles. Unnamed ones are called ``<kind><index>`` (e.g. ``sphere0``); names must be unique.
+        allowed: ``(link, obstacle)`` pairs whose contact is allowed: that link's geometries are not paired with that
+            obstacle. Unknown obstacle names raise here, unknown links when a robot's distance model is built
+            (``ValueError`` listing the names that exist).
     """
 
-    def __init__(self, obstacles: Sequence[Obstacle] = ()) -> None:
+    def __init__(self, obstacles: Sequence[Obstacle] = (), *, allowed: Sequence[tuple[str, str]] = ()) -> None:
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         names = []
         for i, ob in enumerate(self.obstacles):
@@ -49,7 +56,18 @@ class Scene:
         if duplicates:
             raise ValueError(f"obstacle names must be unique, repeated: {', '.join(duplicates)}")
         self.names: tuple[str, ...] = tuple(names)
-        self._models: weakref.WeakKeyDictionary[Robot, DistanceModel] = weakref.WeakKeyDictionary()
+        pairs = []
+        for i, pair in enumerate(allowed):
+            if isinstance(pair, str) or len(pair) != 2 or not all(isinstance(x, str) for x in pair):
+                raise ValueError(f"allowed[{i}] must be a (link, obstacle) pair of names, got {pair!r}")
+            if pair[1] not in self.names:
+                raise ValueError(f"allowed[{i}]: no obstacle named {pair[1]!r}; obstacles: "
+                                 f"{', '.join(self.names) or '(none)'}")
+            pairs.append((pair[0], pair[1]))
+        #: The allowed ``(link, obstacle)`` contacts.
+        self.allowed: tuple[tuple[str, str], ...] = tuple(pairs)
+        self._models: weakref.WeakKeyDictionary[Robot, dict[bool, DistanceModel]] = weakref.WeakKeyDictionary()
+        self._skips: weakref.WeakKeyDictionary[Robot, list[frozenset[int]]] = weakref.WeakKeyDictionary()
 
     def __len__(self) -> int:
         return len(self.obstacles)
@@ -57,19 +75,40 @@ class Scene:
     def __repr__(self) -> str:
         return f"Scene({', '.join(self.names)})"
 
-    def distance_model(self, robot: Robot) -> DistanceModel:
+    def distance_model(self, robot: Robot, *, self_collision: bool = False) -> DistanceModel:
         """The distance model of ``robot`` in this scene: one column per obstacle, in order (built once per robot,
         then cached; the cache does not keep the robot alive).
+
+        With ``self_collision``, one robot–robot column per ``robot.self_collision_pairs`` entry follows the
+        obstacles' (named ``"link_a/link_b"``, kind ``"self"``; see :mod:`cfpath.geometry.self_columns`): the model
+        :func:`cfpath.plan` uses. Without it (the default) the model has the obstacle columns only, which is what
+        :meth:`distances`, :meth:`closest` and rollouts report.
 
         The cached model carries Coal's warm-start guesses from one query to the next: call
         :meth:`DistanceModel.reset` before a sequence of queries whose results must not depend on earlier ones
         (:func:`cfpath.plan` does).
         """
-        model = self._models.get(robot)
+        models = self._models.setdefault(robot, {})
+        model = models.get(self_collision)
         if model is None:
-            model = DistanceModel(robot, self.obstacles, self.names)
-            self._models[robot] = model
+            if self_collision:
+                from .geometry.self_columns import self_columns
+
+                plain = self.distance_model(robot)
+                model = DistanceModel(robot, self.obstacles, self.names, skip=self._skip(robot),
+                                      columns=self_columns(robot, plain.data))
+            else:
+                model = DistanceModel(robot, self.obstacles, self.names, skip=self._skip(robot))
+            models[self_collision] = model
         return model
+
+    def _skip(self, robot: Robot) -> list[frozenset[int]]:
+        """Per obstacle, the robot geometries left out (computed, and fixed contacts reported, once per robot)."""
+        skips = self._skips.get(robot)
+        if skips is None:
+            skips = skipped_geometries(robot.model, robot.collision_model, self.obstacles, self.names, self.allowed)
+            self._skips[robot] = skips
+        return skips
 
     def checker(self, robot: Robot) -> DistanceModel:
         """The same as :meth:`distance_model` (the name the planner uses)."""

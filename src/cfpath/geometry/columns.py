@@ -124,8 +124,10 @@ class PairColumn:
 
     @classmethod
     def robot_obstacle(cls, name: str, robot_geometry: pin.GeometryModel, placement: pin.SE3,
-                       shape: coal.CollisionGeometry, model: pin.Model, data: pin.Data) -> PairColumn:
-        """Every robot geometry (pair p: robot geometry p) against one obstacle fixed in the base frame.
+                       shape: coal.CollisionGeometry, model: pin.Model, data: pin.Data,
+                       skip: frozenset[int] = frozenset()) -> PairColumn:
+        """Every robot geometry (pair p: robot geometry p, without ``skip``) against one obstacle fixed in the base
+        frame.
 
         Args:
             name: The obstacle's name.
@@ -134,11 +136,13 @@ class PairColumn:
             shape: Its Coal geometry.
             model: The robot's kinematic model.
             data: A data of ``model``.
+            skip: Robot geometries not paired with the obstacle (allowed contacts; see :mod:`cfpath.geometry.cell`).
         """
         gmodel = robot_geometry.copy()
         n_robot = len(gmodel.geometryObjects)
         oid = gmodel.addGeometryObject(pin.GeometryObject(f"obstacle/{name}", 0, 0, placement, shape))
-        return cls(name, "obstacle", gmodel, [(k, oid) for k in range(n_robot)], model, data, rate=1.0)
+        pairs = [(k, oid) for k in range(n_robot) if k not in skip] or [(k, oid) for k in range(n_robot)]
+        return cls(name, "obstacle", gmodel, pairs, model, data, rate=1.0)
 
     @property
     def results(self) -> list:

@@ -18,6 +18,7 @@ pairs) on the queries made before it. :meth:`DistanceModel.reset` returns the mo
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -70,6 +71,7 @@ class DistanceModel:
         names: Their names (default: ``<kind><index>``).
         columns: More columns (see :mod:`cfpath.geometry.columns`) on the same robot model, after the obstacles'.
             A column whose ``rate`` exceeds 1 scales :attr:`reach` for all, which keeps the certificate sound.
+        skip: Per obstacle, the robot geometries its column leaves out (see :mod:`cfpath.geometry.cell`).
 
     Attributes:
         model: The robot's Pinocchio model.
@@ -81,7 +83,7 @@ class DistanceModel:
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), names: Sequence[str] | None = None,
-                 *, columns: Sequence[Column] = ()) -> None:
+                 *, columns: Sequence[Column] = (), skip: Sequence[frozenset[int]] | None = None) -> None:
         # the Pinocchio model, not the Robot: the scene's cache is keyed weakly by Robot and must not keep it alive
         self.model = robot.model
         names = [ob.label(i) for i, ob in enumerate(obstacles)] if names is None else list(names)
@@ -91,21 +93,46 @@ class DistanceModel:
         base.removeAllCollisionPairs()
         self.base_model = base
         self.data = robot.model.createData()
+        skips = [frozenset()] * len(names) if skip is None else list(skip)
         built: list[Column] = [
-            PairColumn.robot_obstacle(name, base, ob.placement(), ob.shape(), self.model, self.data)
-            for name, ob in zip(names, obstacles)
+            PairColumn.robot_obstacle(name, base, ob.placement(), ob.shape(), self.model, self.data, sk)
+            for name, ob, sk in zip(names, obstacles, skips)
         ]
         self.columns: tuple[Column, ...] = (*built, *columns)
         self.names: tuple[str, ...] = tuple(c.name for c in self.columns)
         self.n_obstacles = len(self.columns)
         self._motion = MotionBounds(self.model, base)
         self.robot_geometry = self._motion.robot_geometry
-        self._rate = max((c.rate for c in self.columns), default=1.0)
+        self._scale = np.ones(self.n_obstacles)
+        self._offset = np.zeros(self.n_obstacles)
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """The reach and the hot path's per-column jobs, from the columns, their rates and :meth:`affine` maps."""
+        rates = [c.rate * s for c, s in zip(self.columns, self._scale.tolist())]
+        self._rate = max(rates, default=1.0)
         self.reach = self._motion.reach if self._rate == 1.0 else self._rate * self._motion.reach
         # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
-        self._jobs: list[tuple[Any, Any, Any, float]] = [
-            (c.gmodel, c.gdata, c.results, c.fixed_distance) if type(c) is PairColumn
-            else (None, c.distances, None, math.inf) for c in self.columns]
+        self._jobs: list[tuple[Any, Any, Any, float, float, float]] = [
+            (c.gmodel, c.gdata, c.results, c.fixed_distance, s, b) if type(c) is PairColumn
+            else (None, c.distances, None, math.inf, s, b)
+            for c, s, b in zip(self.columns, self._scale.tolist(), self._offset.tolist())]
+
+    def affine(self, scale: np.ndarray, offset: np.ndarray) -> DistanceModel:
+        """A view of this model whose column ``o`` reports ``scale[o] · d_o + offset[o]`` (distances, witness
+        distances and gradients alike; its rate becomes ``rate · scale``), sharing the columns (and their
+        warm-start state: :meth:`reset` resets both).
+
+        The planner maps a robot–robot column with required distance c_self onto its own clearance c by
+        ``c + (d − c_self) / 2``: ``>= c`` exactly when ``d >= c_self``, and (rate 2 × ½) no faster than an obstacle
+        column, so the reach, the scan, the window bounds and the certificate need no per-column rate or clearance.
+        Entries with scale 1 and offset 0 report the distance itself, bitwise.
+        """
+        view = copy.copy(self)
+        view._scale = np.asarray(scale, dtype=float).copy()
+        view._offset = np.asarray(offset, dtype=float).copy()
+        view._prepare()
+        return view
 
     def reset(self) -> None:
         """Return to exactly the state of a freshly built model (forget every column's warm-start guesses).
@@ -146,13 +173,16 @@ class DistanceModel:
     def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:
         """Column ``o``'s minimum signed distance at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]."""
         model, data = self.model, self.data
-        gmodel, gdata, results, floor = self._jobs[o]
+        gmodel, gdata, results, floor, scale, offset = self._jobs[o]
         if gmodel is None:  # not a PairColumn: gdata is its distances method
-            return gdata(model, data, qs)
-        # PairColumn.distances, inlined
-        compute = pin.computeDistances
-        d = np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
-        return np.minimum(d, floor, out=d)
+            d = gdata(model, data, qs)
+        else:  # PairColumn.distances, inlined
+            compute = pin.computeDistances
+            d = np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
+            np.minimum(d, floor, out=d)
+        if scale != 1.0 or offset != 0.0:
+            d = scale * d + offset
+        return d
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Every column's minimum signed distance at ``q`` ``(nq,)`` → ``(n_obstacles,)`` [m]."""
@@ -175,9 +205,13 @@ class DistanceModel:
         pin.computeJointJacobians(model, data, q)
         results = column.results
         d = [r.min_distance for r in results]
+        scale, offset = float(self._scale[o]), float(self._offset[o])
+        if scale != 1.0 or offset != 0.0:
+            d = [scale * x + offset for x in d]
         near = min(d) + band
         joints = column.joints
-        return [(p, d[p], self._gradient(results[p], joints(p))) for p in range(len(d)) if d[p] <= near or p in also]
+        pairs = [(p, d[p], self._gradient(results[p], joints(p))) for p in range(len(d)) if d[p] <= near or p in also]
+        return pairs if scale == 1.0 else [(p, x, scale * g) for p, x, g in pairs]
 
     @staticmethod
     def witness(result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -249,4 +283,9 @@ class DistanceModel:
         grad = self._gradient(res, column.joints(p)) if gradient else None
         frame = go.parentFrame if go.parentFrame < len(model.frames) else None
         link = model.frames[frame].name if frame is not None else model.names[go.parentJoint]
-        return ObstacleDistance(name, float(res.min_distance), link, p1, p2, normal, grad, go.name)
+        distance = float(res.min_distance)
+        scale, offset = float(self._scale[o]), float(self._offset[o])
+        if scale != 1.0 or offset != 0.0:
+            distance = scale * distance + offset
+            grad = None if grad is None else scale * grad
+        return ObstacleDistance(name, distance, link, p1, p2, normal, grad, go.name)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from .limits import check_limits
 from .strategy import Strategy
 from .window import WindowProblem
 
-__all__ = ["Certifier", "certificate_seed"]
+__all__ = ["Certifier", "certificate_seed", "closest_configuration"]
 
 #: re-optimisations of a layout's windows after a certificate below the clearance
 REOPTIMISATIONS = 3
@@ -44,6 +44,8 @@ class Certifier:
     tolerance: float
     certificate_tolerance: float
     strategy: Strategy
+    #: the samples of the last certificate (key ``"samples"``), for the plan's per-kind results
+    last: dict = field(default_factory=dict)
 
     def certificate(self, traj: Trajectory, problems) -> tuple[Certificate, np.ndarray]:
         """The certificate of ``traj`` (nominal + windows), and the times of the sampled distance's lowest local
@@ -52,6 +54,7 @@ class Certifier:
                                     sufficient=self.clearance, max_gap=self.tolerance,
                                     seed=certificate_seed(self.scan, traj.windows, problems))
         cert = certificate_from(samples)
+        self.last["samples"] = samples
         return cert, (local_minima(samples, self.low) if cert.lower_bound < self.clearance else np.zeros(0))
 
     def certified(self, windows: list[Window], problems, rescue: bool) -> tuple[Trajectory, Certificate]:
@@ -89,7 +92,7 @@ class Certifier:
         if cert.lower_bound < clearance:
             o = int(np.argmin(cert.obstacle_lower_bound))
             hint = " (increase the amplitude or period)" if mode == "fixed" else ""
-            raise PlanningError(
+            error = PlanningError(
                 f"{mode} trajectory comes within {cert.lower_bound:.4g} m of obstacle {names[o]!r} at "
                 f"t = {cert.t_min:.3f} s, closer than the clearance {clearance:.4g} m by "
                 f"{clearance - cert.lower_bound:.3g} m{hint}",
@@ -97,7 +100,16 @@ class Certifier:
                 obstacle=names[o],
                 amount=float(clearance - cert.lower_bound),
             )
+            error.where = (o, closest_configuration(traj, self.last["samples"], o))  # type: ignore[attr-defined]
+            raise error
         return traj, cert
+
+
+def closest_configuration(traj: Trajectory, samples: DistanceSamples, o: int) -> np.ndarray:
+    """The configuration [rad] where column ``o``'s sampled distance is smallest (to name the link there: the
+    query is made by :func:`cfpath.plan` once it has given up, so that it cannot change later queries)."""
+    d = np.where(samples.exact[:, o], samples.distances[:, o], np.inf)
+    return traj.position(float(samples.t[int(np.argmin(d))]))
 
 
 def certificate_seed(scan: DistanceSamples, windows: Sequence[Window], problems: Sequence[tuple[WindowProblem, set[int]]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,6 +13,7 @@ from .._validate import positive
 from ..certify import Certificate, certify, sample_distances
 from ..errors import PlanningError
 from ..ik import solve_ik
+from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Bump, Trajectory, Window
@@ -20,6 +21,7 @@ from .certificate import Certifier
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
+from .self_collision import check_self_clear, named_link, planning_scene
 from .strategy import DEFAULT_STRATEGY, Strategy
 
 __all__ = ["Plan", "plan"]
@@ -39,11 +41,16 @@ class Plan:
         nominal: The same segments without avoidance windows (the paper's "desired" path, for comparison).
         clearance: The requested minimum distance d0 [m].
         mode: ``"optimised"`` (amplitudes tuned so the minimum distance is d0) or ``"fixed"`` (user amplitude/period).
-        min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m].
-        min_clearance_time: Time at which the sampled minimum distance occurs [s].
+        min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m]
+            (obstacles only).
+        min_clearance_time: Time at which the sampled minimum robot–obstacle distance occurs [s].
         obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
         planning_time: Wall time spent in :func:`plan`, certificate included [s].
-        certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds).
+        certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds; obstacles only).
+        self_clearance: The requested minimum distance between self-collision pairs [m] (None: not planned).
+        min_self_clearance: Certified lower bound over the whole continuous trajectory of the distance between every
+            pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs).
+        self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the minimum sampled distance [m].
     """
 
     robot: Robot
@@ -57,6 +64,9 @@ class Plan:
     obstacle_clearance: dict[str, float] = field(default_factory=dict)
     planning_time: float = 0.0
     certificate: Certificate | None = None
+    self_clearance: float | None = None
+    min_self_clearance: float = float("inf")
+    self_pair_clearance: dict[str, float] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -96,6 +106,7 @@ def plan(
     window_scale: float = 2.0,
     ik_seed: int = 0,
     strategy: Strategy = DEFAULT_STRATEGY,
+    self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
 ) -> Plan:
     """Plan a certified collision-free trajectory (paper Eq. 2–14).
 
@@ -146,12 +157,17 @@ def plan(
         ik_seed: Seed of the inverse kinematics restarts (pose goals).
         strategy: The window solver, rescue and layouts (:class:`~cfpath.planning.strategy.Strategy`; cfpath's
             own by default).
+        self_clearance: Minimum distance kept between every pair of ``robot.self_collision_pairs`` [m], certified
+            like the obstacle clearance (``plan.min_self_clearance``); default 5 mm (the pairs closer than that at
+            the robot's home are not in the list, see ``robot.self_collision.skipped_at_home``). ``None``: no
+            self-collision check or planning (the plan is then that of the obstacles alone).
 
     Returns:
         The plan.
 
     Raises:
-        PlanningError: Start, via or goal closer than ``clearance`` to an obstacle; obstacle unavoidable within the
+        PlanningError: Start, via or goal closer than ``clearance`` to an obstacle, or in self-collision
+            (``constraint="self_collision"``, naming both links); obstacle unavoidable within the
             joint limits; velocity limits exceeded; IK failure; fixed-mode trajectory closer than ``clearance``.
         ValueError: Malformed arguments (shapes, non-finite numbers, non-positive duration...).
     """
@@ -162,15 +178,22 @@ def plan(
     points = np.array([q_start, *vias, q_goal])
     nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration)
     check_limits(robot, nominal, "the nominal trajectory")
+    user_scene = scene
+    labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
+    if self_clearance is not None:
+        self_clearance = positive(self_clearance, "self_clearance", "m", allow_zero=True)
+        check_self_clear(robot, zip(labels, points), self_clearance)
+    stages = planning_scene(robot, scene, clearance, self_clearance)
+    if stages is not None:
+        scene = stages  # type: ignore[assignment]  # the stages see the self columns as more columns
     checker = scene.checker(robot)
     checker.reset()  # no warm start from earlier queries: a plan is a function of its inputs
-    labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
     _check_clear(checker, scene.names, zip(labels, points), clearance)
     mode: Literal["optimised", "fixed"] = "fixed" if amplitude is not None else "optimised"
-    if len(scene) == 0:
+    if checker.n_obstacles == 0:
         cert = certify(checker, nominal)
-        return Plan(robot, scene, nominal, nominal, clearance, mode, cert.lower_bound, cert.t_min, {},
-                    time.perf_counter() - t_begin, cert)
+        return Plan(robot, user_scene, nominal, nominal, clearance, mode, cert.lower_bound, cert.t_min, {},
+                    time.perf_counter() - t_begin, cert, self_clearance)
 
     # where the nominal comes too close: the encounters, and the band the optimised window minima must land in
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
@@ -204,11 +227,15 @@ def plan(
                 continue
             strategy.note("solved")
             check_limits(robot, traj, f"the {mode} trajectory", problems)
-            per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(scene.names)}
-            return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
-                        time.perf_counter() - t_begin, cert)
+            min_self, per_pair = float("inf"), {}
+            if stages is not None:
+                cert, min_self, per_pair = stages.results(cert, certifier.last.get("samples"))
+            per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(user_scene.names)}
+            return Plan(robot, user_scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
+                        time.perf_counter() - t_begin, cert, self_clearance, min_self, per_pair)
     assert failure is not None
-    raise failure
+    failure = named_link(failure, checker, scene.names)
+    raise failure if stages is None or self_clearance is None else stages.translated(failure, self_clearance)
 
 
 def _checked_arguments(duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude,
@@ -255,10 +282,12 @@ def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float) ->
         d = checker.distances(q)
         if d.size and d.min() < clearance:
             o = int(np.argmin(d))
+            link = checker.column_closest(q, o, gradient=False).link
             raise PlanningError(
-                f"{label} is {d[o]:.4g} m from obstacle {names[o]!r}, closer than the clearance {clearance:.4g} m "
-                f"by {clearance - d[o]:.3g} m",
+                f"{label} is {d[o]:.4g} m from obstacle {names[o]!r} (link {link!r}), closer than the clearance "
+                f"{clearance:.4g} m by {clearance - d[o]:.3g} m",
                 constraint="clearance",
                 obstacle=names[o],
                 amount=float(clearance - d[o]),
+                link=link,
             )

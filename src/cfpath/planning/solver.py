@@ -145,7 +145,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     if distance >= clearance:
         # clear of the clearance at the samples, short of the margin the certificate wants: let it decide
         return a_closest, served
-    raise PlanningError(
+    error = PlanningError(
         f"obstacle {names[worst]!r} cannot be avoided with clearance {clearance:.4g} m by a deviation in the window "
         f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint position and velocity limits: "
         f"best distance {distance:.4g} m, short by {clearance - distance:.3g} m",
@@ -153,6 +153,12 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         obstacle=names[worst],
         amount=float(clearance - distance),
     )
+    # where the link is named (by plan(), once it gives up): the last grid evaluation's closest sample
+    a_last, t_grid, D, need = problem.last
+    if len(t_grid) == len(problem.t):
+        k = int(np.argmin(np.where(need[:, worst], D[:, worst], np.inf)))
+        error.where = (worst, problem.q_nom[k] + problem.b[k] * a_last)  # type: ignore[attr-defined]
+    raise error
 
 def band_search(problem: WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                  short: tuple[float, np.ndarray] | None, low: float, high: float,

@@ -1,0 +1,122 @@
+"""Self-collision in the planner: the scene the planner's stages see (obstacle columns, then one robot–robot column
+per self-collision link pair) and the translation of its results and errors back to true distances.
+
+The stages (scan, encounters, windows, certificate) keep one clearance ``c`` for every column: a self column of
+true distance ``d`` and required distance ``c_self`` is reported to them as ``c + (d − c_self) / 2``
+(:meth:`~cfpath.geometry.distance.DistanceModel.affine`), which is ``>= c`` exactly when ``d >= c_self`` and changes
+no faster than an obstacle's distance (a self distance changes at most twice as fast: both witness points move).
+The reach and every obstacle column are then bitwise those of the obstacle-only model: plans whose self pairs
+stay far from contact keep their samples (the self columns are only bounded, not queried, where the bounds keep
+them far above the clearance), and their windows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..certify import Certificate, DistanceSamples, certificate_from
+from ..errors import PlanningError
+from ..geometry.distance import DistanceModel
+from ..geometry.self_columns import planning_map
+from ..robot import Robot
+from ..scene import Scene
+
+__all__ = ["PlanningScene", "check_self_clear", "named_link", "planning_scene"]
+
+
+class PlanningScene:
+    """What the planner's stages use of a scene (``names``, ``checker(robot)``, ``len``), with the self columns.
+
+    Attributes:
+        scene: The user's scene.
+        names: Every column's name (the obstacles', then ``"link_a/link_b"`` per self pair).
+        n_scene: Number of obstacle columns (the first ones).
+        model: The distance model the stages see (self columns mapped, see the module docstring).
+        scale: Per column, the map's scale (1 for obstacles).
+        offset: Per column, the map's offset [m] (0 for obstacles).
+    """
+
+    def __init__(self, scene: Scene, model: DistanceModel, scale: np.ndarray, offset: np.ndarray) -> None:
+        self.scene, self.model = scene, model
+        self.obstacles = scene.obstacles
+        self.names: tuple[str, ...] = model.names
+        self.n_scene = len(scene)
+        self.scale, self.offset = scale, offset
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def checker(self, robot: Robot) -> DistanceModel:
+        """The mapped model (the robot is the plan's)."""
+        return self.model
+
+    def true_distance(self, o: int, value: float) -> float:
+        """Column ``o``'s true distance [m] from the value the stages saw."""
+        return (value - float(self.offset[o])) / float(self.scale[o])
+
+    def results(self, cert: Certificate, samples: DistanceSamples | None
+                ) -> tuple[Certificate, float, dict[str, float]]:
+        """The obstacles' certificate (as without self columns), the certified self clearance [m] and, per self
+        pair, its smallest sampled distance [m]."""
+        n = self.n_scene
+        if samples is None or len(self.names) == n:
+            return cert, math.inf, {}
+        obstacles = certificate_from(DistanceSamples(samples.t, samples.distances[:, :n], samples.speed_bound,
+                                                     samples.exact[:, :n]))
+        if n:  # the sample count stays that of the whole certificate
+            obstacles = obstacles._replace(samples=cert.samples)
+        else:
+            obstacles = Certificate(math.inf, math.inf, cert.t_min, np.zeros(0), np.zeros(0), cert.samples)
+        lower = [self.true_distance(o, float(cert.obstacle_lower_bound[o])) for o in range(n, len(self.names))]
+        sampled = {self.names[o]: self.true_distance(o, float(cert.obstacle_sampled_min[o]))
+                   for o in range(n, len(self.names))}
+        return obstacles, min(lower), sampled
+
+    def translated(self, error: PlanningError, self_clearance: float) -> PlanningError:
+        """A clearance error about a self column, restated in true distances (others unchanged)."""
+        if error.obstacle not in self.names[self.n_scene:]:
+            return error
+        o = self.names.index(error.obstacle)
+        a, b = error.obstacle.split("/", 1)
+        amount = None if error.amount is None else float(error.amount) / float(self.scale[o])
+        gap = "" if amount is None else (f" within {self_clearance - amount:.4g} m of each other, closer than the "
+                                         f"self clearance {self_clearance:.4g} m by {amount:.3g} m")
+        return PlanningError(f"no trajectory found that keeps links {a!r} and {b!r} apart: the closest layout brings "
+                             f"them{gap} (self-collision)",
+                             constraint="clearance", obstacle=error.obstacle, amount=amount, link=a)
+
+
+def planning_scene(robot: Robot, scene: Scene, clearance: float, self_clearance: float | None
+                   ) -> PlanningScene | None:
+    """The scene with self columns for a plan, or None if there are none (``self_clearance`` None, or no pairs)."""
+    if self_clearance is None or not robot.self_collision_pairs:
+        return None
+    model = scene.distance_model(robot, self_collision=True)
+    kinds = tuple(c.kind for c in model.columns)
+    scale, offset = planning_map(kinds, clearance, self_clearance)
+    return PlanningScene(scene, model.affine(scale, offset), scale, offset)
+
+
+def check_self_clear(robot: Robot, labelled, self_clearance: float) -> None:
+    """Raise ``PlanningError(constraint="self_collision")`` naming both links and the depth if a labelled
+    configuration (start, via, goal) has a self-collision pair closer than ``self_clearance`` [m]."""
+    if not robot.self_collision_pairs:
+        return
+    for label, q in labelled:
+        robot.check_self_collision(q, label, self_clearance)
+
+
+def named_link(error: PlanningError, checker: DistanceModel, names: tuple[str, ...]) -> PlanningError:
+    """``error`` with its ``link`` (the robot link closest to its obstacle where the stage that raised it saw the
+    obstacle closest, ``error.where``), and the link in its message; queried only here, once planning has given up,
+    so that naming it cannot change any distance a plan computes."""
+    where = getattr(error, "where", None)
+    if error.link is not None or where is None:
+        return error
+    o, q = where
+    link = checker.column_closest(q, o, gradient=False).link
+    message = str(error).replace(f"obstacle {names[o]!r}", f"obstacle {names[o]!r} (link {link!r})", 1)
+    return PlanningError(message, constraint=error.constraint, obstacle=error.obstacle, amount=error.amount,
+                         link=link)
