@@ -10,6 +10,8 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # via = [[...], ...]         # rad, via configurations (rest-to-rest segments)
     duration = 10.0              # s
     clearance = 0.05             # m, the paper's d0
+    # self_clearance = 0.005     # m, kept between self-collision pairs; false: no self-collision planning
+    # allowed = [["base_link", "table"]]  # [link, obstacle] contacts not planned against
     # bump = "cosine"            # "cosine" (Eq. 12) or "smooth" (C²)
     # amplitude = [0, 0.16, 0.08, 0, 0, 0]  # fixed mode: amplitude vector a [rad], or a scalar A = the paper's
     #                                       # literal a = A (θf − θi)
@@ -58,6 +60,7 @@ from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _vector
 from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE, MIN_STEP
 from .errors import CfpathError, ScenarioError
+from .model.collision import DEFAULT_SELF_CLEARANCE
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -74,7 +77,7 @@ __all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
 MAX_FILE_BYTES = 1 << 20
 
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
-        "dt",
+        "dt", "self_clearance", "allowed",
         "obstacles", "controller", "plant"}
 _OBSTACLE_FIELDS = {
     "sphere": ({"center", "radius"}, set()),
@@ -108,6 +111,8 @@ class Scenario:
         obstacles: The obstacles.
         controller: ``{"type": "ctc"|"pd", "omega": ..., "kp": ..., "kv": ...}`` (gains may be absent).
         plant: ``{"payload": kg, "payload_com": (3,), "mass_scale": factor}``.
+        self_clearance: Distance kept between self-collision pairs [m], or ``None`` (not planned).
+        allowed: ``(link, obstacle)`` contacts not planned against (:class:`~cfpath.Scene`'s ``allowed``).
     """
 
     source: Path | None
@@ -126,6 +131,8 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     controller: dict[str, Any] = field(default_factory=lambda: {"type": "ctc"})
     plant: dict[str, Any] = field(default_factory=dict)
+    self_clearance: float | None = DEFAULT_SELF_CLEARANCE
+    allowed: tuple[tuple[str, str], ...] = ()
 
     def load_robot(self) -> Robot:
         """The scenario's robot, with its nq checked against start, goal, via and amplitude."""
@@ -163,7 +170,10 @@ class Scenario:
 
     def scene(self) -> Scene:
         """The obstacles as a Scene."""
-        return Scene(self.obstacles)
+        try:
+            return Scene(self.obstacles, allowed=self.allowed)
+        except ValueError as exc:
+            raise ScenarioError("allowed", str(exc)) from exc
 
     def plan_arguments(self, robot: Robot) -> dict[str, Any]:
         """Keyword arguments for :func:`cfpath.plan` (robot and scene excluded)."""
@@ -180,6 +190,7 @@ class Scenario:
             "amplitude": amplitude,
             "period": self.period,
             "bump_kind": self.bump,
+            "self_clearance": self.self_clearance,
         }
 
     def plant_robot(self, robot: Robot) -> Robot:
@@ -352,10 +363,20 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if "mass_scale" in plant_value:
         plant["mass_scale"] = _number(plant_value["mass_scale"], "plant.mass_scale", positive=True)
 
+    self_clearance: float | None = DEFAULT_SELF_CLEARANCE
+    if "self_clearance" in data:
+        value = data["self_clearance"]
+        self_clearance = None if value is False else _number(value, "self_clearance", nonnegative=True)
+    allowed_value = data.get("allowed", [])
+    if not isinstance(allowed_value, list) or not all(
+            isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p) for p in allowed_value):
+        raise ScenarioError("allowed", f"must be a list of [link, obstacle] name pairs, got {_show(allowed_value)}")
+    allowed = tuple((str(p[0]), str(p[1])) for p in allowed_value)
+
     return Scenario(
         source=source, robot=robot, tool_frame=tool_frame, start=start, goal=goal, via=via, duration=duration,
         clearance=clearance, bump=bump, amplitude=amplitude, paper_A=paper_A, period=period, dt=dt, obstacles=obstacles,
-        controller=controller, plant=plant,
+        controller=controller, plant=plant, self_clearance=self_clearance, allowed=allowed,
     )
 
 

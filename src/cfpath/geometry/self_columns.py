@@ -16,7 +16,7 @@ import pinocchio as pin
 from ..robot import Robot
 from .columns import PairColumn
 
-__all__ = ["self_columns", "planning_map"]
+__all__ = ["planning_map", "self_columns"]
 
 
 def self_columns(robot: Robot, data: pin.Data) -> list[PairColumn]:

@@ -1,0 +1,144 @@
+"""Self-collision as a planning constraint, and the cell (fixed-base contacts, allowed contacts), checked against an
+independent Pinocchio + Coal re-check built from the files (the SRDF's pairs), not against cfpath's own model."""
+
+from __future__ import annotations
+
+import warnings
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import cfpath
+
+from .conftest import random_configurations
+from .test_self_collision import independent, link_distances
+
+#: UR5 start and goal, both > 2 cm from self-contact, whose nominal quintic folds wrist 1 into the base (found by a
+#: seeded search over random pairs: the independent check gives −16 mm on the nominal)
+FOLD_START = [1.82, -1.941, 2.031, 0.365, -2.491, 2.941]
+FOLD_GOAL = [-0.554, -0.155, 1.787, 2.919, -1.599, -2.286]
+TABLE = cfpath.Box(center=[0.0, 0.0, -0.05], size=[2.0, 2.0, 0.1], name="table")
+
+
+def dense_self(model, gmodel, traj, pairs, n: int = 2001) -> float:
+    """Smallest independent distance of the link ``pairs`` over ``n`` samples of ``traj`` [m] (the SRDF's pairs
+    minus the adjacent ones, which cfpath never pairs: see cfpath.model.collision)."""
+    qs = traj(np.linspace(0.0, traj.duration, n))[0]
+    return min(min(v for k, v in link_distances(model, gmodel, q).items() if k in pairs) for q in qs)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_self_columns_match_the_independent_check(name, request):
+    """The planner's self columns (one per SRDF link pair) give the independent distances at random configurations,
+    and their gradients match finite differences of those distances."""
+    robot = request.getfixturevalue(name)
+    model, gmodel = independent(name)
+    dm = cfpath.Scene().distance_model(robot, self_collision=True)
+    assert [c.kind for c in dm.columns] == ["self"] * len(robot.self_collision_pairs)
+    assert dm.names == tuple(f"{a}/{b}" for a, b in robot.self_collision_pairs)
+    for q in random_configurations(robot, 10, seed=5):
+        expected = link_distances(model, gmodel, q)
+        got = dm.distances(q)
+        np.testing.assert_allclose(got, [expected[p] for p in robot.self_collision_pairs], atol=2e-6)
+    # the gradient n·(J₁ − J₂) of a pair against central differences of the independent distance (away from kinks:
+    # a configuration where the pair is clear of contact)
+    q = random_configurations(robot, 1, seed=8)[0]
+    for o in range(0, dm.n_obstacles, 3):
+        key = robot.self_collision_pairs[o]
+        grad = dm.column_closest(q, o).gradient
+        h = 1e-4
+        fd = np.array([(link_distances(model, gmodel, q + h * e)[key] - link_distances(model, gmodel, q - h * e)[key])
+                       / (2 * h) for e in np.eye(robot.nq)])
+        np.testing.assert_allclose(grad, fd, atol=2e-3)
+
+
+def test_plan_keeps_the_arm_from_folding_into_itself(ur5):
+    """Without the self columns the UR5's plan (its nominal) self-collides; with them the certificate holds: the
+    independent dense check stays above the certified bound, and the bound above the self clearance."""
+    model, gmodel = independent("ur5")
+    pairs = set(ur5.self_collision_pairs)
+    # the SRDF's pairs, minus one across the wrist 3 joint (ee_link rides on wrist 3: adjacent bodies, never paired)
+    assert set(link_distances(model, gmodel, ur5.home)) - pairs == {("ee_link", "wrist_2_link")}
+    scene = cfpath.Scene()
+    bare = cfpath.plan(ur5, scene, FOLD_START, FOLD_GOAL, 4.0, 0.02, self_clearance=None)
+    assert bare.min_self_clearance == np.inf and not bare.windows
+    assert dense_self(model, gmodel, bare.trajectory, pairs, 401) < -0.01  # folds into itself by more than a centimetre
+    p = cfpath.plan(ur5, scene, FOLD_START, FOLD_GOAL, 4.0, 0.02)
+    assert p.self_clearance == pytest.approx(0.005)
+    assert p.windows, "the self columns deform the path"
+    assert p.min_self_clearance >= 0.005
+    dense = dense_self(model, gmodel, p.trajectory, pairs)
+    assert dense >= p.min_self_clearance - 2e-6  # the certificate is a lower bound of the true minimum
+    assert min(p.self_pair_clearance.values()) >= p.min_self_clearance - 2e-6
+    assert p.obstacle_clearance == {} and p.min_clearance == np.inf  # obstacles only (there are none)
+    # a larger self clearance is kept too (certified, re-checked)
+    p2 = cfpath.plan(ur5, scene, FOLD_START, FOLD_GOAL, 4.0, 0.02, self_clearance=0.02)
+    assert p2.min_self_clearance >= 0.02
+    assert dense_self(model, gmodel, p2.trajectory, pairs, 801) >= 0.02 - 2e-6
+
+
+def test_self_colliding_goal_is_refused_by_plan_with_both_links(ur5):
+    goal = [0, -1.5708, 3.1, -1.5708, -1.5708, 0]
+    with pytest.raises(cfpath.PlanningError, match=r"goal is in self-collision: links 'upper_arm_link' and "
+                                                   r"'wrist_1_link' overlap by 7\d\.\d mm") as info:
+        cfpath.plan(ur5, cfpath.Scene(), ur5.home, goal, 3.0, 0.02)
+    assert info.value.constraint == "self_collision"
+    # with self-collision planning off, the same request plans (the old behaviour)
+    cfpath.plan(ur5, cfpath.Scene(), ur5.home, goal, 3.0, 0.02, self_clearance=None)
+
+
+def test_ur5_on_a_table_plans_and_reports_the_base_contact_once(ur5):
+    goal = [0.5, -1.2, 1.0, -1.0, -1.5, 0.3]
+    scene = cfpath.Scene([TABLE])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        p = cfpath.plan(ur5, scene, ur5.home, goal, 3.0, 0.02)
+        cfpath.plan(ur5, scene, ur5.home, goal, 3.0, 0.02)
+    contact = [w for w in caught if "base_link" in str(w.message) and "'table'" in str(w.message)]
+    assert len(contact) == 1, [str(w.message) for w in caught]
+    assert p.min_clearance >= 0.02
+    # independent: every robot geometry that moves stays >= the clearance from the table, densely
+    data, gdata = ur5.model.createData(), ur5.collision_model.createData()
+    M = TABLE.placement()
+    table = (TABLE.shape(), coal.Transform3s(M.rotation, M.translation))
+    worst = np.inf
+    for q in p.trajectory(np.linspace(0.0, 3.0, 301))[0]:
+        pin.updateGeometryPlacements(ur5.model, data, ur5.collision_model, gdata, q)
+        for g, go in enumerate(ur5.collision_model.geometryObjects):
+            if go.parentJoint == 0:
+                continue
+            Mg = gdata.oMg[g]
+            d = coal.distance(go.geometry, coal.Transform3s(Mg.rotation, Mg.translation), *table,
+                              coal.DistanceRequest(), coal.DistanceResult())
+            worst = min(worst, d)
+    assert worst >= p.min_clearance - 2e-6
+
+
+def test_clearance_errors_name_the_link_and_allowed_contacts(ur5):
+    goal = np.array([0.5, -1.2, 1.0, -1.0, -1.5, 0.3])
+    tool = ur5.tool_position(goal)
+    fixture = cfpath.Sphere(tool, 0.03, name="fixture")
+    with pytest.raises(cfpath.PlanningError, match=r"goal is -?[\d.e-]+ m from obstacle 'fixture' \(link '\w+'\)") as info:
+        cfpath.plan(ur5, cfpath.Scene([fixture]), ur5.home, goal, 3.0, 0.02)
+    assert info.value.obstacle == "fixture" and info.value.link in {l for pair in ur5.self_collision_pairs for l in pair}
+    # every link that touches the fixture at the goal, allowed: the plan goes through (the others keep clearing it)
+    touching = set()
+    dm = cfpath.Scene([fixture]).distance_model(ur5)
+    column = dm.columns[0]
+    column.compute(ur5.model, dm.data, goal)
+    for p, result in enumerate(column.results):
+        if result.min_distance < 0.05:
+            touching.add(dm.columns[0].geometry(p).name)
+    links = {ur5.model.frames[go.parentFrame].name for go in ur5.collision_model.geometryObjects if go.name in touching}
+    allowed = cfpath.Scene([fixture], allowed=[(link, "fixture") for link in sorted(links)])
+    p = cfpath.plan(ur5, allowed, ur5.home, goal, 3.0, 0.02)
+    assert p.min_clearance >= 0.02
+    # validation: names that do not exist are errors listing what exists
+    with pytest.raises(ValueError, match=r"no obstacle named 'nothing'; obstacles: fixture"):
+        cfpath.Scene([fixture], allowed=[("wrist_3_link", "nothing")])
+    with pytest.raises(ValueError, match=r"link 'gripper' has no collision geometry.*links: .*wrist_3_link"):
+        cfpath.plan(ur5, cfpath.Scene([fixture], allowed=[("gripper", "fixture")]), ur5.home, goal, 3.0, 0.02)
+    with pytest.raises(ValueError, match=r"allowed\[0\] must be a \(link, obstacle\) pair"):
+        cfpath.Scene([fixture], allowed=["wrist_3_link"])
