@@ -142,3 +142,19 @@ def test_clearance_errors_name_the_link_and_allowed_contacts(ur5):
         cfpath.plan(ur5, cfpath.Scene([fixture], allowed=[("gripper", "fixture")]), ur5.home, goal, 3.0, 0.02)
     with pytest.raises(ValueError, match=r"allowed\[0\] must be a \(link, obstacle\) pair"):
         cfpath.Scene([fixture], allowed=["wrist_3_link"])
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
+def test_self_distances_change_no_faster_than_the_reach_allows(name, request):
+    """The rate-1 bound of the self columns: between nearby configurations every self distance (independent of
+    cfpath's columns: robot.self_distances) changes by at most Σ_j reach_j |Δq_j| (the bound the certificate uses)."""
+    robot = request.getfixturevalue(name)
+    reach = cfpath.Scene().distance_model(robot, self_collision=True).reach
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for q in random_configurations(robot, 40, seed=9):
+        dq = rng.normal(size=robot.nq) * 0.02
+        q2 = np.clip(q + dq, robot.lower, robot.upper)
+        change = np.abs(robot.self_distances(q2) - robot.self_distances(q))
+        worst = max(worst, float(change.max() / (reach @ np.abs(q2 - q))))
+    assert 0.05 < worst <= 1.0 + 1e-6  # a bound that binds somewhere, never exceeded

@@ -7,9 +7,10 @@ scene is a column (:meth:`PairColumn.robot_obstacle`: every robot geometry again
 How a new kind plugs in:
 
 * **Robot–robot (self-collision)**: a :class:`PairColumn` over the robot's collision model with the pairs to check
-  (e.g. all pairs minus an SRDF's disabled ones), ``kind="self"`` and ``rate=2`` (both witness points move, each at
-  most as fast as :attr:`~cfpath.geometry.motion.MotionBounds.reach` allows), passed to the ``DistanceModel`` with
-  ``columns=``. :class:`PairColumn` handles pairs of two moving geometries (gradients use both Jacobians).
+  (e.g. all pairs minus an SRDF's disabled ones), ``kind="self"``, passed to the ``DistanceModel`` with
+  ``columns=``; :mod:`cfpath.geometry.self_columns` builds one per link pair, with ``rate=1`` (the distance of two
+  links changes only through the joints between them, each counted once: see that module). :class:`PairColumn`
+  handles pairs of two moving geometries (gradients use both Jacobians); its default rate stays the safe 2.
 * **Anything else** (moving obstacles, analytic fields, …): an object with the attributes and methods of
   :class:`Column`. A column whose geometry moves in time needs the sample times (the planner would have to pass
   them: ``DistanceModel.fill`` has no time today), and the certificate would have to add the obstacle's own speed

@@ -5,7 +5,14 @@ One column per link pair (rather than one for all pairs): the planner's windows 
 optimiser gets each pair's own gradient n·(J₁ − J₂) and, above all, the lazy evaluation of the scan, the window grid
 and the certificate (``DistanceModel.fill(need=...)`` with the reach bound) skips every pair whose distance is far
 above its clearance at nearby samples, as it does for far obstacles: only the few pairs that come near are queried.
-Column names are ``"link_a/link_b"``, kind ``"self"``, rate 2 (both witness points move).
+Column names are ``"link_a/link_b"``, kind ``"self"``.
+
+Rate 1, not 2: a distance between two links is invariant under a rigid motion of both, so it changes only through
+the joints on the kinematic path between them, and at most as fast as the points of one link move relative to the
+other's frame. For a joint j on that path, every point it moves (on the far link, or on the near one for a joint on
+the near link's side of a common ancestor) is within ``reach_j`` of its axis, so ``|ḋ| <= Σ_{j on the path}
+reach_j |q̇_j| <= Σ_j reach_j |q̇_j|``: the same bound as a robot–obstacle distance (each joint counts once, on
+whichever side of the path it lies), also with the box reach of :meth:`MotionBounds.reach_within`.
 """
 
 from __future__ import annotations
@@ -28,14 +35,15 @@ def self_columns(robot: Robot, data: pin.Data) -> list[PairColumn]:
     pairs_of: dict[int, list[tuple[int, int]]] = {}
     for p, k in zip(gm.collisionPairs, sc.pair_of.tolist()):
         pairs_of.setdefault(int(k), []).append((int(p.first), int(p.second)))
-    return [PairColumn(f"{a}/{b}", "self", base.copy(), pairs_of[k], robot.model, data, rate=2.0)
+    return [PairColumn(f"{a}/{b}", "self", base.copy(), pairs_of[k], robot.model, data, rate=1.0)
             for k, (a, b) in enumerate(sc.pairs)]
 
 
 def planning_map(kinds: tuple[str, ...], clearance: float, self_clearance: float) -> tuple[np.ndarray, np.ndarray]:
     """Scale and offset per column (see :meth:`~cfpath.geometry.distance.DistanceModel.affine`) that map a self
-    column's distance d onto ``clearance + (d − self_clearance) / 2`` and leave the others as they are."""
+    column's distance d onto ``d + clearance − self_clearance`` (its margin over the self clearance, measured from
+    the plan's clearance) and leave the others as they are."""
     is_self = np.array([k == "self" for k in kinds], dtype=bool)
-    scale = np.where(is_self, 0.5, 1.0)
-    offset = np.where(is_self, clearance - 0.5 * self_clearance, 0.0)
+    scale = np.ones(len(kinds))
+    offset = np.where(is_self, clearance - self_clearance, 0.0)
     return scale, offset

@@ -227,7 +227,7 @@ def plan(
                 continue
             strategy.note("solved")
             check_limits(robot, traj, f"the {mode} trajectory", problems)
-            min_self, per_pair = float("inf"), {}
+            min_self, per_pair = float("inf"), dict[str, float]()
             if stages is not None:
                 cert, min_self, per_pair = stages.results(cert, certifier.last.get("samples"))
             per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(user_scene.names)}

@@ -2,9 +2,9 @@
 per self-collision link pair) and the translation of its results and errors back to true distances.
 
 The stages (scan, encounters, windows, certificate) keep one clearance ``c`` for every column: a self column of
-true distance ``d`` and required distance ``c_self`` is reported to them as ``c + (d − c_self) / 2``
-(:meth:`~cfpath.geometry.distance.DistanceModel.affine`), which is ``>= c`` exactly when ``d >= c_self`` and changes
-no faster than an obstacle's distance (a self distance changes at most twice as fast: both witness points move).
+true distance ``d`` and required distance ``c_self`` is reported to them as ``d + c − c_self``
+(:meth:`~cfpath.geometry.distance.DistanceModel.affine`), which is ``>= c`` exactly when ``d >= c_self``, with the
+same gradient and the same speed bound as an obstacle's distance (rate 1: see :mod:`cfpath.geometry.self_columns`).
 The reach and every obstacle column are then bitwise those of the obstacle-only model: plans whose self pairs
 stay far from contact keep their samples (the self columns are only bounded, not queried, where the bounds keep
 them far above the clearance), and their windows.
