@@ -158,3 +158,21 @@ def test_self_distances_change_no_faster_than_the_reach_allows(name, request):
         change = np.abs(robot.self_distances(q2) - robot.self_distances(q))
         worst = max(worst, float(change.max() / (reach @ np.abs(q2 - q))))
     assert 0.05 < worst <= 1.0 + 1e-6  # a bound that binds somewhere, never exceeded
+
+
+def test_self_distances_change_only_through_the_joints_between_the_links(ur5):
+    """Moving only the joints off a pair's kinematic path (its ``joint_mask`` zero) leaves its distance unchanged
+    (independent: robot.self_distances); the window bounds rely on it."""
+    dm = cfpath.Scene().distance_model(ur5, self_collision=True)
+    assert dm.masked == list(range(dm.n_obstacles))
+    for q in random_configurations(ur5, 5, seed=2):
+        for o, column in enumerate(dm.columns):
+            off_path = column.joint_mask == 0.0
+            if not off_path.any():
+                continue
+            q2 = q.copy()
+            q2[off_path] += 0.3
+            assert abs(ur5.self_distances(q2)[o] - ur5.self_distances(q)[o]) < 1e-6
+            q3 = q.copy()
+            q3[~off_path] += 0.3
+            assert abs(ur5.self_distances(q3)[o] - ur5.self_distances(q)[o]) > 1e-6

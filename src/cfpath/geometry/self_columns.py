@@ -12,7 +12,8 @@ the joints on the kinematic path between them, and at most as fast as the points
 other's frame. For a joint j on that path, every point it moves (on the far link, or on the near one for a joint on
 the near link's side of a common ancestor) is within ``reach_j`` of its axis, so ``|ḋ| <= Σ_{j on the path}
 reach_j |q̇_j| <= Σ_j reach_j |q̇_j|``: the same bound as a robot–obstacle distance (each joint counts once, on
-whichever side of the path it lies), also with the box reach of :meth:`MotionBounds.reach_within`.
+whichever side of the path it lies), also with the box reach of :meth:`MotionBounds.reach_within`. Each column
+carries ``joint_mask`` ``(nv,)`` (1 on the joints of that path): the window bounds use ``reach · joint_mask``.
 """
 
 from __future__ import annotations
@@ -35,8 +36,28 @@ def self_columns(robot: Robot, data: pin.Data) -> list[PairColumn]:
     pairs_of: dict[int, list[tuple[int, int]]] = {}
     for p, k in zip(gm.collisionPairs, sc.pair_of.tolist()):
         pairs_of.setdefault(int(k), []).append((int(p.first), int(p.second)))
-    return [PairColumn(f"{a}/{b}", "self", base.copy(), pairs_of[k], robot.model, data, rate=1.0)
-            for k, (a, b) in enumerate(sc.pairs)]
+    columns = []
+    for k, (a, b) in enumerate(sc.pairs):
+        column = PairColumn(f"{a}/{b}", "self", base.copy(), pairs_of[k], robot.model, data, rate=1.0)
+        mask = np.zeros(robot.model.nv)
+        for p in range(column.n_pairs):
+            for j in path_joints(robot.model, *column.joints(p)):
+                mask[robot.model.joints[j].idx_v] = 1.0
+        column.joint_mask = mask  # type: ignore[attr-defined]
+        columns.append(column)
+    return columns
+
+
+def path_joints(model: pin.Model, first: int, second: int) -> set[int]:
+    """The joints on the kinematic path between joints ``first`` and ``second`` (those that move one relative to
+    the other: the ancestors of either, themselves included, that are not ancestors of both)."""
+    def chain(j: int) -> set[int]:
+        out = set()
+        while j > 0:
+            out.add(j)
+            j = model.parents[j]
+        return out
+    return chain(first) ^ chain(second)
 
 
 def planning_map(kinds: tuple[str, ...], clearance: float, self_clearance: float) -> tuple[np.ndarray, np.ndarray]:

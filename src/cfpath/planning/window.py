@@ -111,11 +111,16 @@ class WindowProblem:
         reach = self.checker.reach
         # guaranteed lower bounds everywhere; the entries that may matter are computed below
         D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
+        masked = self.checker.masked  # columns moved by some joints only (self pairs): tighter bounds
+        if masked:
+            D[:, masked] = self.nominal_lower[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a))
         if self._previous is not None:
             # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
             # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
             a_prev, D_prev = self._previous
             bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
+            if masked:
+                bound[:, masked] = D_prev[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a - a_prev))
             np.maximum(D, bound, out=D)
         need = D < threshold + CONSTRAINT_BAND
         near = need.any(axis=0)
