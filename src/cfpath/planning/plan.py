@@ -21,7 +21,7 @@ from .certificate import Certifier
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
-from .self_collision import check_self_clear, named_link, planning_scene
+from .self_collision import check_self_clear, named_link, planning_scene, scan_seed
 from .strategy import DEFAULT_STRATEGY, Strategy
 
 __all__ = ["Plan", "plan"]
@@ -197,7 +197,8 @@ def plan(
 
     # where the nominal comes too close: the encounters, and the band the optimised window minima must land in
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
-                            min_step=duration / 4000.0, initial_samples=SCAN_SAMPLES)
+                            min_step=duration / 4000.0, initial_samples=SCAN_SAMPLES,
+                            seed=None if stages is None else scan_seed(checker, nominal, SCAN_SAMPLES, clearance))
     encounters = find_encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance

@@ -23,7 +23,7 @@ from ..geometry.self_columns import planning_map
 from ..robot import Robot
 from ..scene import Scene
 
-__all__ = ["PlanningScene", "check_self_clear", "named_link", "planning_scene"]
+__all__ = ["PlanningScene", "check_self_clear", "named_link", "planning_scene", "scan_seed"]
 
 
 class PlanningScene:
@@ -120,3 +120,56 @@ def named_link(error: PlanningError, checker: DistanceModel, names: tuple[str, .
     message = str(error).replace(f"obstacle {names[o]!r}", f"obstacle {names[o]!r} (link {link!r})", 1)
     return PlanningError(message, constraint=error.constraint, obstacle=error.obstacle, amount=error.amount,
                          link=link)
+
+
+#: every this many samples of the scan's first grid the self columns are computed; between them they are bounded
+SCAN_STRIDE = 4
+#: [m] a self column bounded this far above the scan's level is not queried at the first grid's other samples
+SCAN_MARGIN = 5e-3
+
+
+def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.certify.sample_distances` makes it) with
+    every obstacle column computed, and the self columns (``checker.masked``) computed every :data:`SCAN_STRIDE`
+    samples and, in between, only where the bound from those samples is below ``level + SCAN_MARGIN`` [m];
+    elsewhere the bound stands in (``exact`` false). The bound on ``[t_a, t_b]``: ``d(t) >= d(t_a) − L (t − t_a)``
+    and ``d(t_b) − L (t_b − t)``, ``L = Σ_j R_j (|q̇_j(t_a)| + |q̇_j(t_b)| + A_j h) / 2`` with the column's reach
+    over the joints between its links (the certificate's bound, see :mod:`cfpath.certify`)."""
+    t = np.linspace(0.0, nominal.duration, max(2, int(samples)))
+    q, qd = nominal.positions_velocities(t)
+    n, m = len(t), checker.n_obstacles
+    masked = checker.masked
+    need = np.ones((n, m), dtype=bool)
+    coarse = np.zeros(n, dtype=bool)
+    coarse[::SCAN_STRIDE] = True
+    coarse[-1] = True
+    need[np.ix_(~coarse, masked)] = False
+    d = np.full((n, m), -np.inf)
+    checker.fill(q, d, need)
+    if masked and (~coarse).any():
+        idx = coarse.nonzero()[0]
+        speed, acc = np.abs(qd), nominal.acceleration_bound()
+        fine = (~coarse).nonzero()[0]
+        k = np.searchsorted(idx, fine)  # fine sample in (idx[k − 1], idx[k])
+        a, b = idx[k - 1], idx[k]
+        h = t[b] - t[a]
+        vmax = 0.5 * (speed[a] + speed[b] + acc[None, :] * h[:, None])  # (fine, nv)
+        lipschitz = vmax @ checker.masked_reach.T  # (fine, masked)
+        cols = np.array(masked)
+        bound = np.maximum(d[a][:, cols] - lipschitz * (t[fine] - t[a])[:, None],
+                           d[b][:, cols] - lipschitz * (t[b] - t[fine])[:, None])
+        block = d[np.ix_(fine, cols)]
+        near = bound < level + SCAN_MARGIN
+        block[~near] = bound[~near]
+        d[np.ix_(fine, cols)] = block
+        exact_block = near
+        sub = np.zeros((len(fine), m), dtype=bool)
+        sub[:, cols] = near
+        rows = sub.any(axis=1).nonzero()[0]
+        if rows.size:
+            part = d[fine[rows]]
+            checker.fill(q[fine[rows]], part, sub[rows])
+            d[fine[rows]] = part
+        need[np.ix_(fine, cols)] = exact_block
+    return t, d, need
