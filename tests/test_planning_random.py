@@ -75,15 +75,24 @@ def test_a_path_through_the_obstacles_centre_is_avoided():
     optimised mode said "cannot be avoided", although fixed mode clears 6 mm above d0 in the window [1.328, 3.672]
     s. The window minimum's gradient is orthogonal to the path's velocity (time-shift invariance): projected, the
     SQP leaves the path sideways and the plan is found and certified (the first layout's 1.56 s window is too
-    short: no amplitude in its limit box clears d0 there; the whole-trajectory window does)."""
+    short: no amplitude in its limit box clears d0 there; the whole-trajectory window does).
+
+    Obstacles only (``self_clearance=None``): every deviation that clears the sphere here swings link 2 into the
+    base (the plan below self-collides by ~6 cm, the fixed one by ~6 mm), so with self-collision planning on the
+    request is refused, naming both links."""
     path = example_robot_data_share() / "example-robot-data/robots/borinot_description/urdf/borinot_flying_arm_2.urdf"
     robot = cfpath.load_robot(str(path))
     start = robot.lower + 0.3 * (robot.upper - robot.lower)
     goal = robot.lower + 0.7 * (robot.upper - robot.lower)
     scene = cfpath.Scene([cfpath.Sphere(robot.tool_position(0.5 * (start + goal)), 0.05)])
-    fixed = cfpath.plan(robot, scene, start, goal, 5.0, 0.02, amplitude=[-0.4, 0.8], period=2.344)
+    fixed = cfpath.plan(robot, scene, start, goal, 5.0, 0.02, amplitude=[-0.4, 0.8], period=2.344,
+                        self_clearance=None)
     assert fixed.min_clearance >= 0.02  # the window can be cleared
-    plan = cfpath.plan(robot, scene, start, goal, 5.0, 0.02)
+    plan = cfpath.plan(robot, scene, start, goal, 5.0, 0.02, self_clearance=None)
     dense_recheck(plan, 4001)
     d = dense_distances(robot, scene, plan.trajectory(np.linspace(0.0, 5.0, 4001))[0])
     assert d.min() <= 0.02 + 1e-3, "at d0 within the tolerance, not farther"
+    # the same plan self-collides: with self-collision planning (the default) it is refused, naming both links
+    assert min(robot.self_distances(q).min() for q in plan.trajectory(np.linspace(0.0, 5.0, 501))[0]) < -0.03
+    with pytest.raises(cfpath.PlanningError, match="links 'borinot__base_link' and 'flying_arm_2__link2'"):
+        cfpath.plan(robot, scene, start, goal, 5.0, 0.02)
