@@ -36,6 +36,10 @@ def test_every_named_arm_loads_and_plans_one_obstacle(name):
     assert np.all(robot.velocity_limit > 0) and np.all(robot.effort_limit > 0)
     robot.check_self_collision(robot.home, "home")  # the documented home is not in self-collision
     goal = toward_middle(robot)
+    for _ in range(6):  # a goal clear of self-contact (plan refuses one closer than its 5 mm self clearance)
+        if robot.self_distances(goal).min(initial=np.inf) >= 0.01:
+            break
+        goal = 0.5 * (goal + robot.home)
     reach = float(np.linalg.norm(robot.tool_position(robot.home))) + 1.0
     sphere = cfpath.Sphere(robot.tool_position(robot.home) + [0.0, 0.0, reach], 0.05, name="far")
     plan = cfpath.plan(robot, cfpath.Scene([sphere]), robot.home, goal, duration=4.0, clearance=0.05)

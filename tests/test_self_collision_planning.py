@@ -176,3 +176,24 @@ def test_self_distances_change_only_through_the_joints_between_the_links(ur5):
             q3 = q.copy()
             q3[~off_path] += 0.3
             assert abs(ur5.self_distances(q3)[o] - ur5.self_distances(q)[o]) > 1e-6
+
+
+def test_a_failed_certificate_names_the_link(ur5):
+    """A fixed-mode window too small to clear a sphere on the path: the error names the obstacle and the link the
+    independent check finds closest to it there."""
+    goal = np.array([0.5, -1.2, 1.0, -1.0, -1.5, 0.3])
+    mid = 0.5 * (ur5.home + goal)
+    sphere = cfpath.Sphere(ur5.tool_position(mid), 0.03, name="ball")
+    with pytest.raises(cfpath.PlanningError, match=r"obstacle 'ball' \(link '\w+'\)") as info:
+        cfpath.plan(ur5, cfpath.Scene([sphere]), ur5.home, goal, 3.0, 0.02, amplitude=np.zeros(6), period=1.0)
+    assert info.value.constraint == "clearance" and info.value.obstacle == "ball"
+    # independent: the link whose geometry is closest to the sphere at mid-trajectory (where the nominal hits it)
+    data, gdata = ur5.model.createData(), ur5.collision_model.createData()
+    pin.updateGeometryPlacements(ur5.model, data, ur5.collision_model, gdata, mid)
+    M = sphere.placement()
+    best = min(
+        (coal.distance(go.geometry, coal.Transform3s(gdata.oMg[g].rotation, gdata.oMg[g].translation), sphere.shape(),
+                       coal.Transform3s(M.rotation, M.translation), coal.DistanceRequest(), coal.DistanceResult()),
+         ur5.model.frames[go.parentFrame].name)
+        for g, go in enumerate(ur5.collision_model.geometryObjects))
+    assert info.value.link == best[1]
