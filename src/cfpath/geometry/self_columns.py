@@ -38,7 +38,13 @@ def self_columns(robot: Robot, data: pin.Data) -> list[PairColumn]:
         pairs_of.setdefault(int(k), []).append((int(p.first), int(p.second)))
     columns = []
     for k, (a, b) in enumerate(sc.pairs):
-        column = PairColumn(f"{a}/{b}", "self", base.copy(), pairs_of[k], robot.model, data, rate=1.0)
+        # a geometry model of this pair's geometries only: a query places 2–3 geometries, not all of the robot's
+        sub = pin.GeometryModel()
+        index: dict[int, int] = {}
+        for g in sorted({g for pair in pairs_of[k] for g in pair}):
+            index[g] = sub.addGeometryObject(base.geometryObjects[g])
+        pairs = [(index[first], index[second]) for first, second in pairs_of[k]]
+        column = PairColumn(f"{a}/{b}", "self", sub, pairs, robot.model, data, rate=1.0)
         mask = np.zeros(robot.model.nv)
         for p in range(column.n_pairs):
             for j in path_joints(robot.model, *column.joints(p)):
