@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> dict:
     print(table(rows, [("robot", "s"), ("both_solved", "d"), ("B_refused_self", "d"), ("identical", "d"),
                        ("A_median_ms", ".2f"), ("B_median_ms", ".2f"), ("A_total_ms", ".0f"), ("B_total_ms", ".0f"),
                        ("ratio_total", ".2f")]))
-    write_results("self_collision", result)
+    write_results("bench_self_collision", result)
     return result
 
 
