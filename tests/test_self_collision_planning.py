@@ -197,3 +197,33 @@ def test_a_failed_certificate_names_the_link(ur5):
          ur5.model.frames[go.parentFrame].name)
         for g, go in enumerate(ur5.collision_model.geometryObjects))
     assert info.value.link == best[1]
+
+
+def test_scenario_fields_self_clearance_and_allowed(ur5):
+    from cfpath.errors import ScenarioError
+    from cfpath.scenario import parse_scenario
+
+    base = {"robot": "ur5", "start": "home", "goal": [0.5, -1.2, 1.0, -1.0, -1.5, 0.3], "duration": 3.0, "clearance": 0.02,
+            "obstacles": [{"type": "box", "center": [0, 0, -0.05], "size": [2, 2, 0.1], "name": "table"}]}
+    default = parse_scenario(base)
+    assert default.self_clearance == pytest.approx(0.005) and default.allowed == ()
+    s = parse_scenario({**base, "self_clearance": False, "allowed": [["base_link", "table"]]})
+    assert s.self_clearance is None and s.plan_arguments(ur5)["self_clearance"] is None
+    assert s.scene().allowed == (("base_link", "table"),)
+    assert parse_scenario({**base, "self_clearance": 0.01}).plan_arguments(ur5)["self_clearance"] == 0.01
+    with pytest.raises(ScenarioError, match="allowed"):
+        parse_scenario({**base, "allowed": [["base_link"]]})
+    with pytest.raises(ScenarioError, match="allowed.*no obstacle named 'floor'"):
+        parse_scenario({**base, "allowed": [["base_link", "floor"]]}).scene()
+    with pytest.raises(ScenarioError, match="self_clearance"):
+        parse_scenario({**base, "self_clearance": -0.001})
+
+
+def test_self_collision_plans_do_not_depend_on_earlier_plans(ur5):
+    """A plan with self columns is a function of its inputs: the same after another plan on the same scene."""
+    scene = cfpath.Scene()
+    first = cfpath.plan(ur5, scene, FOLD_START, FOLD_GOAL, 4.0, 0.02)
+    cfpath.plan(ur5, scene, FOLD_GOAL, FOLD_START, 5.0, 0.02, self_clearance=0.01)
+    again = cfpath.plan(ur5, scene, FOLD_START, FOLD_GOAL, 4.0, 0.02)
+    assert [w.amplitude.tobytes() for w in again.windows] == [w.amplitude.tobytes() for w in first.windows]
+    assert again.min_self_clearance == first.min_self_clearance

@@ -113,9 +113,9 @@ class DistanceModel:
         self._rate = max(rates, default=1.0)
         self.reach = self._motion.reach if self._rate == 1.0 else self._rate * self._motion.reach
         # columns that only some joints move (a self pair: the joints between its links), and their reach rows
-        masks = [getattr(c, "joint_mask", None) for c in self.columns]
+        masks: list[Any] = [getattr(c, "joint_mask", None) for c in self.columns]
         self.masked: list[int] = [o for o, m in enumerate(masks) if m is not None]
-        self.masked_reach = np.array([self.reach * masks[o] for o in self.masked]) if self.masked else None
+        self.masked_reach: Any = np.array([self.reach * masks[o] for o in self.masked]) if self.masked else None
         # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
         self._jobs: list[tuple[Any, Any, Any, float, float, float]] = [
             (c.gmodel, c.gdata, c.results, c.fixed_distance, s, b) if type(c) is PairColumn

@@ -139,7 +139,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
     t = np.linspace(0.0, nominal.duration, max(2, int(samples)))
     q, qd = nominal.positions_velocities(t)
     n, m = len(t), checker.n_obstacles
-    masked = checker.masked
+    masked = np.array(checker.masked, dtype=int)
     need = np.ones((n, m), dtype=bool)
     coarse = np.zeros(n, dtype=bool)
     coarse[::SCAN_STRIDE] = True
@@ -147,7 +147,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
     need[np.ix_(~coarse, masked)] = False
     d = np.full((n, m), -np.inf)
     checker.fill(q, d, need)
-    if masked and (~coarse).any():
+    if masked.size and (~coarse).any():
         idx = coarse.nonzero()[0]
         speed, acc = np.abs(qd), nominal.acceleration_bound()
         fine = (~coarse).nonzero()[0]
@@ -156,7 +156,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
         h = t[b] - t[a]
         vmax = 0.5 * (speed[a] + speed[b] + acc[None, :] * h[:, None])  # (fine, nv)
         lipschitz = vmax @ checker.masked_reach.T  # (fine, masked)
-        cols = np.array(masked)
+        cols = masked
         bound = np.maximum(d[a][:, cols] - lipschitz * (t[fine] - t[a])[:, None],
                            d[b][:, cols] - lipschitz * (t[b] - t[fine])[:, None])
         block = d[np.ix_(fine, cols)]
