@@ -15,6 +15,7 @@ from .._validate import positive
 from ..certify import Certificate, certify, sample_distances
 from ..errors import PlanningError
 from ..ik import goal_configuration
+from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Bump, Trajectory, Window
@@ -23,6 +24,7 @@ from .duration import EnergyCurve, RetimedPlan, retimed_plan, timed_plan
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
+from .self_collision import check_self_clear, named_link, planning_scene, scan_seed
 from .strategy import DEFAULT_STRATEGY, Strategy
 
 __all__ = ["Plan", "plan"]
@@ -42,11 +44,16 @@ class Plan:
         nominal: The same segments without avoidance windows (the paper's "desired" path, for comparison).
         clearance: The requested minimum distance d0 [m].
         mode: ``"optimised"`` (amplitudes tuned so the minimum distance is d0) or ``"fixed"`` (user amplitude/period).
-        min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m].
-        min_clearance_time: Time at which the sampled minimum distance occurs [s].
+        min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m]
+            (obstacles only).
+        min_clearance_time: Time at which the sampled minimum robot–obstacle distance occurs [s].
         obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
         planning_time: Wall time spent in :func:`plan`, certificate included [s].
-        certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds).
+        certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds; obstacles only).
+        self_clearance: The requested minimum distance between self-collision pairs [m] (None: not planned).
+        min_self_clearance: Certified lower bound over the whole continuous trajectory of the distance between every
+            pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs).
+        self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the minimum sampled distance [m].
         route: ``"local"`` (the nominal deformed by avoidance windows, the paper's method) or ``"global"`` (the
             local method failed and ``fallback="ompl"`` found a route: the trajectory runs through its via points).
         route_waypoints: The global route's configurations ``(k, nq)`` [rad], start and goal included (``None`` for a
@@ -76,6 +83,9 @@ class Plan:
     limiting: tuple[str, str | None] | None = None
     energy_curve: EnergyCurve | None = None
     reference_duration: float | None = None
+    self_clearance: float | None = None
+    min_self_clearance: float = float("inf")
+    self_pair_clearance: dict[str, float] = field(default_factory=dict)
 
     def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
                 effort_margin: float = 0.0) -> RetimedPlan:
@@ -152,6 +162,7 @@ def plan(
     strategy: Strategy = DEFAULT_STRATEGY,
     fallback: Literal["ompl"] | None = None,
     seed: int = 0,
+    self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
 ) -> Plan:
     """Plan a certified collision-free trajectory (paper Eq. 2–14).
 
@@ -218,15 +229,20 @@ def plan(
             route's via points at the same ``duration`` (rest-to-rest vias; a route too long for the velocity limits
             in that duration raises ``velocity_limit`` saying the duration it needs). ``None`` (default): raise.
         seed: Seed of the global route's search (same inputs and seed, same plan).
+        self_clearance: Minimum distance kept between every pair of ``robot.self_collision_pairs`` [m], certified
+            like the obstacle clearance (``plan.min_self_clearance``); default 5 mm (the pairs closer than that at
+            the robot's home are not in the list, see ``robot.self_collision.skipped_at_home``). ``None``: no
+            self-collision check or planning (the plan is then that of the obstacles alone).
 
     Returns:
         The plan.
 
     Raises:
-        PlanningError: Start, via or goal closer than ``clearance`` to an obstacle; obstacle unavoidable within the
-            joint limits; velocity, acceleration or jerk limits exceeded (``constraint="velocity_limit"``,
-            ``"acceleration_limit"``, ``"jerk_limit"``); IK failure; fixed-mode trajectory closer than ``clearance``;
-            ``"min-time"`` longer than ``max_duration``.
+        PlanningError: Start, via or goal closer than ``clearance`` to an obstacle, or in self-collision
+            (``constraint="self_collision"``, naming both links); obstacle unavoidable within the joint limits;
+            velocity, acceleration or jerk limits exceeded (``constraint="velocity_limit"``, ``"acceleration_limit"``,
+            ``"jerk_limit"``); IK failure; fixed-mode trajectory closer than ``clearance``; ``"min-time"`` longer than
+            ``max_duration``.
         ValueError: Malformed arguments (shapes, non-finite numbers, non-positive duration...).
     """
     t_begin = time.perf_counter()
@@ -235,7 +251,7 @@ def plan(
                       {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
                        "tolerance": tolerance, "certificate_tolerance": certificate_tolerance,
                        "window_scale": window_scale, "ik_seed": ik_seed, "strategy": strategy,
-                       "fallback": fallback, "seed": seed})
+                       "fallback": fallback, "seed": seed, "self_clearance": self_clearance})
     if max_duration is not None or effort_margin:
         raise ValueError("max_duration and effort_margin apply to duration=\"min-time\" or \"min-energy\" only, "
                          f"not to a given duration of {duration!r} s")
@@ -246,19 +262,27 @@ def plan(
     nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration,
                                                                                                  stop=bool(stop))
     check_limits(robot, nominal, "the nominal trajectory", jerk=len(scene) == 0)  # windows may make it unbounded
+    user_scene = scene
+    labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
+    if self_clearance is not None:
+        self_clearance = positive(self_clearance, "self_clearance", "m", allow_zero=True)
+        check_self_clear(robot, zip(labels, points), self_clearance)
+    stages = planning_scene(robot, scene, clearance, self_clearance)
+    if stages is not None:
+        scene = stages  # type: ignore[assignment]  # the stages see the self columns as more columns
     checker = scene.checker(robot)
     checker.reset()  # no warm start from earlier queries: a plan is a function of its inputs
-    labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
     _check_clear(checker, scene.names, zip(labels, points), clearance)
     mode: Literal["optimised", "fixed"] = "fixed" if amplitude is not None else "optimised"
-    if len(scene) == 0:
+    if checker.n_obstacles == 0:
         cert = certify(checker, nominal)
-        return Plan(robot, scene, nominal, nominal, clearance, mode, cert.lower_bound, cert.t_min, {},
-                    time.perf_counter() - t_begin, cert)
+        return Plan(robot, user_scene, nominal, nominal, clearance, mode, cert.lower_bound, cert.t_min, {},
+                    time.perf_counter() - t_begin, cert, self_clearance)
 
     # where the nominal comes too close: the encounters, and the band the optimised window minima must land in
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
-                            min_step=duration / 4000.0, initial_samples=SCAN_SAMPLES)
+                            min_step=duration / 4000.0, initial_samples=SCAN_SAMPLES,
+                            seed=None if stages is None else scan_seed(checker, nominal, SCAN_SAMPLES, clearance))
     encounters = find_encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
@@ -288,15 +312,21 @@ def plan(
                 continue
             strategy.note("solved")
             check_limits(robot, traj, f"the {mode} trajectory", problems)
-            per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(scene.names)}
-            return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
-                        time.perf_counter() - t_begin, cert)
+            min_self, per_pair = float("inf"), dict[str, float]()
+            if stages is not None:
+                cert, min_self, per_pair = stages.results(cert, certifier.last.get("samples"))
+            per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(user_scene.names)}
+            return Plan(robot, user_scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
+                        time.perf_counter() - t_begin, cert, self_clearance, min_self, per_pair)
     assert failure is not None
+    failure = named_link(failure, checker, scene.names)
+    if stages is not None and self_clearance is not None:
+        failure = stages.translated(failure, self_clearance)
     if fallback is None or mode == "fixed":
         raise failure
-    return _global(robot, scene, points, duration, clearance, seed, failure, t_begin, fallback,
+    return _global(robot, user_scene, points, duration, clearance, seed, failure, t_begin, fallback,
                    bump_kind=bump_kind, tolerance=tolerance, certificate_tolerance=certificate_tolerance,
-                   window_scale=window_scale, strategy=strategy)
+                   window_scale=window_scale, strategy=strategy, self_clearance=self_clearance)
 
 
 def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float, seed: int,
@@ -393,10 +423,12 @@ def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float) ->
         d = checker.distances(q)
         if d.size and d.min() < clearance:
             o = int(np.argmin(d))
+            link = checker.column_closest(q, o, gradient=False).link
             raise PlanningError(
-                f"{label} is {d[o]:.4g} m from obstacle {names[o]!r}, closer than the clearance {clearance:.4g} m "
-                f"by {clearance - d[o]:.3g} m",
+                f"{label} is {d[o]:.4g} m from obstacle {names[o]!r} (link {link!r}), closer than the clearance "
+                f"{clearance:.4g} m by {clearance - d[o]:.3g} m",
                 constraint="clearance",
                 obstacle=names[o],
                 amount=float(clearance - d[o]),
+                link=link,
             )

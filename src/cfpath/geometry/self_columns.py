@@ -1,0 +1,76 @@
+"""Robot–robot (self-collision) columns: one :class:`~cfpath.geometry.columns.PairColumn` per link pair of
+``robot.self_collision_pairs``, and the map that lets the planner keep its own clearance for them.
+
+One column per link pair (rather than one for all pairs): the planner's windows serve columns by index, so the
+optimiser gets each pair's own gradient n·(J₁ − J₂) and, above all, the lazy evaluation of the scan, the window grid
+and the certificate (``DistanceModel.fill(need=...)`` with the reach bound) skips every pair whose distance is far
+above its clearance at nearby samples, as it does for far obstacles: only the few pairs that come near are queried.
+Column names are ``"link_a/link_b"``, kind ``"self"``.
+
+Rate 1, not 2: a distance between two links is invariant under a rigid motion of both, so it changes only through
+the joints on the kinematic path between them, and at most as fast as the points of one link move relative to the
+other's frame. For a joint j on that path, every point it moves (on the far link, or on the near one for a joint on
+the near link's side of a common ancestor) is within ``reach_j`` of its axis, so ``|ḋ| <= Σ_{j on the path}
+reach_j |q̇_j| <= Σ_j reach_j |q̇_j|``: the same bound as a robot–obstacle distance (each joint counts once, on
+whichever side of the path it lies), also with the box reach of :meth:`MotionBounds.reach_within`. Each column
+carries ``joint_mask`` ``(nv,)`` (1 on the joints of that path): the window bounds use ``reach · joint_mask``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+from .columns import PairColumn
+
+__all__ = ["planning_map", "self_columns"]
+
+
+def self_columns(robot: Robot, data: pin.Data) -> list[PairColumn]:
+    """One column per self-collision link pair of ``robot`` (empty if it has none)."""
+    sc = robot.self_collision
+    gm = sc.geometry_model
+    base = gm.copy()
+    base.removeAllCollisionPairs()
+    pairs_of: dict[int, list[tuple[int, int]]] = {}
+    for p, k in zip(gm.collisionPairs, sc.pair_of.tolist()):
+        pairs_of.setdefault(int(k), []).append((int(p.first), int(p.second)))
+    columns = []
+    for k, (a, b) in enumerate(sc.pairs):
+        # a geometry model of this pair's geometries only: a query places 2–3 geometries, not all of the robot's
+        sub = pin.GeometryModel()
+        index: dict[int, int] = {}
+        for g in sorted({g for pair in pairs_of[k] for g in pair}):
+            index[g] = sub.addGeometryObject(base.geometryObjects[g])
+        pairs = [(index[first], index[second]) for first, second in pairs_of[k]]
+        column = PairColumn(f"{a}/{b}", "self", sub, pairs, robot.model, data, rate=1.0)
+        mask = np.zeros(robot.model.nv)
+        for p in range(column.n_pairs):
+            for j in path_joints(robot.model, *column.joints(p)):
+                mask[robot.model.joints[j].idx_v] = 1.0
+        column.joint_mask = mask  # type: ignore[attr-defined]
+        columns.append(column)
+    return columns
+
+
+def path_joints(model: pin.Model, first: int, second: int) -> set[int]:
+    """The joints on the kinematic path between joints ``first`` and ``second`` (those that move one relative to
+    the other: the ancestors of either, themselves included, that are not ancestors of both)."""
+    def chain(j: int) -> set[int]:
+        out = set()
+        while j > 0:
+            out.add(j)
+            j = model.parents[j]
+        return out
+    return chain(first) ^ chain(second)
+
+
+def planning_map(kinds: tuple[str, ...], clearance: float, self_clearance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Scale and offset per column (see :meth:`~cfpath.geometry.distance.DistanceModel.affine`) that map a self
+    column's distance d onto ``d + clearance − self_clearance`` (its margin over the self clearance, measured from
+    the plan's clearance) and leave the others as they are."""
+    is_self = np.array([k == "self" for k in kinds], dtype=bool)
+    scale = np.ones(len(kinds))
+    offset = np.where(is_self, clearance - self_clearance, 0.0)
+    return scale, offset
