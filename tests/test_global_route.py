@@ -49,7 +49,7 @@ def scene() -> cfpath.Scene:
 
 @pytest.fixture(scope="module")
 def route(arm6, scene) -> gr.Route:
-    return gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, seed=0)
+    return gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, seed=0, self_clearance=None)
 
 
 def _segment_samples(waypoints: np.ndarray, step: float) -> np.ndarray:
@@ -87,7 +87,7 @@ def test_route_keeps_the_padding_at_its_waypoints_and_the_clearance_along_its_se
 
 def test_fallback_trajectory_is_certified_and_clear_on_a_dense_independent_check(arm6, scene, route):
     duration = max(10.0, 1.05 * gr.route_duration(arm6, route.waypoints))
-    plan = gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE)
+    plan = gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, self_clearance=None)
     assert plan.min_clearance >= CLEARANCE
     t = np.linspace(0.0, plan.duration, 4001)
     q, qd, _ = plan.trajectory(t)
@@ -113,8 +113,8 @@ def test_route_duration_is_the_velocity_limit_of_rest_to_rest_vias(arm6, route):
 
 
 def test_same_inputs_and_seed_give_bitwise_the_same_route_in_one_process(arm6, scene, route):
-    other = gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, seed=1)  # another OMPL search in between
-    again = gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, seed=0)
+    other = gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, seed=1, self_clearance=None)  # another search
+    again = gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, seed=0, self_clearance=None)
     assert again.raw_waypoints.tobytes() == route.raw_waypoints.tobytes()
     assert again.waypoints.tobytes() == route.waypoints.tobytes()
     assert other.raw_waypoints.tobytes() != route.raw_waypoints.tobytes()  # the seed matters
@@ -128,7 +128,7 @@ from cfpath.planning import global_route as gr
 sys.path.insert(0, {root!r})
 from tests.test_global_route import wall, GOAL, CLEARANCE
 robot = cfpath.load_robot("arm6")
-route = gr.find_route(robot, cfpath.Scene(wall()), robot.home, GOAL, CLEARANCE, seed=0)
+route = gr.find_route(robot, cfpath.Scene(wall()), robot.home, GOAL, CLEARANCE, seed=0, self_clearance=None)
 print(route.waypoints.tobytes().hex())
 """
 
@@ -143,7 +143,7 @@ def test_same_inputs_and_seed_give_bitwise_the_same_route_in_a_fresh_process(rou
 
 def test_a_free_straight_line_needs_no_search(arm6):
     scene = cfpath.Scene([cfpath.Sphere([-0.6, -0.6, 0.2], 0.05)])
-    route = gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE)
+    route = gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, self_clearance=None)
     assert route.iterations == 0
     np.testing.assert_array_equal(route.waypoints, np.array([arm6.home, GOAL]))
 
@@ -152,7 +152,7 @@ def test_start_closer_than_the_clearance_is_refused_with_context(arm6):
     tool = arm6.tool_position(arm6.home)
     scene = cfpath.Scene([cfpath.Sphere(tool + [0.0, 0.0, 0.03], 0.02, name="ball")])
     with pytest.raises(cfpath.PlanningError, match="start") as info:
-        gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE)
+        gr.find_route(arm6, scene, arm6.home, GOAL, CLEARANCE, self_clearance=None)
     assert info.value.obstacle == "ball" and info.value.amount > 0.0
 
 
@@ -174,13 +174,13 @@ def test_shortcut_straightens_a_free_zigzag_and_never_lengthens():
 
 def test_plan_falls_back_on_the_global_route_and_certifies_it(arm6, scene, route):
     duration = max(10.0, 1.05 * gr.route_duration(arm6, route.waypoints))
-    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl")
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl", self_clearance=None)
     assert plan.route == "global"
     np.testing.assert_array_equal(plan.route_waypoints, route.waypoints)  # the same seeded route as find_route's
     assert plan.min_clearance >= CLEARANCE
     q = plan.trajectory(np.linspace(0.0, plan.duration, 4001))[0]
     assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
-    again = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl")
+    again = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl", self_clearance=None)
     np.testing.assert_array_equal(again.trajectory.waypoints, plan.trajectory.waypoints)
     assert again.min_clearance == plan.min_clearance
     local = cfpath.plan(arm6, cfpath.Scene([cfpath.Sphere([0.35, 0.25, 0.40], 0.05)]), arm6.home, GOAL, 10.0, 0.05,
@@ -191,5 +191,16 @@ def test_plan_falls_back_on_the_global_route_and_certifies_it(arm6, scene, route
 def test_a_route_too_long_for_the_duration_says_what_it_needs(arm6, scene, route):
     needed = gr.route_duration(arm6, route.waypoints)
     with pytest.raises(cfpath.PlanningError, match="need a duration of at least") as info:
-        cfpath.plan(arm6, scene, arm6.home, GOAL, 0.5 * needed, CLEARANCE, fallback="ompl")
+        cfpath.plan(arm6, scene, arm6.home, GOAL, 0.5 * needed, CLEARANCE, fallback="ompl", self_clearance=None)
     assert info.value.constraint == "velocity_limit"
+
+
+def test_the_fallback_route_keeps_the_self_clearance_too(arm6, scene, route):
+    # the obstacle-only route passes a via where base_link and link_2 overlap; the planner's route keeps both
+    # constraint kinds, and the plan through it is certified against both
+    assert arm6.self_distances(route.waypoints[1]).min() < 0.005
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, 12.0, CLEARANCE, fallback="ompl")
+    assert plan.route == "global" and plan.min_clearance >= CLEARANCE and plan.min_self_clearance >= 0.005
+    q = plan.trajectory(np.linspace(0.0, plan.duration, 2001))[0]
+    assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
+    assert min(arm6.self_distances(qk).min() for qk in q[::4]) >= 0.005 - 1e-6

@@ -50,7 +50,9 @@ from .._validate import positive
 from ..errors import PlanningError
 from ..robot import Robot
 from ..scene import Scene
+from ..model.collision import DEFAULT_SELF_CLEARANCE
 from .plan import Plan, plan
+from .self_collision import planning_scene
 
 __all__ = ["Route", "find_route", "global_route", "plan_through", "route_duration"]
 
@@ -226,9 +228,12 @@ def _shortcut(points: np.ndarray, valid: Callable[[np.ndarray, np.ndarray], bool
     return p
 
 
-def _distance_model(robot: Robot, scene: Scene):
-    """cfpath's distance model of ``robot`` in ``scene`` (the planner's and the certificate's)."""
-    return scene.checker(robot)
+def _route_scene(robot: Robot, scene: Scene, clearance: float, self_clearance: float | None):
+    """The scene the route is searched in, the planner's: the obstacles' columns and, with a ``self_clearance``, the
+    self-collision pairs' columns shifted so that ``clearance`` is their threshold too
+    (:func:`cfpath.planning.self_collision.planning_scene`)."""
+    stages = planning_scene(robot, scene, clearance, self_clearance)
+    return scene if stages is None else stages
 
 
 def _ompl_seed(seed: int) -> int:
@@ -305,6 +310,7 @@ def find_route(
     max_iterations: int = 20000,
     shortcut_rounds: int = 3,
     step: float | None = DEFAULT_STEP,
+    self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
 ) -> Route:
     """Search a collision-free joint-space route with OMPL's RRT-Connect, then shortcut it deterministically.
 
@@ -322,6 +328,8 @@ def find_route(
             then fail where a faster one succeeds; ``max_iterations`` is the deterministic budget).
         max_iterations: Budget of RRT-Connect tree extensions.
         shortcut_rounds: Rounds of the shortcutter (pull, split, greedy).
+        self_clearance: Distance every route configuration and segment keeps between the robot's self-collision
+            pairs [m] (the planner's default 5 mm; None: obstacles only).
         step: RRT-Connect's range, the longest tree extension [rad] (Euclidean); None: OMPL's default, a fifth of
             the joint-limit box's diagonal (2.2 rad for arm6, 6 rad for the UR5's ±2π joints: its routes then wander
             and come out twice as long).
@@ -341,8 +349,9 @@ def find_route(
         raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
     q_start = robot.check_configuration(start, "start")
     q_goal = robot.check_configuration(goal, "goal")
-    model = _distance_model(robot, scene)
-    names = scene.names
+    route_scene = _route_scene(robot, scene, clearance, self_clearance)
+    model = route_scene.checker(robot)
+    names = route_scene.names
     margin = math.inf
     for label, q in (("start", q_start), ("goal", q_goal)):
         d = np.asarray(model.distances(q), dtype=float)

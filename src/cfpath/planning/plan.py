@@ -277,7 +277,7 @@ def plan(
     if checker.n_obstacles == 0:
         cert = certify(checker, nominal)
         return Plan(robot, user_scene, nominal, nominal, clearance, mode, cert.lower_bound, cert.t_min, {},
-                    time.perf_counter() - t_begin, cert, self_clearance)
+                    time.perf_counter() - t_begin, cert, self_clearance=self_clearance)
 
     # where the nominal comes too close: the encounters, and the band the optimised window minima must land in
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
@@ -317,7 +317,8 @@ def plan(
                 cert, min_self, per_pair = stages.results(cert, certifier.last.get("samples"))
             per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(user_scene.names)}
             return Plan(robot, user_scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
-                        time.perf_counter() - t_begin, cert, self_clearance, min_self, per_pair)
+                        time.perf_counter() - t_begin, cert, self_clearance=self_clearance,
+                        min_self_clearance=min_self, self_pair_clearance=per_pair)
     assert failure is not None
     failure = named_link(failure, checker, scene.names)
     if stages is not None and self_clearance is not None:
@@ -331,8 +332,9 @@ def plan(
 
 def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float, seed: int,
             failure: PlanningError, t_begin: float, fallback: str, **plan_kwargs) -> Plan:
-    """The fallback of :func:`plan`: a global route through ``points`` (start, vias, goal), then the certified
-    trajectory through it. Raises the local ``failure`` (with the route's reason) if no route is found."""
+    """The fallback of :func:`plan`: a global route through ``points`` (start, vias, goal) that keeps the obstacles
+    and the self-collision pairs the plan keeps, then the certified trajectory through it. Raises the local
+    ``failure`` (with the route's reason) if no route is found."""
     if fallback != "ompl":
         raise ValueError(f"fallback must be 'ompl' or None, got {fallback!r}")
     # OMPL is imported on first use
@@ -341,7 +343,8 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
     pieces: list[np.ndarray] = []
     try:
         for a, b in itertools.pairwise(points):
-            waypoints = find_route(robot, scene, a, b, clearance, seed=seed).waypoints
+            waypoints = find_route(robot, scene, a, b, clearance, seed=seed,
+                                   self_clearance=plan_kwargs.get("self_clearance")).waypoints
             pieces.append(waypoints if not pieces else waypoints[1:])
     except PlanningError as exc:
         raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
