@@ -48,9 +48,9 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import PlanningError
+from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
-from ..model.collision import DEFAULT_SELF_CLEARANCE
 from .plan import Plan, plan
 from .self_collision import planning_scene
 
