@@ -214,3 +214,31 @@ def test_zero_gains_warn(arm6):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         cfpath.ComputedTorque(arm6)  # the defaults do not warn
+
+
+def test_obstacle_constructors_refuse_strings_huge_values_and_far_centres():
+    for kwargs, field in [
+        ({"center": ["1", "2", "3"], "radius": 0.1}, "center"),
+        ({"center": [2e3, 0.0, 0.0], "radius": 0.1}, "1000 m"),
+        ({"center": [0.0, 0.0, 0.0], "radius": 5e3}, "radius"),
+        ({"center": [0.0, 0.0, 0.0], "radius": "0.1"}, "radius"),
+        ({"center": [0.0, 0.0, 1j], "radius": 0.1}, "center"),
+    ]:
+        with pytest.raises(cfpath.InvalidArgument, match=field):
+            cfpath.Sphere(**kwargs)
+    with pytest.raises(cfpath.InvalidArgument, match="box.size"):
+        cfpath.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1e4])
+
+
+def test_plan_refuses_wrong_types_and_steps_below_a_microsecond(arm6):
+    goal = [1.2, 0.4, 1.9, 0, 0.5, 0]
+    with pytest.raises(cfpath.ArgumentTypeError, match="scene must be a cfpath.Scene"):
+        cfpath.plan(arm6, [cfpath.Sphere([0.35, 0.25, 0.4], 0.05)], arm6.home, goal, 10.0, 0.05)
+    with pytest.raises(cfpath.ArgumentTypeError, match="robot must be a cfpath.Robot"):
+        cfpath.plan("arm6", cfpath.Scene(), arm6.home, goal, 10.0, 0.05)
+    with pytest.raises(cfpath.InvalidArgument, match="period"):
+        cfpath.plan(arm6, cfpath.Scene(), arm6.home, goal, 10.0, 0.05, amplitude=0.1, period=5e-324)
+    with pytest.raises(cfpath.InvalidArgument, match="goal"):
+        cfpath.plan(arm6, cfpath.Scene(), arm6.home, {}, 10.0, 0.05)
+    with pytest.raises(cfpath.InvalidArgument, match="bump_kind"):  # a CfpathError: the CLI says it in one line
+        cfpath.plan(arm6, cfpath.Scene(), arm6.home, goal, 10.0, 0.05, bump_kind="square")

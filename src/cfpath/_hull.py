@@ -11,6 +11,7 @@ import coal
 import numpy as np
 
 from ._validate import MAX_COORDINATE
+from .errors import InvalidArgument
 
 __all__ = ["check_vertices", "convex_hull"]
 
@@ -27,23 +28,23 @@ def check_vertices(vertices: np.ndarray, what: str) -> None:
     """
     v = np.asarray(vertices, dtype=float)
     if v.ndim != 2 or v.shape[1] != 3:
-        raise ValueError(f"{what}: vertices must be an (n, 3) array, got shape {v.shape}")
+        raise InvalidArgument(f"{what}: vertices must be an (n, 3) array, got shape {v.shape}")
     if len(v) < 4:
-        raise ValueError(f"{what}: has {len(v)} vertices, a convex hull needs at least 4")
+        raise InvalidArgument(f"{what}: has {len(v)} vertices, a convex hull needs at least 4")
     finite = np.isfinite(v).all(axis=1)
     if not finite.all():
-        raise ValueError(f"{what}: {int((~finite).sum())} of {len(v)} vertices are NaN or infinite")
+        raise InvalidArgument(f"{what}: {int((~finite).sum())} of {len(v)} vertices are NaN or infinite")
     largest = float(np.abs(v).max())
     if largest > MAX_COORDINATE:
-        raise ValueError(f"{what}: a vertex lies {largest:.3g} m from the origin, beyond the {MAX_COORDINATE:g} m bound")
+        raise InvalidArgument(f"{what}: a vertex lies {largest:.3g} m from the origin, beyond the {MAX_COORDINATE:g} m bound")
     centred = v - v.mean(axis=0)
     s = np.linalg.svd(centred, compute_uv=False)
     if s[0] == 0.0:
-        raise ValueError(f"{what}: all {len(v)} vertices coincide (zero scale?)")
+        raise InvalidArgument(f"{what}: all {len(v)} vertices coincide (zero scale?)")
     if s[1] <= _FLATNESS * s[0]:
-        raise ValueError(f"{what}: its vertices are collinear: it has no volume")
+        raise InvalidArgument(f"{what}: its vertices are collinear: it has no volume")
     if s[2] <= _FLATNESS * s[0]:
-        raise ValueError(f"{what}: its vertices are coplanar: it has no volume")
+        raise InvalidArgument(f"{what}: its vertices are coplanar: it has no volume")
 
 
 def convex_hull(bvh: coal.BVHModelBase, what: str) -> coal.ConvexBase:
@@ -57,5 +58,5 @@ def convex_hull(bvh: coal.BVHModelBase, what: str) -> coal.ConvexBase:
         bvh.buildConvexHull(True, "Qt")
     except Exception as exc:
         lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-        raise ValueError(f"{what}: no convex hull ({lines[-1] if lines else exc})") from exc
+        raise InvalidArgument(f"{what}: no convex hull ({lines[-1] if lines else exc})") from exc
     return bvh.convex

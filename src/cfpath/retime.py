@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .errors import InvalidArgument
 from .robot import Robot
 from .timing import JointLimits
 from .trajectory import Trajectory
@@ -119,7 +120,7 @@ class Retimed:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         if np.any(np.diff(self.t) <= 0.0) or np.any(np.diff(self.s) <= 0.0) or np.any(self.sd < 0.0):
-            raise ValueError("a time warp needs increasing s and t and a non-negative path speed")
+            raise InvalidArgument("a time warp needs increasing s and t and a non-negative path speed")
         object.__setattr__(self, "_arc", _ArcLength(self.path))
 
     @property
@@ -179,7 +180,7 @@ class Retimed:
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(t, q, qd, qdd)`` on the grid ``0, dt, 2dt, …`` up to and including the duration."""
         if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be a finite number > 0 s, got {dt}")
+            raise InvalidArgument(f"dt must be a finite number > 0 s, got {dt}")
         t = np.arange(math.floor(self.duration / dt + 1e-9) + 1) * dt
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
             t = np.append(t, self.duration)
@@ -208,7 +209,7 @@ def retime(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, gridpoi
 
     arc = _ArcLength(trajectory)
     if not arc.length > 0.0:
-        raise ValueError("the path does not move: there is nothing to retime")
+        raise InvalidArgument("the path does not move: there is nothing to retime")
     grid = np.linspace(0.0, arc.length, gridpoints)
     path = _Path(arc)
     constraints = [
@@ -226,11 +227,11 @@ def retime(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, gridpoi
     algorithm = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
     _, sd, _ = algorithm.compute_parameterization(0.0, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
-        raise ValueError("TOPP-RA found no time parametrisation of this path within the limits")
+        raise InvalidArgument("TOPP-RA found no time parametrisation of this path within the limits")
     sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
     mean = sd[:-1] + sd[1:]
     if np.any(mean <= 0.0):
-        raise ValueError("TOPP-RA's parametrisation stops inside the path (zero speed on a grid interval)")
+        raise InvalidArgument("TOPP-RA's parametrisation stops inside the path (zero speed on a grid interval)")
     t = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(grid) / mean)])
     return Retimed(trajectory, grid, sd, t)
 

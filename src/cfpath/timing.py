@@ -26,6 +26,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
+from .errors import InvalidArgument
 from .robot import Robot
 from .trajectory import Trajectory, Window
 
@@ -71,12 +72,12 @@ class JointLimits:
         for name in ("velocity", "acceleration", "jerk", "effort"):
             arr = np.array(getattr(self, name), dtype=float)
             if arr.ndim != 1 or np.isnan(arr).any() or (arr <= 0.0).any():
-                raise ValueError(f"JointLimits.{name} must be a 1-D vector of numbers > 0 (inf: no limit), got {arr!r}")
+                raise InvalidArgument(f"JointLimits.{name} must be a 1-D vector of numbers > 0 (inf: no limit), got {arr!r}")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
             shapes.add(arr.shape)
         if len(shapes) != 1:
-            raise ValueError(f"JointLimits vectors must all have one length, got shapes {sorted(shapes)}")
+            raise InvalidArgument(f"JointLimits vectors must all have one length, got shapes {sorted(shapes)}")
 
     @classmethod
     def of(cls, robot: Robot, acceleration=5.0, jerk=50.0) -> JointLimits:
@@ -90,7 +91,7 @@ class JointLimits:
 def scaled(trajectory: Trajectory, duration: float) -> Trajectory:
     """The same path in ``duration`` [s]: every via time, window start and window period scaled alike."""
     if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}")
+        raise InvalidArgument(f"duration must be a finite number > 0 s, got {duration!r}")
     c = float(duration) / trajectory.duration
     windows = [Window(w.t_start * c, w.period * c, w.amplitude, w.bump, w.obstacles) for w in trajectory.windows]
     v = None if trajectory.velocities is None else trajectory.velocities / c
@@ -216,9 +217,9 @@ def limit_report(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, s
         The report.
     """
     if limits.velocity.shape != (robot.nq,):
-        raise ValueError(f"limits are for {limits.velocity.shape[0]} joints, the robot has {robot.nq}")
+        raise InvalidArgument(f"limits are for {limits.velocity.shape[0]} joints, the robot has {robot.nq}")
     if not 0.0 <= effort_margin < 1.0:
-        raise ValueError(f"effort_margin must be in [0, 1), got {effort_margin!r}")
+        raise InvalidArgument(f"effort_margin must be in [0, 1), got {effort_margin!r}")
     t = _grid(trajectory, samples)
     h = float(np.diff(t).max())
     q, qd, qdd, jerk = derivatives(trajectory, t)
@@ -278,12 +279,12 @@ def min_time(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, sampl
     report = limit_report(robot, trajectory, limits, samples=samples, effort_margin=effort_margin)
     name, joint, k = report.limiting()
     if k == 0.0:
-        raise ValueError(
+        raise InvalidArgument(
             f"joint {joint} ({robot.joint_names[joint]}): gravity alone exceeds its effort limit on this path; "
             "no duration can keep it"
         )
     if not math.isfinite(k):
-        raise ValueError("no limit constrains this path (it does not move): its duration is arbitrary")
+        raise InvalidArgument("no limit constrains this path (it does not move): its duration is arbitrary")
     return trajectory.duration / k, (name, joint)
 
 
@@ -317,7 +318,7 @@ def min_energy(robot: Robot, trajectory: Trajectory, limits: JointLimits, max_du
     """
     t_min, _ = min_time(robot, trajectory, limits, samples=samples, effort_margin=effort_margin)
     if not (math.isfinite(max_duration) and max_duration >= t_min * (1.0 - 1e-12)):
-        raise ValueError(f"max_duration = {max_duration!r} s is shorter than the shortest admissible {t_min:.6g} s")
+        raise InvalidArgument(f"max_duration = {max_duration!r} s is shorter than the shortest admissible {t_min:.6g} s")
     Ts = np.linspace(t_min, max(max_duration, t_min), grid)
     E = energy(robot, trajectory, Ts, samples=samples)
     i = int(np.argmin(E))

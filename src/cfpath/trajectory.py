@@ -36,6 +36,8 @@ from typing import Literal
 
 import numpy as np
 
+from .errors import InvalidArgument
+
 __all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
 
 Bump = Literal["cosine", "smooth"]
@@ -106,7 +108,7 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
         kind: ``"cosine"`` (1 − cos 2πs, Eq. 12) or ``"smooth"`` (128 s³(1 − s)³).
     """
     if kind not in ("cosine", "smooth"):
-        raise ValueError(f"bump kind must be 'cosine' or 'smooth', got {kind!r}")
+        raise InvalidArgument(f"bump kind must be 'cosine' or 'smooth', got {kind!r}")
     s = np.asarray(s, dtype=float)
     inside = (s >= 0.0) & (s <= 1.0)
     b, db, ddb = _bump_inside(s, kind)
@@ -160,11 +162,11 @@ class Window:
         amp.setflags(write=False)
         object.__setattr__(self, "amplitude", amp)
         if not (math.isfinite(self.t_start) and math.isfinite(self.period) and self.period > 0.0):
-            raise ValueError(f"window needs a finite t_start and period > 0 s, got t_start={self.t_start}, period={self.period}")
+            raise InvalidArgument(f"window needs a finite t_start and period > 0 s, got t_start={self.t_start}, period={self.period}")
         if amp.ndim != 1 or not np.isfinite(amp).all():
-            raise ValueError(f"window amplitude must be a finite 1-D vector [rad], got {self.amplitude!r}")
+            raise InvalidArgument(f"window amplitude must be a finite 1-D vector [rad], got {self.amplitude!r}")
         if self.bump not in ("cosine", "smooth"):
-            raise ValueError(f"window bump must be 'cosine' or 'smooth', got {self.bump!r}")
+            raise InvalidArgument(f"window bump must be 'cosine' or 'smooth', got {self.bump!r}")
 
     @property
     def t_end(self) -> float:
@@ -218,20 +220,20 @@ class Trajectory:
         wp = np.array(self.waypoints, dtype=float)
         ts = np.array(self.times, dtype=float)
         if wp.ndim != 2 or wp.shape[0] < 2:
-            raise ValueError(f"waypoints must be shaped (m + 1, nq) with m >= 1, got {wp.shape}")
+            raise InvalidArgument(f"waypoints must be shaped (m + 1, nq) with m >= 1, got {wp.shape}")
         if ts.shape != (wp.shape[0],):
-            raise ValueError(f"times must have shape ({wp.shape[0]},) to match the waypoints, got {ts.shape}")
+            raise InvalidArgument(f"times must have shape ({wp.shape[0]},) to match the waypoints, got {ts.shape}")
         if not (np.isfinite(wp).all() and np.isfinite(ts).all()):
-            raise ValueError("waypoints and times must be finite numbers")
+            raise InvalidArgument("waypoints and times must be finite numbers")
         durations = ts[1:] - ts[:-1]
         if ts[0] != 0.0 or (durations <= 0.0).any():
-            raise ValueError(f"times must start at 0 s and strictly increase, got {ts.tolist()}")
+            raise InvalidArgument(f"times must start at 0 s and strictly increase, got {ts.tolist()}")
         windows = tuple(self.windows)
         for k, w in enumerate(windows):
             if w.amplitude.shape != (wp.shape[1],):
-                raise ValueError(f"windows[{k}].amplitude must have shape ({wp.shape[1]},), got {w.amplitude.shape}")
+                raise InvalidArgument(f"windows[{k}].amplitude must have shape ({wp.shape[1]},), got {w.amplitude.shape}")
             if w.t_start < -1e-12 or w.t_end > ts[-1] + 1e-9:
-                raise ValueError(
+                raise InvalidArgument(
                     f"windows[{k}] spans [{w.t_start:.6g}, {w.t_end:.6g}] s, outside the trajectory [0, {ts[-1]:.6g}] s"
                 )
         for arr in (wp, ts):
@@ -245,7 +247,7 @@ class Trajectory:
             if value is not None:
                 arr = np.array(value, dtype=float)
                 if arr.shape != wp.shape or not np.isfinite(arr).all():
-                    raise ValueError(f"{name} must be finite and shaped {wp.shape} like the waypoints, got {arr.shape}")
+                    raise InvalidArgument(f"{name} must be finite and shaped {wp.shape} like the waypoints, got {arr.shape}")
                 value = arr if np.any(arr != 0.0) else None  # all zero: rest-to-rest, the paper's exact form
                 if value is not None:
                     value.setflags(write=False)
@@ -285,7 +287,7 @@ class Trajectory:
         """
         wp = np.array(waypoints, dtype=float)
         if wp.ndim != 2 or wp.shape[0] < 2:
-            raise ValueError(f"waypoints must be shaped (m + 1, nq) with m >= 1, got {wp.shape}")
+            raise InvalidArgument(f"waypoints must be shaped (m + 1, nq) with m >= 1, got {wp.shape}")
         span = np.abs(np.diff(wp, axis=0)).max(axis=1)
         span = np.maximum(span, 1e-3 * max(span.max(), 1e-9))
         times = np.concatenate([[0.0], np.cumsum(span) / span.sum() * float(duration)])
@@ -352,7 +354,7 @@ class Trajectory:
         scalar = t_arr.ndim == 0
         tt = t_arr.reshape(1) if scalar else t_arr
         if tt.ndim != 1:
-            raise ValueError(f"t must be a scalar or a 1-D array of times [s], got shape {t_arr.shape}")
+            raise InvalidArgument(f"t must be a scalar or a 1-D array of times [s], got shape {t_arr.shape}")
         q, qd, qdd = self._evaluate(tt, True)
         if scalar:
             return q[0], qd[0], qdd[0]
@@ -422,7 +424,7 @@ class Trajectory:
             ``(t, q, qd, qdd)`` with ``t`` shaped ``(n,)`` and the others ``(n, nq)``.
         """
         if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be a finite number > 0 s, got {dt}")
+            raise InvalidArgument(f"dt must be a finite number > 0 s, got {dt}")
         n = math.floor(self.duration / dt + 1e-9) + 1
         t = np.arange(n) * dt
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):

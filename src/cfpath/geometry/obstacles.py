@@ -21,13 +21,16 @@ import abc
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
 import pinocchio as pin
 
 from .._hull import convex_hull
-from .._validate import positive
+from .._stderr import captured_stderr
+from .._validate import MAX_COORDINATE, point, positive, real_array
+from ..errors import InvalidArgument
 from . import _surface
 
 __all__ = ["Box", "Capsule", "Cylinder", "Mesh", "Obstacle", "Sphere"]
@@ -37,16 +40,23 @@ DEFAULT_RESOLUTION = 24
 
 
 def _vector(value, n: int, what: str) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be {n} numbers, got {value!r}") from None
+    """``n`` finite real numbers, read-only (strings, booleans and complex numbers refused)."""
+    arr = real_array(value, what)
     if arr.shape != (n,):
-        raise ValueError(f"{what} must be {n} numbers, got {value!r}")
+        raise InvalidArgument(f"{what} must be {n} numbers, got {value!r}", argument=what)
     if not np.isfinite(arr).all():
-        raise ValueError(f"{what} must be finite numbers, got {value!r}")
+        raise InvalidArgument(f"{what} must be finite numbers, got {value!r}", argument=what)
     arr.setflags(write=False)
     return arr
+
+
+def _length(value, what: str) -> float:
+    """A length > 0 [m] no longer than the scene's extent (2 × :data:`~cfpath._validate.MAX_COORDINATE`)."""
+    x = positive(value, what, "m")
+    if x > 2.0 * MAX_COORDINATE:
+        raise InvalidArgument(f"{what} = {x:g} m is beyond the {2.0 * MAX_COORDINATE:g} m extent of a scene",
+                              argument=what)
+    return x
 
 
 def _cpp_message(exc: Exception) -> str:
@@ -68,13 +78,16 @@ class Obstacle(abc.ABC):
     """
 
     kind = "obstacle"
+    if TYPE_CHECKING:  # every kind declares these as dataclass fields of its own (see __post_init__)
+        center: np.ndarray
+        name: str | None
 
     def __post_init__(self) -> None:
         name = getattr(self, "name", None)
         if name is not None and (not isinstance(name, str) or not name):
-            raise ValueError(f"{self.kind}.name must be a non-empty string or None, got {name!r}")
+            raise InvalidArgument(f"{self.kind}.name must be a non-empty string or None, got {name!r}")
         # every kind declares center (and rpy if it turns) as its own dataclass fields, in its own order
-        object.__setattr__(self, "center", _vector(self.__dict__["center"], 3, f"{self.kind}.center [m]"))
+        object.__setattr__(self, "center", point(self.__dict__["center"], f"{self.kind}.center"))  # within 1 km
         if "rpy" in self.__dict__:
             object.__setattr__(self, "rpy", _vector(self.__dict__["rpy"], 3, f"{self.kind}.rpy [rad]"))
 
@@ -129,7 +142,7 @@ class Sphere(Obstacle):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "radius", positive(self.radius, "sphere.radius", "m"))
+        object.__setattr__(self, "radius", _length(self.radius, "sphere.radius"))
 
     def shape(self) -> coal.CollisionGeometry:
         """The Coal geometry."""
@@ -160,8 +173,9 @@ class Box(Obstacle):
     def __post_init__(self) -> None:
         super().__post_init__()
         size = _vector(self.size, 3, "box.size [m]")
-        if np.any(size <= 0.0):
-            raise ValueError(f"box.size [m] must be > 0 on every axis, got {size.tolist()}")
+        if np.any(size <= 0.0) or np.any(size > 2.0 * MAX_COORDINATE):
+            raise InvalidArgument(f"box.size [m] must be > 0 and at most {2.0 * MAX_COORDINATE:g} m on every axis, "
+                                  f"got {size.tolist()}", argument="box.size")
         object.__setattr__(self, "size", size)
 
     def shape(self) -> coal.CollisionGeometry:
@@ -188,8 +202,8 @@ class _Elongated(Obstacle):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "radius", positive(self.radius, f"{self.kind}.radius", "m"))
-        object.__setattr__(self, "length", positive(self.length, f"{self.kind}.length", "m"))
+        object.__setattr__(self, "radius", _length(self.radius, f"{self.kind}.radius"))
+        object.__setattr__(self, "length", _length(self.length, f"{self.kind}.length"))
 
     def _extent(self, round_ends: bool) -> np.ndarray:
         """Half-widths of the bounding box: the axis segment's, plus the disc's (or the sphere's) [m]."""
@@ -268,17 +282,21 @@ class Mesh(Obstacle):
         super().__post_init__()
         path = Path(self.path)
         if not path.is_file():
-            raise ValueError(f"mesh.path: no such file {str(path)!r}")
+            raise InvalidArgument(f"mesh.path: no such file {str(path)!r}", argument="mesh.path")
         object.__setattr__(self, "path", path)
         object.__setattr__(self, "scale", positive(self.scale, "mesh.scale"))
         object.__setattr__(self, "_hull", self._build_hull())  # read now: a bad file fails here, not mid-plan
 
     def _build_hull(self) -> coal.CollisionGeometry:
-        try:
-            bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
-        except Exception as exc:
-            raise ValueError(f"mesh.path: cannot read {str(self.path)!r} as a mesh: {_cpp_message(exc)}") from exc
-        return convex_hull(bvh, f"mesh.path {str(self.path)!r} (scale {self.scale:g})")
+        # Coal's loader prints its own complaints to fd 2 (e.g. "eigen: too many iterations" on NaN vertices): kept
+        # out of the way when the file is refused (the error says why), shown when the hull is built after all
+        with captured_stderr():
+            try:
+                bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
+            except Exception as exc:  # noqa: BLE001 - Coal raises several C++ exception types
+                raise InvalidArgument(f"mesh.path: cannot read {str(self.path)!r} as a mesh: {_cpp_message(exc)}",
+                                      argument="mesh.path") from exc
+            return convex_hull(bvh, f"mesh.path {str(self.path)!r} (scale {self.scale:g})")
 
     def shape(self) -> coal.CollisionGeometry:
         """The convex hull of the mesh as a Coal ``Convex`` (built once, on construction)."""

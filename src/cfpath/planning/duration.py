@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..certify import certify
-from ..errors import PlanningError
+from ..errors import InvalidArgument, PlanningError
 from ..retime import Retimed, retime
 from ..robot import Robot
 from ..scene import Scene
@@ -300,9 +300,9 @@ def retimed_plan(plan, method: str, gridpoints: int, effort: bool, effort_margin
     """:meth:`cfpath.Plan.retimed`: TOPP-RA within the robot's velocity, acceleration and effort limits (the
     acceleration limits apply even when they are the generic defaults, as for ``"min-time"``)."""
     if method != "toppra":
-        raise ValueError(f'retiming method must be "toppra", got {method!r}')
+        raise InvalidArgument(f'retiming method must be "toppra", got {method!r}')
     if not 0.0 <= float(effort_margin) < 1.0:
-        raise ValueError(f"effort_margin must be in [0, 1), got {effort_margin!r}")
+        raise InvalidArgument(f"effort_margin must be in [0, 1), got {effort_margin!r}")
     robot = plan.robot
     limits = _limits(robot)
     if effort_margin:

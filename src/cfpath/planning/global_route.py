@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import positive
-from ..errors import PlanningError
+from ..errors import InvalidArgument, PlanningError
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
@@ -346,7 +346,7 @@ def find_route(
     padding = positive(padding, "padding", "m")
     time_limit = positive(time_limit, "time_limit", "s")
     if int(max_iterations) < 1:
-        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        raise InvalidArgument(f"max_iterations must be a positive integer, got {max_iterations!r}")
     q_start = robot.check_configuration(start, "start")
     q_goal = robot.check_configuration(goal, "goal")
     route_scene = _route_scene(robot, scene, clearance, self_clearance)
@@ -409,7 +409,7 @@ def route_duration(robot: Robot, waypoints) -> float:
     """
     wp = np.asarray(waypoints, dtype=float)
     if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
-        raise ValueError(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
+        raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
     dq = np.abs(np.diff(wp, axis=0))
     span = dq.max(axis=1)
     span = np.maximum(span, 1e-3 * max(float(span.max()), 1e-9))  # as Trajectory.through
@@ -436,6 +436,6 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
     """
     wp = np.asarray(waypoints, dtype=float)
     if wp.ndim != 2 or wp.shape[0] < 2:
-        raise ValueError(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
+        raise InvalidArgument(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
     via = wp[1:-1] if len(wp) > 2 else None
     return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, **plan_kwargs)

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import PlanningError
+from ..errors import InvalidArgument, PlanningError
 from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Bump, Trajectory, Window, paper_amplitude
@@ -81,7 +81,7 @@ def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: 
             else:
                 a = np.asarray(amplitude, dtype=float)
                 if a.shape != (robot.nq,):
-                    raise ValueError(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
+                    raise InvalidArgument(f"amplitude must be a scalar or {robot.nq} finite numbers [rad], got {amplitude!r}")
         else:
             if rescue and key in tried:
                 problem, served, a, error, rescued = tried[key]

@@ -11,9 +11,9 @@ from typing import Literal
 
 import numpy as np
 
-from .._validate import positive
+from .._validate import MIN_STEP, positive
 from ..certify import Certificate, certify, sample_distances
-from ..errors import PlanningError
+from ..errors import ArgumentTypeError, InvalidArgument, PlanningError
 from ..ik import goal_configuration
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
@@ -246,6 +246,11 @@ def plan(
         ValueError: Malformed arguments (shapes, non-finite numbers, non-positive duration...).
     """
     t_begin = time.perf_counter()
+    if not isinstance(robot, Robot):
+        raise ArgumentTypeError(f"robot must be a cfpath.Robot (cfpath.load_robot), got {type(robot).__name__}")
+    if not isinstance(scene, Scene):
+        raise ArgumentTypeError(f"scene must be a cfpath.Scene (cfpath.Scene([obstacles...])), got "
+                                f"{type(scene).__name__}")
     if isinstance(duration, str):
         return _timed(robot, scene, start, goal, duration, clearance, max_duration, effort_margin, t_begin,
                       {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
@@ -253,7 +258,7 @@ def plan(
                        "window_scale": window_scale, "ik_seed": ik_seed, "strategy": strategy,
                        "fallback": fallback, "seed": seed, "self_clearance": self_clearance})
     if max_duration is not None or effort_margin:
-        raise ValueError("max_duration and effort_margin apply to duration=\"min-time\" or \"min-energy\" only, "
+        raise InvalidArgument("max_duration and effort_margin apply to duration=\"min-time\" or \"min-energy\" only, "
                          f"not to a given duration of {duration!r} s")
     duration, clearance, tolerance, certificate_tolerance, window_scale, period = _checked_arguments(
         duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude, bump_kind)
@@ -336,7 +341,7 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
     and the self-collision pairs the plan keeps, then the certified trajectory through it. Raises the local
     ``failure`` (with the route's reason) if no route is found."""
     if fallback != "ompl":
-        raise ValueError(f"fallback must be 'ompl' or None, got {fallback!r}")
+        raise InvalidArgument(f"fallback must be 'ompl' or None, got {fallback!r}")
     # OMPL is imported on first use
     from .global_route import find_route, route_duration
 
@@ -367,15 +372,15 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
 def _timed(robot, scene, start, goal, mode, clearance, max_duration, effort_margin, t_begin, kwargs) -> Plan:
     """:func:`plan` with ``duration="min-time"`` or ``"min-energy"`` (see :mod:`cfpath.planning.duration`)."""
     if mode not in ("min-time", "min-energy"):
-        raise ValueError(f'duration must be a number of seconds, "min-time" or "min-energy", got {mode!r}')
+        raise InvalidArgument(f'duration must be a number of seconds, "min-time" or "min-energy", got {mode!r}')
     if max_duration is not None:
         max_duration = positive(max_duration, "max_duration", "s")
     elif mode == "min-energy":
-        raise ValueError('duration="min-energy" needs max_duration= (the deadline [s])')
+        raise InvalidArgument('duration="min-energy" needs max_duration= (the deadline [s])')
     if not 0.0 <= float(effort_margin) < 1.0:
-        raise ValueError(f"effort_margin must be in [0, 1), got {effort_margin!r}")
+        raise InvalidArgument(f"effort_margin must be in [0, 1), got {effort_margin!r}")
     if kwargs["period"] is not None:
-        raise ValueError(f"period is in seconds of a given duration: with duration={mode!r} leave it to the planner")
+        raise InvalidArgument(f"period is in seconds of a given duration: with duration={mode!r} leave it to the planner")
     q_start, vias, q_goal = _end_points(robot, start, goal, kwargs["via"], kwargs["ik_seed"])
     nominal = Trajectory.through(np.array([q_start, *vias, q_goal]), 1.0, stop=bool(kwargs["stop"]))
     if kwargs["via"] is not None:
@@ -394,21 +399,21 @@ def _checked_arguments(duration, clearance, tolerance, certificate_tolerance, wi
     tolerance = positive(tolerance, "tolerance", "m")
     certificate_tolerance = positive(certificate_tolerance, "certificate_tolerance", "m")
     if certificate_tolerance >= 0.5 * tolerance:
-        raise ValueError(
+        raise InvalidArgument(
             f"tolerance must exceed twice certificate_tolerance: got tolerance = {tolerance} m and "
             f"certificate_tolerance = {certificate_tolerance} m (lower the latter, default 2.5e-4 m)"
         )
     window_scale = positive(window_scale, "window_scale")
     if period is not None:
-        period = positive(period, "period", "s")
+        period = positive(period, "period", "s", minimum=MIN_STEP)
         if period > duration:
-            raise ValueError(f"period T' = {period} s is longer than the duration {duration} s")
+            raise InvalidArgument(f"period T' = {period} s is longer than the duration {duration} s")
     if amplitude is not None:
         amp = np.asarray(amplitude, dtype=float)
         if amp.ndim > 1 or not np.isfinite(amp).all():
-            raise ValueError(f"amplitude must be a finite scalar A or a vector of finite numbers [rad], got {amplitude!r}")
+            raise InvalidArgument(f"amplitude must be a finite scalar A or a vector of finite numbers [rad], got {amplitude!r}")
     if bump_kind not in ("cosine", "smooth"):
-        raise ValueError(f"bump_kind must be 'cosine' or 'smooth', got {bump_kind!r}")
+        raise InvalidArgument(f"bump_kind must be 'cosine' or 'smooth', got {bump_kind!r}")
     return duration, clearance, tolerance, certificate_tolerance, window_scale, period
 
 
