@@ -31,8 +31,15 @@ import numpy as np
 from .geometry.distance import DistanceModel
 from .trajectory import Trajectory
 
-__all__ = ["Certificate", "certificate_from", "certified_samples", "certify", "DistanceSamples", "local_minima",
-           "sample_distances"]
+__all__ = [
+    "Certificate",
+    "DistanceSamples",
+    "certificate_from",
+    "certified_samples",
+    "certify",
+    "local_minima",
+    "sample_distances",
+]
 
 #: [m] obstacles guaranteed farther than this above the refinement's reference level are bounded, not queried
 _LAZY_MARGIN = 5e-3

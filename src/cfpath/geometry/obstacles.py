@@ -293,7 +293,7 @@ class Mesh(Obstacle):
         with captured_stderr():
             try:
                 bvh = coal.MeshLoader().load(str(self.path), np.full(3, self.scale))
-            except Exception as exc:  # noqa: BLE001 - Coal raises several C++ exception types
+            except Exception as exc:
                 raise InvalidArgument(f"mesh.path: cannot read {str(self.path)!r} as a mesh: {_cpp_message(exc)}",
                                       argument="mesh.path") from exc
             return convex_hull(bvh, f"mesh.path {str(self.path)!r} (scale {self.scale:g})")

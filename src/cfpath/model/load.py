@@ -60,7 +60,7 @@ def _locks(model: pin.Model, description: UrdfDescription, q_ref: np.ndarray, pr
         out[name] = _joint_value(model, q_ref, name) if value is None else value
     free = joints if joints is not None else (preset.joints if preset is not None else None)
     if free is not None:
-        moving = [n for n in model.names[1:]]
+        moving = list(model.names[1:])
         unknown = [n for n in free if n not in moving]
         if unknown:
             raise RobotError(f"joints: {', '.join(map(repr, unknown))} not moving joints of {description.path.name}; "

@@ -34,7 +34,7 @@ __all__ = ["UrdfDescription", "UrdfJoint", "build_models", "captured_stderr", "p
 _NUMBERS = {  # element tag -> {attribute: how many numbers}
     "origin": {"xyz": 3, "rpy": 3},
     "mass": {"value": 1},
-    "inertia": {k: 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    "inertia": dict.fromkeys(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1),
     "limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
     "axis": {"xyz": 3},
     "mimic": {"multiplier": 1, "offset": 1},
