@@ -116,6 +116,13 @@ class _Validity:
         self.clearance = clearance
         self.threshold = clearance + padding
         self.n_obstacles = int(model.n_obstacles)
+        # the joints that move each column: all of them for an obstacle, the joints between its links for a self
+        # pair (its distance changes through those only), so a self pair's steps are not held back by the others
+        columns = getattr(model, "columns", ())
+        nv = int(model.model.nv)
+        masks = [getattr(c, "joint_mask", None) for c in columns] if len(columns) == self.n_obstacles else []
+        self.masks = np.array([np.ones(nv) if m is None else np.asarray(m, dtype=float) for m in masks]
+                              ) if masks else np.ones((self.n_obstacles, nv))
         self.evaluations = 0
         self._cache: dict[bytes, np.ndarray] = {}
 
@@ -142,12 +149,15 @@ class _Validity:
             return False
         delta = b - a
         reach = np.asarray(self.model.reach_within(np.minimum(a, b), np.maximum(a, b)), dtype=float)
-        lipschitz = float(reach @ np.abs(delta))  # bound on any robot point's motion per unit of s [m]
-        if lipschitz <= 0.0:
+        # per column, a bound on its distance's change per unit of s [m] (the motion of the robot points it sees)
+        rates = self.masks @ (reach * np.abs(delta))
+        if not np.any(rates > 0.0):
             return True
         c = self.clearance
-        covered = ((d_a - c) / lipschitz).tolist()  # obstacle o is at least c away on [0, covered[o]]
-        tail = (1.0 - (d_b - c) / lipschitz).tolist()  # ... and on [tail[o], 1]
+        with np.errstate(divide="ignore"):
+            covered = np.where(rates > 0.0, (d_a - c) / rates, np.inf).tolist()  # column o keeps c on [0, covered]
+            tail = np.where(rates > 0.0, 1.0 - (d_b - c) / rates, -np.inf).tolist()  # ... and on [tail, 1]
+        lipschitz = rates.tolist()
         # the open obstacles, least covered first (ties by index: deterministic)
         heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
         heapq.heapify(heap)
@@ -159,7 +169,7 @@ class _Validity:
             self.evaluations += 1
             if d < threshold:
                 return False
-            s += (d - c) / lipschitz
+            s += (d - c) / lipschitz[o]
             if s < tail[o]:
                 heapq.heapreplace(heap, (s, o))
             else:

@@ -348,7 +348,8 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
     pieces: list[np.ndarray] = []
     try:
         for a, b in itertools.pairwise(points):
-            waypoints = find_route(robot, scene, a, b, clearance, seed=seed,
+            # the iteration budget decides (deterministic); the time limit is only a safety net on a loaded host
+            waypoints = find_route(robot, scene, a, b, clearance, seed=seed, time_limit=120.0,
                                    self_clearance=plan_kwargs.get("self_clearance")).waypoints
             pieces.append(waypoints if not pieces else waypoints[1:])
     except PlanningError as exc:
