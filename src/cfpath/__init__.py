@@ -15,6 +15,8 @@ from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, Obstac
 from .simulate import Rollout, RolloutMetrics, simulate
 from .study import Study, load_study, sweep
 from .trajectory import Trajectory, Window, paper_amplitude
+from .geometry.moving import Linear, Waypoints
+from .splice import Spliced, splice
 
 __version__ = "0.1.0"
 
@@ -33,6 +35,7 @@ __all__ = [
     "DistanceModel",
     "FrameNotFound",
     "InvalidArgument",
+    "Linear",
     "load_robot",
     "load_scenario",
     "load_study",
@@ -57,7 +60,10 @@ __all__ = [
     "SimulationDiverged",
     "Sphere",
     "Study",
+    "splice",
+    "Spliced",
     "sweep",
     "Trajectory",
+    "Waypoints",
     "Window",
 ]

@@ -15,6 +15,10 @@ cfpath bounds the motion between samples instead:
 * the signed distance is 1-Lipschitz in the points' motion, so ``|ḋ| <= L_k = Σ_j R_j (…)`` on the interval, and
   ``min d >= (d(t_k) + d(t_k + h) − L_k h) / 2`` there.
 
+Moving obstacles (:mod:`cfpath.geometry.moving`) are placed at each sample's time, and their speed bound
+(``checker.obstacle_speed``) adds to ``L_k``: the distance is 1-Lipschitz in the motion of both sides, so the bound
+holds over continuous time for the predicted motion of the obstacles.
+
 Intervals whose bound is not good enough are bisected (conservative advancement in time): far from obstacles the
 intervals stay long, near them they shrink until the bound is within ``tolerance`` of the sampled minimum. The result
 is a guaranteed lower bound on the minimum distance over the whole continuous trajectory. At the new samples, an
@@ -88,7 +92,7 @@ def _evaluate(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, bou
     """Distances at times ``t``; where ``need`` is false, the lower bound ``bound`` is kept instead (no query)."""
     q, qd = trajectory.positions_velocities(t)
     distances = np.empty((len(t), checker.n_obstacles)) if need is None else bound.copy()
-    checker.fill(q, distances, need)
+    checker.fill(q, distances, need, t if getattr(checker, "timed", False) else None)
     return distances, np.abs(qd)
 
 
@@ -96,15 +100,18 @@ def _compute(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, d: n
              rows: np.ndarray, which: np.ndarray) -> None:
     """Replace the bounds ``d[rows][which]`` by distances (in place) and mark them exact."""
     block = d[rows]
-    checker.fill(trajectory.positions_velocities(t[rows])[0], block, which)
+    checker.fill(trajectory.positions_velocities(t[rows])[0], block, which, t[rows] if getattr(checker, "timed", False) else None)
     d[rows] = block
     exact[rows] |= which
 
 
-def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray):
+def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray,
+                     obstacle_speed: float = 0.0):
     h = t[1:] - t[:-1]
     vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
     lipschitz = vmax @ reach
+    if obstacle_speed:  # moving obstacles: their points' speed adds (static scenes: the same numbers as ever)
+        lipschitz = lipschitz + obstacle_speed
     lower = 0.5 * (d[:-1] + d[1:] - (lipschitz * h)[:, None])
     return h, lipschitz, lower
 
@@ -250,7 +257,7 @@ def sample_distances(
     strays = seed is not None
     while True:
         dmin = d.min(axis=1)
-        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc)
+        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc, getattr(checker, "obstacle_speed", 0.0))
         reference, target = goal(np.where(exact, d, np.inf).min())
         if strays:
             # a bound (not a distance) below the target is itself what the certificate would report: compute it.

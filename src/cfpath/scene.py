@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .geometry.distance import DistanceModel, ObstacleDistance
+from .geometry.moving import shifted as _shifted
 from .geometry.obstacles import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
 from .robot import Robot
 
@@ -70,6 +71,13 @@ class Scene:
             model = DistanceModel(robot, self.obstacles, self.names)
             self._models[robot] = model
         return model
+
+    def shifted(self, t0: float) -> Scene:
+        """The same scene on a clock started at ``t0`` [s]: every moving obstacle's pose at time t is its pose at
+        ``t0 + t`` here (fixed obstacles are kept as they are; ``self`` if nothing moves)."""
+        if not any(getattr(ob, "motion", None) is not None for ob in self.obstacles):
+            return self
+        return Scene([_shifted(ob, t0) for ob in self.obstacles])
 
     def checker(self, robot: Robot) -> DistanceModel:
         """The same as :meth:`distance_model` (the name the planner uses)."""

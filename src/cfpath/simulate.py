@@ -323,7 +323,7 @@ def _clearances(scene: Scene, plant: Robot, q: np.ndarray, t: np.ndarray, stride
         return t[idx], np.zeros((len(idx), 0))
     checker = scene.distance_model(plant)
     checker.reset()  # no warm start from earlier queries: the same rollout gives the same clearances, bitwise
-    return t[idx], np.array([checker.distances(q[i]) for i in idx])
+    return t[idx], np.array([checker.distances(q[i], t[i]) for i in idx])  # moving obstacles at the times
 
 
 def _metrics(

@@ -1,14 +1,18 @@
-"""Geometry: obstacle kinds (:mod:`.obstacles`), constraint columns (:mod:`.columns`), the robot's motion bounds
+"""Geometry: obstacle kinds (:mod:`.obstacles`) and their motions (:mod:`.moving`), constraint columns (:mod:`.columns`), the robot's motion bounds
 (:mod:`.motion`) and the distance model built on them (:mod:`.distance`)."""
 
 from .columns import Column, PairColumn
 from .distance import DistanceModel, ObstacleDistance
 from .motion import MotionBounds
+from .moving import Linear, Motion, MovingColumn, Waypoints
 from .obstacles import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
 
 __all__ = [
     "Box",
     "Capsule",
+    "Linear",
+    "Motion",
+    "MovingColumn",
     "Column",
     "Cylinder",
     "DistanceModel",
@@ -18,4 +22,5 @@ __all__ = [
     "ObstacleDistance",
     "PairColumn",
     "Sphere",
+    "Waypoints",
 ]

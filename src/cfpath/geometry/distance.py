@@ -11,6 +11,14 @@ A :class:`DistanceModel` is a list of constraint columns (:mod:`cfpath.geometry.
 robot–robot pairs or other constraints become more columns (``columns=``) without any change to the planner or the
 certificate, which see only columns. Get one with :meth:`cfpath.Scene.distance_model`.
 
+Moving obstacles (an obstacle with a ``motion``, :mod:`cfpath.geometry.moving`) are :class:`MovingColumn` columns:
+their distances depend on time, so :meth:`DistanceModel.fill` and :meth:`DistanceModel.distance_column` take the
+sample times ``t`` (required when the model has such a column; the other columns ignore it, and a scene without
+moving obstacles runs exactly the code it ran before), and :attr:`DistanceModel.obstacle_speed` bounds how fast
+they move (the certificate adds it to the robot's speed bound). The single-configuration queries
+(:meth:`~DistanceModel.distances`, :meth:`~DistanceModel.closest`, :meth:`~DistanceModel.near_pairs`) take one
+time ``t`` (default 0).
+
 Determinism: Coal warm-starts GJK from the previous query of each pair, so a distance depends (at ~1e-6 m on GJK
 pairs) on the queries made before it. :meth:`DistanceModel.reset` returns the model to its freshly built state;
 :func:`cfpath.plan` calls it first, so a plan does not depend on what was computed before it.
@@ -28,6 +36,7 @@ import pinocchio as pin
 from ..robot import Robot
 from .columns import Column, PairColumn
 from .motion import MotionBounds
+from .moving import MovingColumn
 from .obstacles import Obstacle
 
 __all__ = ["DistanceModel", "ObstacleDistance"]
@@ -78,6 +87,9 @@ class DistanceModel:
         n_obstacles: Number of columns (every kind; the name the planner and the certificate use).
         reach: ``(nv,)`` [m]: every column's distance changes at most ``reach · |q̇|`` [m/s], for every
             configuration (the robot's :class:`~cfpath.geometry.motion.MotionBounds` times the largest column rate).
+        obstacle_speed: [m/s] what moving obstacles add to that: every column's distance changes at most
+            ``reach · |q̇| + obstacle_speed`` (the largest speed bound of a moving obstacle; 0 if none moves).
+        timed: Whether a column needs the sample times (a moving obstacle).
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), names: Sequence[str] | None = None,
@@ -93,6 +105,7 @@ class DistanceModel:
         self.data = robot.model.createData()
         built: list[Column] = [
             PairColumn.robot_obstacle(name, base, ob.placement(), ob.shape(), self.model, self.data)
+            if getattr(ob, "motion", None) is None else MovingColumn(name, base, ob, self.model, self.data)
             for name, ob in zip(names, obstacles)
         ]
         self.columns: tuple[Column, ...] = (*built, *columns)
@@ -105,7 +118,11 @@ class DistanceModel:
         # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
         self._jobs: list[tuple[Any, Any, Any, float]] = [
             (c.gmodel, c.gdata, c.results, c.fixed_distance) if type(c) is PairColumn
+            else (None, c.distances_at, True, math.inf) if getattr(c, "timed", False)
             else (None, c.distances, None, math.inf) for c in self.columns]
+        self._moving = [c for c in self.columns if getattr(c, "timed", False)]
+        self.timed = bool(self._moving)
+        self.obstacle_speed = max((float(getattr(c, "speed", 0.0)) for c in self.columns), default=0.0)
 
     def reset(self) -> None:
         """Return to exactly the state of a freshly built model (forget every column's warm-start guesses).
@@ -125,7 +142,8 @@ class DistanceModel:
         reach = self._motion.reach_within(lower, upper)
         return reach if self._rate == 1.0 else self._rate * reach
 
-    def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None) -> None:
+    def fill(self, qs: np.ndarray, out: np.ndarray, need: np.ndarray | None = None,
+             t: np.ndarray | None = None) -> None:
         """Write column ``o``'s distance at ``qs[k]`` into ``out[k, o]`` [m] wherever ``need[k, o]`` (everywhere when
         ``need`` is None); the other entries of ``out`` are left as they are (hot path).
 
@@ -133,42 +151,56 @@ class DistanceModel:
             qs: Configurations ``(n, nq)`` [rad].
             out: ``(n, n_obstacles)`` [m], written in place.
             need: ``(n, n_obstacles)`` bool, or None.
+            t: The times of the configurations ``(n,)`` [s] (the moving obstacles' clock): required if the model
+                has a moving obstacle (:attr:`timed`), ignored otherwise.
         """
         column = self.distance_column
         if need is None or need.all():
             for o in range(self.n_obstacles):  # a column at a time: one comprehension, no call per row
-                out[:, o] = column(qs, o)
+                out[:, o] = column(qs, o, t)
             return
         for o in need.any(axis=0).nonzero()[0].tolist():
             rows = need[:, o].nonzero()[0]
-            out[rows, o] = column(qs[rows], o)
+            out[rows, o] = column(qs[rows], o, None if t is None else t[rows])
 
-    def distance_column(self, qs: np.ndarray, o: int) -> np.ndarray:
-        """Column ``o``'s minimum signed distance at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]."""
+    def distance_column(self, qs: np.ndarray, o: int, t: np.ndarray | None = None) -> np.ndarray:
+        """Column ``o``'s minimum signed distance at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]; ``t``
+        ``(n,)`` [s]: their times, required for a moving obstacle's column (ignored by the others)."""
         model, data = self.model, self.data
         gmodel, gdata, results, floor = self._jobs[o]
-        if gmodel is None:  # not a PairColumn: gdata is its distances method
-            return gdata(model, data, qs)
+        if gmodel is None:  # not a PairColumn: gdata is its distances method (its distances_at if timed)
+            if results is None:
+                return gdata(model, data, qs)
+            if t is None:
+                raise ValueError(f"column {self.names[o]!r} is a moving obstacle: its distances need the times t")
+            return gdata(model, data, qs, t)
         # PairColumn.distances, inlined
         compute = pin.computeDistances
         d = np.array([results[compute(model, data, gmodel, gdata, q)].min_distance for q in qs])
         return np.minimum(d, floor, out=d)
 
-    def distances(self, q: np.ndarray) -> np.ndarray:
-        """Every column's minimum signed distance at ``q`` ``(nq,)`` → ``(n_obstacles,)`` [m]."""
+    def distances(self, q: np.ndarray, t: float | None = None) -> np.ndarray:
+        """Every column's minimum signed distance at ``q`` ``(nq,)`` → ``(n_obstacles,)`` [m], the moving obstacles
+        at time ``t`` [s] (default 0)."""
         out = np.empty((1, self.n_obstacles))
-        self.fill(q[None, :], out)
+        self.fill(q[None, :], out, None, np.array([0.0 if t is None else float(t)]) if self.timed else None)
         return out[0]
 
-    def near_pairs(self, q: np.ndarray, o: int, band: float,
-                   also: frozenset[int] = frozenset()) -> list[tuple[int, float, np.ndarray]]:
+    def at(self, t: float | None) -> None:
+        """Put every moving obstacle where it is at time ``t`` [s] (None: 0) for the untimed column queries."""
+        for column in self._moving:
+            column.at(0.0 if t is None else t)
+
+    def near_pairs(self, q: np.ndarray, o: int, band: float, also: frozenset[int] = frozenset(),
+                   t: float | None = None) -> list[tuple[int, float, np.ndarray]]:
         """Pair index, distance [m] and ∂d/∂q ``(nv,)`` [m/rad] of every pair of column ``o`` within ``band`` [m]
         of its closest one, and of the pairs ``also`` (in a robot–obstacle column, pair p is robot geometry p).
 
         The distance of a column is a minimum over pairs, so it has kinks where the closest pair changes; an
         optimiser that sees all the near ones at once (and those that were near at its previous iterates,
-        ``also``) does not oscillate between them.
+        ``also``) does not oscillate between them. ``t`` [s]: the moving obstacles' time (default 0).
         """
+        self.at(t)
         model, data = self.model, self.data
         column = self.columns[o]
         column.compute(model, data, q)
@@ -219,22 +251,26 @@ class DistanceModel:
             return -self._away_rate(second, p2, normal)
         return self._away_rate(first, p1, normal) - self._away_rate(second, p2, normal)
 
-    def closest(self, q: np.ndarray, names: Sequence[str] | None = None, gradient: bool = True) -> list[ObstacleDistance]:
+    def closest(self, q: np.ndarray, names: Sequence[str] | None = None, gradient: bool = True,
+                t: float | None = None) -> list[ObstacleDistance]:
         """Per column: distance, closest robot geometry, witness points, normal and (optionally) ∂d/∂q.
 
         Args:
             q: Configuration ``(nq,)`` [rad].
             names: Names to report the columns by (default :attr:`names`).
             gradient: Whether to compute ∂d/∂q.
+            t: The moving obstacles' time [s] (default 0).
         """
+        self.at(t)
         model, data = self.model, self.data
         names = self.names if names is None else names
         if gradient:
             pin.computeJointJacobians(model, data, q)
         return [self._closest_of(o, q, names[o], gradient) for o in range(self.n_obstacles)]
 
-    def column_closest(self, q: np.ndarray, o: int, gradient: bool = True) -> ObstacleDistance:
+    def column_closest(self, q: np.ndarray, o: int, gradient: bool = True, t: float | None = None) -> ObstacleDistance:
         """:meth:`closest` of column ``o`` alone."""
+        self.at(t)
         if gradient:
             pin.computeJointJacobians(self.model, self.data, q)
         return self._closest_of(o, q, self.names[o], gradient)

@@ -29,6 +29,7 @@ import pinocchio as pin
 from .._hull import convex_hull
 from .._validate import positive
 from . import _surface
+from .moving import Motion
 
 __all__ = ["Box", "Capsule", "Cylinder", "Mesh", "Obstacle", "Sphere"]
 
@@ -65,8 +66,12 @@ class Obstacle(abc.ABC):
 
     Every kind has ``center`` ``(3,)`` [m] and an optional ``name``; kinds that can turn also have ``rpy`` ``(3,)``
     [rad]. ``kind`` is the lower-case kind name (``"sphere"``, ``"box"``, …), used for default names.
+    Every kind takes a keyword ``motion`` (:class:`~cfpath.geometry.moving.Linear` or
+    :class:`~cfpath.geometry.moving.Waypoints`; default ``None``: fixed), see :mod:`cfpath.geometry.moving`; its
+    fields then give the pose at t = 0.
     """
 
+    motion: Motion | None = field(default=None, kw_only=True)
     kind = "obstacle"
 
     def __post_init__(self) -> None:
@@ -77,6 +82,9 @@ class Obstacle(abc.ABC):
         object.__setattr__(self, "center", _vector(self.__dict__["center"], 3, f"{self.kind}.center [m]"))
         if "rpy" in self.__dict__:
             object.__setattr__(self, "rpy", _vector(self.__dict__["rpy"], 3, f"{self.kind}.rpy [rad]"))
+        if self.motion is not None and not isinstance(self.motion, Motion):
+            raise ValueError(f"{self.kind}.motion must be a cfpath.Linear or cfpath.Waypoints (or None), "
+                             f"got {type(self.motion).__name__}")
 
     def placement(self) -> pin.SE3:
         """Pose of the obstacle's own frame in the robot's base frame."""

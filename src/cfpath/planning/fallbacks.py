@@ -9,7 +9,7 @@ import numpy as np
 
 from .qp import min_norm
 from .solver import band_search
-from .window import CONSTRAINT_BAND, PAIR_BAND, RESCUE_SAMPLES, WindowProblem
+from .window import CONSTRAINT_BAND, PAIR_BAND, RESCUE_SAMPLES, WindowProblem, candidate_pairs
 
 __all__ = ["rescue_window", "shrink"]
 
@@ -49,7 +49,7 @@ def shrink(problem: WindowProblem, served: set[int], a: np.ndarray, lb: np.ndarr
     for _ in range(steps):
         _, candidates = problem.minima(a, threshold)
         pairs = [(g * b_c, d) for o, _, q_c, b_c, _, _ in candidates if o in served
-                 for _, d, g in problem.checker.near_pairs(q_c, o, PAIR_BAND)]
+                 for _, d, g in candidate_pairs(problem, q_c, o, PAIR_BAND)]
         if not pairs:
             break
         G, d = np.array([g for g, _ in pairs]), np.array([d for _, d in pairs])

@@ -58,10 +58,11 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None
 
     ``problems``: the optimised windows' problems, if any, whose grids give the check inside the windows.
     """
-    if not traj.windows:
-        pos = np.zeros(robot.nq) - 1.0  # quintic segments stay between their end points, checked on input
+    if not traj.windows and traj.stops:
+        pos = np.zeros(robot.nq) - 1.0  # rest-to-rest quintic segments stay between their end points, checked on input
         vel = traj.velocity_bound() - robot.velocity_limit  # exact maximum of each quintic segment
     else:
+        # (segments with boundary velocities may overshoot their end points: no windows or not, sampled)
         fast = window_limit_excess(robot, traj, problems) if problems else None
         pos, vel = fast if fast is not None else limit_excess(robot, traj, 257)
         if pos.max() > 0.0 or vel.max() > 0.0:

@@ -96,6 +96,8 @@ def plan(
     window_scale: float = 2.0,
     ik_seed: int = 0,
     strategy: Strategy = DEFAULT_STRATEGY,
+    start_state=None,
+    t0: float = 0.0,
 ) -> Plan:
     """Plan a certified collision-free trajectory (paper Eq. 2–14).
 
@@ -146,6 +148,12 @@ def plan(
         ik_seed: Seed of the inverse kinematics restarts (pose goals).
         strategy: The window solver, rescue and layouts (:class:`~cfpath.planning.strategy.Strategy`; cfpath's
             own by default).
+        start_state: Plan from a moving state ``(q, qd, qdd)``, each ``(nq,)`` [rad, rad/s, rad/s²]: the nominal is
+            the quintic from that state to rest at the goal (``start`` may then be None; if given it must equal
+            ``q``; no ``via``). Windows are laid as from rest; with ``bump_kind="smooth"`` the plan continues the
+            state without a jump in acceleration (see :func:`cfpath.splice`).
+        t0: The time of the start on the moving obstacles' clock [s]: the plan's time t is ``t0 + t`` there
+            (``plan.scene`` is the scene on the plan's clock). Static scenes ignore it.
 
     Returns:
         The plan.
@@ -158,14 +166,26 @@ def plan(
     t_begin = time.perf_counter()
     duration, clearance, tolerance, certificate_tolerance, window_scale, period = _checked_arguments(
         duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude, bump_kind)
+    if start_state is not None:
+        start, velocity, acceleration = _start_state(robot, start, start_state, via)
     q_start, vias, q_goal = _end_points(robot, start, goal, via, ik_seed)
     points = np.array([q_start, *vias, q_goal])
-    nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration)
+    if start_state is not None:
+        rest = np.zeros_like(q_start)
+        nominal = Trajectory(points, np.array([0.0, duration]), (), np.array([velocity, rest]),
+                             np.array([acceleration, rest]))
+    else:
+        nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(points, duration)
     check_limits(robot, nominal, "the nominal trajectory")
+    t0 = float(t0)
+    if not np.isfinite(t0):
+        raise ValueError(f"t0 must be a finite time [s], got {t0!r}")
+    if t0 != 0.0:
+        scene = scene.shifted(t0)
     checker = scene.checker(robot)
     checker.reset()  # no warm start from earlier queries: a plan is a function of its inputs
     labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
-    _check_clear(checker, scene.names, zip(labels, points), clearance)
+    _check_clear(checker, scene.names, zip(labels, points), clearance, nominal.times)
     mode: Literal["optimised", "fixed"] = "fixed" if amplitude is not None else "optimised"
     if len(scene) == 0:
         cert = certify(checker, nominal)
@@ -249,10 +269,31 @@ def _end_points(robot: Robot, start, goal, via, ik_seed: int) -> tuple[np.ndarra
     return q_start, vias, q_goal
 
 
-def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float) -> None:
-    """Raise PlanningError if a labelled configuration is closer than the clearance to an obstacle."""
-    for label, q in labelled:
-        d = checker.distances(q)
+def _start_state(robot: Robot, start, start_state, via) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The start configuration, velocity and acceleration of ``start_state``, checked."""
+    try:
+        q, qd, qdd = start_state
+    except (TypeError, ValueError):
+        raise ValueError("start_state must be a tuple (q, qd, qdd) of three (nq,) arrays") from None
+    if via is not None:
+        raise ValueError("via is not supported with start_state (the nominal is one segment from the state)")
+    q = robot.check_configuration(q, "start_state[0]")
+    arrays = []
+    for k, (value, unit) in enumerate(((qd, "rad/s"), (qdd, "rad/s²")), start=1):
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != q.shape or not np.isfinite(arr).all():
+            raise ValueError(f"start_state[{k}] must be {q.size} finite numbers [{unit}], got {value!r}")
+        arrays.append(arr)
+    if start is not None and not np.array_equal(np.asarray(start, dtype=float), q):
+        raise ValueError("start differs from start_state[0]: give one of them (start=None with start_state)")
+    return q, arrays[0], arrays[1]
+
+
+def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float, times=None) -> None:
+    """Raise PlanningError if a labelled configuration is closer than the clearance to an obstacle (moving
+    obstacles at ``times``, one per configuration)."""
+    for k, (label, q) in enumerate(labelled):
+        d = checker.distances(q, None if times is None else float(times[k]))
         if d.size and d.min() < clearance:
             o = int(np.argmin(d))
             raise PlanningError(

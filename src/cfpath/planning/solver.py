@@ -17,6 +17,7 @@ from .window import (
     PAIR_BAND,
     PROGRESS,
     WindowProblem,
+    candidate_pairs,
 )
 
 __all__ = ["band_search", "optimise_window"]
@@ -94,7 +95,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         for o, _, q_c, b_c, is_window_min, tangent in candidates:
             if o in served:
                 also = remembered.get(o, frozenset()) if stalled else frozenset()
-                pairs = problem.checker.near_pairs(q_c, o, PAIR_BAND, also)
+                pairs = candidate_pairs(problem, q_c, o, PAIR_BAND, also)
                 remembered[o] = remembered.get(o, frozenset()) | {p for p, _, _ in pairs}
                 closest_rows.append((len(grads) + int(np.argmin([d_pair for _, d_pair, _ in pairs])), is_window_min))
                 # the window minimum does not change when a moves along the path's velocity at the minimum (that

@@ -12,7 +12,7 @@ from ..scene import Scene
 from ..trajectory import BUMP_MAX_ACC, Bump, Trajectory, _bump_value, bump
 from .encounters import lower_bounds_at
 
-__all__ = ["Candidate", "WindowProblem", "amplitude_box", "box_side"]
+__all__ = ["Candidate", "WindowProblem", "amplitude_box", "box_side", "candidate_pairs"]
 
 #: A local minimum in time of one obstacle's distance over a window: ``(obstacle, distance [m], configuration
 #: (nq,) [rad], bump value, is the window minimum, unit direction of the path's velocity there (nq,) or None)``.
@@ -119,7 +119,7 @@ class WindowProblem:
             np.maximum(D, bound, out=D)
         need = D < threshold + CONSTRAINT_BAND
         near = need.any(axis=0)
-        self.checker.fill(q, D, need)
+        self.checker.fill(q, D, need, self.t if self.checker.timed else None)
         a = a.copy()
         self._previous = (a, D)
         # these samples are exact (or guaranteed lower bounds where not ``need``) on the trajectory with this a:
@@ -127,6 +127,9 @@ class WindowProblem:
         self.last = (a, self.t, D, need)
         mins = D.min(axis=0)
         candidates = []
+        # the time of each candidate's configuration (keyed by the array's id, held alive by the candidate): what
+        # a moving obstacle's gradient needs (:meth:`time_of`)
+        self.candidate_times: dict[int, float] = {}
         row = np.empty(D.shape[1])
         last = len(self.t) - 1
         for o in near.nonzero()[0].tolist():
@@ -143,6 +146,7 @@ class WindowProblem:
                 speed = math.sqrt(float(v @ v))
                 tangent = v / speed if speed > 1e-12 else None
                 best = (o, float(d[k]), q[k], float(self.b[k]), k == k_min, tangent)
+                self.candidate_times[id(best[2])] = float(self.t[k])
                 if 0 < k < last and exact[k - 1 : k + 2].all():
                     t0, t1, t2 = self.t[k - 1 : k + 2]
                     d0, d1, d2 = d[k - 1 : k + 2]
@@ -151,12 +155,28 @@ class WindowProblem:
                         tv = t1 - 0.5 * ((t1 - t0) ** 2 * (d1 - d2) - (t1 - t2) ** 2 * (d1 - d0)) / denom
                         if t0 < tv < t2:
                             qv, bv = self._q(tv, a)
-                            row[o] = self.checker.distance_column(qv[None, :], o)[0]
+                            row[o] = self.checker.distance_column(qv[None, :], o, np.array([tv]))[0]
                             if row[o] < best[1]:
                                 best = (o, float(row[o]), qv, bv, best[4], tangent)  # (tangent at t1)
+                                self.candidate_times[id(qv)] = tv
                 mins[o] = min(mins[o], best[1])
                 candidates.append(best)
         return mins, candidates
+
+    def time_of(self, q_c: np.ndarray) -> float | None:
+        """The time [s] of a configuration of the last :meth:`minima`'s candidates (None if it is not one)."""
+        return getattr(self, "candidate_times", {}).get(id(q_c))
+
+
+def candidate_pairs(problem, q_c: np.ndarray, o: int, band: float, also: frozenset[int] | None = None) -> list:
+    """``problem.checker.near_pairs`` at a candidate configuration of the last :meth:`WindowProblem.minima`, the
+    moving obstacles at the candidate's time (:meth:`WindowProblem.time_of`; a problem or checker without moving
+    obstacles is asked as before)."""
+    time_of = getattr(problem, "time_of", None)
+    t = None if time_of is None else time_of(q_c)
+    if t is None:
+        return problem.checker.near_pairs(q_c, o, band) if also is None else problem.checker.near_pairs(q_c, o, band, also)
+    return problem.checker.near_pairs(q_c, o, band, frozenset() if also is None else also, t)
 
 def box_side(value: np.ndarray, slack_up: np.ndarray, slack_down: np.ndarray, slope: np.ndarray,
               gain: float) -> tuple[np.ndarray, np.ndarray]:

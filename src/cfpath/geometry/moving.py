@@ -1,0 +1,220 @@
+"""Obstacles that move along a known motion: the motions, and the constraint column that follows one in time.
+
+An obstacle's ``motion`` (any kind: ``cfpath.Sphere(..., motion=cfpath.Linear(velocity=[0.2, 0, 0]))``) gives its
+pose at every time t [s] of the obstacles' clock (the plan's clock unless the plan starts at ``t0``):
+
+* :class:`Linear`: constant linear velocity of the centre and constant angular velocity about the centre (both in
+  the base frame): centre ``c + v t``, orientation ``exp([ω]ₓ t) R`` (``c``, ``R``: the obstacle's ``center`` and
+  orientation, its pose at t = 0);
+* :class:`Waypoints`: the centre interpolated linearly between time-stamped positions, held before the first and
+  after the last; the orientation is the obstacle's.
+
+A moving obstacle becomes a :class:`MovingColumn` of the distance model, whose distances need the sample times
+(``DistanceModel.fill(qs, out, need, t)``). The certificate adds :meth:`Motion.speed_bound` (``|v| + |ω| r_max``,
+``r_max`` the largest distance of a point of the shape from its centre; the largest segment speed for waypoints)
+to the robot's speed bound: the signed distance is 1-Lipschitz in the motion of both sides, so the bound stays a
+guarantee over continuous time for the predicted motion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .columns import PairColumn
+
+__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "placement_at", "shifted"]
+
+
+@runtime_checkable
+class Motion(Protocol):
+    """What an obstacle's motion provides."""
+
+    def placement(self, base: pin.SE3, t: float) -> pin.SE3:
+        """The obstacle's pose at time ``t`` [s], given its pose ``base`` at rest (its ``center``, ``rpy``)."""
+        ...
+
+    def speed_bound(self, r_max: float) -> float:
+        """A bound on the speed of every point of the obstacle [m/s], ``r_max`` [m] the largest distance of a point
+        of its shape from its centre."""
+        ...
+
+    def shifted(self, base: pin.SE3, t0: float) -> tuple[pin.SE3, Motion]:
+        """The pose at rest and the motion that give, at time ``t``, this motion's pose at ``t0 + t``."""
+        ...
+
+
+def _vector3(value, what: str) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.shape != (3,) or not np.isfinite(arr).all():
+        raise ValueError(f"{what} must be 3 finite numbers, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Linear:
+    """Constant linear velocity of the centre and constant angular velocity about it (base frame).
+
+    Attributes:
+        velocity: ``(3,)`` [m/s].
+        angular_velocity: ``(3,)`` [rad/s], about the obstacle's centre.
+    """
+
+    velocity: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    angular_velocity: np.ndarray = field(default=(0.0, 0.0, 0.0))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "velocity", _vector3(self.velocity, "Linear.velocity [m/s]"))
+        object.__setattr__(self, "angular_velocity",
+                           _vector3(self.angular_velocity, "Linear.angular_velocity [rad/s]"))
+
+    def placement(self, base: pin.SE3, t: float) -> pin.SE3:
+        """See :meth:`Motion.placement`."""
+        rotation = base.rotation
+        if self.angular_velocity.any():
+            rotation = pin.exp3(self.angular_velocity * t) @ rotation
+        return pin.SE3(rotation, base.translation + self.velocity * t)
+
+    def speed_bound(self, r_max: float) -> float:
+        """See :meth:`Motion.speed_bound`: ``|v| + |ω| r_max``."""
+        return float(np.linalg.norm(self.velocity) + np.linalg.norm(self.angular_velocity) * r_max)
+
+    def shifted(self, base: pin.SE3, t0: float) -> tuple[pin.SE3, Motion]:
+        """See :meth:`Motion.shifted`: the pose at ``t0``, the same velocities."""
+        return self.placement(base, t0), self
+
+
+@dataclass(frozen=True)
+class Waypoints:
+    """The centre at time-stamped positions, linearly interpolated, held before the first and after the last.
+
+    Attributes:
+        times: Strictly increasing times ``(n,)`` [s], n >= 1.
+        positions: Centre positions ``(n, 3)`` [m] (base frame); the obstacle's own ``center`` is not used.
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+
+    def __post_init__(self) -> None:
+        times = np.array(self.times, dtype=float).reshape(-1)
+        positions = np.array(self.positions, dtype=float)
+        if times.size < 1 or not np.isfinite(times).all() or np.any(np.diff(times) <= 0.0):
+            raise ValueError(f"Waypoints.times [s] must be finite and strictly increasing, got {self.times!r}")
+        if positions.shape != (times.size, 3) or not np.isfinite(positions).all():
+            raise ValueError(f"Waypoints.positions [m] must be finite and shaped ({times.size}, 3) like the times, "
+                             f"got shape {positions.shape}")
+        for arr in (times, positions):
+            arr.setflags(write=False)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "positions", positions)
+
+    def centre(self, t: float) -> np.ndarray:
+        """The centre at time ``t`` [s] → ``(3,)`` [m]."""
+        return np.array([np.interp(t, self.times, self.positions[:, i]) for i in range(3)])
+
+    def placement(self, base: pin.SE3, t: float) -> pin.SE3:
+        """See :meth:`Motion.placement`."""
+        return pin.SE3(base.rotation, self.centre(t))
+
+    def speed_bound(self, r_max: float) -> float:
+        """See :meth:`Motion.speed_bound`: the largest segment speed (0 for one waypoint)."""
+        if self.times.size < 2:
+            return 0.0
+        steps = np.linalg.norm(np.diff(self.positions, axis=0), axis=1) / np.diff(self.times)
+        return float(steps.max())
+
+    def shifted(self, base: pin.SE3, t0: float) -> tuple[pin.SE3, Motion]:
+        """See :meth:`Motion.shifted`: the times moved by ``−t0``."""
+        return base, Waypoints(self.times - t0, self.positions)
+
+
+def placement_at(obstacle, t: float) -> pin.SE3:
+    """The pose of ``obstacle`` at time ``t`` [s] (its fixed pose if it has no motion)."""
+    motion = getattr(obstacle, "motion", None)
+    base = obstacle.placement()
+    return base if motion is None else motion.placement(base, float(t))
+
+
+def shifted(obstacle, t0: float):
+    """The same obstacle on a clock started at ``t0`` [s]: its pose at time t is ``obstacle``'s at ``t0 + t``
+    (the obstacle itself if it does not move or ``t0 == 0``)."""
+    motion = getattr(obstacle, "motion", None)
+    if motion is None or t0 == 0.0:
+        return obstacle
+    pose, moved = motion.shifted(obstacle.placement(), float(t0))
+    changes: dict = {"center": np.array(pose.translation), "motion": moved}
+    if "rpy" in obstacle.__dict__:
+        changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
+    elif not np.allclose(pose.rotation, obstacle.placement().rotation):
+        raise ValueError(f"{obstacle.kind} cannot turn: its angular velocity must be zero to shift it in time")
+    return dataclasses.replace(obstacle, **changes)
+
+
+def shape_radius(shape: coal.CollisionGeometry) -> float:
+    """The largest distance of a point of ``shape`` from its frame's origin (a bound, from its local AABB) [m]."""
+    shape.computeLocalAABB()
+    return float(np.linalg.norm(np.array(shape.aabb_center))) + float(shape.aabb_radius)
+
+
+class MovingColumn(PairColumn):
+    """Every robot geometry against one obstacle that moves along a known :class:`Motion`.
+
+    Its distances need the times: :meth:`distances_at`. Without a time (:meth:`compute`, :meth:`distances`) the
+    obstacle stands where the last timed query (or :meth:`at`) put it; :meth:`reset` puts it back at t = 0.
+
+    Attributes:
+        speed: A bound on the speed of every point of the obstacle [m/s] (added to the robot's by the certificate).
+    """
+
+    timed = True
+
+    def __init__(self, name: str, robot_geometry: pin.GeometryModel, obstacle, model: pin.Model,
+                 data: pin.Data) -> None:
+        gmodel = robot_geometry.copy()
+        n_robot = len(gmodel.geometryObjects)
+        shape = obstacle.shape()
+        self._base = obstacle.placement()
+        self._motion = obstacle.motion
+        self._oid = gmodel.addGeometryObject(pin.GeometryObject(f"obstacle/{name}", 0, 0,
+                                                                self._motion.placement(self._base, 0.0), shape))
+        self._object = gmodel.geometryObjects[self._oid]
+        super().__init__(name, "obstacle", gmodel, [(k, self._oid) for k in range(n_robot)], model, data, rate=1.0)
+        # robot geometries fixed to the base are not fixed relative to a moving obstacle: keep their pairs active
+        if self.fixed_pair is not None:
+            for p, (a, b) in enumerate(self._joints):
+                if a == 0 and b == 0:
+                    self.gdata.activateCollisionPair(p)
+            self.fixed_pair, self.fixed_distance = None, math.inf
+        self.speed = self._motion.speed_bound(shape_radius(shape))
+        self._time: float | None = 0.0
+
+    def at(self, t: float) -> None:
+        """Put the obstacle where it is at time ``t`` [s] (for the untimed queries that follow)."""
+        t = float(t)
+        if t != self._time:
+            self._object.placement = self._motion.placement(self._base, t)
+            self._time = t
+
+    def distances_at(self, model: pin.Model, data: pin.Data, qs: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """The column's distance at each configuration ``qs[k]`` ``(n, nq)`` with the obstacle at time ``ts[k]``
+        ``(n,)`` [s] → ``(n,)`` [m]."""
+        gmodel, gdata, results = self.gmodel, self.gdata, self._results
+        compute, at = pin.computeDistances, self.at
+        out = np.empty(len(qs))
+        for k, (q, t) in enumerate(zip(qs, np.asarray(ts, dtype=float).tolist())):
+            at(t)
+            out[k] = results[compute(model, data, gmodel, gdata, q)].min_distance
+        return out
+
+    def reset(self) -> None:
+        """See :meth:`PairColumn.reset`; also puts the obstacle back at t = 0."""
+        super().reset()
+        self.at(0.0)

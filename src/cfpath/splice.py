@@ -1,0 +1,106 @@
+"""Splicing a new plan onto a running trajectory: the old one up to the splice time, the new one after it.
+
+A plan made with ``start_state = old(t_splice)`` (:func:`cfpath.plan`) starts where the old trajectory is at
+``t_splice``, with its velocity and acceleration, so the spliced trajectory has no jump in position, velocity or
+acceleration there (with the smooth bump, a window starting at the splice adds no acceleration jump either).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Spliced", "splice"]
+
+Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class Spliced:
+    """``old(t)`` for ``t < t_splice``, ``new(t − t_splice)`` from ``t_splice`` on.
+
+    Attributes:
+        old: The running trajectory (a callable ``t -> (q, qd, qdd)``, with ``duration``).
+        new: The trajectory that takes over, on its own clock (0 at the splice).
+        t_splice: The splice time on ``old``'s clock [s].
+    """
+
+    old: object
+    new: object
+    t_splice: float
+
+    @property
+    def duration(self) -> float:
+        """End of the new trajectory on the spliced clock [s]."""
+        return float(self.t_splice + self.new.duration)  # type: ignore[attr-defined]
+
+    @property
+    def nq(self) -> int:
+        """Number of joints."""
+        return int(self.new.nq)  # type: ignore[attr-defined]
+
+    @property
+    def start(self) -> np.ndarray:
+        """Initial configuration [rad]."""
+        return self.old.start  # type: ignore[attr-defined]
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Final configuration [rad]."""
+        return self.new.goal  # type: ignore[attr-defined]
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities and accelerations at times ``t`` [s] (as :meth:`cfpath.Trajectory.__call__`)."""
+        t_arr = np.asarray(t, dtype=float)
+        scalar = t_arr.ndim == 0
+        tt = t_arr.reshape(1) if scalar else t_arr
+        before = tt < self.t_splice
+        out = [np.empty((len(tt), self.nq)) for _ in range(3)]
+        if before.any():
+            for o, part in zip(out, self.old(tt[before])):  # type: ignore[operator]
+                o[before] = part
+        if (~before).any():
+            for o, part in zip(out, self.new(tt[~before] - self.t_splice)):  # type: ignore[operator]
+                o[~before] = part
+        if scalar:
+            return out[0][0], out[1][0], out[2][0]
+        return out[0], out[1], out[2]
+
+    def positions_velocities(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``self(t)[:2]``."""
+        q, qd, _ = self(t)
+        return q, qd
+
+    def position(self, t: float) -> np.ndarray:
+        """Joint positions at one time ``t`` [s] → ``(nq,)`` [rad]."""
+        return self(float(t))[0]
+
+
+def splice(old, new, t_splice: float, *, tolerance: float = 1e-9) -> Spliced:
+    """The trajectory that follows ``old`` up to ``t_splice`` [s] and ``new`` (on its own clock) after it.
+
+    Args:
+        old: The running trajectory (``cfpath.Trajectory``, a :class:`Spliced`, anything callable the same way).
+        new: The new trajectory, starting at ``old``'s state at ``t_splice`` (a plan from
+            ``start_state=old(t_splice)``).
+        t_splice: The splice time on ``old``'s clock [s].
+        tolerance: Largest jump allowed in q [rad], q̇ [rad/s] and q̈ [rad/s²] at the splice (relative to
+            ``max(1, |value|)``).
+
+    Raises:
+        ValueError: ``new`` does not start at ``old``'s state at ``t_splice`` (which quantity, which joint, by how
+            much).
+    """
+    t_splice = float(t_splice)
+    if not np.isfinite(t_splice) or t_splice < 0.0:
+        raise ValueError(f"t_splice must be a finite time >= 0 s, got {t_splice!r}")
+    before, after = old(t_splice), new(0.0)
+    for name, a, b in zip(("position [rad]", "velocity [rad/s]", "acceleration [rad/s²]"), before, after):
+        jump = np.abs(np.asarray(a) - np.asarray(b))
+        j = int(np.argmax(jump - tolerance * np.maximum(1.0, np.abs(a))))
+        if jump[j] > tolerance * max(1.0, abs(float(a[j]))):
+            raise ValueError(f"splice at t = {t_splice:.6g} s: the new trajectory's {name} of joint {j} differs from "
+                             f"the old one's by {jump[j]:.3g} (plan it with start_state=old(t_splice))")
+    return Spliced(old, new, t_splice)

@@ -1,0 +1,150 @@
+"""Moving obstacles (issue 17): the certificate and the plan against dense independent re-checks at the right times.
+
+The obstacle's pose at each time is computed here (scipy's rotation vectors, numpy's interpolation), and the
+distances by plain Coal queries (``tests/independent.py`` style), not by cfpath's distance model.
+"""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial.transform import Rotation
+
+import cfpath
+
+GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
+T = 5.0
+D0 = 0.05
+
+
+def pose_at(ob, t: float) -> coal.Transform3s:
+    """The obstacle's pose at ``t``, computed independently of cfpath.geometry.moving."""
+    rpy = ob.__dict__.get("rpy", np.zeros(3))
+    R0 = Rotation.from_euler("xyz", rpy).as_matrix()  # roll, pitch, yaw about fixed x, y, z
+    m = ob.motion
+    if m is None:
+        return coal.Transform3s(R0, np.array(ob.center))
+    if isinstance(m, cfpath.Linear):
+        R = Rotation.from_rotvec(np.array(m.angular_velocity) * t).as_matrix() @ R0
+        return coal.Transform3s(R, np.array(ob.center) + np.array(m.velocity) * t)
+    c = np.array([np.interp(t, m.times, np.array(m.positions)[:, i]) for i in range(3)])
+    return coal.Transform3s(R0, c)
+
+
+def dense_moving(robot, scene, traj, t: np.ndarray, t0: float = 0.0) -> np.ndarray:
+    """Minimum distance per obstacle at each time ``(len(t), n_obstacles)``, obstacles at ``t0 + t``."""
+    model, data = robot.model, robot.model.createData()
+    gmodel = robot.collision_model
+    gdata = gmodel.createData()
+    shapes = [ob.shape() for ob in scene.obstacles]
+    q = traj(t)[0]
+    request = coal.DistanceRequest()
+    out = np.full((len(t), len(shapes)), np.inf)
+    for k in range(len(t)):
+        pin.updateGeometryPlacements(model, data, gmodel, gdata, q[k])
+        poses = [pose_at(ob, t0 + t[k]) for ob in scene.obstacles]
+        for g, go in enumerate(gmodel.geometryObjects):
+            M = gdata.oMg[g]
+            tf = coal.Transform3s(M.rotation, M.translation)
+            for o, shape in enumerate(shapes):
+                out[k, o] = min(out[k, o], coal.distance(go.geometry, tf, shape, poses[o], request, coal.DistanceResult()))
+    return out
+
+
+def crossing_scene(robot, speed: float = 0.2):
+    """A sphere crossing the tool's nominal path at mid-time, a rotating box and a waypoint capsule nearby."""
+    nominal = cfpath.Trajectory.quintic(robot.home, GOAL, T)
+    mid = robot.tool_position(nominal(0.5 * T)[0])
+    late = robot.tool_position(nominal(0.8 * T)[0])
+    v = np.array([0.0, speed, 0.0])
+    return cfpath.Scene([
+        cfpath.Sphere(mid - v * 0.5 * T, 0.05, name="ball", motion=cfpath.Linear(velocity=v)),
+        cfpath.Box(late + [0.0, 0.0, 0.16], [0.2, 0.04, 0.04], name="bar",
+                   motion=cfpath.Linear(velocity=[0.0, 0.0, 0.01], angular_velocity=[0.0, 0.0, 0.8])),
+        cfpath.Capsule(late + [0.25, 0.0, 0.0], 0.03, 0.1, name="drift",
+                       motion=cfpath.Waypoints([0.0, 2.0, 4.0], [late + [0.25, 0, 0], late + [0.1, 0, 0.05],
+                                                                 late + [0.2, 0.1, 0.05]])),
+    ])
+
+
+def test_certificate_is_a_lower_bound_at_the_right_times(arm6):
+    scene = crossing_scene(arm6)
+    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, T)
+    checker = scene.checker(arm6)
+    assert checker.timed and checker.obstacle_speed >= 0.2
+    checker.reset()
+    cert = cfpath.certify(checker, nominal, tolerance=2e-4)
+    t = np.linspace(0.0, T, 1501)
+    dense = dense_moving(arm6, scene, nominal, t)
+    per_obstacle = dense.min(axis=0)
+    assert np.all(cert.obstacle_lower_bound <= per_obstacle + 1e-9)
+    assert cert.lower_bound >= per_obstacle.min() - 2e-3  # tight, too
+    for o, ob in enumerate(scene.obstacles):  # each alone: a tight bound of its own, still below the dense minimum
+        alone = cfpath.Scene([ob]).checker(arm6)
+        alone.reset()
+        bound = cfpath.certify(alone, nominal, tolerance=2e-4).lower_bound
+        assert per_obstacle[o] - 2e-3 <= bound <= per_obstacle[o] + 1e-9
+    assert per_obstacle[0] < 0.0  # the ball crosses the nominal path (a certificate of the static pose would not)
+    # the same samples with the obstacles frozen at t = 0 are far from it: the times matter
+    frozen = dense_moving(arm6, cfpath.Scene([cfpath.Sphere(scene.obstacles[0].center, 0.05)]), nominal, t)
+    assert frozen.min() > per_obstacle[0] + 0.05
+    # the model's own distances agree with the independent ones at those times
+    q = nominal(t[::50])[0]
+    ours = np.empty((len(q), 3))
+    checker.fill(q, ours, None, t[::50])
+    np.testing.assert_allclose(ours, dense[::50], atol=2e-6)
+
+
+def test_plan_clears_moving_obstacles_over_continuous_time(arm6):
+    scene = crossing_scene(arm6)
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, T, D0)
+    t = np.linspace(0.0, T, 2501)
+    dense = dense_moving(arm6, scene, plan.trajectory, t).min(axis=0)
+    assert dense.min() >= D0 - 1e-9
+    assert D0 <= plan.min_clearance <= dense.min() + 1e-9
+    assert "ball" in {n for w in plan.windows for n in w.obstacles}
+    assert dense[0] <= D0 + 2e-3  # optimised: the ball is passed at about d0, not far away
+
+
+def test_fill_needs_times_for_moving_columns(arm6):
+    checker = crossing_scene(arm6).checker(arm6)
+    with pytest.raises(ValueError, match="moving obstacle"):
+        checker.fill(arm6.home[None, :], np.empty((1, 3)))
+
+
+def test_a_still_motion_gives_the_static_plan_bitwise(arm6):
+    """A Linear(0) obstacle takes the timed code path (a MovingColumn, times passed everywhere): same plan, bitwise."""
+    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, T)
+    centre = arm6.tool_position(nominal(0.5 * T)[0]) + [0.0, 0.02, 0.0]
+    static = cfpath.plan(arm6, cfpath.Scene([cfpath.Sphere(centre, 0.05)]), arm6.home, GOAL, T, D0)
+    still = cfpath.plan(arm6, cfpath.Scene([cfpath.Sphere(centre, 0.05, motion=cfpath.Linear())]), arm6.home, GOAL,
+                        T, D0)
+    assert still.scene.checker(arm6).timed
+    assert static.windows and len(static.windows) == len(still.windows)
+    for a, b in zip(static.windows, still.windows):
+        assert a.t_start == b.t_start and a.period == b.period and np.array_equal(a.amplitude, b.amplitude)
+    assert static.min_clearance == still.min_clearance
+
+
+def test_motion_validation():
+    with pytest.raises(ValueError, match="velocity"):
+        cfpath.Linear(velocity=[1.0, 2.0])
+    with pytest.raises(ValueError, match="increasing"):
+        cfpath.Waypoints([0.0, 0.0], [[0, 0, 0], [1, 0, 0]])
+    with pytest.raises(ValueError, match="shaped"):
+        cfpath.Waypoints([0.0, 1.0], [[0, 0, 0]])
+    with pytest.raises(ValueError, match="motion"):
+        cfpath.Sphere([0, 0, 0], 0.1, motion=[0.1, 0, 0])
+    assert cfpath.Waypoints([0.0, 2.0], [[0, 0, 0], [1, 0, 0]]).speed_bound(1.0) == 0.5
+    assert cfpath.Linear([0.3, 0.4, 0.0], [0.0, 0.0, 2.0]).speed_bound(0.1) == pytest.approx(0.7)
+
+
+def test_shifted_scene_is_the_scene_later(arm6):
+    scene = crossing_scene(arm6)
+    later = scene.shifted(1.3)
+    q = cfpath.Trajectory.quintic(arm6.home, GOAL, T)(2.0)[0]
+    a = scene.checker(arm6).distances(q, 3.3)
+    b = later.checker(arm6).distances(q, 2.0)
+    np.testing.assert_allclose(a, b, atol=1e-9)
