@@ -148,3 +148,57 @@ def test_shifted_scene_is_the_scene_later(arm6):
     a = scene.checker(arm6).distances(q, 3.3)
     b = later.checker(arm6).distances(q, 2.0)
     np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+# -- planning from a moving state, splicing (item 2) ------------------------------------------------------------
+
+
+def test_plan_from_a_moving_state_splices_without_a_jump(arm6):
+    scene = crossing_scene(arm6)
+    old = cfpath.plan(arm6, scene, arm6.home, GOAL, T, D0, bump_kind="smooth")
+    t_s = 1.7
+    state = old.trajectory(t_s)
+    assert np.abs(state[1]).max() > 0.1  # the arm is moving there
+    goal = GOAL + np.array([0.1, -0.05, 0.0, 0.0, 0.0, 0.0])
+    new = cfpath.plan(arm6, scene, None, goal, 3.0, D0, start_state=state, t0=t_s, bump_kind="smooth")
+    # the nominal starts in the state and rests at the goal
+    for a, b in zip(new.nominal(0.0), state):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    np.testing.assert_allclose(new.nominal(3.0)[0], goal, atol=1e-12)
+    np.testing.assert_allclose(new.nominal(3.0)[1:], 0.0, atol=1e-12)
+    spliced = cfpath.splice(old.trajectory, new.trajectory, t_s)
+    for eps in (1e-5, 1e-6, 1e-7):  # one-sided limits converge to the same state (q, q̇, q̈)
+        left, right = spliced(t_s - eps), spliced(t_s + eps)
+        for k, (a, b) in enumerate(zip(left, right)):
+            np.testing.assert_allclose(a, b, atol=[1e-9, 1e-6, 1e-3][k] + 50 * eps)
+    np.testing.assert_allclose(spliced(t_s + 1.0)[0], new.trajectory(1.0)[0], atol=0)
+    np.testing.assert_allclose(spliced(1.0)[0], old.trajectory(1.0)[0], atol=0)
+    assert spliced.duration == pytest.approx(t_s + 3.0)
+    # the new plan is certified against the obstacles at t0 + t
+    t = np.linspace(0.0, 3.0, 1201)
+    dense = dense_moving(arm6, scene, new.trajectory, t, t0=t_s).min()
+    assert D0 <= new.min_clearance <= dense + 1e-9
+    with pytest.raises(ValueError, match="start_state"):
+        cfpath.splice(old.trajectory, new.trajectory, t_s + 0.1)
+
+
+def test_a_moving_start_that_overshoots_a_joint_limit_is_refused(arm6):
+    """Rest-to-rest quintics stay between their end points; one from a moving state need not (sampled check)."""
+    q = arm6.home.copy()
+    j = 2
+    q[j] = arm6.lower[j] + 0.05
+    qd = np.zeros(6)
+    qd[j] = -1.0  # towards the lower limit: the quintic overshoots it before turning back
+    goal = q.copy()
+    goal[j] += 0.2
+    with pytest.raises(cfpath.PlanningError, match="limits of joint 2"):
+        cfpath.plan(arm6, cfpath.Scene(), None, goal, 2.0, D0, start_state=(q, qd, np.zeros(6)))
+    plan = cfpath.plan(arm6, cfpath.Scene(), None, goal, 2.0, D0, start_state=(q, 0.1 * qd, np.zeros(6)))
+    assert plan.trajectory(np.linspace(0, 2, 2001))[0][:, j].min() >= arm6.lower[j]
+
+
+def test_start_state_is_checked(arm6):
+    with pytest.raises(ValueError, match=r"start_state\[1\]"):
+        cfpath.plan(arm6, cfpath.Scene(), None, GOAL, 2.0, D0, start_state=(arm6.home, [0.0], np.zeros(6)))
+    with pytest.raises(ValueError, match="start differs"):
+        cfpath.plan(arm6, cfpath.Scene(), GOAL, GOAL, 2.0, D0, start_state=(arm6.home, np.zeros(6), np.zeros(6)))
