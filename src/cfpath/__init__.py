@@ -17,6 +17,7 @@ from .study import Study, load_study, sweep
 from .trajectory import Trajectory, Window, paper_amplitude
 from .geometry.moving import Linear, Waypoints
 from .splice import Spliced, splice
+from .replan import ReplanReport, Replanner, Sensing
 
 __version__ = "0.1.0"
 
@@ -50,12 +51,15 @@ __all__ = [
     "Robot",
     "ROBOT_NAMES",
     "RobotNotFound",
+    "Replanner",
+    "ReplanReport",
     "Rollout",
     "RolloutMetrics",
     "Scenario",
     "ScenarioError",
     "save",
     "Scene",
+    "Sensing",
     "simulate",
     "SimulationDiverged",
     "Sphere",

@@ -165,6 +165,7 @@ class Rollout:
         dt: Control and integration step [s].
         integrator: ``"rk4"`` or ``"euler"``.
         hold: ``"zoh"`` or ``"continuous"``.
+        replan: The :class:`cfpath.replan.ReplanReport` when the rollout replanned (``simulate(..., replan=)``), else None.
     """
 
     t: np.ndarray
@@ -189,6 +190,7 @@ class Rollout:
     dt: float
     integrator: Integrator
     hold: Hold
+    replan: object | None = None
 
     @property
     def nq(self) -> int:

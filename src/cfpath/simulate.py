@@ -411,6 +411,7 @@ def simulate(
     seed: int | None = None,
     scene: Scene | None = None,
     clearance_dt: float = DEFAULT_CLEARANCE_DT,
+    replan=None,
 ) -> Rollout:
     """Track a plan's trajectory with ``controller`` on the nonlinear ``plant`` and measure the result.
 
@@ -434,6 +435,9 @@ def simulate(
         seed: Seed of the noise generator; required when any noise is non-zero.
         scene: Obstacles for the executed clearance; default ``plan.scene``.
         clearance_dt: Spacing of the clearance samples [s] (rounded to a whole number of steps, at least one).
+        replan: A :class:`cfpath.Replanner` (``plan`` must be a Plan): the reference is replanned every period
+            against the observed obstacles and spliced (:mod:`cfpath.replan`); ``rollout.replan`` reports it, and
+            the executed clearance is measured against ``plan.scene``, the true obstacles.
 
     Returns:
         The :class:`Rollout`, with its :class:`RolloutMetrics`.
@@ -445,6 +449,12 @@ def simulate(
         SimulationDiverged: The state became non-finite (an unstable closed loop).
     """
     trajectory, plan_scene = _unpack(plan)
+    replan_report = None
+    if replan is not None:  # the replanner works from the desired state only: it runs ahead, causally
+        if plan_scene is None:
+            raise ArgumentTypeError("replan needs a cfpath.Plan (its robot, scene, goal and clearance)", argument="plan")
+        replan_report = replan.run(plan, trajectory.duration if duration is None else float(duration))
+        trajectory = replan_report.trajectory
     if not isinstance(controller, Controller):
         raise ArgumentTypeError(
             f"controller must be a cfpath Controller (e.g. ComputedTorque), got {type(controller).__name__}"
@@ -554,4 +564,5 @@ def simulate(
         dt=dt,
         integrator=integrator,
         hold=hold,
+        replan=replan_report,
     )

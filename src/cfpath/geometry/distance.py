@@ -27,6 +27,7 @@ pairs) on the queries made before it. :meth:`DistanceModel.reset` returns the mo
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -40,6 +41,19 @@ from .moving import MovingColumn
 from .obstacles import Obstacle
 
 __all__ = ["DistanceModel", "ObstacleDistance"]
+
+
+#: the robot's motion bounds, built once per robot (a pure function of its model: no result depends on the cache;
+#: weakly keyed, so it does not keep a robot alive)
+_MOTION_BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _motion_bounds(robot: Robot, base) -> MotionBounds:
+    bounds = _MOTION_BOUNDS.get(robot)
+    if bounds is None:
+        bounds = MotionBounds(robot.model, base)
+        _MOTION_BOUNDS[robot] = bounds
+    return bounds
 
 
 class ObstacleDistance(NamedTuple):
@@ -111,7 +125,7 @@ class DistanceModel:
         self.columns: tuple[Column, ...] = (*built, *columns)
         self.names: tuple[str, ...] = tuple(c.name for c in self.columns)
         self.n_obstacles = len(self.columns)
-        self._motion = MotionBounds(self.model, base)
+        self._motion = _motion_bounds(robot, base)
         self.robot_geometry = self._motion.robot_geometry
         self._rate = max((c.rate for c in self.columns), default=1.0)
         self.reach = self._motion.reach if self._rate == 1.0 else self._rate * self._motion.reach

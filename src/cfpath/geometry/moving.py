@@ -82,6 +82,15 @@ class Linear:
             rotation = pin.exp3(self.angular_velocity * t) @ rotation
         return pin.SE3(rotation, base.translation + self.velocity * t)
 
+    def placements(self, base: pin.SE3, ts: np.ndarray) -> list[pin.SE3]:
+        """:meth:`placement` at each time of ``ts`` ``(n,)`` [s] (vectorised)."""
+        centres = base.translation[None, :] + np.multiply.outer(ts, self.velocity)
+        if not self.angular_velocity.any():
+            rotation = base.rotation
+            return [pin.SE3(rotation, c) for c in centres]
+        exp3, rotation, w = pin.exp3, base.rotation, self.angular_velocity
+        return [pin.SE3(exp3(w * t) @ rotation, c) for t, c in zip(ts.tolist(), centres)]
+
     def speed_bound(self, r_max: float) -> float:
         """See :meth:`Motion.speed_bound`: ``|v| + |ω| r_max``."""
         return float(np.linalg.norm(self.velocity) + np.linalg.norm(self.angular_velocity) * r_max)
@@ -124,6 +133,12 @@ class Waypoints:
         """See :meth:`Motion.placement`."""
         return pin.SE3(base.rotation, self.centre(t))
 
+    def placements(self, base: pin.SE3, ts: np.ndarray) -> list[pin.SE3]:
+        """:meth:`placement` at each time of ``ts`` ``(n,)`` [s] (vectorised)."""
+        centres = np.stack([np.interp(ts, self.times, self.positions[:, i]) for i in range(3)], axis=1)
+        rotation = base.rotation
+        return [pin.SE3(rotation, c) for c in centres]
+
     def speed_bound(self, r_max: float) -> float:
         """See :meth:`Motion.speed_bound`: the largest segment speed (0 for one waypoint)."""
         if self.times.size < 2:
@@ -153,8 +168,7 @@ def shifted(obstacle, t0: float):
     changes: dict = {"center": np.array(pose.translation), "motion": moved}
     if "rpy" in obstacle.__dict__:
         changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
-    elif not np.allclose(pose.rotation, obstacle.placement().rotation):
-        raise ValueError(f"{obstacle.kind} cannot turn: its angular velocity must be zero to shift it in time")
+    # (a kind without rpy, a sphere, looks the same turned)
     return dataclasses.replace(obstacle, **changes)
 
 
@@ -206,12 +220,18 @@ class MovingColumn(PairColumn):
     def distances_at(self, model: pin.Model, data: pin.Data, qs: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """The column's distance at each configuration ``qs[k]`` ``(n, nq)`` with the obstacle at time ``ts[k]``
         ``(n,)`` [s] → ``(n,)`` [m]."""
-        gmodel, gdata, results = self.gmodel, self.gdata, self._results
-        compute, at = pin.computeDistances, self.at
+        gmodel, gdata, results, obj = self.gmodel, self.gdata, self._results, self._object
+        compute = pin.computeDistances
+        ts = np.asarray(ts, dtype=float)
+        placements = getattr(self._motion, "placements", None)
+        poses = placements(self._base, ts) if placements is not None else \
+            [self._motion.placement(self._base, t) for t in ts.tolist()]
         out = np.empty(len(qs))
-        for k, (q, t) in enumerate(zip(qs, np.asarray(ts, dtype=float).tolist())):
-            at(t)
+        for k, (q, pose) in enumerate(zip(qs, poses)):
+            obj.placement = pose
             out[k] = results[compute(model, data, gmodel, gdata, q)].min_distance
+        if len(ts):
+            self._time = float(ts[-1])
         return out
 
     def reset(self) -> None:
