@@ -202,3 +202,40 @@ def test_start_state_is_checked(arm6):
         cfpath.plan(arm6, cfpath.Scene(), None, GOAL, 2.0, D0, start_state=(arm6.home, [0.0], np.zeros(6)))
     with pytest.raises(ValueError, match="start differs"):
         cfpath.plan(arm6, cfpath.Scene(), GOAL, GOAL, 2.0, D0, start_state=(arm6.home, np.zeros(6), np.zeros(6)))
+
+
+def test_scenario_motion_tables(tmp_path):
+    text = """robot = "arm6"
+start = "home"
+goal = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]
+duration = 5.0
+clearance = 0.05
+
+[[obstacles]]
+type = "sphere"
+center = [0.3, -0.2, 0.5]
+radius = 0.05
+[obstacles.motion]
+velocity = [0, 0.2, 0]
+angular_velocity = [0, 0, 1]
+
+[[obstacles]]
+type = "box"
+center = [0.3, 0.2, 0.9]
+size = [0.05, 0.05, 0.05]
+[obstacles.motion]
+times = [0, 2]
+positions = [[0.3, 0.2, 0.9], [0.3, 0.3, 0.9]]
+"""
+    path = tmp_path / "moving.toml"
+    path.write_text(text)
+    scenario = cfpath.load_scenario(path)
+    ball, box = scenario.obstacles
+    np.testing.assert_array_equal(ball.motion.velocity, [0, 0.2, 0])
+    np.testing.assert_array_equal(ball.motion.angular_velocity, [0, 0, 1])
+    np.testing.assert_array_equal(box.motion.positions, [[0.3, 0.2, 0.9], [0.3, 0.3, 0.9]])
+    for bad, field in (("velocity = [0, 0.2]", "velocity"), ("speed = 1.0", "unknown keys speed"),
+                       ("times = [0, 1]", "exactly the keys")):
+        path.write_text(text.replace("velocity = [0, 0.2, 0]\nangular_velocity = [0, 0, 1]", bad))
+        with pytest.raises(cfpath.ScenarioError, match=rf"obstacles\[0\]\.motion.*{field}"):
+            cfpath.load_scenario(path)

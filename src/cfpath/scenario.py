@@ -24,6 +24,9 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # name = "ball"
     # box: size = [x, y, z]; cylinder/capsule: radius, length; box/cylinder/capsule/mesh: rpy = [r, p, y] rad
     # mesh: path = "part.stl" (relative to the file), scale = 1.0
+    # [obstacles.motion]         # optional, any kind (cfpath.geometry.moving); the fields above are its pose at t = 0
+    # velocity = [0, 0.2, 0]     # m/s; angular_velocity = [0, 0, 0.5] rad/s about the centre
+    # times = [0, 2]; positions = [[...], [...]]   # or waypoints: s, m (the centre; held outside)
 
     [controller]                 # optional
     type = "ctc"                 # ctc (computed torque, Eq. 16) | pd (PD + gravity)
@@ -46,6 +49,7 @@ TOML of at most :data:`MAX_FILE_BYTES`, nested at most a few hundred levels.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from dataclasses import dataclass, field
@@ -63,6 +67,7 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
+from .geometry.moving import motion_from_table
 from .robot import Robot, load_robot
 from .scene import Box, Capsule, Cylinder, Mesh, Obstacle, Scene, Sphere
 from .simulate import MAX_STEPS
@@ -196,6 +201,17 @@ class Scenario:
 
 
 def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
+    """An obstacle, with its ``[obstacles.motion]`` table if it has one (:func:`motion_from_table`)."""
+    if not (isinstance(table, dict) and "motion" in table):
+        return _fixed_obstacle(table, k, base)
+    obstacle = _fixed_obstacle({key: v for key, v in table.items() if key != "motion"}, k, base)
+    try:
+        return dataclasses.replace(obstacle, motion=motion_from_table(table["motion"]))
+    except ValueError as exc:
+        raise ScenarioError(f"obstacles[{k}].motion", str(exc)) from exc
+
+
+def _fixed_obstacle(table: Any, k: int, base: Path) -> Obstacle:
     where = f"obstacles[{k}]"
     if not isinstance(table, dict):
         raise ScenarioError(where, f"must be a table ([[obstacles]]), got {_show(table)}")

@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from .columns import PairColumn
 
-__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "placement_at", "shifted"]
+__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "motion_from_table", "placement_at", "shifted"]
 
 
 @runtime_checkable
@@ -149,6 +149,28 @@ class Waypoints:
     def shifted(self, base: pin.SE3, t0: float) -> tuple[pin.SE3, Motion]:
         """See :meth:`Motion.shifted`: the times moved by ``−t0``."""
         return base, Waypoints(self.times - t0, self.positions)
+
+
+def motion_from_table(table) -> Motion:
+    """A motion from a scenario file's ``[obstacles.motion]`` table: ``velocity`` (and optional
+    ``angular_velocity``) for :class:`Linear`, or ``times`` and ``positions`` for :class:`Waypoints`.
+
+    Raises:
+        ValueError: Not a table, unknown or missing keys, or values :class:`Linear` / :class:`Waypoints` refuse.
+    """
+    if not isinstance(table, dict):
+        raise ValueError(f"must be a table with velocity [m/s] (and angular_velocity [rad/s]) or times [s] and "
+                         f"positions [m], got {table!r}")
+    keys = set(table)
+    if keys & {"times", "positions"}:
+        if keys != {"times", "positions"}:
+            raise ValueError(f"waypoints need exactly the keys times and positions, got {', '.join(sorted(keys))}")
+        return Waypoints(table["times"], table["positions"])
+    unknown = keys - {"velocity", "angular_velocity"}
+    if unknown or not keys:
+        raise ValueError(f"unknown keys {', '.join(sorted(unknown))}; a linear motion has velocity and "
+                         f"angular_velocity" if unknown else "empty: give velocity (and angular_velocity)")
+    return Linear(table.get("velocity", (0.0, 0.0, 0.0)), table.get("angular_velocity", (0.0, 0.0, 0.0)))
 
 
 def placement_at(obstacle, t: float) -> pin.SE3:

@@ -1,0 +1,128 @@
+"""Moving obstacles: a static plan vs closed-loop replanning on seeded crossing scenes (issue 17's benchmark).
+
+Each scene: a robot (arm6 or UR5) moves from home to a seeded goal in 5 s; a sphere or a box crosses its nominal
+tool path at a seeded time (30–70 % of the motion) at 0.05–0.3 m/s in a seeded direction. The *static* plan is made
+against the obstacle frozen where it is at t = 0 (what a one-shot planner sees); the *replanned* rollout runs
+``cfpath.Replanner(period=0.05)`` (exact sensing) on it. Both are tracked by computed torque at 1 kHz and their
+executed clearance is measured against the moving obstacle at the true times.
+
+Reported: the fraction of scenes where the executed path comes closer than d0 (static, replanned), the executed
+minimum clearance distribution, replan wall time p50/p99 over every replan (target p99 <= 10 ms), failures and
+stops, and the energy of the replanned rollout over the static one's.
+
+Run: ``python -m benchmarks moving [--scenes N]`` (N per robot; default 50, i.e. 100 scenes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+import numpy as np
+
+try:
+    from ._common import table, write_results
+except ImportError:  # run as a script
+    from _common import table, write_results  # type: ignore[no-redef]
+
+import cfpath
+
+D0 = 0.05
+DURATION = 5.0
+
+
+def scene_for(robot: cfpath.Robot, seed: int):
+    """A seeded crossing scene: (goal, true scene, frozen scene, speed)."""
+    rng = np.random.default_rng(seed)
+    lower, upper = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    home = robot.home
+    goal = np.clip(home + rng.uniform(-1.0, 1.0, robot.nq), lower, upper)
+    nominal = cfpath.Trajectory.quintic(home, goal, DURATION)
+    t_c = rng.uniform(0.3, 0.7) * DURATION
+    p_c = robot.tool_position(nominal(t_c)[0])
+    speed = rng.uniform(0.05, 0.3)
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    v = speed * direction
+    c0 = p_c - v * t_c
+    if rng.uniform() < 0.5:
+        moving = cfpath.Sphere(c0, 0.05, name="ob", motion=cfpath.Linear(velocity=v))
+        frozen = cfpath.Sphere(c0, 0.05, name="ob")
+    else:
+        moving = cfpath.Box(c0, [0.08, 0.08, 0.08], name="ob", motion=cfpath.Linear(velocity=v))
+        frozen = cfpath.Box(c0, [0.08, 0.08, 0.08], name="ob")
+    return goal, cfpath.Scene([moving]), cfpath.Scene([frozen]), speed
+
+
+def run_scene(robot: cfpath.Robot, seed: int) -> dict:
+    goal, truth, frozen, speed = scene_for(robot, seed)
+    row: dict = {"robot": robot.name, "seed": seed, "speed": speed}
+    try:
+        static = cfpath.plan(robot, frozen, robot.home, goal, DURATION, D0, bump_kind="smooth")
+    except cfpath.PlanningError as exc:
+        row["skipped"] = f"static plan: {exc}"
+        return row
+    start_clear = truth.distances(robot, robot.home).min()
+    if start_clear < D0:
+        row["skipped"] = "start within d0 of the moving obstacle"
+        return row
+    static = dataclasses.replace(static, scene=truth)
+    controller = cfpath.ComputedTorque(robot)
+    r_static = cfpath.simulate(static, controller)
+    r_replan = cfpath.simulate(static, controller, replan=cfpath.Replanner(period=0.05))
+    report = r_replan.replan
+    row.update(
+        static_min=float(r_static.metrics.min_clearance), replan_min=float(r_replan.metrics.min_clearance),
+        replans=report.replans, failures=report.failures, stops=report.stops,
+        times=[e.wall_time for e in report.events if e.outcome != "idle"],
+        energy_ratio=float(r_replan.metrics.energy / r_static.metrics.energy),
+    )
+    return row
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenes", type=int, default=50, help="scenes per robot")
+    args = parser.parse_args(argv)
+    rows = []
+    for name in ("arm6", "ur5"):
+        robot = cfpath.load_robot(name)
+        for seed in range(args.scenes):
+            rows.append(run_scene(robot, seed))
+            print(f"{name} {seed}: {rows[-1].get('skipped') or {k: rows[-1][k] for k in ('static_min', 'replan_min')}}",
+                  file=sys.stderr)
+    summary = []
+    for name in ("arm6", "ur5", "all"):
+        done = [r for r in rows if "skipped" not in r and (name == "all" or r["robot"] == name)]
+        if not done:
+            continue
+        times = np.concatenate([r["times"] for r in done]) * 1e3
+        static_min = np.array([r["static_min"] for r in done])
+        replan_min = np.array([r["replan_min"] for r in done])
+        summary.append({
+            "robot": name, "scenes": len(done),
+            "skipped": sum("skipped" in r for r in rows if name == "all" or r["robot"] == name),
+            "static<d0": float(np.mean(static_min < D0)), "replan<d0": float(np.mean(replan_min < D0)),
+            "replan<d0-1mm": float(np.mean(replan_min < D0 - 1e-3)),
+            "replan min p5 [m]": float(np.percentile(replan_min, 5)),
+            "replan min p50 [m]": float(np.percentile(replan_min, 50)),
+            "static min p50 [m]": float(np.percentile(static_min, 50)),
+            "p50 [ms]": float(np.percentile(times, 50)), "p99 [ms]": float(np.percentile(times, 99)),
+            "failures": int(sum(r["failures"] for r in done)), "stops": int(sum(r["stops"] for r in done)),
+            "energy ratio p50": float(np.median([r["energy_ratio"] for r in done])),
+        })
+    columns = [("robot", "s"), ("scenes", "d"), ("skipped", "d"), ("static<d0", ".2f"), ("replan<d0", ".2f"),
+               ("replan<d0-1mm", ".2f"), ("replan min p5 [m]", ".4f"), ("replan min p50 [m]", ".4f"),
+               ("static min p50 [m]", ".4f"), ("p50 [ms]", ".1f"), ("p99 [ms]", ".1f"), ("failures", "d"),
+               ("stops", "d"), ("energy ratio p50", ".3f")]
+    print(table(summary, columns))
+    payload = {"d0": D0, "duration": DURATION, "summary": summary,
+               "scenes": [{k: v for k, v in r.items() if k != "times"} for r in rows]}
+    path = write_results("bench_moving", payload)
+    print(f"wrote {path}")
+    return payload
+
+
+if __name__ == "__main__":
+    main()
