@@ -1,7 +1,8 @@
 """Moving obstacles: a static plan vs closed-loop replanning on seeded crossing scenes (issue 17's benchmark).
 
 Each scene: a robot (arm6 or UR5) moves from home to a seeded goal in 5 s; a sphere or a box crosses its nominal
-tool path at a seeded time (30–70 % of the motion) at 0.05–0.3 m/s in a seeded direction. The *static* plan is made
+tool path at a seeded time (30–70 % of the motion) at 0.05–0.3 m/s in a seeded direction (redrawn until it is at
+least 3 d0 from the start at t = 0 and from the goal at the end). The *static* plan is made
 against the obstacle frozen where it is at t = 0 (what a one-shot planner sees); the *replanned* rollout runs
 ``cfpath.Replanner(period=0.05)`` (exact sensing) on it. Both are tracked by computed torque at 1 kHz and their
 executed clearance is measured against the moving obstacle at the true times.
@@ -37,22 +38,28 @@ def scene_for(robot: cfpath.Robot, seed: int):
     rng = np.random.default_rng(seed)
     lower, upper = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
     home = robot.home
-    goal = np.clip(home + rng.uniform(-1.0, 1.0, robot.nq), lower, upper)
-    nominal = cfpath.Trajectory.quintic(home, goal, DURATION)
-    t_c = rng.uniform(0.3, 0.7) * DURATION
-    p_c = robot.tool_position(nominal(t_c)[0])
-    speed = rng.uniform(0.05, 0.3)
-    direction = rng.normal(size=3)
-    direction /= np.linalg.norm(direction)
-    v = speed * direction
-    c0 = p_c - v * t_c
-    if rng.uniform() < 0.5:
-        moving = cfpath.Sphere(c0, 0.05, name="ob", motion=cfpath.Linear(velocity=v))
-        frozen = cfpath.Sphere(c0, 0.05, name="ob")
-    else:
-        moving = cfpath.Box(c0, [0.08, 0.08, 0.08], name="ob", motion=cfpath.Linear(velocity=v))
-        frozen = cfpath.Box(c0, [0.08, 0.08, 0.08], name="ob")
-    return goal, cfpath.Scene([moving]), cfpath.Scene([frozen]), speed
+    for _ in range(50):  # redraw until the obstacle is clear of the start at t = 0 and of the goal at the end
+        goal = np.clip(home + rng.uniform(-1.0, 1.0, robot.nq), lower, upper)
+        nominal = cfpath.Trajectory.quintic(home, goal, DURATION)
+        t_c = rng.uniform(0.3, 0.7) * DURATION
+        p_c = robot.tool_position(nominal(t_c)[0])
+        speed = rng.uniform(0.05, 0.3)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        v = speed * direction
+        c0 = p_c - v * t_c
+        if rng.uniform() < 0.5:
+            moving = cfpath.Sphere(c0, 0.05, name="ob", motion=cfpath.Linear(velocity=v))
+            frozen = cfpath.Sphere(c0, 0.05, name="ob")
+        else:
+            moving = cfpath.Box(c0, [0.08, 0.08, 0.08], name="ob", motion=cfpath.Linear(velocity=v))
+            frozen = cfpath.Box(c0, [0.08, 0.08, 0.08], name="ob")
+        truth = cfpath.Scene([moving])
+        checker = truth.checker(robot)
+        if checker.distances(home, 0.0).min() >= 3 * D0 and checker.distances(goal, DURATION).min() >= 3 * D0 \
+                and cfpath.Scene([frozen]).distances(robot, goal).min() >= 3 * D0:
+            break
+    return goal, truth, cfpath.Scene([frozen]), speed
 
 
 def run_scene(robot: cfpath.Robot, seed: int) -> dict:
@@ -76,6 +83,7 @@ def run_scene(robot: cfpath.Robot, seed: int) -> dict:
         static_min=float(r_static.metrics.min_clearance), replan_min=float(r_replan.metrics.min_clearance),
         replans=report.replans, failures=report.failures, stops=report.stops,
         times=[e.wall_time for e in report.events if e.outcome != "idle"],
+        failure_reasons=sorted({e.detail.split(":")[0][:60] for e in report.events if e.detail}),
         energy_ratio=float(r_replan.metrics.energy / r_static.metrics.energy),
     )
     return row

@@ -239,3 +239,21 @@ positions = [[0.3, 0.2, 0.9], [0.3, 0.3, 0.9]]
         path.write_text(text.replace("velocity = [0, 0.2, 0]\nangular_velocity = [0, 0, 1]", bad))
         with pytest.raises(cfpath.ScenarioError, match=rf"obstacles\[0\]\.motion.*{field}"):
             cfpath.load_scenario(path)
+
+
+def test_polynomial_limit_excess_is_exact(arm6):
+    """The exact extrema of quintics with boundary states against dense samples."""
+    from cfpath.planning.limits import polynomial_excess
+
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        wp = rng.uniform(arm6.lower + 0.3, arm6.upper - 0.3, size=(3, 6))
+        v = rng.uniform(-1.0, 1.0, size=(3, 6))
+        a = rng.uniform(-3.0, 3.0, size=(3, 6))
+        traj = cfpath.Trajectory(wp, np.array([0.0, 1.3, 2.1]), (), v, a)
+        pos, vel = polynomial_excess(arm6, traj)
+        q, qd, _ = traj(np.linspace(0.0, 2.1, 200001))
+        dense_pos = np.maximum(q.max(axis=0) - arm6.upper, arm6.lower - q.min(axis=0))
+        dense_vel = np.abs(qd).max(axis=0) - arm6.velocity_limit
+        np.testing.assert_allclose(pos, dense_pos, atol=1e-9)
+        np.testing.assert_allclose(vel, dense_vel, atol=1e-6)

@@ -10,7 +10,16 @@ from ..errors import PlanningError
 from ..robot import Robot
 from ..trajectory import Trajectory
 
-__all__ = ["check_limits", "limit_excess", "window_limit_excess"]
+__all__ = ["check_limits", "limit_excess", "polynomial_excess", "window_limit_excess"]
+
+#: coefficients (τ⁰ … τ⁵) of P(τ) and of the Hermite terms H_v0, H_a0, H_v1, H_a1 (see cfpath.trajectory.hermite)
+_BASIS = np.array([
+    [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
+    [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
+    [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
+    [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
+    [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
+])
 
 
 def limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -28,6 +37,32 @@ def sampled_excess(robot: Robot, q: np.ndarray, qd: np.ndarray, h: float, acc: n
     on a path whose accelerations are bounded by ``acc`` ``(nq,)``."""
     pos = np.maximum(q.max(axis=0) - robot.upper, robot.lower - q.min(axis=0)) + acc * h * h / 8.0
     vel = np.abs(qd).max(axis=0) - robot.velocity_limit + acc * h / 2.0
+    return pos, vel
+
+def polynomial_excess(robot: Robot, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """The exact position- and velocity-limit excess of a trajectory without windows [rad, rad/s]: each segment
+    is a quintic polynomial per joint (boundary states included), whose extrema lie at its ends or at real roots
+    of its derivative (found with ``np.roots``)."""
+    pos = np.full(robot.nq, -np.inf)
+    vel = np.full(robot.nq, -np.inf)
+    deltas = traj.waypoints[1:] - traj.waypoints[:-1]
+    durations = traj.times[1:] - traj.times[:-1]
+    zeros = np.zeros((len(durations), 4, robot.nq))
+    boundary = traj._boundary if traj._boundary is not None else zeros
+    for k, T in enumerate(durations.tolist()):
+        for j in range(robot.nq):
+            c = deltas[k, j] * _BASIS[0] + boundary[k, :, j] @ _BASIS[1:]  # q(τ) − q_k, τ⁰ … τ⁵
+            p = np.polynomial.Polynomial(c)
+            dp, ddp = p.deriv(), p.deriv(2)
+            for poly, roots_of, out, scale, upper_limit, lower_limit in (
+                    (p, dp, pos, 1.0, robot.upper[j] - traj.waypoints[k, j], robot.lower[j] - traj.waypoints[k, j]),
+                    (dp, ddp, vel, 1.0 / T, robot.velocity_limit[j] * T, -robot.velocity_limit[j] * T)):
+                roots = roots_of.roots()
+                tau = np.concatenate([[0.0, 1.0], roots.real[(np.abs(roots.imag) < 1e-9) & (roots.real > 0.0)
+                                                               & (roots.real < 1.0)]])
+                values = poly(tau)
+                out[j] = max(out[j], float(values.max() - upper_limit) * scale,
+                             float(lower_limit - values.min()) * scale)
     return pos, vel
 
 def window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.ndarray, np.ndarray] | None:
@@ -61,6 +96,8 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None
     if not traj.windows and traj.stops:
         pos = np.zeros(robot.nq) - 1.0  # rest-to-rest quintic segments stay between their end points, checked on input
         vel = traj.velocity_bound() - robot.velocity_limit  # exact maximum of each quintic segment
+    elif not traj.windows:  # boundary velocities may overshoot the end points: the polynomials' exact extrema
+        pos, vel = polynomial_excess(robot, traj)
     else:
         # (segments with boundary velocities may overshoot their end points: no windows or not, sampled)
         fast = window_limit_excess(robot, traj, problems) if problems else None
