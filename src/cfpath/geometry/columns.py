@@ -10,10 +10,10 @@ How a new kind plugs in:
   (e.g. all pairs minus an SRDF's disabled ones), ``kind="self"`` and ``rate=2`` (both witness points move, each at
   most as fast as :attr:`~cfpath.geometry.motion.MotionBounds.reach` allows), passed to the ``DistanceModel`` with
   ``columns=``. :class:`PairColumn` handles pairs of two moving geometries (gradients use both Jacobians).
-* **Anything else** (moving obstacles, analytic fields, …): an object with the attributes and methods of
-  :class:`Column`. A column whose geometry moves in time needs the sample times (the planner would have to pass
-  them: ``DistanceModel.fill`` has no time today), and the certificate would have to add the obstacle's own speed
-  to the robot's speed bound (a ``rate`` multiplies the robot's; an obstacle's speed adds: a new attribute then).
+* **Moving obstacles**: :class:`~cfpath.geometry.moving.MovingColumn` (a :class:`PairColumn` with ``timed = True``
+  and a ``speed`` bound [m/s]): ``DistanceModel.fill`` passes it the sample times, and the certificate adds its
+  ``speed`` to the robot's speed bound (a ``rate`` multiplies the robot's; an obstacle's speed adds).
+* **Anything else** (analytic fields, …): an object with the attributes and methods of :class:`Column`.
 
 Hidden state: Pinocchio turns Coal's GJK warm start on (``enable_cached_gjk_guess``) for every pair, so each query
 starts from the previous query's result stored in the ``GeometryData``. :meth:`PairColumn.reset` restores the state
