@@ -36,6 +36,7 @@ from ._validate import positive
 from .certify import certify
 from .errors import PlanningError
 from .geometry.moving import Linear, Waypoints, placement_at
+from .planning.strategy import Strategy
 from .scene import Scene
 from .splice import Spliced, splice
 
@@ -228,6 +229,8 @@ class Replanner:
         clearance: d0 of the replans [m]; default the plan's.
         min_duration: Shortest replan [s]; with less time left before the arrival, the reference is kept.
         stop_time: Duration of a safe stop [s].
+        strategy: The planner's strategy for replans (default: cfpath's without the rescue pass, which can take
+            ~10× longer: a replan that fails falls back on the kept reference or a safe stop instead).
     """
 
     period: float = 0.05
@@ -236,6 +239,7 @@ class Replanner:
     clearance: float | None = None
     min_duration: float = 0.5
     stop_time: float = 0.5
+    strategy: Strategy = field(default_factory=lambda: Strategy(rescue=None))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -272,7 +276,7 @@ class Replanner:
             state = reference(t_k)  # type: ignore[operator]
             try:
                 new = make_plan(robot, predicted, None, goal, remaining, clearance, start_state=state,
-                                bump_kind="smooth")
+                                bump_kind="smooth", strategy=self.strategy)
             except PlanningError as exc:
                 piece = _running(reference, t_k)
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on

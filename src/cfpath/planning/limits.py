@@ -96,8 +96,10 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=()) -> None
     if not traj.windows and traj.stops:
         pos = np.zeros(robot.nq) - 1.0  # rest-to-rest quintic segments stay between their end points, checked on input
         vel = traj.velocity_bound() - robot.velocity_limit  # exact maximum of each quintic segment
-    elif not traj.windows:  # boundary velocities may overshoot the end points: the polynomials' exact extrema
-        pos, vel = polynomial_excess(robot, traj)
+    elif not traj.windows:  # boundary velocities may overshoot the end points: sampled, exact extrema if it fails
+        pos, vel = limit_excess(robot, traj, 257)
+        if pos.max() > 0.0 or vel.max() > 0.0:
+            pos, vel = polynomial_excess(robot, traj)
     else:
         # (segments with boundary velocities may overshoot their end points: no windows or not, sampled)
         fast = window_limit_excess(robot, traj, problems) if problems else None
