@@ -36,7 +36,7 @@ from ._validate import positive
 from .certify import certify
 from .errors import PlanningError
 from .geometry.moving import Linear, Waypoints, placement_at
-from .planning.strategy import Strategy
+from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .scene import Scene
 from .splice import Spliced, splice
 
@@ -229,8 +229,9 @@ class Replanner:
         clearance: d0 of the replans [m]; default the plan's.
         min_duration: Shortest replan [s]; with less time left before the arrival, the reference is kept.
         stop_time: Duration of a safe stop [s].
-        strategy: The planner's strategy for replans (default: cfpath's without the rescue pass, which can take
-            ~10× longer: a replan that fails falls back on the kept reference or a safe stop instead).
+        strategy: The planner's strategy for replans (default cfpath's; ``Strategy(rescue=None)`` skips the rescue
+            pass, which can take ~10× longer, but then more replans fail: measured on bench_moving, one of 100
+            scenes then stopped the arm in the obstacle's way, which a safe stop cannot prevent).
     """
 
     period: float = 0.05
@@ -239,7 +240,7 @@ class Replanner:
     clearance: float | None = None
     min_duration: float = 0.5
     stop_time: float = 0.5
-    strategy: Strategy = field(default_factory=lambda: Strategy(rescue=None))
+    strategy: Strategy = DEFAULT_STRATEGY
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
