@@ -17,13 +17,16 @@ from .errors import (
     ScenarioError,
     SimulationDiverged,
 )
+from .geometry.moving import Linear, Waypoints
 from .ik import ToolGoal, solve_ik
 from .planner import Plan, plan
+from .replan import Replanner, ReplanReport, Sensing
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .save import save
 from .scenario import Scenario, load_scenario
 from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
+from .splice import Spliced, splice
 from .study import Study, load_study, sweep
 from .trajectory import Trajectory, Window, paper_amplitude
 
@@ -43,12 +46,15 @@ __all__ = [
     "DistanceModel",
     "FrameNotFound",
     "InvalidArgument",
+    "Linear",
     "Mesh",
     "Obstacle",
     "ObstacleDistance",
     "PDGravity",
     "Plan",
     "PlanningError",
+    "ReplanReport",
+    "Replanner",
     "Robot",
     "RobotError",
     "RobotNotFound",
@@ -57,11 +63,14 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Scene",
+    "Sensing",
     "SimulationDiverged",
     "Sphere",
+    "Spliced",
     "Study",
     "ToolGoal",
     "Trajectory",
+    "Waypoints",
     "Window",
     "certify",
     "compare",
@@ -73,5 +82,6 @@ __all__ = [
     "save",
     "simulate",
     "solve_ik",
+    "splice",
     "sweep",
 ]
