@@ -229,7 +229,8 @@ def plan(
             with OMPL's RRT-Connect on the same distance model (:mod:`cfpath.planning.global_route`: seeded,
             deterministic, padded by 1 cm) through every via, then plan and certify the trajectory through the
             route's via points at the same ``duration`` (rest-to-rest vias; a route too long for the velocity limits
-            in that duration raises ``velocity_limit`` saying the duration it needs). ``None`` (default): raise.
+            in that duration raises ``velocity_limit`` saying the duration it needs). ``None`` (default): raise. Not
+            with moving obstacles (the route is searched in a still scene): the local failure is raised.
         seed: Seed of the global route's search (same inputs and seed, same plan).
         self_clearance: Minimum distance kept between every pair of ``robot.self_collision_pairs`` [m], certified
             like the obstacle clearance (``plan.min_self_clearance``); default 5 mm (the pairs closer than that at
@@ -346,6 +347,8 @@ def plan(
                         min_self_clearance=min_self, self_pair_clearance=per_pair)
     assert failure is not None
     failure = named_link(failure, checker, scene.names)
+    if getattr(checker, "timed", False):
+        fallback = None  # the global route is searched in a still scene: not for moving obstacles (yet)
     if stages is not None and self_clearance is not None:
         failure = stages.translated(failure, self_clearance)
     if fallback is None or mode == "fixed":

@@ -146,7 +146,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
     coarse[-1] = True
     need[np.ix_(~coarse, masked)] = False
     d = np.full((n, m), -np.inf)
-    checker.fill(q, d, need)
+    checker.fill(q, d, need, t)  # (the times: moving obstacles need them)
     if masked.size and (~coarse).any():
         idx = coarse.nonzero()[0]
         speed, acc = np.abs(qd), nominal.acceleration_bound()
@@ -169,7 +169,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
         rows = sub.any(axis=1).nonzero()[0]
         if rows.size:
             part = d[fine[rows]]
-            checker.fill(q[fine[rows]], part, sub[rows])
+            checker.fill(q[fine[rows]], part, sub[rows], t[fine[rows]])
             d[fine[rows]] = part
         need[np.ix_(fine, cols)] = exact_block
     return t, d, need
