@@ -10,6 +10,7 @@ import pytest
 
 import cfpath
 from cfpath import figures
+from cfpath._validate import MAX_COORDINATE
 from cfpath.figures.common import LIMIT_ZOOM_OUT, SCALE_FLOOR_RELATIVE
 from cfpath.figures.workspace import robot_reach, workspace
 
@@ -99,7 +100,7 @@ def test_clearance_figure_shows_the_nearest_obstacles(arm6):
     """Panels for the nearest obstacles in the workspace; the farther ones and those outside it are listed."""
     ring = [cfpath.Sphere([0.0, -0.5 - 0.06 * k, 0.2], 0.02, name=f"ring{k}") for k in range(8)]
     scene = cfpath.Scene([*ring, cfpath.Sphere([0.35, 0.1, 0.45], 0.05, name="near"),
-                          cfpath.Sphere([1e9, 0, 0], 1, name="moon")])
+                          cfpath.Sphere([MAX_COORDINATE, 0, 0], 1, name="moon")])
     plan = window_plan(arm6, scene, ARM6_GOAL)
     fig = figures.clearance_figure(plan)
     titles = [ax.get_title().split(":")[0] for ax in fig.axes if ax.get_visible()]
@@ -219,7 +220,7 @@ def test_path_views_draw_in_depth_order(ur5):
 
 
 def test_far_obstacle_leaves_the_path_figure_at_the_robots_scale(arm6, tmp_path):
-    scene = cfpath.Scene([cfpath.Sphere([0.35, 0.1, 0.45], 0.05), cfpath.Sphere([1e9, 0.0, 0.0], 0.5, name="moon")])
+    scene = cfpath.Scene([cfpath.Sphere([0.35, 0.1, 0.45], 0.05), cfpath.Sphere([MAX_COORDINATE, 0.0, 0.0], 0.5, name="moon")])
     plan = window_plan(arm6, scene, ARM6_GOAL, [0.0, -0.12, 0.1, 0.0, 0.0, 0.0])
     fig = figures.path_figure(plan)
     half = workspace(arm6).half

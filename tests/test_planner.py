@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import cfpath
+
 from .independent import dense_distances
 
 ARM6_GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])

@@ -22,6 +22,7 @@ import umsgpack
 
 import cfpath
 from cfpath import viz
+from cfpath._validate import MAX_COORDINATE
 from cfpath.figures.workspace import obstacle_points, workspace
 
 from .conftest import window_plan
@@ -217,16 +218,17 @@ def test_default_camera_frames_the_whole_scene_from_above(name, request):
 
 
 def test_far_obstacle_does_not_blow_up_the_page(arm6, arm6_plan, arm6_html):
-    """A sphere 1e9 m away is drawn where it is, but the grid and the camera still fit the robot's workspace."""
+    """A sphere at the 1 km scene bound is drawn where it is, but the grid and the camera still fit the robot's
+    workspace (beyond the bound an obstacle is refused: test_hardening)."""
     near = cfpath.Sphere([0.35, 0.1, 0.45], 0.05)
-    far = cfpath.Sphere([1e9, 0.0, 0.0], 0.5, name="far")
+    far = cfpath.Sphere([MAX_COORDINATE, 0.0, 0.0], 0.5, name="far")
     plan = make_plan(arm6, cfpath.Scene([near, far]), ARM6_GOAL, [0.0, -0.12, 0.1, 0.0, 0.0, 0.0])
     page = viz.scene_html(plan, fps=FPS)
     assert len(page) < 1.05 * len(arm6_html)  # one more small sphere; same grid, same replay
     cmds = commands(page)
     transforms = by_type(cmds, "set_transform")
     pose = np.array(transforms["/meshcat/obstacles/far"]["matrix"]).reshape(4, 4).T
-    np.testing.assert_allclose(pose[:3, 3], [1e9, 0.0, 0.0])
+    np.testing.assert_allclose(pose[:3, 3], [MAX_COORDINATE, 0.0, 0.0])
     half = workspace(arm6).half
     grid = by_type(cmds, "set_object")["/Grid"]["object"]
     vertices = np.frombuffer(grid["geometries"][0]["data"]["attributes"]["position"]["array"].data, np.float32)

@@ -159,7 +159,7 @@ def motion_from_table(table) -> Motion:
         ValueError: Not a table, unknown or missing keys, or values :class:`Linear` / :class:`Waypoints` refuse.
     """
     if not isinstance(table, dict):
-        raise ValueError(f"must be a table with velocity [m/s] (and angular_velocity [rad/s]) or times [s] and "  # noqa: TRY004 (the scenario reader reports ValueErrors by field)
+        raise ValueError(f"must be a table with velocity [m/s] (and angular_velocity [rad/s]) or times [s] and "
                          f"positions [m], got {table!r}")
     keys = set(table)
     if keys & {"times", "positions"}:
