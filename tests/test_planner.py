@@ -670,7 +670,7 @@ def test_smooth_bump_plans_are_rest_to_rest_and_certified(arm6):
     plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0, bump_kind="smooth")
     assert plan.windows and all(w.bump == "smooth" for w in plan.windows)
     for t in (0.0, 10.0):
-        q, qd, qdd = plan.trajectory(t)
+        _, qd, qdd = plan.trajectory(t)
         np.testing.assert_allclose(qd, 0.0, atol=1e-12)
         np.testing.assert_allclose(qdd, 0.0, atol=1e-12)
     assert_reaches_clearance(plan, D0, ["ball"])
@@ -718,7 +718,8 @@ def test_minimum_norm_step_matches_a_general_qp_solver():
         finite = np.isfinite(half)
         ref = minimize(lambda x: x @ x, np.zeros(6), jac=lambda x: 2 * x, method="SLSQP",
                        bounds=[(lo if f else None, hi if f else None) for lo, hi, f in zip(lb, ub, finite)],
-                       constraints=[{"type": "ineq", "fun": lambda x: G @ x - r, "jac": lambda x: G}],
+                       constraints=[{"type": "ineq", "fun": lambda x, G=G, r=r: G @ x - r,
+                                     "jac": lambda x, G=G: G}],
                        options={"ftol": 1e-12, "maxiter": 500})
         if not ref.success or np.any(G @ ref.x < r - 1e-7):
             continue  # infeasible: the planner checks feasibility itself

@@ -122,7 +122,7 @@ def test_clearance_errors_name_the_link_and_allowed_contacts(ur5):
     fixture = cfpath.Sphere(tool, 0.03, name="fixture")
     with pytest.raises(cfpath.PlanningError, match=r"goal is -?[\d.e-]+ m from obstacle 'fixture' \(link '\w+'\)") as info:
         cfpath.plan(ur5, cfpath.Scene([fixture]), ur5.home, goal, 3.0, 0.02)
-    assert info.value.obstacle == "fixture" and info.value.link in {l for pair in ur5.self_collision_pairs for l in pair}
+    assert info.value.obstacle == "fixture" and info.value.link in {link for pair in ur5.self_collision_pairs for link in pair}
     # every link that touches the fixture at the goal, allowed: the plan goes through (the others keep clearing it)
     touching = set()
     dm = cfpath.Scene([fixture]).distance_model(ur5)

@@ -21,7 +21,6 @@ import abc
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
@@ -83,9 +82,6 @@ class Obstacle(abc.ABC):
 
     motion: Motion | None = field(default=None, kw_only=True)
     kind = "obstacle"
-    if TYPE_CHECKING:  # every kind declares these as dataclass fields of its own (see __post_init__)
-        center: np.ndarray
-        name: str | None
 
     def __post_init__(self) -> None:
         name = getattr(self, "name", None)
