@@ -98,7 +98,11 @@ def _evaluate(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, bou
               need: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances at times ``t``; where ``need`` is false, the lower bound ``bound`` is kept instead (no query)."""
     q, qd = trajectory.positions_velocities(t)
-    distances = np.empty((len(t), checker.n_obstacles)) if need is None else bound.copy()
+    if need is None:
+        distances = np.empty((len(t), checker.n_obstacles))
+    else:
+        assert bound is not None, "entries that need no query keep their bound: give both or neither"
+        distances = bound.copy()
     checker.fill(q, distances, need, t if getattr(checker, "timed", False) else None)
     return distances, np.abs(qd)
 

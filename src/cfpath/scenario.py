@@ -386,7 +386,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     if not isinstance(obstacles_value, list):
         raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
     obstacles = tuple(_obstacle(t, k, base) for k, t in enumerate(obstacles_value))
-    names = [ob.name for ob in obstacles if ob.name]
+    names = [ob.given_name for ob in obstacles if ob.given_name]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise ScenarioError("obstacles", f"names must be unique, repeated: {', '.join(repeated)}")

@@ -31,13 +31,13 @@ on what ran before a plan; it cannot help if Coal computed a box distance before
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import Protocol, TypeGuard
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Column", "PairColumn"]
+__all__ = ["Column", "PairColumn", "TimedColumn", "is_timed"]
 
 
 class Column(Protocol):
@@ -78,6 +78,31 @@ class Column(Protocol):
     def reset(self) -> None:
         """Return to the state the column had when it was built (no warm start from earlier queries)."""
         ...
+
+
+class TimedColumn(Column, Protocol):
+    """A column whose geometry moves in time (a moving obstacle: :class:`~cfpath.geometry.moving.MovingColumn`).
+
+    Attributes:
+        timed: True.
+        speed: A bound on how fast its geometry moves [m/s] (the certificate adds it to the robot's speed bound).
+    """
+
+    timed: bool
+    speed: float
+
+    def distances_at(self, model: pin.Model, data: pin.Data, qs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """The distance at each configuration of ``qs`` ``(n, nq)`` with the geometry where it is at ``t`` ``(n,)``."""
+        ...
+
+    def at(self, t: float) -> None:
+        """Put the geometry where it is at time ``t`` [s] for the untimed queries (``distances``, ``compute``)."""
+        ...
+
+
+def is_timed(column: Column) -> TypeGuard[TimedColumn]:
+    """Whether ``column`` moves in time (it then has :class:`TimedColumn`'s attributes)."""
+    return bool(getattr(column, "timed", False))
 
 
 class PairColumn:

@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot import Robot
-from .columns import Column, PairColumn
+from .columns import Column, PairColumn, is_timed
 from .motion import MotionBounds
 from .moving import MovingColumn
 from .obstacles import Obstacle
@@ -146,10 +146,10 @@ class DistanceModel:
         # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
         self._jobs: list[tuple[Any, Any, Any, float, float, float]] = [
             (c.gmodel, c.gdata, c.results, c.fixed_distance, s, b) if type(c) is PairColumn
-            else (None, c.distances_at, True, math.inf, s, b) if getattr(c, "timed", False)
+            else (None, c.distances_at, True, math.inf, s, b) if is_timed(c)
             else (None, c.distances, None, math.inf, s, b)
             for c, s, b in zip(self.columns, self._scale.tolist(), self._offset.tolist())]
-        self._moving = [c for c in self.columns if getattr(c, "timed", False)]
+        self._moving = [c for c in self.columns if is_timed(c)]
         self.timed = bool(self._moving)
         self.obstacle_speed = max((float(getattr(c, "speed", 0.0)) for c in self.columns), default=0.0)
 

@@ -32,6 +32,11 @@ from .columns import PairColumn
 __all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "motion_from_table", "placement_at", "shifted"]
 
 
+def _zeros3() -> np.ndarray:
+    """The default of a 3-vector field (the dataclass stores a fresh array; ``__post_init__`` validates it)."""
+    return np.zeros(3)
+
+
 @runtime_checkable
 class Motion(Protocol):
     """What an obstacle's motion provides."""
@@ -67,8 +72,8 @@ class Linear:
         angular_velocity: ``(3,)`` [rad/s], about the obstacle's centre.
     """
 
-    velocity: np.ndarray = field(default=(0.0, 0.0, 0.0))
-    angular_velocity: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    velocity: np.ndarray = field(default_factory=_zeros3)
+    angular_velocity: np.ndarray = field(default_factory=_zeros3)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "velocity", _vector3(self.velocity, "Linear.velocity [m/s]"))

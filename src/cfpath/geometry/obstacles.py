@@ -18,6 +18,7 @@ A new kind is a frozen dataclass deriving from :class:`Obstacle`, with the field
 from __future__ import annotations
 
 import abc
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +35,11 @@ from . import _surface
 from .moving import Motion
 
 __all__ = ["Box", "Capsule", "Cylinder", "Mesh", "Obstacle", "Sphere"]
+
+
+def _zeros3() -> np.ndarray:
+    """The default of a 3-vector field (the dataclass stores a fresh array; ``__post_init__`` validates it)."""
+    return np.zeros(3)
 
 #: Segments around a circle in :meth:`Obstacle.surface` unless told otherwise.
 DEFAULT_RESOLUTION = 24
@@ -102,8 +108,18 @@ class Obstacle(abc.ABC):
 
     def label(self, index: int) -> str:
         """The obstacle's name, or ``<kind><index>`` (e.g. ``sphere0``) if it has none."""
-        name = self.__dict__.get("name")
+        name = self.given_name
         return name if name else f"{self.kind}{index}"
+
+    @property
+    def given_name(self) -> str | None:
+        """The name it was given, or None (every kind declares ``name`` as a dataclass field of its own)."""
+        return self.__dict__.get("name")
+
+    def moved(self, offset) -> Obstacle:
+        """The same obstacle with its centre moved by ``offset`` ``(3,)`` [m] (validated like any centre)."""
+        center = self.__dict__["center"] + np.asarray(offset, dtype=float)
+        return dataclasses.replace(self, center=center)  # type: ignore[call-arg]  # (each kind's own field)
 
     @abc.abstractmethod
     def shape(self) -> coal.CollisionGeometry:
@@ -170,7 +186,7 @@ class Box(Obstacle):
 
     center: np.ndarray
     size: np.ndarray
-    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    rpy: np.ndarray = field(default_factory=_zeros3)
     name: str | None = None
     kind = "box"
 
@@ -201,7 +217,7 @@ class _Elongated(Obstacle):
     center: np.ndarray
     radius: float
     length: float
-    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    rpy: np.ndarray = field(default_factory=_zeros3)
     name: str | None = None
 
     def __post_init__(self) -> None:
@@ -276,8 +292,8 @@ class Mesh(Obstacle):
     """
 
     path: Path
-    center: np.ndarray = field(default=(0.0, 0.0, 0.0))
-    rpy: np.ndarray = field(default=(0.0, 0.0, 0.0))
+    center: np.ndarray = field(default_factory=_zeros3)
+    rpy: np.ndarray = field(default_factory=_zeros3)
     scale: float = 1.0
     name: str | None = None
     kind = "mesh"

@@ -15,6 +15,7 @@ from ..certify import (
     local_minima,
 )
 from ..errors import PlanningError
+from ..geometry.distance import DistanceModel
 from ..robot import Robot
 from ..trajectory import Bump, Trajectory, Window
 from .limits import check_limits
@@ -32,7 +33,7 @@ class Certifier:
     """Certifies layouts of one plan request (the scan, band and tolerances of :func:`cfpath.plan`)."""
 
     robot: Robot
-    checker: object
+    checker: DistanceModel
     nominal: Trajectory
     scan: DistanceSamples
     names: tuple[str, ...]

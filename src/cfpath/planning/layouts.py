@@ -101,5 +101,6 @@ def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: 
                 assert error is not None
                 raise error[0].with_traceback(error[1])  # (a recorded error keeps the traceback it was raised with)
             problems.append((problem, served))
+        assert a is not None  # fixed mode always has one; optimised mode raised above without one
         windows.append(Window(t0, T, a, bump_kind, tuple(names[o] for o in sorted(served))))
     return windows, problems

@@ -138,7 +138,7 @@ def variant_scenario(study: Study, params: dict[str, Any]) -> Scenario:
         for name, ob in zip(study.obstacle_names, base.obstacles):
             if f"obstacle_{name}_offset_m" in params:
                 offset = np.array([params[f"obstacle_{name}_d{axis}"] for axis in "xyz"])
-                ob = dataclasses.replace(ob, center=ob.center + offset)
+                ob = ob.moved(offset)
             moved.append(ob)
         changes["obstacles"] = tuple(moved)
     return dataclasses.replace(base, **changes)
