@@ -61,8 +61,9 @@ def test_trajectory_csv_columns_and_rows(demo):
     _, out = demo
     header, rows = read_csv(out / "paper_optimised" / "trajectory.csv")
     joints = [f"joint_{j}" for j in range(1, 7)]
-    assert header == ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in joints]
-    assert rows.shape == (1001, 1 + 18)  # the default 100 Hz over 10 s, both ends included
+    assert header == ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in joints] + [
+        "tool_x", "tool_y", "tool_z", "d_sphere"]
+    assert rows.shape == (1001, 1 + 18 + 4)  # the default 100 Hz over 10 s, both ends included
     np.testing.assert_allclose(np.diff(rows[:, 0]), 1e-2, atol=1e-9)
     # the velocity column is the derivative of the position column (central differences at 10 ms: error
     # h² q⁽³⁾ / 6 ≈ 1e-5 rad/s, and ~1e-3 rad/s next to the acceleration jump of the cosine window at its edges)

@@ -55,3 +55,22 @@ def test_save_of_a_plan_alone_and_its_refusals(run, tmp_path):
         cfpath.save(plan, rollout, tmp_path, figures=False, html=False, csv_rate="100")
     with pytest.raises(cfpath.ArgumentTypeError, match="rollout must be a cfpath.Rollout"):
         cfpath.save(plan, rollout.metrics, tmp_path)
+
+
+def test_csv_tables_carry_the_tool_position_and_each_obstacles_distance(arm6, run, tmp_path):
+    """Checked independently: the tool position from the DH product of Table 1, the distance by plain Coal queries."""
+    from cfpath.dh import dh_forward
+
+    from .independent import dense_distances
+
+    plan, rollout = run
+    cfpath.save(plan, rollout, tmp_path / "run", figures=False, html=False, csv_rate=10)
+    for name, q_of in (("trajectory.csv", lambda h, t: t[:, [h.index(f"q_{n}") for n in arm6.joint_names]]),
+                       ("rollout.csv", lambda h, t: t[:, [h.index(f"q_{n}") for n in arm6.joint_names]])):
+        header, table = rows(tmp_path / "run" / name)
+        q = q_of(header, table)
+        tool = table[:, [header.index(f"tool_{axis}") for axis in "xyz"]]
+        for k in range(0, len(q), 17):
+            np.testing.assert_allclose(tool[k], dh_forward(q[k])[:3, 3], atol=1e-9)
+        np.testing.assert_allclose(table[:, header.index("d_ball")], dense_distances(arm6, plan.scene, q)[:, 0],
+                                   atol=1e-6)

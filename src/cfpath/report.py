@@ -13,9 +13,13 @@ from typing import Any
 import numpy as np
 
 from .planner import Plan
+from .robot import Robot
+from .scene import Scene
 from .simulate import Rollout
 
-__all__ = ["plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json"]
+__all__ = [
+    "geometry_columns", "plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json",
+]
 
 
 def _jsonable(value: Any) -> Any:
@@ -95,12 +99,30 @@ def rollout_report(rollout: Rollout) -> dict[str, Any]:
     )
 
 
+def geometry_columns(robot: Robot, scene: Scene | None, q: np.ndarray, t: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Header ``tool_x, tool_y, tool_z, d_<obstacle>…`` and the tool position [m] and exact distance to each obstacle
+    [m] at each configuration of ``q`` ``(n, nq)`` (times ``t`` ``(n,)`` [s]: where the moving obstacles are)."""
+    header = ["tool_x", "tool_y", "tool_z"]
+    columns = [robot.tool_positions(q)]
+    if scene is not None and len(scene):
+        model = scene.distance_model(robot)
+        model.reset()  # exact distances that do not depend on earlier queries
+        d = np.empty((len(q), model.n_obstacles))
+        model.fill(q, d, None, t if model.timed else None)
+        header += [f"d_{name}" for name in scene.names]
+        columns.append(d)
+    return header, np.column_stack(columns)
+
+
 def trajectory_table(plan: Plan, dt: float) -> tuple[list[str], np.ndarray]:
-    """Header ``t, q_<joint>…, qd_<joint>…, qdd_<joint>…`` and one row per control step ``(n, 1 + 3 nq)``."""
+    """Header ``t, q_<joint>…, qd_<joint>…, qdd_<joint>…, tool_x, tool_y, tool_z, d_<obstacle>…`` and one row per
+    sample ``(n, 1 + 3 nq + 3 + n_obstacles)``: the planned motion, the tool position [m] and the exact distance to
+    each obstacle [m]."""
     t, q, qd, qdd = plan.trajectory.sample(dt)
     names = plan.robot.joint_names
-    header = ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in names]
-    return header, np.column_stack([t, q, qd, qdd])
+    geometry_header, geometry = geometry_columns(plan.robot, plan.scene, q, t)
+    header = ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in names] + geometry_header
+    return header, np.column_stack([t, q, qd, qdd, geometry])
 
 
 def rollout_table(rollout: Rollout) -> tuple[list[str], np.ndarray]:

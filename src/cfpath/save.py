@@ -22,6 +22,7 @@ import numpy as np
 from ._validate import positive
 from .errors import ArgumentTypeError, InvalidArgument
 from .report import (
+    geometry_columns,
     plan_report,
     rollout_report,
     rollout_table,
@@ -100,7 +101,10 @@ def save(
         keep = np.arange(0, len(rows), stride)
         if keep[-1] != len(rows) - 1:
             keep = np.append(keep, len(rows) - 1)
-        written["rollout.csv"] = write_csv(out / "rollout.csv", header, rows[keep])
+        # the executed tool position and distances, at the kept rows only (exact queries: not at every control step)
+        extra_header, extra = geometry_columns(rollout.plant, plan.scene, rollout.q[keep], rollout.t[keep])
+        written["rollout.csv"] = write_csv(out / "rollout.csv", header + extra_header,
+                                           np.column_stack([rows[keep], extra]))
         report["rollout"] = rollout_report(rollout)
     written["report.json"] = write_json(out / "report.json", report)
     if figures:
