@@ -165,8 +165,14 @@ def test_joint_figures_state_and_draw_the_limits(arm6):
     fig = figures.joint_figure(plan, "velocity")
     for j, ax in enumerate(fig.axes[: arm6.nq]):
         assert f"±{arm6.velocity_limit[j]:.3g} rad/s" in ax.get_title()
-    fig = figures.joint_figure(plan, "acceleration")
-    assert not any(_levels(ax, "#d62728") for ax in fig.axes)  # no acceleration limits exist
+    fig = figures.joint_figure(plan, "acceleration")  # arm6's acceleration limits are given (cfpath.dh)
+    assert arm6.motion_limits_given[0]
+    for j, ax in enumerate(fig.axes[: arm6.nq]):
+        assert f"±{arm6.acceleration_limit[j]:.3g} rad/s²" in ax.get_title()
+        assert all(abs(abs(level) - arm6.acceleration_limit[j]) < 1e-9 for level in _levels(ax, "#d62728"))
+    ur5 = cfpath.load_robot("ur5")  # generic default only: not a limit of the plan, not drawn
+    fig = figures.joint_figure(window_plan(ur5, cfpath.Scene(), np.array(ur5.home) + 0.3), "acceleration")
+    assert not any(_levels(ax, "#d62728") for ax in fig.axes) and "no acceleration limits given" in fig.get_suptitle()
 
 
 # -- the path figure -------------------------------------------------------------------------------------------------

@@ -46,8 +46,8 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     One subplot per joint: the nominal quintic (grey dashed, the paper's "desired"), the collision-free trajectory
     (blue) and, if given, the rollout's simulated joints (orange); avoidance windows shaded, the time of the closest
     approach dotted. The joint limits (positions: ``robot.lower``/``upper``; velocities: ``±robot.velocity_limit``;
-    accelerations have none) are in each subplot's title, and red dashed lines where they are within reach of the
-    curves. Each axis spans at least 1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint
+    accelerations: ``±robot.acceleration_limit`` where given, see ``Robot.motion_limits_given``) are in each
+    subplot's title, and red dashed lines where they are within reach of the curves. Each axis spans at least 1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint
     that does not move is drawn flat.
 
     Args:
@@ -94,11 +94,12 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     if simulated is not None:
         handles.append(Line2D([], [], label="simulated (CTC)", **ROLLOUT_STYLE))
     if drawn:
-        handles.append(Line2D([], [], label="joint limit" if quantity == "position" else "velocity limit",
-                              **LIMIT_STYLE))
+        handles.append(Line2D([], [], label={"position": "joint limit", "velocity": "velocity limit"}.get(
+            quantity, "acceleration limit"), **LIMIT_STYLE))
     handles += _window_handles(plan)
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
-    note = "\n(the robot model defines no acceleration limits)" if quantity == "acceleration" else ""
+    note = ("\n(no acceleration limits given: the generic default bounds only min-time/min-energy)"
+            if quantity == "acceleration" and not plan.robot.motion_limits_given[0] else "")
     fig.suptitle(f"{_QUANTITY_TITLE[quantity]} during obstacle avoidance — {_mode_label(plan)}{note}")
     return fig
 
@@ -112,7 +113,10 @@ def _joint_limits(plan: Plan, quantity: str) -> tuple[np.ndarray, np.ndarray]:
         v = np.asarray(robot.velocity_limit, dtype=float)
         v = np.where(np.isfinite(v) & (v > 0.0), v, np.inf)
         return -v, v
-    return np.full(robot.nq, -np.inf), np.full(robot.nq, np.inf)  # the robot has no acceleration limits
+    if robot.motion_limits_given[0]:  # given acceleration limits are checked by every plan: draw them
+        a = np.asarray(robot.acceleration_limit, dtype=float)
+        return -a, a
+    return np.full(robot.nq, -np.inf), np.full(robot.nq, np.inf)  # only the generic default: not a plan's limit
 
 
 def _percent(ratio: float) -> str:
