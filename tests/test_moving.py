@@ -191,7 +191,7 @@ def test_a_moving_start_that_overshoots_a_joint_limit_is_refused(arm6):
     qd[j] = -1.0  # towards the lower limit: the quintic overshoots it before turning back
     goal = q.copy()
     goal[j] += 0.2
-    with pytest.raises(cfpath.PlanningError, match="limits of joint 2"):
+    with pytest.raises(cfpath.PlanningError, match="limits of joint 'joint_3' \\(3rd of 6\\)"):
         cfpath.plan(arm6, cfpath.Scene(), None, goal, 2.0, D0, start_state=(q, qd, np.zeros(6)))
     plan = cfpath.plan(arm6, cfpath.Scene(), None, goal, 2.0, D0, start_state=(q, 0.1 * qd, np.zeros(6)))
     assert plan.trajectory(np.linspace(0, 2, 2001))[0][:, j].min() >= arm6.lower[j]

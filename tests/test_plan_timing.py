@@ -74,7 +74,7 @@ def test_acceleration_limit_is_checked_with_context(ur5):
     start, goal = ur5.home, ur5.home + np.array([0.6, 0, 0, 0, 0, 0])
     peak = 0.6 * 10.0 / math.sqrt(3.0) / 2.0**2  # the quintic's analytic peak acceleration in 2 s
     robot = ur5.with_limits(acceleration=0.5 * peak)
-    with pytest.raises(cfpath.PlanningError, match="acceleration limit of joint 0") as info:
+    with pytest.raises(cfpath.PlanningError, match="acceleration limit of joint 'shoulder_pan_joint' \\(1st of 6\\)") as info:
         cfpath.plan(robot, cfpath.Scene([]), start, goal, 2.0, 0.02)
     assert info.value.constraint == "acceleration_limit"
     assert 0.5 * peak - 1e-9 <= info.value.amount <= 0.5 * peak * 1.01

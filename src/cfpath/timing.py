@@ -280,7 +280,7 @@ def min_time(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, sampl
     name, joint, k = report.limiting()
     if k == 0.0:
         raise InvalidArgument(
-            f"joint {joint} ({robot.joint_names[joint]}): gravity alone exceeds its effort limit on this path; "
+            f"{robot.joint_label(joint)}: gravity alone exceeds its effort limit on this path; "
             "no duration can keep it"
         )
     if not math.isfinite(k):

@@ -157,7 +157,7 @@ def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _D
         if f[j] < k:
             name, joint, k = kind, j, float(f[j])
     if k == 0.0:
-        raise PlanningError(f"joint {joint} ({robot.joint_names[joint]}): gravity alone exceeds its effort limit "
+        raise PlanningError(f"{robot.joint_label(joint)}: gravity alone exceeds its effort limit "
                             f"(with effort_margin = {effort_margin}) on this path; no duration can keep it",
                             constraint="effort_limit")
     if not math.isfinite(k):
@@ -229,7 +229,7 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     if max_duration is not None and t_min > max_duration:
         raise PlanningError(
             f"duration={mode!r}: the shortest duration within the limits is {t_min:.4g} s (set by the {limit} limit "
-            f"of joint {joint} ({robot.joint_names[joint]})), longer than max_duration = {max_duration:.4g} s",
+            f"of {robot.joint_label(joint)}), longer than max_duration = {max_duration:.4g} s",
             constraint=f"{limit}_limit", amount=float(t_min - max_duration))
     T, curve = t_min, None
     if mode == "min-energy":

@@ -139,7 +139,7 @@ def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = 
             jumps = " (including the acceleration jumps at the cosine windows' edges)" \
                 if kind == "acceleration" and np.any(acceleration_jumps(traj) > 0.0) else ""
             raise PlanningError(
-                f"{what} exceeds the {kind} limit of joint {j} ({robot.joint_names[j]}) by up to {excess[j]:.4g} "
+                f"{what} exceeds the {kind} limit of {robot.joint_label(j)} by up to {excess[j]:.4g} "
                 f"{unit} (limit {limit[j]:.4g} {unit}){jumps}: lengthen the duration or the window period",
                 constraint=f"{kind}_limit",
                 amount=float(excess[j]),
@@ -169,15 +169,15 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=(), *, jerk
     j = int(np.argmax(vel))
     if vel[j] > 1e-9:
         raise PlanningError(
-            f"{what} exceeds the velocity limit of joint {j} ({robot.joint_names[j]}) by up to {vel[j]:.4g} rad/s "
-            f"(limit {robot.velocity_limit[j]:.4g} rad/s): lengthen the duration or the window period",
+            f"{what} exceeds the velocity limit of {robot.joint_label(j)} by up to {vel[j]:.4g} {robot.unit(j, 1)} "
+            f"(limit {robot.velocity_limit[j]:.4g} {robot.unit(j, 1)}): lengthen the duration or the window period",
             constraint="velocity_limit",
             amount=float(vel[j]),
         )
     j = int(np.argmax(pos))
     if pos[j] > 1e-9:
         raise PlanningError(
-            f"{what} may leave the limits of joint {j} ({robot.joint_names[j]}) by up to {pos[j]:.4g} rad",
+            f"{what} may leave the limits of {robot.joint_label(j)} by up to {pos[j]:.4g} {robot.unit(j)}",
             constraint="joint_limit",
             amount=float(pos[j]),
         )
@@ -208,7 +208,7 @@ def check_scaled_limits(robot: Robot, traj: Trajectory, what: str, samples: int 
         if excess[j] > 1e-9 * max(1.0, float(limit[j])):
             unit = robot.unit(j, order)
             raise PlanningError(
-                f"{what} exceeds the {kind} limit of joint {j} ({robot.joint_names[j]}) by up to {excess[j]:.4g} "
+                f"{what} exceeds the {kind} limit of {robot.joint_label(j)} by up to {excess[j]:.4g} "
                 f"{unit} (limit {limit[j]:.4g} {unit})",
                 constraint=f"{kind}_limit",
                 amount=float(excess[j]),
