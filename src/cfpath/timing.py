@@ -105,7 +105,7 @@ def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.n
     t = np.asarray(t, dtype=float)
     q, qd, qdd = trajectory(t)
     times = trajectory.times
-    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    k = trajectory.segment_index(t)
     T = (times[1:] - times[:-1])[k]
     tau = np.clip((t - times[k]) / T, 0.0, 1.0)
     jerk_p = 60.0 * (1.0 - 6.0 * tau + 6.0 * tau * tau)
@@ -115,7 +115,7 @@ def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.n
         h3 = np.array([-36.0 + tau * (192.0 - 180.0 * tau), 0.5 * (-18.0 + tau * (72.0 - 60.0 * tau)),
                        -24.0 + tau * (168.0 - 180.0 * tau), 0.5 * (6.0 + tau * (-48.0 + 60.0 * tau))])
         h3[:, (t < 0.0) | (t > trajectory.duration)] = 0.0
-        c = _boundary_terms(trajectory)[k]
+        c = trajectory.boundary_terms[k]
         jerk += np.einsum("in,nij->nj", h3, c) / (T**3)[:, None]
     for w in trajectory.windows:
         s = (t - w.t_start) / w.period
@@ -126,15 +126,6 @@ def derivatives(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.n
             b3 = 768.0 * (1.0 - 12.0 * s + 30.0 * s * s - 20.0 * s**3)
         jerk += (np.where(inside, b3, 0.0) / w.period**3)[:, None] * w.amplitude
     return q, qd, qdd, jerk
-
-
-def _boundary_terms(trajectory: Trajectory) -> np.ndarray:
-    """Per segment ``(m, 4, nq)``: the coefficients ``T v0, T² a0, T v1, T² a1`` of the Hermite terms."""
-    T = (trajectory.times[1:] - trajectory.times[:-1])[:, None]
-    zero = np.zeros_like(trajectory.waypoints)
-    v = zero if trajectory.velocities is None else trajectory.velocities
-    a = zero if trajectory.accelerations is None else trajectory.accelerations
-    return np.stack([T * v[:-1], T * T * a[:-1], T * v[1:], T * T * a[1:]], axis=1)
 
 
 def _bounds(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:

@@ -329,6 +329,14 @@ class Trajectory:
         """True when the arm rests at every waypoint (rest-to-rest segments, the paper's form)."""
         return self._boundary is None
 
+    @property
+    def boundary_terms(self) -> np.ndarray:
+        """Per segment ``(m, 4, nq)``, the coefficients ``T v0, T² a0, T v1, T² a1`` of its Hermite terms (see
+        :func:`hermite`); zeros for rest-to-rest segments."""
+        if self._boundary is None:
+            return np.zeros((len(self.times) - 1, 4, self.nq))
+        return self._boundary
+
     def nominal(self) -> Trajectory:
         """The same segments without avoidance windows."""
         return Trajectory(self.waypoints, self.times, (), self.velocities, self.accelerations)

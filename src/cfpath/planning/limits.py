@@ -56,8 +56,7 @@ def polynomial_excess(robot: Robot, traj: Trajectory) -> tuple[np.ndarray, np.nd
     vel = np.full(robot.nq, -np.inf)
     deltas = traj.waypoints[1:] - traj.waypoints[:-1]
     durations = traj.times[1:] - traj.times[:-1]
-    zeros = np.zeros((len(durations), 4, robot.nq))
-    boundary = traj._boundary if traj._boundary is not None else zeros
+    boundary = traj.boundary_terms
     for k, T in enumerate(durations.tolist()):
         for j in range(robot.nq):
             c = deltas[k, j] * _BASIS[0] + boundary[k, :, j] @ _BASIS[1:]  # q(τ) − q_k, τ⁰ … τ⁵
