@@ -11,7 +11,6 @@ samples says by how much. Compare with :func:`cfpath.timing.min_time` (uniform s
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +19,7 @@ import pinocchio as pin
 from .errors import InvalidArgument
 from .robot import Robot
 from .timing import JointLimits
-from .trajectory import Trajectory
+from .trajectory import Trajectory, sample_times
 
 __all__ = ["Retimed", "retime"]
 
@@ -179,11 +178,7 @@ class Retimed:
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(t, q, qd, qdd)`` on the grid ``0, dt, 2dt, …`` up to and including the duration."""
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise InvalidArgument(f"dt must be a finite number > 0 s, got {dt}")
-        t = np.arange(math.floor(self.duration / dt + 1e-9) + 1) * dt
-        if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
-            t = np.append(t, self.duration)
+        t = sample_times(self.duration, dt)
         return (t, *self(t))
 
 

@@ -89,6 +89,17 @@ def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return h, dh, ddh
 
 
+def sample_times(duration: float, dt: float) -> np.ndarray:
+    """The uniform grid ``0, dt, 2dt, …`` [s] up to and including ``duration`` (appended if ``dt`` does not divide
+    it), for every trajectory's ``sample``."""
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise InvalidArgument(f"dt must be a finite number > 0 s, got {dt}")
+    t = np.arange(math.floor(duration / dt + 1e-9) + 1) * dt
+    if duration - t[-1] > 1e-9 * max(1.0, duration):
+        t = np.append(t, duration)
+    return t
+
+
 def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """P(τ) = 6τ⁵ − 15τ⁴ + 10τ³ and its first two derivatives with respect to τ (τ clipped to [0, 1])."""
     s = np.minimum(np.maximum(tau, 0.0), 1.0)
@@ -431,12 +442,7 @@ class Trajectory:
         Returns:
             ``(t, q, qd, qdd)`` with ``t`` shaped ``(n,)`` and the others ``(n, nq)``.
         """
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise InvalidArgument(f"dt must be a finite number > 0 s, got {dt}")
-        n = math.floor(self.duration / dt + 1e-9) + 1
-        t = np.arange(n) * dt
-        if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
-            t = np.append(t, self.duration)
+        t = sample_times(self.duration, dt)
         return (t, *self(t))
 
     def position_range(self, t_start: float = 0.0, t_end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
