@@ -57,10 +57,10 @@ def _vector(value, n: int, what: str) -> np.ndarray:
 
 
 def _length(value, what: str) -> float:
-    """A length > 0 [m] no longer than the scene's extent (2 × :data:`~cfpath._validate.MAX_COORDINATE`)."""
+    """A length > 0 [m] within :data:`~cfpath._validate.MAX_COORDINATE` (the bound scenario files apply too)."""
     x = positive(value, what, "m")
-    if x > 2.0 * MAX_COORDINATE:
-        raise InvalidArgument(f"{what} = {x:g} m is beyond the {2.0 * MAX_COORDINATE:g} m extent of a scene",
+    if x > MAX_COORDINATE:
+        raise InvalidArgument(f"{what} = {x:g} m is beyond the {MAX_COORDINATE:g} m bound on scene lengths",
                               argument=what)
     return x
 
@@ -193,8 +193,8 @@ class Box(Obstacle):
     def __post_init__(self) -> None:
         super().__post_init__()
         size = _vector(self.size, 3, "box.size [m]")
-        if np.any(size <= 0.0) or np.any(size > 2.0 * MAX_COORDINATE):
-            raise InvalidArgument(f"box.size [m] must be > 0 and at most {2.0 * MAX_COORDINATE:g} m on every axis, "
+        if np.any(size <= 0.0) or np.any(size > MAX_COORDINATE):
+            raise InvalidArgument(f"box.size [m] must be > 0 and at most {MAX_COORDINATE:g} m on every axis, "
                                   f"got {size.tolist()}", argument="box.size")
         object.__setattr__(self, "size", size)
 
