@@ -163,14 +163,17 @@ def _run_on(client: Client, study: Study, variants: list[dict[str, Any]], retrie
             for future in batch:
                 if future.key in results:
                     row = results[future.key]
-                else:  # the task raised on its last try (or was cancelled)
+                elif future.status in ("error", "cancelled"):  # the task raised on its last try (or was cancelled)
                     exc = future.exception() if future.status == "error" else RuntimeError(f"task {future.status}")
                     row = _error_row(by_key[future.key], exc, retries)
+                else:  # finished, but its result was lost with its worker: the scheduler recomputes it
+                    finished.add(future)
+                    continue
                 rows.append(row)
                 if on_result is not None:
                     on_result(row)
                 future.release()
-            submit(len(batch))
+            submit(sum(1 for f in batch if f.key in results or f.status in ("error", "cancelled")))
     finally:
         client.cancel([f for f in submitted if not f.done()])
     return rows
