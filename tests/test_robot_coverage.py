@@ -114,13 +114,15 @@ def test_mimic_grippers_by_path_are_refused_naming_the_joints(tmp_path):
     pro.check_self_collision(pro.home, "home", clearance=0.0)
 
 
-def test_continuous_kinova_by_path_refused_bounded_or_locked(tmp_path):
+def test_continuous_kinova_by_path_unbounded_bounded_or_locked(tmp_path):
     copy = tmp_path / "kinova.urdf"
     shutil.copy(ROBOTS / "kinova_description/robots/kinova.urdf", copy)
-    with pytest.raises(RobotError, match=r"continuous joints 'j2s6s200_joint_1', 'j2s6s200_joint_4', 'j2s6s200_joint_6'"):
-        cfpath.load_robot(copy)
+    by_path = cfpath.load_robot(copy, "j2s6s200_end_effector", srdf=ROBOTS / "kinova_description/srdf/kinova.srdf")
+    assert by_path.continuous.tolist() == [True, False, False, True, False, True]
+    bounded = cfpath.load_robot(copy, "j2s6s200_end_effector", continuous_range=(-2 * np.pi, 2 * np.pi))
+    assert bounded.upper[0] == pytest.approx(2 * np.pi) and not bounded.continuous.any()
     kinova = cfpath.load_robot("kinova")
-    assert kinova.nq == 6 and kinova.upper[0] == pytest.approx(2 * np.pi)
+    assert kinova.nq == 6 and kinova.upper[0] == np.inf and kinova.continuous.sum() == 3
     continuous = {"j2s6s200_joint_1": 0.4, "j2s6s200_joint_4": -2.0, "j2s6s200_joint_6": 3.5}
     locked = cfpath.load_robot(copy, "j2s6s200_end_effector", lock=continuous)
     assert locked.joint_names == ("j2s6s200_joint_2", "j2s6s200_joint_3", "j2s6s200_joint_5")

@@ -205,12 +205,19 @@ def test_lock_errors_name_the_joint(tmp_path):
     assert robot.joint_names == ("j2",)
 
 
-def test_continuous_joints_are_refused_bounded_or_locked(tmp_path):
+def test_continuous_joints_load_unbounded_bounded_or_locked(tmp_path):
     path = urdf(tmp_path, kind="continuous")
-    with pytest.raises(RobotError, match=r"continuous joint 'j1'.*lock.*continuous_range"):
-        cfpath.load_robot(path)
-    bounded = cfpath.load_robot(path, continuous_range=(-6.5, 6.5))
-    assert bounded.nq == 2 and bounded.lower[0] == -6.5 and bounded.upper[0] == 6.5
+    free = cfpath.load_robot(path)  # the angle chart: one unbounded coordinate [rad]
+    assert free.nq == free.model.nv == 2 and free.continuous.tolist() == [True, False]
+    assert free.lower[0] == -np.inf and free.upper[0] == np.inf and free.joint_type(0) == "continuous"
+    assert free.velocity_limit[0] == 1.0 and free.effort_limit[0] == 10.0  # the URDF's, as for a revolute joint
+    free.check_configuration([40.0, 0.5])  # any finite angle is inside the limits
+    with pytest.raises(cfpath.InvalidArgument, match=r"joint 'j1' \(1st of 2\) is inf"):
+        free.check_configuration([np.inf, 0.5])
+    bounded = cfpath.load_robot(path, continuous_range=(-6.5, 6.5))  # back compatibility: a bounded revolute joint
+    assert bounded.nq == 2 and bounded.lower[0] == -6.5 and bounded.upper[0] == 6.5 and not bounded.continuous.any()
+    np.testing.assert_allclose(free.tool_pose([2.5, 0.3]), bounded.tool_pose([2.5, 0.3]), atol=1e-12)
+    np.testing.assert_allclose(free.tool_pose([2.5 + 2 * np.pi, 0.3]), bounded.tool_pose([2.5, 0.3]), atol=1e-12)
     locked = cfpath.load_robot(path, lock={"j1": 2.5})
     assert locked.joint_names == ("j2",)
     np.testing.assert_allclose(locked.tool_pose([0.3]), bounded.tool_pose([2.5, 0.3]), atol=1e-12)

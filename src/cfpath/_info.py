@@ -38,7 +38,8 @@ def _vector(v) -> str:
 
 def robot_text(robot: Robot) -> str:
     """What ``cfpath info ROBOT`` prints: joints (1-based number, name, type, units, position limits, home,
-    velocity and effort limits, moved mass; a limit the URDF does not give reads "not given"), self-collision pairs,
+    velocity and effort limits, moved mass; a limit the URDF does not give reads "not given", a continuous joint's
+    position limits "none"), self-collision pairs,
     reach, and the tool pose at home as position, rpy, quaternion and a ready-to-paste scenario ``[goal]``."""
     import pinocchio as pin
 
@@ -48,10 +49,11 @@ def robot_text(robot: Robot) -> str:
     lines = [f"robot {robot.name}: {robot.nq} joints, tool frame {robot.tool_frame!r}, {source}"]
     rows = [["#", "joint", "type", "lower", "upper", "home", "velocity limit", "effort limit", "moved mass"]]
     for j, name in enumerate(robot.joint_names):
-        unit = robot.unit(j)
+        unit, kind = robot.unit(j), robot.joint_type(j)
+        bounds = ["none", "none"] if kind == "continuous" else [_quantity(robot.lower[j], unit, 5),
+                                                                 _quantity(robot.upper[j], unit, 5)]
         rows.append([
-            str(j + 1), name, "prismatic" if unit == "m" else "revolute",
-            _quantity(robot.lower[j], unit, 5), _quantity(robot.upper[j], unit, 5), _quantity(robot.home[j], unit, 5),
+            str(j + 1), name, kind, *bounds, _quantity(robot.home[j], unit, 5),
             _quantity(robot.velocity_limit[j], robot.unit(j, 1)), _quantity(robot.effort_limit[j], robot.unit(j, -1)),
             f"{robot.link_masses[j]:.3f} kg",
         ])

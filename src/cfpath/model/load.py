@@ -137,8 +137,8 @@ def load_robot(
             the preset's, else the end of the longest kinematic chain (:func:`default_tool_frame`).
         srdf: SRDF file whose ``disable_collisions`` select the self-collision pairs (default: the preset's; a URDF
             path without one gets sampled pairs, see :attr:`Robot.self_collision_pairs`).
-        lock: Joints to lock: ``{name: position}`` [rad or m]; they leave the configuration vector. A mimic joint
-            follows its locked master.
+        lock: Joints to lock: ``{name: position}`` [rad or m; a continuous joint's angle]; they leave the
+            configuration vector. A mimic joint follows its locked master.
         joints: The joints to keep free; every other moving joint is locked at the reference (SRDF home) value or
             its value in ``lock``. E.g. the arm of a mobile robot.
         package_dirs: Extra folders where ``package://`` and relative mesh paths are searched (before the URDF's own
@@ -146,8 +146,9 @@ def load_robot(
         velocity_limit: Velocity limit [rad/s or m/s] for joints whose URDF gives none or 0 (one number), or
             ``{joint: value}`` for any joint. Without it such a joint is unlimited (``inf``) with a warning.
         effort_limit: Same for effort limits [N·m or N].
-        continuous_range: Load continuous joints as revolute joints with this range [rad] (e.g. ``(-2π, 2π)``);
-            otherwise a free continuous joint is refused.
+        continuous_range: Load continuous joints as bounded revolute joints with this range [rad] (e.g.
+            ``(-2π, 2π)``; kept for back compatibility). By default a continuous joint is an unbounded angle [rad]
+            (position limits ``±inf``, :attr:`Robot.continuous`; see :mod:`cfpath.model.chart`).
         visual_as_collision: Links without ``<collision>`` elements whose visual geometry is used for collision
             instead (a moving link with a visual but no collision geometry is otherwise refused).
         convex_hulls: Replace collision meshes by their convex hulls (exact signed distances, and fast).
@@ -158,7 +159,7 @@ def load_robot(
     Raises:
         RobotNotFound: Unknown name or unreadable URDF (the message lists the names that exist).
         RobotError: A URDF defect (non-finite number, dropped geometry, moving link without collision geometry,
-            degenerate mesh), a free mimic or continuous joint, a bad ``lock``.
+            degenerate mesh), a free mimic joint, a bad ``lock``.
         FrameNotFound: Unknown tool frame (the message lists the model's frames).
     """
     from ..dh import ARM6_ACCELERATION, ARM6_HOME, ARM6_JERK, ARM6_URDF_PATH

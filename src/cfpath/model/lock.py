@@ -2,8 +2,8 @@
 
 Mimic joints are refused unless their master is locked, in which case they follow it (Pinocchio 4.1 can build mimic
 joints, ``buildModelFromUrdf(..., mimic=True)``, but its forward dynamics, ABA, does not support them: "This algorithm
-does not support Joint Mimic type"). Continuous joints (``nq = 2``, ``nv = 1``) are refused unless locked, or bounded
-on request (``continuous_range`` in :func:`cfpath.model.urdf.parse_urdf`).
+does not support Joint Mimic type"). Continuous joints arrive here already in the angle chart (revolute joints with
+infinite limits, :mod:`cfpath.model.chart`): locked at an angle [rad], or free.
 """
 
 from __future__ import annotations
@@ -38,8 +38,7 @@ def lock_joints(
         lock: Joint name -> position [rad or m]; a continuous joint's angle [rad].
 
     Raises:
-        RobotError: An unknown joint name, a value outside the joint's limits, a free mimic joint, or a free
-            continuous joint.
+        RobotError: An unknown joint name, a value outside the joint's limits, or a free mimic joint.
     """
     lock = dict(lock)
     for name, value in list(lock.items()):
@@ -79,8 +78,7 @@ def lock_joints(
     for name, value in lock.items():
         joint_id = model.getJointId(name)
         jm = model.joints[joint_id]
-        kind = description.joints[name].type
-        if kind != "continuous":
+        if jm.nq == 1:  # revolute, prismatic, or continuous in the angle chart (infinite limits)
             lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
             if not lo - 1e-9 <= value <= hi + 1e-9:
                 unit = description.joints[name].unit
@@ -90,14 +88,6 @@ def lock_joints(
         else:
             q_ref[jm.idx_q:jm.idx_q + 2] = (math.cos(value), math.sin(value))
         ids.append(joint_id)
-    free_continuous = [n for n, j in description.joints.items() if j.type == "continuous" and n not in lock]
-    if free_continuous:
-        raise RobotError(
-            f"continuous joint{'s' if len(free_continuous) > 1 else ''} {', '.join(map(repr, free_continuous))}: cfpath "
-            "plans revolute and prismatic joints only (nq == nv); lock them (lock={name: angle}) or bound them "
-            "(continuous_range=(-2*pi, 2*pi) loads them as revolute joints with that range [rad])",
-            link=free_continuous[0],
-        )
     if not ids:
         return model, list(geometry)
     # Pinocchio's buildReducedModel looks a locked joint's frame up by name alone and fails when a link has the same

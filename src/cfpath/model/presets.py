@@ -7,7 +7,6 @@ example-robot-data has no iiwa, sawyer or gen3.
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +18,6 @@ from ..errors import RobotNotFound
 __all__ = ["PRESETS", "UR_HOME", "Preset", "example_robot_data_share", "robot_names"]
 
 UR_HOME = (0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0)
-_TAU = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -34,7 +32,8 @@ class Preset:
         joints: If given, the only joints left free (every other moving joint is locked at its reference value).
         home_state: SRDF group state used as reference and home.
         home: Home configuration of the free joints, overriding the reference.
-        continuous_range: Range [rad] given to continuous joints, loaded as revolute joints.
+        continuous_range: Range [rad] given to continuous joints, loaded as bounded revolute joints (``None``: they
+            stay continuous, unbounded angles).
         visual_as_collision: Links without collision geometry whose visual geometry stands in for it.
         summary: One line for ``cfpath info --list``.
     """
@@ -76,8 +75,8 @@ PRESETS: dict[str, Preset] = {
                     (("panda_finger_joint1", 0.0),), home_state="default",
                     summary="Franka Emika Panda, 7 joints (fingers locked)"),
     "kinova": Preset("kinova_description/robots/kinova.urdf", "kinova_description/srdf/kinova.srdf",
-                     "j2s6s200_end_effector", home_state="arm_up", continuous_range=(-_TAU, _TAU),
-                     summary="Kinova Jaco2 j2s6s200, 6 joints (its 3 continuous joints bounded to ±2π)"),
+                     "j2s6s200_end_effector", home_state="arm_up",
+                     summary="Kinova Jaco2 j2s6s200, 6 joints (3 of them continuous)"),
     "xarm7": Preset("xarm_description/urdf/xarm7.urdf", "xarm_description/srdf/xarm7.srdf", "link_eef",
                     summary="UFactory xArm7, 7 joints"),
     "z1": Preset("z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf", "gripperStator",
@@ -110,10 +109,8 @@ PRESETS: dict[str, Preset] = {
     "pr2": Preset("pr2_description/urdf/pr2.urdf", "pr2_description/srdf/pr2.srdf", "r_gripper_tool_frame",
                   joints=("r_shoulder_pan_joint", "r_shoulder_lift_joint", "r_upper_arm_roll_joint", "r_elbow_flex_joint",
                           "r_forearm_roll_joint", "r_wrist_flex_joint", "r_wrist_roll_joint"),
-                  continuous_range=(-_TAU, _TAU),
                   visual_as_collision=("r_wrist_roll_link", "r_gripper_motor_accelerometer_link", "r_forearm_cam_frame"),
-                  summary="PR2 right arm, 7 joints (base, torso, head, left arm, gripper locked; its 2 continuous "
-                          "joints bounded to ±2π)"),
+                  summary="PR2 right arm, 7 joints (base, torso, head, left arm, gripper locked; 2 of them continuous)"),
     "b1_z1": Preset("b1_description/urdf/b1-z1.urdf", "b1_description/srdf/b1-z1.srdf", "gripperStator",
                     joints=tuple(f"joint{k}" for k in range(1, 7)), home_state="standing_with_arm_home",
                     visual_as_collision=("link01", "link05"),

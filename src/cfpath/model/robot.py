@@ -2,8 +2,9 @@
 
 Everything is SI: joint positions [rad] (revolute) or [m] (prismatic), velocities [rad/s or m/s], accelerations
 [rad/s² or m/s²], torques [N·m] or forces [N], lengths [m], masses [kg]. Vectors are shaped ``(nq,)`` and matrices
-``(nq, nq)``. Only revolute and prismatic joints are planned (``nq == nv``); continuous joints can be locked or
-bounded when loading (see :func:`cfpath.load_robot`).
+``(nq, nq)``. Revolute, prismatic and continuous joints are planned, one coordinate each (``nq == nv``): a continuous
+joint is an unbounded angle [rad] (the chart of :mod:`cfpath.model.chart`; limits, units and configuration checks
+live there too).
 
 Dynamics follow Pinocchio's names and conventions: ``τ = D(q) q̈ + C(q, q̇) q̇ + G(q)`` with D from CRBA, C from
 ``computeCoriolisMatrix``, G from ``computeGeneralizedGravity``, inverse dynamics from RNEA and forward dynamics from ABA.
@@ -17,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import FrameNotFound, InvalidArgument, RobotError
+from ..errors import FrameNotFound, RobotError
+from .chart import JointSpace, continuous_mask
 from .collision import DEFAULT_SELF_CLEARANCE, SelfCollision
-from .limits import LimitSpec, effort_unit, motion_limits, ordinal, resolve_limit, velocity_unit
+from .limits import LimitSpec, motion_limits, resolve_limit
 
 __all__ = ["Robot", "frame_id"]
 
@@ -43,7 +45,7 @@ def frame_id(model: pin.Model, name: str) -> int:
     return min(matches, key=lambda k: (_FRAME_PREFERENCE.get(model.frames[k].type, 9), k))
 
 
-class Robot:
+class Robot(JointSpace):
     """A fixed-base serial arm: Pinocchio model, collision and visual geometry, limits and a tool frame.
 
     Build one with :func:`load_robot`. The Pinocchio objects are exposed (``model``, ``data``, ``collision_model``,
@@ -74,8 +76,9 @@ class Robot:
     ) -> None:
         if model.nq != model.nv:
             raise ValueError(
-                f"robot {name!r}: nq={model.nq} but nv={model.nv}; cfpath supports revolute and prismatic joints only "
-                "(continuous and free-flyer joints have nq != nv; load_robot can lock or bound continuous joints)"
+                f"robot {name!r}: nq={model.nq} but nv={model.nv}; cfpath plans one coordinate per joint (revolute, "
+                "prismatic, and continuous joints as angles: load_robot converts those); lock the others (free-flyer, "
+                "planar, spherical joints)"
             )
         if model.nq and not any(int(go.parentJoint) != 0 for go in collision_model.geometryObjects):
             where = "no collision geometry" if not collision_model.ngeoms else "no collision geometry on a moving link"
@@ -97,10 +100,11 @@ class Robot:
         self._upper = np.array(model.upperPositionLimit, dtype=float)
         self._velocity = np.array(model.velocityLimit, dtype=float)
         self._effort = np.array(model.effortLimit, dtype=float)
+        self._continuous = continuous_mask(model)
         self._home = self._checked(home, "home", True)
         # acceleration and jerk limits: given (checked by every plan) or the generic defaults (used by timing only)
         self._motion = motion_limits(model.nq, self._units, acceleration, jerk)
-        for arr in (self._lower, self._upper, self._velocity, self._effort, self._home):
+        for arr in (self._lower, self._upper, self._velocity, self._effort, self._home, self._continuous):
             arr.setflags(write=False)
 
     # -- description -------------------------------------------------------------------------------------------
@@ -113,77 +117,9 @@ class Robot:
         return self._visual
 
     @property
-    def nq(self) -> int:
-        """Number of joints."""
-        return self.model.nq
-
-    @property
     def tool_frame_id(self) -> int:
         """Index of :attr:`tool_frame` in ``model.frames`` (the link's frame when a joint shares its name)."""
         return self._tool_id
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        """Names of the actuated joints, in configuration order."""
-        return tuple(self.model.names[1:])
-
-    @property
-    def joint_units(self) -> tuple[str, ...]:
-        """Position unit of each joint: ``"rad"`` (revolute) or ``"m"`` (prismatic)."""
-        return self._units
-
-    def unit(self, j: int, derivative: int = 0) -> str:
-        """Unit of joint ``j``'s position (0), velocity (1), acceleration (2) or effort (-1): e.g. ``"m/s"``."""
-        base = self._units[j]
-        if derivative == -1:
-            return effort_unit(base)
-        return {0: base, 1: velocity_unit(base), 2: f"{base}/s²", 3: f"{base}/s³"}[derivative]
-
-    @property
-    def lower(self) -> np.ndarray:
-        """Lower position limits ``(nq,)`` [rad or m]."""
-        return self._lower
-
-    @property
-    def upper(self) -> np.ndarray:
-        """Upper position limits ``(nq,)`` [rad or m]."""
-        return self._upper
-
-    @property
-    def velocity_limit(self) -> np.ndarray:
-        """Velocity limits ``(nq,)`` [rad/s or m/s]; ``inf`` where the URDF gives none (see :meth:`with_limits`)."""
-        return self._velocity
-
-    @property
-    def effort_limit(self) -> np.ndarray:
-        """Effort limits ``(nq,)`` [N·m or N]; ``inf`` where the URDF gives none (see :meth:`with_limits`)."""
-        return self._effort
-
-    @property
-    def acceleration_limit(self) -> np.ndarray:
-        """Acceleration limits ``(nq,)`` [rad/s² or m/s²]: the given ones (arm6: documented in :mod:`cfpath.dh`;
-        :meth:`with_limits`, a scenario's ``[limits]``), else the generic default
-        :data:`~cfpath.model.limits.DEFAULT_ACCELERATION` (see :attr:`motion_limits_given`)."""
-        return self._motion.acceleration
-
-    @property
-    def jerk_limit(self) -> np.ndarray:
-        """Jerk limits ``(nq,)`` [rad/s³ or m/s³], like :attr:`acceleration_limit` (default
-        :data:`~cfpath.model.limits.DEFAULT_JERK`)."""
-        return self._motion.jerk
-
-    @property
-    def motion_limits_given(self) -> tuple[bool, bool]:
-        """Whether the acceleration and the jerk limits were given (True) or are the generic defaults (False).
-
-        :func:`cfpath.plan` checks the given ones on every plan; the defaults only bound ``duration="min-time"``
-        and ``"min-energy"`` (see :mod:`cfpath.model.limits` for why)."""
-        return self._motion.given
-
-    @property
-    def home(self) -> np.ndarray:
-        """A documented configuration inside the joint limits ``(nq,)`` [rad or m]."""
-        return self._home
 
     @property
     def link_masses(self) -> np.ndarray:
@@ -197,67 +133,6 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, tool_frame={self.tool_frame!r})"
-
-    # -- input checks ------------------------------------------------------------------------------------------
-
-    def _vec(self, x, what: str) -> np.ndarray:
-        if x.__class__ is np.ndarray and x.shape == self._shape:
-            return x
-        arr = np.asarray(x, dtype=float)
-        if arr.shape != self._shape:
-            raise InvalidArgument(f"{what} must have shape ({self.nq},) for robot {self.name!r}, got shape {arr.shape}",
-                                  argument=what)
-        return arr
-
-    def joint_label(self, j: int) -> str:
-        """How messages name joint ``j`` (a 0-based index): by its name and 1-based number, ``"joint 'elbow_joint' (3rd
-        of 6)"``."""
-        return f"joint {self.model.names[j + 1]!r} ({ordinal(j + 1)} of {self.nq})"
-
-    def check_configuration(self, q, what: str = "q", *, within_limits: bool = True) -> np.ndarray:
-        """Validate a joint vector: shape ``(nq,)``, finite and (optionally) inside the joint limits.
-
-        Args:
-            q: The joint vector [rad or m per joint].
-            what: Name used in error messages (they start with ``"{what}: "``).
-            within_limits: Also require ``lower <= q <= upper``.
-
-        Returns:
-            ``q`` as a new float array.
-
-        Raises:
-            InvalidArgument: A ``ValueError`` naming the joint (its name and 1-based number), the value with its unit
-                (rad or m) and the violated bound; or saying that the robot has no moving joint (everything locked).
-        """
-        if self.nq == 0:
-            raise InvalidArgument(f"{what}: robot {self.name!r} has no moving joint (all locked or fixed): there is "
-                                  "nothing to plan or check", argument=what)
-        return self._checked(q, what, within_limits)
-
-    def _checked(self, q, what: str, within_limits: bool) -> np.ndarray:
-        try:
-            arr = np.array(q, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidArgument(f"{what}: must be {self.nq} numbers [rad or m] for robot {self.name!r}, got {q!r} "
-                                  f"({exc})", argument=what) from None
-        if arr.shape != self._shape:
-            raise InvalidArgument(f"{what}: must have shape ({self.nq},) for robot {self.name!r} (one value per joint: "
-                                  f"{', '.join(self.joint_names)}), got shape {arr.shape}", argument=what)
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            j = int(np.flatnonzero(bad)[0])
-            raise InvalidArgument(f"{what}: {self.joint_label(j)} is {arr[j]}, not a finite number [{self._units[j]}]",
-                                  argument=what)
-        if within_limits:
-            lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
-            for j in range(self.nq):
-                if not lower[j] - 1e-12 <= arr[j] <= upper[j] + 1e-12:
-                    u = self._units[j]
-                    raise InvalidArgument(
-                        f"{what}: {self.joint_label(j)} = {arr[j]:.6g} {u} is outside the joint limits "
-                        f"[{lower[j]:.6g}, {upper[j]:.6g}] {u}", argument=what
-                    )
-        return arr
 
     # -- dynamics (Eq. 1) --------------------------------------------------------------------------------------
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from ..errors import RobotError, RobotNotFound
+from .chart import unbounded_joints
 from .limits import ordinal
 
 __all__ = ["UrdfDescription", "UrdfJoint", "build_models", "captured_stderr", "parse_urdf"]
@@ -87,7 +88,8 @@ class UrdfDescription:
 
     Attributes:
         path: The file.
-        xml: Its text (possibly rewritten: bounded continuous joints).
+        xml: Its text, rewritten where needed: continuous joints as revolute joints (the angle chart), ``<collision>``
+            elements copied from ``<visual>`` ones (``visual_as_collision``), missing velocity/effort set to 0.
         joints: Joints by name, in file order.
         links: Link names, in file order.
         collisions: Number of ``<collision>`` elements per link.
@@ -175,7 +177,10 @@ def parse_urdf(path: Path, spec: str, available: Sequence[str], continuous_range
         path: The file.
         spec: What the user asked for (for messages).
         available: Robot names (for the RobotNotFound message).
-        continuous_range: If given, continuous joints become revolute joints bounded to ``(lower, upper)`` [rad].
+        continuous_range: If given, continuous joints become revolute joints bounded to ``(lower, upper)`` [rad]
+            (type ``revolute`` in the description). Otherwise they keep type ``continuous`` and are written as
+            revolute joints about the same axis, whose infinite limits :func:`build_models` sets: the joint-angle
+            chart of :mod:`cfpath.model.chart`.
         visual_as_collision: Links without ``<collision>`` whose ``<visual>`` elements are copied as collision ones.
 
     Raises:
@@ -198,26 +203,31 @@ def parse_urdf(path: Path, spec: str, available: Sequence[str], continuous_range
         parent, child = element.find("parent"), element.find("child")
         if parent is None or child is None:
             raise RobotError(f"{path.name}: joint {name!r} has no parent or child link", link=name)
-        if kind == "continuous" and continuous_range is not None:
-            lo, hi = (float(v) for v in continuous_range)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ValueError(f"continuous_range must be two finite numbers lower < upper [rad], got {continuous_range!r}")
+        if kind == "continuous":  # the joint-angle chart: a revolute joint (unbounded, see build_models)
+            lo, hi = -math.pi, math.pi  # placeholders: urdfdom refuses infinite limits
+            if continuous_range is not None:
+                lo, hi = (float(v) for v in continuous_range)
+                if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                    raise ValueError(f"continuous_range must be two finite numbers lower < upper [rad], got "
+                                     f"{continuous_range!r}")
+                kind = "revolute"
             element.set("type", "revolute")
             limit = element.find("limit")
             if limit is None:
                 limit = etree.SubElement(element, "limit")
             limit.set("lower", repr(lo))
             limit.set("upper", repr(hi))
-            kind = "revolute"
         limit, mimic = element.find("limit"), element.find("mimic")
         given = {k: _number(limit, k) for k in ("velocity", "effort")}
         if limit is not None:
             for attribute in ("velocity", "effort"):  # urdfdom refuses the whole file without them: "not given"
                 if limit.get(attribute) is None:
                     limit.set(attribute, "0")
+        bounded = kind != "continuous"
         joints[name] = UrdfJoint(
             name, kind, parent.get("link"), child.get("link"),
-            _number(limit, "lower"), _number(limit, "upper"), given["velocity"], given["effort"],
+            _number(limit, "lower") if bounded else None, _number(limit, "upper") if bounded else None,
+            given["velocity"], given["effort"],
             None if mimic is None else (mimic.get("joint"), _number(mimic, "multiplier") or 1.0,
                                         _number(mimic, "offset") or 0.0),
         )
@@ -307,6 +317,7 @@ def build_models(description: UrdfDescription, package_dirs: Sequence[str], spec
             failure = exc
     if model is None:
         raise RobotError(f"{description.path.name}: Pinocchio cannot build the model: {_last_line(failure)}{_said(said)}")
+    unbounded_joints(model, [j.name for j in description.joints.values() if j.type == "continuous"])
     with captured_stderr() as said:
         try:
             collision = pin.buildGeomFromUrdfString(model, description.xml, pin.COLLISION, package_dirs=dirs)

@@ -271,9 +271,10 @@ def _search(robot: Robot, validity: _Validity, start: np.ndarray, goal: np.ndarr
             ou.RNG.setSeed(_ompl_seed(seed))  # restarts the seed sequence of every generator created from here on
             space = ob.RealVectorStateSpace(n)
             bounds = ob.RealVectorBounds(n)
+            lower, upper = robot.sampling_bounds(start, goal)  # finite: a continuous joint's span ± π
             for i in range(n):
-                bounds.setLow(i, float(robot.lower[i]))
-                bounds.setHigh(i, float(robot.upper[i]))
+                bounds.setLow(i, float(lower[i]))
+                bounds.setHigh(i, float(upper[i]))
             space.setBounds(bounds)
             si = ob.SpaceInformation(space)
             si.setStateValidityChecker(lambda s: validity.state(np.array([s[i] for i in range(n)])))
