@@ -54,6 +54,10 @@ class Robot(JointSpace):
 
     A Robot owns one ``pinocchio.Data`` workspace, so one Robot must not be used from several threads at once.
 
+    Joint coordinates (:class:`~cfpath.model.chart.JointSpace`): one per joint, ``nq == nv``; a continuous joint is an
+    unbounded angle [rad] and ``model`` holds it as a revolute joint with infinite limits, so every method here and
+    every Pinocchio call on ``model`` takes the same ``q`` (:mod:`cfpath.model.chart`).
+
     Self-collision: :attr:`self_collision_pairs` lists the link pairs that are checked (from the SRDF, else sampled
     once and cached), :meth:`self_distances` their signed distances, :meth:`check_self_collision` refuses a
     configuration closer than a self clearance (default :data:`DEFAULT_SELF_CLEARANCE`, 5 mm).
