@@ -282,3 +282,12 @@ def test_cli_plans_a_kinova_scenario_past_two_pi(tmp_path, capsys):
         rows = list(csv.reader(f))
     column = rows[0].index("q_j2s6s200_joint_6")
     assert float(rows[-1][column]) == pytest.approx(-7.0, abs=1e-9)
+
+
+def test_velocity_limit_of_a_continuous_joint_is_checked_as_a_revolute_one():
+    robot = pendulum().with_limits(velocity=1.0)
+    with pytest.raises(cfpath.PlanningError, match=r"velocity limit of joint 'joint1' \(1st of 2\) by up to 0.875 rad/s"):
+        cfpath.plan(robot, cfpath.Scene([]), [0.0, 0.0], [4.0, 0.0], duration=4.0, clearance=0.01)  # 15/8 · 4/4 rad/s
+    fastest = cfpath.plan(robot, cfpath.Scene([]), [0.0, 0.0], [4.0, 0.0], duration="min-time", clearance=0.01)
+    assert fastest.limiting == ("velocity", "joint1")
+    assert fastest.duration == pytest.approx(15 / 8 * 4.0 / 1.0, rel=0.01)  # the quintic's peak speed 15Δ/(8T)
