@@ -70,6 +70,7 @@ def dense_min_distance(model, gmodel, scene, q_chart: np.ndarray) -> float:
 
 def test_pendulum_loads_as_two_unbounded_angles():
     robot = pendulum()
+    assert robot.name == "double_pendulum_continuous"  # the preset of that file; loads by that name too
     assert robot.nq == robot.model.nv == 2 and robot.continuous.tolist() == [True, True]
     assert robot.joint_units == ("rad", "rad") and [robot.joint_type(j) for j in range(2)] == ["continuous"] * 2
     assert np.all(robot.lower == -np.inf) and np.all(robot.upper == np.inf)

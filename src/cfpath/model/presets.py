@@ -111,6 +111,9 @@ PRESETS: dict[str, Preset] = {
                           "r_forearm_roll_joint", "r_wrist_flex_joint", "r_wrist_roll_joint"),
                   visual_as_collision=("r_wrist_roll_link", "r_gripper_motor_accelerometer_link", "r_forearm_cam_frame"),
                   summary="PR2 right arm, 7 joints (base, torso, head, left arm, gripper locked; 2 of them continuous)"),
+    "double_pendulum_continuous": Preset(
+        "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+        summary="Double pendulum, 2 continuous joints (its URDF gives no velocity or effort limits: unlimited, warned)"),
     "b1_z1": Preset("b1_description/urdf/b1-z1.urdf", "b1_description/srdf/b1-z1.srdf", "gripperStator",
                     joints=tuple(f"joint{k}" for k in range(1, 7)), home_state="standing_with_arm_home",
                     visual_as_collision=("link01", "link05"),
