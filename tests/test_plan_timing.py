@@ -165,6 +165,48 @@ def test_min_time_is_recertified(fast):
     np.testing.assert_allclose(p.trajectory(s * p.duration)[0], ref.trajectory(s * ref.duration)[0], atol=1e-12)
 
 
+def test_min_time_certificate_carries_over_exactly_for_still_obstacles(fast):
+    """Still obstacles: the reference plan's certificate is kept (same configurations); a fresh certificate of the
+    scaled trajectory proves the same clearance within the certificate tolerance, and never more than the dense
+    minimum."""
+    robot, p = fast
+    ref = cfpath.plan(robot, p.scene, p.start, p.goal, p.reference_duration, 0.05, bump_kind="smooth")
+    c = p.duration / ref.duration
+    assert p.min_clearance == ref.min_clearance
+    assert p.min_clearance_time == pytest.approx(ref.min_clearance_time * c, rel=1e-12)
+    assert p.obstacle_clearance == ref.obstacle_clearance
+    checker = p.scene.checker(robot)
+    checker.reset()
+    fresh = cfpath.certify(checker, p.trajectory, tolerance=2.5e-4)
+    assert abs(fresh.lower_bound - p.min_clearance) <= 2.5e-4 + 1e-3  # both within their tolerances of the minimum
+    d = dense_distances(robot, p.scene, p.trajectory(np.linspace(0.0, p.duration, 1501))[0])
+    assert max(fresh.lower_bound, p.min_clearance) <= d.min() + 1e-9
+
+
+def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
+    """A ball that sits on the path early and drifts away: at the reference duration the arm reaches it long after
+    it left, in the shortest duration it would hit it; the scaled trajectory is certified at its own times."""
+    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, 1.0)
+    mid = arm6.tool_position(nominal(0.5)[0])
+    v = np.array([0.0, 0.0, 0.04])
+    scene = cfpath.Scene([cfpath.Sphere(mid, 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
+    free = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.02)
+    ref = cfpath.plan(arm6, scene, arm6.home, GOAL, free.reference_duration, 0.02)
+    assert ref.min_clearance >= 0.02
+    with pytest.raises(cfpath.PlanningError, match="re-certified") as info:
+        cfpath.plan(arm6, scene, arm6.home, GOAL, "min-time", 0.02)
+    assert info.value.constraint == "clearance"
+    # far enough to stay clear at any timing: certified anew at the scaled trajectory's times, below the dense minimum
+    far = cfpath.Scene([cfpath.Sphere(mid + [0.0, 0.0, 0.25], 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
+    p = cfpath.plan(arm6, far, arm6.home, GOAL, "min-time", 0.02)
+    t = np.linspace(0.0, p.duration, 1501)
+    from .test_moving import dense_moving
+
+    d = dense_moving(arm6, far, p.trajectory, t)
+    assert 0.02 <= p.min_clearance <= d.min() + 1e-9
+    assert p.min_clearance_time <= p.duration
+
+
 def test_min_time_longer_than_a_deadline_is_refused(fast):
     robot, p = fast
     with pytest.raises(cfpath.PlanningError, match="max_duration"):

@@ -17,11 +17,14 @@ do not bind and the windows are those of the obstacles alone. The planned path i
   :data:`ENERGY_GRID` durations then a golden-section refinement, each duration a vector sum over one dynamics
   pass (:class:`EnergyCurve` holds the grid, with the peak power and torque, for :mod:`cfpath.timing_figure`).
 
-The scaled trajectory is re-checked against the velocity, acceleration and jerk limits
-(:func:`cfpath.planning.limits.check_scaled_limits`; its configurations are the plan's, inside the position limits)
-and re-certified (:func:`cfpath.certify.certify` on the
-scaled trajectory: its configurations are those of the certified plan, its motion bounds are not), and the
-clearance it proves must reach the requested one.
+The limits of the scaled trajectory follow from the reference's: its velocity, acceleration and jerk bounds are the
+reference's rigorous peaks times ``k``, ``k²``, ``k³`` (``k = T_ref / T``; checked against the limits without a new
+evaluation, :func:`_check_scaled`), and its configurations are the plan's, inside the position limits. Its clearance
+certificate is the reference plan's when the obstacles stand still: a certificate bounds the distance at every
+configuration the continuous path passes through, and the scaled trajectory passes through the same ones in the same
+order, so the bound holds as it is (its sample times scale by ``T / T_ref``; the self-collision clearance likewise).
+Obstacles that move in time meet the path at other times: then the scaled trajectory is certified anew
+(:func:`cfpath.certify.certify`) and the clearance it proves must reach the requested one.
 """
 
 from __future__ import annotations
@@ -65,6 +68,8 @@ DYNAMICS_SAMPLES = 193
 #: Around the lowest per-sample effort factors (:data:`REFINE_PEAKS` per joint), :data:`REFINE_POINTS` more samples
 #: on each side: the torque peak that sets a duration is found between the uniform samples.
 REFINE_PEAKS, REFINE_POINTS = 1, 6
+#: Joints whose uniformly sampled effort factor is more than this times the smallest factor are not refined.
+REFINE_REACH = 1.25
 
 
 @dataclass(frozen=True)
@@ -113,26 +118,46 @@ def energy_curve(robot: Robot, trajectory: Trajectory, durations, chosen: float)
     return EnergyCurve(Ts, rows[:, 0], rows[:, 1], rows[:, 2], float(chosen))
 
 
-def _refined_effort_factor(robot: Robot, trajectory: Trajectory, dyn: _Dynamics, effort: np.ndarray) -> np.ndarray:
+def _refined_effort_factor(robot: Robot, trajectory: Trajectory, dyn: _Dynamics, effort: np.ndarray,
+                           binding: float = math.inf) -> np.ndarray:
     """The effort factor per joint from the uniform samples of ``dyn``, refined around the binding samples: for each
-    joint, :data:`REFINE_POINTS` more samples on both intervals next to each of its :data:`REFINE_PEAKS` lowest
-    per-sample factors (the torque peaks between the uniform samples that set the duration)."""
+    joint whose uniform factor is within :data:`REFINE_REACH` of ``binding`` (the smallest factor of the other limits)
+    or of the smallest effort factor, :data:`REFINE_POINTS` more samples on both intervals next to each of its
+    :data:`REFINE_PEAKS` lowest per-sample factors (the torque peaks between the uniform samples that set the
+    duration). A joint whose factor is farther than that cannot set the duration: the peak between two samples of a
+    smooth torque differs from the sampled one by far less than :data:`REFINE_REACH` (a factor of 1.25 on k is 1.56
+    on the torque left to the motion)."""
     h, g = dyn.h, dyn.g
+    uniform = _effort_factor(h, g, effort)
+    if not np.isfinite(effort).any() or np.any(np.abs(g) > effort):
+        return uniform
+    near = np.isfinite(effort) & (uniform <= REFINE_REACH * min(binding, float(uniform.min())))
+    if not near.any():
+        return uniform
     with np.errstate(divide="ignore", invalid="ignore"):
         room = np.where(h > 0.0, (effort - g) / h, np.where(h < 0.0, (effort + g) / -h, np.inf))
-    if not np.isfinite(effort).any() or np.any(np.abs(g) > effort):
-        return _effort_factor(h, g, effort)
     dt = dyn.t[1] - dyn.t[0]
-    centres = np.unique(dyn.t[np.argsort(room, axis=0)[:REFINE_PEAKS][:, np.isfinite(effort)].ravel()])
+    centres = np.unique(dyn.t[np.argsort(room, axis=0)[:REFINE_PEAKS][:, near].ravel()])
     extra = np.unique(np.clip((centres[:, None] + np.linspace(-dt, dt, 2 * REFINE_POINTS + 1)[None]).ravel(),
                               0.0, dyn.T0))
     q, qd, qdd = trajectory(extra)
     h2, g2 = _torque_parts(robot, q, qd, qdd)
-    return _effort_factor(np.vstack([h, h2]), np.vstack([g, g2]), effort)
+    return np.minimum(uniform, _effort_factor(h2, g2, effort))
 
 
-def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics
-             ) -> tuple[float, str, int]:
+@dataclass(frozen=True)
+class _Shortest:
+    """What :func:`shortest` finds: the duration [s], the ``(limit, joint index)`` that sets it, and the kinematic
+    peaks of the path at its own timing: per limit, the rigorous peak per joint ``(nq,)`` and the power of the time
+    scale it grows with (velocity 1, acceleration 2, jerk 3)."""
+
+    duration: float
+    limit: str
+    joint: int
+    peaks: dict[str, tuple[np.ndarray, int]]
+
+
+def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics) -> _Shortest:
     """The shortest duration of the path within the limits and ``(limit, joint)`` that sets it: the factors of
     :func:`cfpath.timing.limit_report`, the kinematic peaks on :data:`SAMPLES` samples, the torques of ``dyn``.
 
@@ -144,13 +169,13 @@ def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _D
     h = float(np.diff(t).max())
     _, qd, qdd, jerk = derivatives(trajectory, t)
     jerk_bound, snap_bound = _bounds(trajectory)
-    factor = {
-        "velocity": _ratio(limits.velocity, np.abs(qd).max(axis=0) + trajectory.acceleration_bound() * h / 2.0, 1.0),
-        "acceleration": _ratio(limits.acceleration, np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0, 2.0),
-    }
+    peaks = {"velocity": (np.abs(qd).max(axis=0) + trajectory.acceleration_bound() * h / 2.0, 1),
+             "acceleration": (np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0, 2)}
     if not np.any(acceleration_jumps(trajectory) > 0.0):  # C²: the jerk is bounded
-        factor["jerk"] = _ratio(limits.jerk, np.abs(jerk).max(axis=0) + snap_bound * h / 2.0, 3.0)
-    factor["effort"] = _refined_effort_factor(robot, trajectory, dyn, limits.effort * (1.0 - effort_margin))
+        peaks["jerk"] = (np.abs(jerk).max(axis=0) + snap_bound * h / 2.0, 3)
+    factor = {kind: _ratio(getattr(limits, kind), peak, float(power)) for kind, (peak, power) in peaks.items()}
+    binding = min(float(f.min()) for f in factor.values())
+    factor["effort"] = _refined_effort_factor(robot, trajectory, dyn, limits.effort * (1.0 - effort_margin), binding)
     name, joint, k = "velocity", 0, math.inf
     for kind, f in factor.items():
         j = int(np.argmin(f))
@@ -163,7 +188,27 @@ def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _D
     if not math.isfinite(k):
         raise PlanningError("no limit constrains this path (it does not move): its duration is arbitrary",
                             constraint="velocity_limit")
-    return trajectory.duration / k, name, joint
+    return _Shortest(trajectory.duration / k, name, joint, peaks)
+
+
+def _check_scaled(robot: Robot, peaks: dict[str, tuple[np.ndarray, int]], k: float, what: str) -> None:
+    """Raise PlanningError if the path run ``k`` times faster than the timing of ``peaks`` (see :class:`_Shortest`)
+    may exceed a velocity, acceleration or jerk limit.
+
+    The check of :func:`cfpath.planning.limits.check_scaled_limits` without evaluating the scaled trajectory again:
+    each peak is a rigorous bound of a derivative of order p over the reference's continuous time (sampled maxima
+    plus the allowance between samples), and that derivative of the path run k times faster is k^p times it at the
+    corresponding time, so ``k^p · peak`` bounds it over the whole scaled trajectory.
+    """
+    for kind, (peak, power) in peaks.items():
+        limit = getattr(robot, f"{kind}_limit")
+        excess = peak * k**power - limit
+        j = int(np.argmax(excess))
+        if excess[j] > 1e-9 * max(1.0, float(limit[j])):
+            unit = robot.unit(j, power)
+            raise PlanningError(
+                f"{what} exceeds the {kind} limit of {robot.joint_label(j)} by up to {excess[j]:.4g} "
+                f"{unit} (limit {limit[j]:.4g} {unit})", constraint=f"{kind}_limit", amount=float(excess[j]))
 
 
 def reference_duration(robot: Robot, nominal: Trajectory) -> float:
@@ -219,11 +264,10 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     Returns:
         The plan at the duration found, with ``limiting`` and (min-energy) ``energy_curve`` set.
     """
-    from .limits import check_scaled_limits
-
     reference = planner(reference_duration(robot, nominal))
     dyn = _Dynamics(robot, reference.trajectory)
-    t_min, limit, joint = shortest(robot, reference.trajectory, effort_margin, dyn)
+    found = shortest(robot, reference.trajectory, effort_margin, dyn)
+    t_min, limit, joint = found.duration, found.limit, found.joint
     t_min *= 1.0 + 1e-6  # the factors are exact; keep round-off on the admissible side
     limiting: tuple[str, str | None] = (limit, robot.joint_names[joint])
     if max_duration is not None and t_min > max_duration:
@@ -248,21 +292,31 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     traj = scaled(reference.trajectory, T)
     if curve is not None:
         curve = replace(curve, chosen=traj.duration)
-    check_scaled_limits(robot, traj, f"the {mode} trajectory", SAMPLES)
+    c = traj.duration / reference.duration
+    _check_scaled(robot, found.peaks, 1.0 / c, f"the {mode} trajectory")
     checker = reference.scene.checker(robot)
-    checker.reset()
-    cert = certify(checker, traj, tolerance=certificate_tolerance, sufficient=reference.clearance, max_gap=tolerance)
-    # the configurations are the certified ones: with static obstacles only round-off could fail this; obstacles
-    # that move in time meet the path at other times, and this certificate is then the one that counts
-    if cert.lower_bound < reference.clearance:
-        raise PlanningError(
-            f"duration={mode!r}: the re-certified {T:.4g} s trajectory proves only {cert.lower_bound:.4g} m, below the "
-            f"clearance {reference.clearance:.4g} m", constraint="clearance",
-            amount=float(reference.clearance - cert.lower_bound))
-    names = reference.scene.names
-    per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(names)}
-    return replace(reference, trajectory=traj, nominal=scaled(reference.nominal, T), min_clearance=cert.lower_bound,
-                   min_clearance_time=cert.t_min, obstacle_clearance=per_obstacle, certificate=cert,
+    cert = reference.certificate
+    if cert is None or checker.timed:
+        # obstacles that move in time meet the path at other times: a new certificate, the one that counts
+        checker.reset()
+        cert = certify(checker, traj, tolerance=certificate_tolerance, sufficient=reference.clearance,
+                       max_gap=tolerance)
+        if cert.lower_bound < reference.clearance:
+            raise PlanningError(
+                f"duration={mode!r}: the re-certified {T:.4g} s trajectory proves only {cert.lower_bound:.4g} m, below "
+                f"the clearance {reference.clearance:.4g} m", constraint="clearance",
+                amount=float(reference.clearance - cert.lower_bound))
+        names = reference.scene.names
+        per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(names)}
+        found_clearance, found_time = cert.lower_bound, cert.t_min
+    else:
+        # still obstacles: the certificate bounds the distance at every configuration of the path, which the scaled
+        # trajectory runs through in the same order (q_T(t) = q_ref(t / c)): it holds as it is, its times scaled
+        cert = cert._replace(t_min=cert.t_min * c)
+        per_obstacle = dict(reference.obstacle_clearance)
+        found_clearance, found_time = reference.min_clearance, reference.min_clearance_time * c
+    return replace(reference, trajectory=traj, nominal=scaled(reference.nominal, T), min_clearance=found_clearance,
+                   min_clearance_time=found_time, obstacle_clearance=per_obstacle, certificate=cert,
                    limiting=limiting, energy_curve=curve, reference_duration=reference.duration)
 
 
