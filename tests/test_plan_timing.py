@@ -8,6 +8,7 @@ Pinocchio RNEA, energies integrated on dense samples of each scaled trajectory, 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -100,6 +101,49 @@ def test_jerk_limit_applies_to_c2_trajectories_only(arm6):
         cfpath.plan(arm6.with_limits(acceleration=0.9 * jump), scene, start, GOAL, 10.0, 0.0, amplitude=amp,
                     period=6.0)
     assert info.value.constraint == "acceleration_limit"
+
+
+def test_generic_default_limits_are_reported_not_enforced(ur5):
+    """UR5 has only the generic defaults (5 rad/s², 50 rad/s³): a plan above them succeeds and warns with the
+    quintic's analytic peaks (10/√3 Δ/T² and 60 Δ/T³); given limits (with_limits, a scenario's [limits]) refuse it."""
+    from cfpath.limit_check import MotionLimitWarning, motion_limit_check
+
+    start, goal = ur5.home, ur5.home + np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    acc, jerk = 1.2 * 10.0 / math.sqrt(3.0), 1.2 * 60.0  # in 1 s
+    with pytest.warns(MotionLimitWarning, match=r"acceleration 6\.928 rad/s² at joint 'shoulder_pan_joint' \(1st of "
+                      r"6\) \(generic default 5 rad/s²\); jerk 72 rad/s³") as caught:
+        p = cfpath.plan(ur5, cfpath.Scene([]), start, goal, 1.0, 0.02)
+    assert all("robot.with_limits" in str(w.message) for w in caught)
+    check = motion_limit_check(ur5, p.trajectory)
+    assert check.enforced == (False, False)
+    assert acc <= check.acceleration_peak[0] <= acc * 1.001 and np.all(check.acceleration_peak[1:] == 0.0)
+    assert check.jerk_peak is not None and jerk <= check.jerk_peak[0] <= jerk * 1.001
+    _, _, _, qdd, q3 = dense(p.trajectory)
+    assert np.all(np.abs(qdd).max(axis=0) <= check.acceleration_peak + 1e-9)
+    assert np.all(np.abs(q3).max(axis=0) <= check.jerk_peak * (1 + 1e-4))
+    assert [(k, j) for k, j, _, _ in check.exceeded()] == [("acceleration", 0), ("jerk", 0)]
+    report = check.as_dict(ur5.joint_names)
+    assert report["acceleration"]["exceeded"] == ["shoulder_pan_joint"] and not report["jerk"]["enforced"]
+    # given limits are enforced: robot.with_limits, and a scenario's [limits] (the other one, a default, warns)
+    for robot, given, default in ((ur5.with_limits(acceleration=5.0), "acceleration", "jerk"),
+                                  (parse_scenario({"robot": "ur5", "start": list(start), "goal": list(goal),
+                                                   "duration": 1.0, "clearance": 0.02, "limits": {"jerk": 50.0}}
+                                                  ).load_robot(), "jerk", "acceleration")):
+        with pytest.raises(cfpath.PlanningError) as info, pytest.warns(MotionLimitWarning, match=default) as caught:
+            cfpath.plan(robot, cfpath.Scene([]), start, goal, 1.0, 0.02)
+        assert info.value.constraint == f"{given}_limit"
+        assert not any(f"{given} " in str(w.message) for w in caught)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # given limits that hold, or a plan below the defaults: no warning
+        cfpath.plan(ur5.with_limits(acceleration=7.0, jerk=73.0), cfpath.Scene([]), start, goal, 1.0, 0.02)
+        cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # 1.73 rad/s², 9 rad/s³
+    # a cosine window: the jerk is unbounded, not reported; its acceleration jumps count as accelerations
+    arm = cfpath.load_robot("arm6")
+    amp = np.array([0.0, 0.4, 0.25, 0.0, 0.0, 0.0]) * (GOAL - arm.home)
+    fixed = cfpath.plan(arm, cfpath.Scene([SPHERE]), arm.home, GOAL, 10.0, 0.0, amplitude=amp, period=6.0)
+    check = motion_limit_check(arm, fixed.trajectory)
+    assert check.jerk_peak is None and check.enforced == (True, True)
+    assert np.all(check.acceleration_peak >= fixed.windows[0].acceleration_jump / 2.0)
 
 
 # -- min-time ---------------------------------------------------------------------------------------------------------

@@ -5,6 +5,7 @@ arm6's documented ones, :meth:`~cfpath.Robot.with_limits`, a scenario's ``[limit
 trajectories only (quintic segments, smooth bumps, non-stop vias): the paper's cosine bump jumps in acceleration at
 its window edges (unbounded jerk), and those jumps are checked against the acceleration limit instead (the
 acceleration is sampled on both sides of every window edge).
+Where a robot has only the generic defaults, a plan that exceeds one warns instead (:mod:`cfpath.limit_check`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import itertools
 import numpy as np
 
 from ..errors import PlanningError
+from ..limit_check import warn_default_limits
 from ..robot import Robot
 from ..timing import _bounds, _grid, acceleration_jumps, derivatives
 from ..trajectory import Trajectory
@@ -120,8 +122,11 @@ def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[
 
 def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = True) -> None:
     """Raise PlanningError (``constraint="acceleration_limit"`` or ``"jerk_limit"``, ``amount`` the excess) if the
-    trajectory may exceed a given acceleration or (``jerk``) jerk limit (see the module docstring)."""
+    trajectory may exceed a given acceleration or (``jerk``) jerk limit (see the module docstring). A final check
+    (``jerk``) warns where it exceeds a generic default instead (:func:`cfpath.limit_check.warn_default_limits`)."""
     check_acc, check_jerk = robot.motion_limits_given
+    if jerk and not (check_acc and check_jerk):
+        warn_default_limits(robot, traj)
     check_jerk = check_jerk and jerk
     if not (check_acc or check_jerk):
         return
@@ -150,7 +155,8 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=(), *, jerk
     between samples; acceleration and jerk where given, see the module docstring).
 
     ``problems``: the optimised windows' problems, if any, whose grids give the check inside the windows.
-    ``jerk=False``: no jerk check (the nominal of a plan whose windows may be cosine bumps, unbounded in jerk).
+    ``jerk=False``: no jerk check (the nominal of a plan whose windows may be cosine bumps, unbounded in jerk), and
+    no warning about the generic defaults (the plan's final trajectory is checked after).
     """
     if not traj.windows and traj.stops:
         pos = np.zeros(robot.nq) - 1.0  # rest-to-rest quintic segments stay between their end points, checked on input
