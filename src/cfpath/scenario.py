@@ -66,7 +66,6 @@ TOML of at most :data:`MAX_FILE_BYTES`, nested at most a few hundred levels.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from dataclasses import dataclass, field
@@ -75,32 +74,23 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import (
-    _LENGTH,
-    _check_keys,
-    _goal,
-    _number,
-    _resolve,
-    _show,
-    _unprefixed,
-    _vector,
-)
+from ._fields import _check_keys, _goal, _number, _resolve, _show, _unprefixed, _vector
+from ._scenario_tables import controller_table, obstacles_table, plant_table, self_collision_fields
 from ._scenario_timing import timing_fields
 from ._stderr import captured_stderr
-from ._validate import MAX_COORDINATE, MIN_STEP
+from ._validate import MIN_STEP
 from .errors import CfpathError, ScenarioError
 from .ik import ToolGoal, goal_configuration
 from .model.collision import DEFAULT_SELF_CLEARANCE
+from .robot import Robot, load_robot
+from .scene import Obstacle, Scene
+from .simulate import MAX_STEPS
+from .trajectory import paper_amplitude
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
-from .geometry.moving import motion_from_table
-from .robot import Robot, load_robot
-from .scene import Box, Capsule, Cylinder, Mesh, Obstacle, Scene, Sphere
-from .simulate import MAX_STEPS
-from .trajectory import paper_amplitude
 
 __all__ = ["MAX_FILE_BYTES", "Scenario", "load_scenario", "parse_scenario"]
 
@@ -110,15 +100,7 @@ MAX_FILE_BYTES = 1 << 20
 _TOP = {"robot", "tool_frame", "start", "goal", "via", "duration", "clearance", "bump", "amplitude", "paper_A", "period",
         "dt", "fallback", "seed", "stop", "max_duration", "effort_margin", "limits", "self_clearance", "allowed",
         "obstacles", "controller", "plant"}
-_OBSTACLE_FIELDS = {
-    "sphere": ({"center", "radius"}, set()),
-    "box": ({"center", "size"}, {"rpy"}),
-    "cylinder": ({"center", "radius", "length"}, {"rpy"}),
-    "capsule": ({"center", "radius", "length"}, {"rpy"}),
-    "mesh": ({"path"}, {"center", "rpy", "scale"}),
-}
-_CONTROLLER = {"type", "omega", "kp", "kv"}
-_PLANT = {"payload", "payload_com", "mass_scale"}
+
 
 
 @dataclass(frozen=True)
@@ -266,58 +248,6 @@ class Scenario:
         return plant
 
 
-# -- field parsing (the primitives are in cfpath._fields) -----------------------------------------------------
-
-
-def _obstacle(table: Any, k: int, base: Path) -> Obstacle:
-    """An obstacle, with its ``[obstacles.motion]`` table if it has one (:func:`motion_from_table`)."""
-    if not (isinstance(table, dict) and "motion" in table):
-        return _fixed_obstacle(table, k, base)
-    obstacle = _fixed_obstacle({key: v for key, v in table.items() if key != "motion"}, k, base)
-    try:
-        return dataclasses.replace(obstacle, motion=motion_from_table(table["motion"]))
-    except ValueError as exc:
-        raise ScenarioError(f"obstacles[{k}].motion", str(exc)) from exc
-
-
-def _fixed_obstacle(table: Any, k: int, base: Path) -> Obstacle:
-    where = f"obstacles[{k}]"
-    if not isinstance(table, dict):
-        raise ScenarioError(where, f"must be a table ([[obstacles]]), got {_show(table)}")
-    kind = table.get("type")
-    if not isinstance(kind, str) or kind not in _OBSTACLE_FIELDS:
-        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(_OBSTACLE_FIELDS)}, got {_show(kind)}")
-    required, optional = _OBSTACLE_FIELDS[kind]
-    _check_keys(table, required | optional | {"type", "name"}, where)
-    missing = sorted(required - set(table))
-    if missing:
-        raise ScenarioError(f"{where}.{missing[0]}", f"missing (a {kind} needs {', '.join(sorted(required))})")
-    name = table.get("name")
-    if name is not None and (not isinstance(name, str) or not name):
-        raise ScenarioError(f"{where}.name", f"must be a non-empty string, got {_show(name)}")
-    f: dict[str, Any] = {}
-    for key in ("center", "size", "rpy"):
-        if key in table:
-            f[key] = _vector(table[key], f"{where}.{key}", 3, bound=None if key == "rpy" else MAX_COORDINATE)
-    for key in ("radius", "length", "scale"):
-        if key in table:
-            f[key] = _number(table[key], f"{where}.{key}", positive=True, bound=None if key == "scale" else _LENGTH)
-    try:
-        if kind == "sphere":
-            return Sphere(f["center"], f["radius"], name=name)
-        if kind == "box":
-            return Box(f["center"], f["size"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
-        if kind == "cylinder":
-            return Cylinder(f["center"], f["radius"], f["length"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
-        if kind == "capsule":
-            return Capsule(f["center"], f["radius"], f["length"], f.get("rpy", (0.0, 0.0, 0.0)), name=name)
-        path = _resolve(table["path"], f"{where}.path", base)
-        with captured_stderr():  # Coal prints to fd 2 on some degenerate meshes; our ValueError says it better
-            return Mesh(path, f.get("center", (0.0, 0.0, 0.0)), f.get("rpy", (0.0, 0.0, 0.0)), f.get("scale", 1.0),
-                        name=name)
-    except ValueError as exc:
-        raise ScenarioError(where, str(exc)) from exc
-
 
 def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | None = None) -> Scenario:
     """Validate a scenario given as a parsed TOML table; relative paths resolve against ``base``.
@@ -382,62 +312,10 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise ScenarioError("seed", f"must be an integer in [0, 2**32), got {_show(seed)}")
-    obstacles_value = data.get("obstacles", [])
-    if not isinstance(obstacles_value, list):
-        raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
-    obstacles = tuple(_obstacle(t, k, base) for k, t in enumerate(obstacles_value))
-    names = [ob.given_name for ob in obstacles if ob.given_name]
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    if repeated:
-        raise ScenarioError("obstacles", f"names must be unique, repeated: {', '.join(repeated)}")
-
-    controller_value = data.get("controller", {})
-    if not isinstance(controller_value, dict):
-        raise ScenarioError("controller", "must be a table ([controller])")
-    _check_keys(controller_value, _CONTROLLER, "controller")
-    ctype = controller_value.get("type", "ctc")
-    if ctype not in ("ctc", "pd"):
-        raise ScenarioError("controller.type", f'must be "ctc" or "pd", got {_show(ctype)}')
-    given = set(controller_value) - {"type"}
-    if "omega" in given and given & {"kp", "kv"}:
-        raise ScenarioError("controller.omega", "give either omega or kp/kv, not both")
-    if ctype == "pd" and len(given & {"kp", "kv"}) == 1:
-        missing = ({"kp", "kv"} - given).pop()
-        raise ScenarioError(f"controller.{missing}", "missing: a pd controller needs both kp and kv (or omega alone)")
-    controller: dict[str, Any] = {"type": ctype}
-    if "omega" in controller_value:
-        controller["omega"] = _number(controller_value["omega"], "controller.omega", positive=True)
-    for key in ("kp", "kv"):
-        if key in controller_value:
-            value = controller_value[key]
-            gain = _vector(value, f"controller.{key}") if isinstance(value, list) else _number(value, f"controller.{key}")
-            if np.any(np.asarray(gain) < 0.0):
-                raise ScenarioError(f"controller.{key}", f"gains must be >= 0, got {_show(value)}")
-            controller[key] = gain
-
-    plant_value = data.get("plant", {})
-    if not isinstance(plant_value, dict):
-        raise ScenarioError("plant", "must be a table ([plant])")
-    _check_keys(plant_value, _PLANT, "plant")
-    plant: dict[str, Any] = {}
-    if "payload" in plant_value:
-        plant["payload"] = _number(plant_value["payload"], "plant.payload", nonnegative=True)
-    if "payload_com" in plant_value:
-        plant["payload_com"] = _vector(plant_value["payload_com"], "plant.payload_com", 3, bound=MAX_COORDINATE)
-    if "payload_com" in plant and "payload" not in plant:
-        raise ScenarioError("plant.payload_com", "given without plant.payload (the payload mass [kg])")
-    if "mass_scale" in plant_value:
-        plant["mass_scale"] = _number(plant_value["mass_scale"], "plant.mass_scale", positive=True)
-
-    self_clearance: float | None = DEFAULT_SELF_CLEARANCE
-    if "self_clearance" in data:
-        value = data["self_clearance"]
-        self_clearance = None if value is False else _number(value, "self_clearance", nonnegative=True)
-    allowed_value = data.get("allowed", [])
-    if not isinstance(allowed_value, list) or not all(
-            isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p) for p in allowed_value):
-        raise ScenarioError("allowed", f"must be a list of [link, obstacle] name pairs, got {_show(allowed_value)}")
-    allowed = tuple((str(p[0]), str(p[1])) for p in allowed_value)
+    obstacles = obstacles_table(data, base)
+    controller = controller_table(data)
+    plant = plant_table(data)
+    self_clearance, allowed = self_collision_fields(data)
 
     return Scenario(
         source=source, robot=robot, tool_frame=tool_frame, start=start, goal=goal, via=via, duration=duration,
