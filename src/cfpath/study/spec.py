@@ -44,12 +44,22 @@ import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from ..errors import CfpathError, ScenarioError
 from ..scenario import Scenario, load_scenario
+from .draws import (
+    PARAMETERS,
+    Distribution,
+    Perturbation,
+    _check_keys,
+    _number,
+    check_value,
+    distribution,
+    perturbation,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -58,167 +68,10 @@ else:  # pragma: no cover - Python 3.10
 
 __all__ = ["PARAMETERS", "Distribution", "Perturbation", "Study", "load_study", "parse_study"]
 
-#: Scalar parameters: name -> (unit, lowest allowed value, whether that value itself is allowed).
-PARAMETERS: dict[str, tuple[str, float, bool]] = {
-    "payload": ("kg", 0.0, True),
-    "mass_scale": ("", 0.0, False),
-    "clearance": ("m", 0.0, True),
-    "duration": ("s", 0.0, False),
-    "omega": ("rad/s", 0.0, False),
-    "q_noise": ("rad", 0.0, True),
-    "qd_noise": ("rad/s", 0.0, True),
-}
 _NOISE = ("q_noise", "qd_noise")
 _TOP = {"scenario", "name", "count", "seed", "vary", "grid"}
 _VECTORS = ("start", "goal", "obstacles")
 _MAX_VARIANTS = 10_000_000
-
-
-def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(name, f"must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _pair(value: Any, name: str, what: str) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(name, f"must be [{what}], got {value!r}")
-    lo, hi = (_number(v, f"{name}[{i}]") for i, v in enumerate(value))
-    if lo > hi:
-        raise ScenarioError(name, f"must be [{what}] with {what.split(', ')[0]} <= {what.split(', ')[1]}, got {value!r}")
-    return lo, hi
-
-
-def _check_keys(table: dict, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ScenarioError(f"{where}.{unknown[0]}" if where else unknown[0],
-                            f"unknown field (allowed: {', '.join(sorted(allowed))})")
-
-
-def check_value(name: str, value: float, field: str, scenario: Scenario) -> float:
-    """``value`` if it is an admissible value of parameter ``name`` for ``scenario``, else a ScenarioError."""
-    unit, low, closed = PARAMETERS[name]
-    suffix = f" {unit}" if unit else ""
-    if value < low or (value == low and not closed):
-        raise ScenarioError(field, f"{value:g}{suffix} is out of range: {name} must be {'>=' if closed else '>'} {low:g}")
-    if name == "duration":
-        if scenario.dt > 0.1 * value:
-            raise ScenarioError(field, f"{value:g} s is too short for the scenario's dt = {scenario.dt:g} s "
-                                       "(duration must be at least 10 dt)")
-        if scenario.period is not None and scenario.period > value:
-            raise ScenarioError(field, f"{value:g} s is shorter than the scenario's window period {scenario.period:g} s")
-    return value
-
-
-@dataclass(frozen=True)
-class Distribution:
-    """The law of one drawn scalar parameter.
-
-    Attributes:
-        kind: ``"uniform"`` (on ``[a, b]``) or ``"normal"`` (mean ``a``, std ``b``).
-        a: Low bound or mean, in the parameter's unit.
-        b: High bound or standard deviation, in the parameter's unit.
-        clip: ``(low, high)`` a normal draw is clipped to, or ``None``.
-    """
-
-    kind: Literal["uniform", "normal"]
-    a: float
-    b: float
-    clip: tuple[float, float] | None = None
-
-    def draw(self, rng: np.random.Generator) -> float:
-        """One value."""
-        if self.kind == "uniform":
-            return float(rng.uniform(self.a, self.b))
-        x = float(rng.normal(self.a, self.b))
-        return x if self.clip is None else min(max(x, self.clip[0]), self.clip[1])
-
-    def describe(self) -> dict[str, Any]:
-        """A JSON-ready description."""
-        if self.kind == "uniform":
-            return {"uniform": [self.a, self.b]}
-        out: dict[str, Any] = {"normal": {"mean": self.a, "std": self.b}}
-        if self.clip is not None:
-            out["clip"] = list(self.clip)
-        return out
-
-
-@dataclass(frozen=True)
-class Perturbation:
-    """Random offsets of a vector (start or goal joints [rad], an obstacle's centre [m]).
-
-    Attributes:
-        kind: ``"normal"`` (``scale`` is the std per component) or ``"uniform"`` (on ``[-scale, scale]``).
-        scale: Per component, ``(n,)``, >= 0.
-    """
-
-    kind: Literal["normal", "uniform"]
-    scale: np.ndarray
-
-    def draw(self, rng: np.random.Generator) -> np.ndarray:
-        """One offset ``(n,)``."""
-        if self.kind == "normal":
-            return rng.normal(0.0, 1.0, self.scale.size) * self.scale
-        return rng.uniform(-1.0, 1.0, self.scale.size) * self.scale
-
-    def describe(self) -> dict[str, Any]:
-        """A JSON-ready description."""
-        return {"std" if self.kind == "normal" else "uniform": self.scale.tolist()}
-
-
-def _perturbation(table: Any, n: int, where: str, unit: str) -> Perturbation:
-    if not isinstance(table, dict):
-        raise ScenarioError(where, f"must be a table with std = ... or uniform = ... [{unit}], got {table!r}")
-    _check_keys(table, {"std", "uniform"}, where)
-    if len(table) != 1:
-        raise ScenarioError(where, f"give exactly one of std (normal) or uniform (half-width) [{unit}]")
-    (kind, value), = table.items()
-    field = f"{where}.{kind}"
-    values = value if isinstance(value, list) else [value]
-    scale = np.array([_number(v, field) for v in values])
-    if scale.size == 1:
-        scale = np.full(n, scale[0])
-    if scale.shape != (n,):
-        raise ScenarioError(field, f"must be one number or {n} numbers [{unit}], got {len(values)}")
-    if np.any(scale < 0.0):
-        raise ScenarioError(field, f"must be >= 0 [{unit}], got {value!r}")
-    scale.setflags(write=False)
-    return Perturbation("normal" if kind == "std" else "uniform", scale)
-
-
-def _distribution(name: str, table: Any, scenario: Scenario) -> Distribution:
-    where = f"vary.{name}"
-    if not isinstance(table, dict):
-        raise ScenarioError(where, f"must be a table with uniform = [low, high] or normal = {{ mean, std }}, got {table!r}")
-    _check_keys(table, {"uniform", "normal", "clip"}, where)
-    kinds = [k for k in ("uniform", "normal") if k in table]
-    if len(kinds) != 1:
-        raise ScenarioError(where, "give exactly one of uniform = [low, high] or normal = { mean = ..., std = ... }")
-    if kinds[0] == "uniform":
-        if "clip" in table:
-            raise ScenarioError(f"{where}.clip", "only a normal draw can be clipped")
-        lo, hi = _pair(table["uniform"], f"{where}.uniform", "low, high")
-        for i, v in enumerate((lo, hi)):
-            check_value(name, v, f"{where}.uniform[{i}]", scenario)
-        return Distribution("uniform", lo, hi)
-    normal = table["normal"]
-    if not isinstance(normal, dict):
-        raise ScenarioError(f"{where}.normal", f"must be a table {{ mean = ..., std = ... }}, got {normal!r}")
-    _check_keys(normal, {"mean", "std"}, f"{where}.normal")
-    for key in ("mean", "std"):
-        if key not in normal:
-            raise ScenarioError(f"{where}.normal.{key}", "missing (a normal draw needs mean and std)")
-    mean = check_value(name, _number(normal["mean"], f"{where}.normal.mean"), f"{where}.normal.mean", scenario)
-    std = _number(normal["std"], f"{where}.normal.std")
-    if std < 0.0:
-        raise ScenarioError(f"{where}.normal.std", f"must be >= 0, got {normal['std']!r}")
-    clip = None
-    if "clip" in table:
-        clip = _pair(table["clip"], f"{where}.clip", "low, high")
-        for i, v in enumerate(clip):
-            check_value(name, v, f"{where}.clip[{i}]", scenario)
-    return Distribution("normal", mean, std, clip)
 
 
 @dataclass(frozen=True)
@@ -344,16 +197,16 @@ def parse_study(data: dict[str, Any], base: Path = Path("."), source: Path | Non
     for key in sorted(set(vary_table) & set(PARAMETERS)):
         if key in grid_table:
             raise ScenarioError(f"vary.{key}", "is also on the grid; a parameter is drawn or on the grid, not both")
-        vary[key] = _distribution(key, vary_table[key], scenario)
+        vary[key] = distribution(key, vary_table[key], scenario)
     start = goal = None
     if "start" in vary_table:
-        start = _perturbation(vary_table["start"], robot.nq, "vary.start", "rad")
+        start = perturbation(vary_table["start"], robot.nq, "vary.start", "rad")
         if scenario.start is None:
             scenario = dataclasses.replace(scenario, start=robot.home.copy())
     if "goal" in vary_table:
         if not isinstance(scenario.goal, np.ndarray) or scenario.goal.ndim != 1:
             raise ScenarioError("vary.goal", "needs a joint-space goal; the base scenario's goal is a tool pose")
-        goal = _perturbation(vary_table["goal"], robot.nq, "vary.goal", "rad")
+        goal = perturbation(vary_table["goal"], robot.nq, "vary.goal", "rad")
     obstacle_names = tuple(scenario.scene().names)
     moves: list[Perturbation | None] = [None] * len(obstacle_names)
     table = vary_table.get("obstacles", {})
@@ -363,12 +216,12 @@ def parse_study(data: dict[str, Any], base: Path = Path("."), source: Path | Non
         raise ScenarioError("vary.obstacles", "the base scenario has no obstacles")
     common = {k: v for k, v in table.items() if not isinstance(v, dict)}
     if common:
-        moves = [_perturbation(common, 3, "vary.obstacles", "m")] * len(obstacle_names)
+        moves = [perturbation(common, 3, "vary.obstacles", "m")] * len(obstacle_names)
     for key, sub in table.items():
         if isinstance(sub, dict):
             if key not in obstacle_names:
                 raise ScenarioError(f"vary.obstacles.{key}", f"no such obstacle (obstacles: {', '.join(obstacle_names)})")
-            moves[obstacle_names.index(key)] = _perturbation(sub, 3, f"vary.obstacles.{key}", "m")
+            moves[obstacle_names.index(key)] = perturbation(sub, 3, f"vary.obstacles.{key}", "m")
 
     grid = {}
     for key, values in grid_table.items():
