@@ -170,16 +170,17 @@ def test_min_time_keeps_every_limit_at_dense_samples(fast):
     assert np.all(q <= robot.upper + 1e-9) and np.all(q >= robot.lower - 1e-9)
 
 
-@pytest.mark.parametrize(("limits", "margin", "expected"), [
-    ({"acceleration": 3.0, "jerk": 40.0}, 0.1, "acceleration"),
-    ({"jerk": 5.0}, 0.0, "jerk"),
-    ({}, 0.0, "velocity"),
-    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort"),
+@pytest.mark.parametrize(("limits", "margin", "expected", "bump"), [
+    ({"acceleration": 3.0, "jerk": 40.0}, 0.1, "acceleration", "smooth"),
+    ({"jerk": 5.0}, 0.0, "jerk", "smooth"),
+    ({}, 0.0, "velocity", "smooth"),
+    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort", "smooth"),
+    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort", "cosine"),  # torque jumps at the edges
 ])
-def test_min_time_is_tight(arm6, limits, margin, expected):
+def test_min_time_is_tight(arm6, limits, margin, expected, bump):
     """Whichever limit binds, the same path 3 % faster exceeds it at the reported joint."""
     robot = arm6.with_limits(**limits)
-    p = cfpath.plan(robot, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.05, bump_kind="smooth",
+    p = cfpath.plan(robot, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.05, bump_kind=bump,
                     effort_margin=margin)
     limit, joint = p.limiting
     assert limit == expected

@@ -62,7 +62,8 @@ ENERGY_GRID = 48
 #: Uniform samples of the kinematic peaks (plus both sides of every via and window edge; the allowances between
 #: samples make the peaks rigorous).
 SAMPLES = 513
-#: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy). The torques are
+#: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy), plus both sides of
+#: every via and window edge (where a cosine window's acceleration, and so the torque, jumps). The torques are
 #: sampled (refined near their peaks, see :data:`REFINE_PEAKS`), not bounded between samples.
 DYNAMICS_SAMPLES = 193
 #: Around the lowest per-sample effort factors (:data:`REFINE_PEAKS` per joint), :data:`REFINE_POINTS` more samples
@@ -96,7 +97,7 @@ class _Dynamics:
 
     def __init__(self, robot: Robot, trajectory: Trajectory, samples: int = DYNAMICS_SAMPLES) -> None:
         self.T0 = trajectory.duration
-        self.t = np.linspace(0.0, self.T0, samples)
+        self.t = _grid(trajectory, samples)  # uniform, plus both sides of every via and window edge
         q, qd, qdd = trajectory(self.t)
         self.h, self.g = _torque_parts(robot, q, qd, qdd)
         self.speed = np.abs(qd)
@@ -136,7 +137,7 @@ def _refined_effort_factor(robot: Robot, trajectory: Trajectory, dyn: _Dynamics,
         return uniform
     with np.errstate(divide="ignore", invalid="ignore"):
         room = np.where(h > 0.0, (effort - g) / h, np.where(h < 0.0, (effort + g) / -h, np.inf))
-    dt = dyn.t[1] - dyn.t[0]
+    dt = float(np.diff(dyn.t).max())
     centres = np.unique(dyn.t[np.argsort(room, axis=0)[:REFINE_PEAKS][:, near].ravel()])
     extra = np.unique(np.clip((centres[:, None] + np.linspace(-dt, dt, 2 * REFINE_POINTS + 1)[None]).ravel(),
                               0.0, dyn.T0))
