@@ -1,6 +1,8 @@
 """Timing a certified path (issue 16): the cost of ``duration="min-time"`` and ``"min-energy"`` against a plan of a
 given duration of the same scene (targets ≤ 1.5× and ≤ 3×), and uniform scaling (min-time) against TOPP-RA retiming
-(``plan.retimed()``) of the same path: duration, peak jerk, energy.
+(``plan.retimed()``) of the same path: duration, peak jerk, energy. In the same run, the cost of a fresh certificate
+of the min-time trajectory (what min-time did before the reference plan's certificate carried over) and the bound it
+proves against the carried one.
 
 The three plans of a task are timed round-robin (``--rounds``, medians), after one untimed plan of each that builds
 the scene's distance checker. Peak jerk and energy are measured independently of cfpath's bounds: central differences
@@ -58,11 +60,21 @@ def measure(task: _tasks.Task, rounds: int) -> dict:
             t0 = time.perf_counter()
             f()
             times[k].append(time.perf_counter() - t0)
+    # A/B in the same run: what a fresh certificate of the min-time trajectory costs (the re-certification that a
+    # still scene no longer needs: the reference plan's certificate carries over), and what it proves
+    fast = plans["min-time"]
+    checker = scene.checker(robot)
+    recert = []
+    for _ in range(rounds):
+        checker.reset()
+        t0 = time.perf_counter()
+        fresh = cfpath.certify(checker, fast.trajectory, tolerance=2.5e-4, sufficient=task.clearance, max_gap=1e-3)
+        recert.append(time.perf_counter() - t0)
     med = {k: statistics.median(v) for k, v in times.items()}
+    recert_s = statistics.median(recert)
     t0 = time.perf_counter()
     retimed = plans["fixed"].retimed()
     retime_s = time.perf_counter() - t0
-    fast = plans["min-time"]
     return {
         "task": task.name,
         "fixed_ms": 1e3 * med["fixed"],
@@ -70,6 +82,10 @@ def measure(task: _tasks.Task, rounds: int) -> dict:
         "min_energy_ms": 1e3 * med["min-energy"],
         "min_time_ratio": med["min-time"] / med["fixed"],
         "min_energy_ratio": med["min-energy"] / med["fixed"],
+        "recertify_ms": 1e3 * recert_s,
+        "with_recertify_ratio": (med["min-time"] + recert_s) / med["fixed"],
+        "carried_bound_m": fast.min_clearance,
+        "fresh_bound_m": fresh.lower_bound,
         "limiting": f"{fast.limiting[0]} {fast.limiting[1]}" if fast.limiting else "",
         "uniform_T_s": fast.duration,
         "toppra_T_s": retimed.duration,
@@ -94,6 +110,9 @@ def main(argv: list[str] | None = None) -> dict:
     print("Planning cost (median ms; targets: min-time <= 1.5x fixed, min-energy <= 3x fixed)")
     print(table(rows, [("task", ""), ("fixed_ms", ".1f"), ("min_time_ms", ".1f"), ("min_time_ratio", ".2f"),
                        ("min_energy_ms", ".1f"), ("min_energy_ratio", ".2f")]))
+    print("\nA/B: min-time keeps the reference plan's certificate (still obstacles); a fresh one would cost")
+    print(table(rows, [("task", ""), ("min_time_ratio", ".2f"), ("recertify_ms", ".1f"), ("with_recertify_ratio", ".2f"),
+                       ("carried_bound_m", ".5f"), ("fresh_bound_m", ".5f")]))
     print("\nUniform scaling (min-time) vs TOPP-RA retiming of the same path (jerk: finite differences, 1 ms)")
     print(table(rows, [("task", ""), ("limiting", ""), ("uniform_T_s", ".3f"), ("toppra_T_s", ".3f"),
                        ("uniform_jerk", ".3g"), ("toppra_jerk", ".3g"), ("uniform_E_J", ".3f"),

@@ -261,8 +261,9 @@ def min_time(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, sampl
     """The shortest duration of the path within the limits, and ``(limit, joint)`` that sets it.
 
     The factors of :func:`limit_report` are exact for the velocity, acceleration and jerk bounds (powers 1, 2, 3 of
-    k) and for the sampled torques; the returned duration is then re-checked (callers re-certify the clearance: the
-    configurations are the same, the motion bounds of the certificate are not).
+    k) and for the sampled torques. The path's configurations are the same at every duration, so a clearance
+    certificate of the path holds for still obstacles; obstacles that move in time need a new one at the new times
+    (as :mod:`cfpath.planning.duration` does).
 
     Raises:
         ValueError: If gravity alone exceeds an effort limit somewhere on the path (no duration helps).
