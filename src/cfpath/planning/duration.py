@@ -65,7 +65,7 @@ SAMPLES = 513
 #: Uniform samples of the one dynamics pass (RNEA: the torques of the effort limit and the energy), plus both sides of
 #: every via and window edge (where a cosine window's acceleration, and so the torque, jumps). The torques are
 #: sampled (refined near their peaks, see :data:`REFINE_PEAKS`), not bounded between samples.
-DYNAMICS_SAMPLES = 193
+DYNAMICS_SAMPLES = 129
 #: Around the lowest per-sample effort factors (:data:`REFINE_PEAKS` per joint), :data:`REFINE_POINTS` more samples
 #: on each side: the torque peak that sets a duration is found between the uniform samples.
 REFINE_PEAKS, REFINE_POINTS = 1, 6
