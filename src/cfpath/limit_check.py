@@ -23,8 +23,10 @@ jumps are part of the acceleration peak instead.
 
 from __future__ import annotations
 
+import sys
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -36,6 +38,17 @@ __all__ = ["MotionLimitCheck", "MotionLimitWarning", "motion_limit_check", "warn
 
 #: relative slack before a peak counts as above its limit (round-off)
 _SLACK = 1e-9
+#: cfpath's own source folder: warnings point at the first caller outside it
+_PACKAGE = str(Path(__file__).resolve().parent)
+
+
+def _caller_level() -> int:
+    """The ``stacklevel`` of the first frame outside cfpath (the user's ``cfpath.plan`` call), for
+    :func:`warnings.warn` called from :func:`warn_default_limits` (plans nest: min-time, the global route)."""
+    level, frame = 2, sys._getframe(2)
+    while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(_PACKAGE):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 class MotionLimitWarning(UserWarning):
@@ -146,5 +159,5 @@ def warn_default_limits(robot: Robot, trajectory: Trajectory) -> MotionLimitChec
             f"the trajectory reaches {'; '.join(parts)} ({len(joints)} joint(s) above a default): the defaults are reported, "
             "not enforced, on a plan of a given duration; give the arm's limits (robot.with_limits(acceleration=..., "
             "jerk=...) or a scenario's [limits]) to enforce them, or plan with duration=\"min-time\"",
-            MotionLimitWarning, stacklevel=2)
+            MotionLimitWarning, stacklevel=_caller_level())
     return check
