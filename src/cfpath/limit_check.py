@@ -27,6 +27,7 @@ import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 
 import numpy as np
 
@@ -45,9 +46,11 @@ _PACKAGE = str(Path(__file__).resolve().parent)
 def _caller_level() -> int:
     """The ``stacklevel`` of the first frame outside cfpath (the user's ``cfpath.plan`` call), for
     :func:`warnings.warn` called from :func:`warn_default_limits` (plans nest: min-time, the global route)."""
-    level, frame = 2, sys._getframe(2)
+    level = 2
+    frame: FrameType | None = sys._getframe(2)
     while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(_PACKAGE):
-        frame, level = frame.f_back, level + 1
+        frame = frame.f_back
+        level += 1
     return level
 
 
