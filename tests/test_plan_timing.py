@@ -8,6 +8,7 @@ Pinocchio RNEA, energies integrated on dense samples of each scaled trajectory, 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -102,6 +103,49 @@ def test_jerk_limit_applies_to_c2_trajectories_only(arm6):
     assert info.value.constraint == "acceleration_limit"
 
 
+def test_generic_default_limits_are_reported_not_enforced(ur5):
+    """UR5 has only the generic defaults (5 rad/s², 50 rad/s³): a plan above them succeeds and warns with the
+    quintic's analytic peaks (10/√3 Δ/T² and 60 Δ/T³); given limits (with_limits, a scenario's [limits]) refuse it."""
+    from cfpath.limit_check import MotionLimitWarning, motion_limit_check
+
+    start, goal = ur5.home, ur5.home + np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    acc, jerk = 1.2 * 10.0 / math.sqrt(3.0), 1.2 * 60.0  # in 1 s
+    with pytest.warns(MotionLimitWarning, match=r"acceleration 6\.928 rad/s² at joint 'shoulder_pan_joint' \(1st of "
+                      r"6\) \(generic default 5 rad/s²\); jerk 72 rad/s³") as caught:
+        p = cfpath.plan(ur5, cfpath.Scene([]), start, goal, 1.0, 0.02)
+    assert all("robot.with_limits" in str(w.message) for w in caught)
+    check = motion_limit_check(ur5, p.trajectory)
+    assert check.enforced == (False, False)
+    assert acc <= check.acceleration_peak[0] <= acc * 1.001 and np.all(check.acceleration_peak[1:] == 0.0)
+    assert check.jerk_peak is not None and jerk <= check.jerk_peak[0] <= jerk * 1.001
+    _, _, _, qdd, q3 = dense(p.trajectory)
+    assert np.all(np.abs(qdd).max(axis=0) <= check.acceleration_peak + 1e-9)
+    assert np.all(np.abs(q3).max(axis=0) <= check.jerk_peak * (1 + 1e-4))
+    assert [(k, j) for k, j, _, _ in check.exceeded()] == [("acceleration", 0), ("jerk", 0)]
+    report = check.as_dict(ur5.joint_names)
+    assert report["acceleration"]["exceeded"] == ["shoulder_pan_joint"] and not report["jerk"]["enforced"]
+    # given limits are enforced: robot.with_limits, and a scenario's [limits] (the other one, a default, warns)
+    for robot, given, default in ((ur5.with_limits(acceleration=5.0), "acceleration", "jerk"),
+                                  (parse_scenario({"robot": "ur5", "start": list(start), "goal": list(goal),
+                                                   "duration": 1.0, "clearance": 0.02, "limits": {"jerk": 50.0}}
+                                                  ).load_robot(), "jerk", "acceleration")):
+        with pytest.raises(cfpath.PlanningError) as info, pytest.warns(MotionLimitWarning, match=default) as caught:
+            cfpath.plan(robot, cfpath.Scene([]), start, goal, 1.0, 0.02)
+        assert info.value.constraint == f"{given}_limit"
+        assert not any(f"{given} " in str(w.message) for w in caught)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # given limits that hold, or a plan below the defaults: no warning
+        cfpath.plan(ur5.with_limits(acceleration=7.0, jerk=73.0), cfpath.Scene([]), start, goal, 1.0, 0.02)
+        cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # 1.73 rad/s², 9 rad/s³
+    # a cosine window: the jerk is unbounded, not reported; its acceleration jumps count as accelerations
+    arm = cfpath.load_robot("arm6")
+    amp = np.array([0.0, 0.4, 0.25, 0.0, 0.0, 0.0]) * (GOAL - arm.home)
+    fixed = cfpath.plan(arm, cfpath.Scene([SPHERE]), arm.home, GOAL, 10.0, 0.0, amplitude=amp, period=6.0)
+    check = motion_limit_check(arm, fixed.trajectory)
+    assert check.jerk_peak is None and check.enforced == (True, True)
+    assert np.all(check.acceleration_peak >= fixed.windows[0].acceleration_jump / 2.0)
+
+
 # -- min-time ---------------------------------------------------------------------------------------------------------
 
 
@@ -126,16 +170,17 @@ def test_min_time_keeps_every_limit_at_dense_samples(fast):
     assert np.all(q <= robot.upper + 1e-9) and np.all(q >= robot.lower - 1e-9)
 
 
-@pytest.mark.parametrize(("limits", "margin", "expected"), [
-    ({"acceleration": 3.0, "jerk": 40.0}, 0.1, "acceleration"),
-    ({"jerk": 5.0}, 0.0, "jerk"),
-    ({}, 0.0, "velocity"),
-    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort"),
+@pytest.mark.parametrize(("limits", "margin", "expected", "bump"), [
+    ({"acceleration": 3.0, "jerk": 40.0}, 0.1, "acceleration", "smooth"),
+    ({"jerk": 5.0}, 0.0, "jerk", "smooth"),
+    ({}, 0.0, "velocity", "smooth"),
+    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort", "smooth"),
+    ({"acceleration": 100.0, "jerk": 1e4, "velocity": 20.0}, 0.5, "effort", "cosine"),  # torque jumps at the edges
 ])
-def test_min_time_is_tight(arm6, limits, margin, expected):
+def test_min_time_is_tight(arm6, limits, margin, expected, bump):
     """Whichever limit binds, the same path 3 % faster exceeds it at the reported joint."""
     robot = arm6.with_limits(**limits)
-    p = cfpath.plan(robot, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.05, bump_kind="smooth",
+    p = cfpath.plan(robot, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.05, bump_kind=bump,
                     effort_margin=margin)
     limit, joint = p.limiting
     assert limit == expected
@@ -163,6 +208,48 @@ def test_min_time_is_recertified(fast):
     ref = cfpath.plan(robot, p.scene, p.start, p.goal, p.reference_duration, 0.05, bump_kind="smooth")
     s = np.linspace(0.0, 1.0, 301)
     np.testing.assert_allclose(p.trajectory(s * p.duration)[0], ref.trajectory(s * ref.duration)[0], atol=1e-12)
+
+
+def test_min_time_certificate_carries_over_exactly_for_still_obstacles(fast):
+    """Still obstacles: the reference plan's certificate is kept (same configurations); a fresh certificate of the
+    scaled trajectory proves the same clearance within the certificate tolerance, and never more than the dense
+    minimum."""
+    robot, p = fast
+    ref = cfpath.plan(robot, p.scene, p.start, p.goal, p.reference_duration, 0.05, bump_kind="smooth")
+    c = p.duration / ref.duration
+    assert p.min_clearance == ref.min_clearance
+    assert p.min_clearance_time == pytest.approx(ref.min_clearance_time * c, rel=1e-12)
+    assert p.obstacle_clearance == ref.obstacle_clearance
+    checker = p.scene.checker(robot)
+    checker.reset()
+    fresh = cfpath.certify(checker, p.trajectory, tolerance=2.5e-4)
+    assert abs(fresh.lower_bound - p.min_clearance) <= 2.5e-4 + 1e-3  # both within their tolerances of the minimum
+    d = dense_distances(robot, p.scene, p.trajectory(np.linspace(0.0, p.duration, 1501))[0])
+    assert max(fresh.lower_bound, p.min_clearance) <= d.min() + 1e-9
+
+
+def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
+    """A ball that sits on the path early and drifts away: at the reference duration the arm reaches it long after
+    it left, in the shortest duration it would hit it; the scaled trajectory is certified at its own times."""
+    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, 1.0)
+    mid = arm6.tool_position(nominal(0.5)[0])
+    v = np.array([0.0, 0.0, 0.04])
+    scene = cfpath.Scene([cfpath.Sphere(mid, 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
+    free = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.02)
+    ref = cfpath.plan(arm6, scene, arm6.home, GOAL, free.reference_duration, 0.02)
+    assert ref.min_clearance >= 0.02
+    with pytest.raises(cfpath.PlanningError, match="re-certified") as info:
+        cfpath.plan(arm6, scene, arm6.home, GOAL, "min-time", 0.02)
+    assert info.value.constraint == "clearance"
+    # far enough to stay clear at any timing: certified anew at the scaled trajectory's times, below the dense minimum
+    far = cfpath.Scene([cfpath.Sphere(mid + [0.0, 0.0, 0.25], 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
+    p = cfpath.plan(arm6, far, arm6.home, GOAL, "min-time", 0.02)
+    t = np.linspace(0.0, p.duration, 1501)
+    from .test_moving import dense_moving
+
+    d = dense_moving(arm6, far, p.trajectory, t)
+    assert 0.02 <= p.min_clearance <= d.min() + 1e-9
+    assert p.min_clearance_time <= p.duration
 
 
 def test_min_time_longer_than_a_deadline_is_refused(fast):
