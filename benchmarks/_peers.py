@@ -4,15 +4,19 @@ shortcutting + TOPP-RA), both from PyPI (``pip install -e .[bench]``).
 Each adapter plans one query and returns a :class:`PeerResult` whose ``trajectory`` is timed, so that every planner
 of the comparison ends with the same kind of output as ``cfpath.plan``.
 
-* **OMPL** plans with a Python validity checker on the *same* Pinocchio/Coal collision model cfpath plans on
-  (``robot.collision_model``, convex hulls, every robot geometry × every obstacle), with the clearance as Coal's
-  ``security_margin`` (a pair collides iff its distance is below the margin — exact padding for any shape). Motions
+* **OMPL** plans with a Python validity checker on the *same* validity model cfpath plans on
+  (:class:`benchmarks._validity.ValidityChecker`: ``robot.collision_model``, convex hulls; the robot–obstacle pairs
+  of the scene's distance model, i.e. without the contacts cfpath's cell rule and ``allowed`` leave out, padded by
+  the clearance; the self-collision pairs padded by ``self_clearance``, 5 mm as ``cfpath.plan``'s default), each
+  padding as Coal's ``security_margin`` (a pair collides iff its distance is below the margin — exact padding for
+  any shape), one ``pin.computeCollisions`` per state. ``same_model=False`` restores the obstacle-only checker
+  (every robot geometry × every obstacle). Motions
   are checked every 0.025 rad (OMPL's resolution is a fraction of the space's extent, converted here). After
   ``simplifySolution()`` (OMPL's ``simplifyMax``) the geometric path is timed with **roboplan's TOPP-RA** (Hermite
   mode, the same parameteriser and limits as the roboplan row) when roboplan is installed, otherwise with a
   rest-to-rest quintic per segment whose duration meets the velocity and acceleration limits (:func:`quintic_timing`).
 * **roboplan** loads the robot's URDF itself (its mesh collision model) and checks only robot–obstacle pairs (all
-  robot–robot pairs disabled, as cfpath and the OMPL checker do). roboplan 0.7 has no padding setting, so obstacles
+  robot–robot pairs disabled: unlike cfpath and the OMPL checker, it does not check self-collision). roboplan 0.7 has no padding setting, so obstacles
   are inflated by the clearance: exact for spheres; boxes (+2 d0 per edge) and cylinders (+d0 radius, +2 d0 length)
   then contain the true padded set, so the padding is slightly conservative at their edges and corners.
 
@@ -36,6 +40,11 @@ import pinocchio as pin
 
 import cfpath
 from cfpath.robot import example_robot_data_share
+
+try:
+    from ._validity import DEFAULT_SELF_CLEARANCE, ValidityChecker
+except ImportError:  # run as a script
+    from _validity import DEFAULT_SELF_CLEARANCE, ValidityChecker  # type: ignore[no-redef]
 
 #: Joint-space step between collision checks along an edge [rad], for both peers.
 EDGE_STEP = 0.025
@@ -268,40 +277,41 @@ class OmplPlanner:
 
     Args:
         robot: The robot (its ``collision_model`` is used, as cfpath does).
-        scene: The obstacles.
-        clearance: Padding, as Coal's ``security_margin`` [m].
+        scene: The obstacles (and their ``allowed`` contacts).
+        clearance: Padding of the robot–obstacle pairs, as Coal's ``security_margin`` [m] (cfpath's d0).
         amax: Acceleration limits for the time parameterisation [rad/s²].
         timer: A :class:`ToppraTimer`, or ``None`` for the quintic fallback.
         timeout: Planning time limit per query [s].
+        self_clearance: Padding of the self-collision pairs [m]: pass the ``self_clearance`` the cfpath run it is
+            compared with plans with (``cfpath.plan``'s default 5 mm; ``None``: no self-collision pairs).
+        same_model: ``True`` (default): cfpath's validity model, the pairs its scene plans against (cell rule and
+            ``allowed`` contacts applied) plus the self-collision pairs; ``False``: the old obstacle-only checker
+            (every robot geometry × every obstacle). See :class:`ValidityChecker`.
+        broadphase: AABB culling before the narrow phase (default; ``False``: every pair's GJK), the same answers.
     """
 
     name = "OMPL RRT-Connect"
 
     def __init__(self, robot: cfpath.Robot, scene: cfpath.Scene, clearance: float, amax, timer: ToppraTimer | None,
-                 timeout: float = 5.0) -> None:
+                 timeout: float = 5.0, *, self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
+                 same_model: bool = True, broadphase: bool = True) -> None:
         from ompl import util as ou
 
         ou.setLogLevel(ou.LOG_WARN)
         self.robot, self.timer, self.timeout = robot, timer, timeout
         self.amax = np.broadcast_to(np.asarray(amax, dtype=float), (robot.nq,))
-        gmodel = robot.collision_model.copy()
-        gmodel.removeAllCollisionPairs()
-        n_robot = len(gmodel.geometryObjects)
-        for name, ob in zip(scene.names, scene.obstacles):
-            oid = gmodel.addGeometryObject(pin.GeometryObject(f"obstacle/{name}", 0, 0, ob.placement(), ob.shape()))
-            for k in range(n_robot):
-                gmodel.addCollisionPair(pin.CollisionPair(k, oid))
-        self.gmodel = gmodel
-        self.gdata = gmodel.createData()
-        for request in self.gdata.collisionRequests:
-            request.security_margin = clearance
-        self.data = robot.model.createData()
-        self.checks = 0
+        #: The state validity (cfpath's constraints: see :mod:`benchmarks._validity`).
+        self.validity = ValidityChecker(robot, scene, clearance, self_clearance, same_model=same_model,
+                                        broadphase=broadphase)
+
+    @property
+    def checks(self) -> int:
+        """Number of validity checks so far."""
+        return self.validity.checks
 
     def is_valid(self, q: np.ndarray) -> bool:
-        """No robot–obstacle pair closer than the clearance (stops at the first pair that is)."""
-        self.checks += 1
-        return not pin.computeCollisions(self.robot.model, self.data, self.gmodel, self.gdata, q, True)
+        """Whether ``q`` meets cfpath's constraints (:meth:`ValidityChecker.is_valid`)."""
+        return self.validity.is_valid(q)
 
     def _setup(self, start: np.ndarray, goal: np.ndarray):
         from ompl import base as ob
@@ -317,7 +327,7 @@ class OmplPlanner:
         space.setup()
         ss = og.SimpleSetup(space)
         buf = np.empty(n)
-        is_valid = self.is_valid
+        is_valid = self.validity.is_valid
 
         def validity(state) -> bool:
             for i in range(n):
