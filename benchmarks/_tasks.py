@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import cfpath
+from cfpath.model.collision import DEFAULT_SELF_CLEARANCE
 
 #: Required robot–obstacle distance d0 for every task [m].
 CLEARANCE = 0.02
@@ -127,6 +128,10 @@ RANDOM_CLEARANCE = 0.03
 RANDOM_DURATION = 8.0
 #: The seeds of the headline benchmark.
 RANDOM_SEEDS = tuple(range(200))
+#: Self clearance of the random scenes' plans [m] (``cfpath.plan``'s default).
+RANDOM_SELF_CLEARANCE = DEFAULT_SELF_CLEARANCE
+#: How much farther than required the start and goal must be from every obstacle and self-collision pair [m].
+RANDOM_MARGIN = 0.01
 
 
 @dataclass(frozen=True)
@@ -141,7 +146,8 @@ class RandomScene:
         obstacles: 1–3 obstacles on the straight joint path.
         duration: T [s].
         clearance: d0 [m].
-        draws: How many draws were made until the start and goal cleared the scene by d0 + 1 cm (1 = first).
+        draws: How many draws were made until the start and goal cleared the scene by d0 + 1 cm and the
+            self-collision pairs by 5 mm + 1 cm (1 = first).
     """
 
     robot: str
@@ -188,7 +194,8 @@ def random_scene(robot: cfpath.Robot | str, seed: int) -> RandomScene:
       length 5–12 cm), centred on the tool position at fractions 0.25–0.75 (>= 0.12 apart) of the straight
       joint-space path, plus a N(0, 1.5 cm) offset per axis.
     * d0 = 0.03 m; the whole draw (start, goal, obstacles) is repeated while the start or goal is closer than
-      d0 + 1 cm to an obstacle.
+      d0 + 1 cm to an obstacle (any robot geometry, the world-fixed base included: see :func:`_clear`) or than the
+      self clearance (5 mm) + 1 cm between a pair of ``robot.self_collision_pairs`` (a plan would refuse it).
 
     The stream is ``numpy.random.default_rng([robot index in RANDOM_ROBOTS, seed])``: deterministic per robot
     and seed, independent across robots.
@@ -212,7 +219,23 @@ def random_scene(robot: cfpath.Robot | str, seed: int) -> RandomScene:
         for _k, f in enumerate(_random_fractions(rng, n)):
             centre = robot.tool_position(start + f * (goal - start)) + rng.normal(0.0, 0.015, size=3)
             obstacles.append(_random_obstacle(rng, centre))
-        scene = cfpath.Scene(obstacles)
-        if min(scene.distance(robot, start), scene.distance(robot, goal)) < RANDOM_CLEARANCE + 0.01:
+        if not _clear(robot, obstacles, (start, goal)):
             continue
         return RandomScene(name, seed, start, goal, tuple(obstacles), draws=draws)
+
+
+def _clear(robot: cfpath.Robot, obstacles: list, configurations) -> bool:
+    """Whether every configuration clears every obstacle by d0 + :data:`RANDOM_MARGIN` and every self-collision
+    pair by the self clearance + :data:`RANDOM_MARGIN`.
+
+    The obstacle distances are over *every* robot geometry, the world-fixed base included: cfpath's cell rule
+    (:mod:`cfpath.geometry.cell`) would silently drop an obstacle resting on the base from the plan, so such a draw
+    is redrawn here instead, and every pair a plan of these scenes is checked against is a pair measured here.
+    """
+    model = cfpath.DistanceModel(robot, obstacles)  # no cell rule: all pairs
+    for q in configurations:
+        if model.distances(q).min() < RANDOM_CLEARANCE + RANDOM_MARGIN:
+            return False
+        if robot.self_collision_pairs and robot.self_distances(q).min() < RANDOM_SELF_CLEARANCE + RANDOM_MARGIN:
+            return False
+    return True
