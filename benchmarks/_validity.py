@@ -87,7 +87,10 @@ class ValidityChecker:
                 pairs += [(k, oid, float(clearance), "obstacle") for k in range(n_robot)]
         else:
             with_self = self_clearance is not None and bool(robot.self_collision_pairs)
-            for column in scene.distance_model(robot, self_collision=with_self).columns:
+            # a copy's model: building it leaves nothing in the caller's scene cache (a cfpath run timed on that
+            # scene must not find its self-collision model built by the peer: 1.2–2.4 ms here)
+            own = cfpath.Scene(scene.obstacles, allowed=scene.allowed)
+            for column in own.distance_model(robot, self_collision=with_self).columns:
                 if is_timed(column):
                     raise NotImplementedError(f"column {column.name!r} is a moving obstacle: a state validity "
                                               f"checker has no time")

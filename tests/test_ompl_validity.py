@@ -118,10 +118,10 @@ def test_ompl_validity_follows_the_cell_rule(ur5):
         scene = cfpath.Scene([table, fixture], allowed=[(link, "fixture") for link in ("wrist_3_link", "ee_link",
                                                                                         "wrist_2_link")])
         assert scene.distance(ur5, q) >= d0  # cfpath's model: neither contact counts
-    assert OmplPlanner(ur5, scene, d0, 5.0, None).is_valid(q)
-    assert OmplPlanner(ur5, scene, d0, 5.0, None, broadphase=False).is_valid(q)
-    assert not OmplPlanner(ur5, scene, d0, 5.0, None, same_model=False).is_valid(q)
-    near = cfpath.Scene([table, fixture])  # without ``allowed`` the wrist's contact counts again
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("ignore")  # the peer's own copy of the scene warns about the table too
+        assert OmplPlanner(ur5, scene, d0, 5.0, None).is_valid(q)
+        assert OmplPlanner(ur5, scene, d0, 5.0, None, broadphase=False).is_valid(q)
+        assert not OmplPlanner(ur5, scene, d0, 5.0, None, same_model=False).is_valid(q)
+        near = cfpath.Scene([table, fixture])  # without ``allowed`` the wrist's contact counts again
         assert not OmplPlanner(ur5, near, d0, 5.0, None).is_valid(q)
