@@ -150,6 +150,10 @@ def _check_csv_rate(args: argparse.Namespace, dt: float) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    if args.moving:  # a sphere crossing at 0.2 m/s: static plan vs replanned (its own module)
+        from . import cli_moving
+
+        return cli_moving.run(args)
     from .demo import DEMO_SCENARIOS, demo_scenarios
     from .pipeline import run
     from .report import write_json
@@ -158,7 +162,7 @@ def _demo(args: argparse.Namespace) -> int:
     scenarios = demo_scenarios()
     for scenario in scenarios.values():
         _check_csv_rate(args, scenario.dt)
-    out = Path(args.out)
+    out = Path(args.out if args.out is not None else "cfpath-demo")
     runs = {}
     with OutputFolder(out) as tmp:
         for label, scenario in scenarios.items():
@@ -284,7 +288,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--quiet", "-q", action="store_true", help="no progress messages (warnings and errors stay)")
 
     p = sub.add_parser("demo", help="the paper's study on arm6: fixed vs optimised, and three obstacles")
-    p.add_argument("--out", default="cfpath-demo", help="output folder (default: ./cfpath-demo)")
+    p.add_argument("--out", help="output folder (default: ./cfpath-demo, with --moving ./cfpath-demo-moving)")
+    p.add_argument("--moving", action="store_true",
+                   help="instead: a sphere crossing the arm's path at 0.2 m/s, static plan vs replanned")
     output_options(p)
     p.set_defaults(func=_demo)
     p = sub.add_parser("plan", help="plan and simulate a scenario file, write CSV, report, figures, scene.html")

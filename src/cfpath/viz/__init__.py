@@ -5,7 +5,9 @@ What is drawn (all in the robot's base frame, metres):
 * the robot's visual model, through :class:`pinocchio.visualize.MeshcatVisualizer` (mesh files ``.dae``/``.stl``/
   ``.obj`` of example-robot-data robots, coloured primitives of the bundled ``arm6``), optionally its collision model
   (the convex hulls the planner measures distances to);
-* the obstacles, semi-transparent red (meshes as the convex hull the planner uses);
+* the obstacles, semi-transparent red (meshes as the convex hull the planner uses); an obstacle with a ``motion``
+  moves in the replay (its pose at each frame's time), and the closest approach shown is then the replayed path's
+  against the obstacles where they are at each frame (:mod:`.moving`);
 * the tool path of the nominal trajectory (grey), of the collision-free trajectory (blue) and, when a replayed path is
   given (e.g. a simulated rollout), of that path (orange), drawn as thin tubes;
 * the closest approach of the plan (green): small spheres on both witness points and a segment between them;
@@ -25,7 +27,7 @@ server would keep and written, with the viewer's JavaScript, into one HTML file 
 
 This package is a leaf: nothing in cfpath's core imports it, and importing it starts no process.
 
-Modules: :mod:`.draw` (drawing a plan into any MeshCat viewer), :mod:`.shapes` (obstacle and tube geometry),
+Modules: :mod:`.draw` (drawing a plan into any MeshCat viewer), :mod:`.moving` (moving obstacles), :mod:`.shapes` (obstacle and tube geometry),
 :mod:`.collada` (a COLLADA reader for robot meshes), :mod:`.framing` (camera and ground grid), :mod:`.page` (the
 self-contained HTML page), :mod:`.server` (the live server).
 """

@@ -18,6 +18,7 @@ from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
 from .collada import _Visualizer
 from .controls import REPLAY_NODE, REPLAY_PROPERTY
 from .framing import _CAMERA_FOV, _default_camera, _grid, _local_boxes
+from .moving import closest_along_replay, frame_times, has_motion, obstacle_poses
 from .shapes import _node_name, _obstacle_geometry, _translation, _tube
 from .style import (
     BACKGROUND_BOTTOM,
@@ -95,7 +96,8 @@ def _swatch(color: int, label: str) -> str:
     return f'<span class="cfpath-swatch" style="background:#{color:06x}"></span>{html.escape(label)}'
 
 
-def _info_html(plan: Plan, closest: ObstacleDistance | None, replayed: bool, title: str) -> str:
+def _info_html(plan: Plan, closest: ObstacleDistance | None, replayed: bool, title: str,
+               closest_time: float, moving: bool) -> str:
     lines = [f"<b>{html.escape(title)}</b>"]
     lines.append(
         html.escape(
@@ -106,14 +108,16 @@ def _info_html(plan: Plan, closest: ObstacleDistance | None, replayed: bool, tit
     if closest is not None:
         lines.append(
             html.escape(
-                f"closest approach {1e3 * closest.distance:.1f} mm at t = {plan.min_clearance_time:.2f} s "
-                f"({closest.link} ↔ {closest.obstacle}); certified ≥ {1e3 * plan.min_clearance:.1f} mm"
+                f"closest approach{' along the replay' if moving else ''} {1e3 * closest.distance:.1f} mm at "
+                f"t = {closest_time:.2f} s ({closest.link} ↔ {closest.obstacle}); "
+                f"{'the plan was ' if moving else ''}certified ≥ {1e3 * plan.min_clearance:.1f} mm"
             )
         )
     legend = [_swatch(NOMINAL_COLOR, "nominal"), _swatch(PLANNED_COLOR, "planned")]
     if replayed:
         legend.append(_swatch(REPLAY_COLOR, "replayed"))
-    legend += [_swatch(OBSTACLE_COLOR, "obstacles"), _swatch(CLOSEST_COLOR, "closest approach")]
+    legend += [_swatch(OBSTACLE_COLOR, "obstacles (moving ones animated)" if moving else "obstacles"),
+               _swatch(CLOSEST_COLOR, "closest approach")]
     lines.append("".join(legend))
     lines.append(html.escape("Replay: ▶ play below, or drag the time slider; the page opens at the closest approach"
                              if closest is not None else "Replay: ▶ play below, or drag the time slider"))
@@ -173,8 +177,20 @@ def draw_plan(
         )
     if collision:
         pviz.displayCollisions(True)
-    # The still pose is the closest approach (the witness markers touch the arm), else the first frame.
-    still = closest_frame(plan, len(frames), float(fps), replay_start(q_path, times)) or 0
+    # The still pose is the closest approach (the witness markers touch the arm), else the first frame. With moving
+    # obstacles it is the closest approach along the replay, each obstacle where it is at each frame's time.
+    start = replay_start(q_path, times)
+    times_of_frames = frame_times(len(frames), float(fps), start)
+    moving = has_motion(plan)
+    closest: ObstacleDistance | None
+    if moving:
+        found = closest_along_replay(plan, frames, times_of_frames)
+        closest, closest_time = found if found is not None else (None, math.nan)
+        k_closest = None if found is None else int(np.argmin(np.abs(times_of_frames - closest_time)))
+    else:
+        closest, closest_time = _closest_approach(plan), plan.min_clearance_time
+        k_closest = closest_frame(plan, len(frames), float(fps), start)
+    still = k_closest or 0
     pviz.display(frames[still])
 
     viewer["/Background"].set_property("top_color", list(BACKGROUND_TOP))
@@ -183,6 +199,7 @@ def draw_plan(
     # Obstacles: all drawn; those reaching into the robot's workspace framed by their part inside it.
     space = workspace(robot)
     scene_points = [np.zeros((1, 3))]
+    moving_poses: dict[str, np.ndarray] = {}  # node name → pose at every frame (moving obstacles only)
     for name, obstacle in zip(plan.scene.names, plan.scene.obstacles):
         geometry, pose = _obstacle_geometry(obstacle)
         material = mg.MeshPhongMaterial(
@@ -190,8 +207,14 @@ def draw_plan(
         )
         node = viewer["obstacles"][_node_name(name)]
         node.set_object(geometry, material)
-        node.set_transform(pose)
         bounds = obstacle_points(obstacle)
+        if getattr(obstacle, "motion", None) is not None:  # where it is in the still frame; framed along its motion
+            poses = obstacle_poses(obstacle, times_of_frames)
+            moving_poses[_node_name(name)] = poses
+            pose = poses[still]
+            sweep = poses[:: max(1, len(poses) // 40), :3, 3] - obstacle.placement().translation
+            bounds = np.concatenate([bounds + d for d in sweep], axis=0)
+        node.set_transform(pose)
         if space.reaches(bounds):
             scene_points.append(space.clip(bounds))
 
@@ -236,7 +259,6 @@ def draw_plan(
             viewer["paths"][name].set_object(tube, material)
 
     # Closest approach.
-    closest = _closest_approach(plan)
     if closest is not None:
         marker = mg.MeshLambertMaterial(color=CLOSEST_COLOR)
         for label, point in (("robot_point", closest.robot_point), ("obstacle_point", closest.obstacle_point)):
@@ -286,12 +308,13 @@ def draw_plan(
                 # Rotation and translation only: the static transform set above already carries any mesh scale.
                 frame[pviz.getViewerNodeName(go, gtype)].set_transform(gdata.oMg[k].homogeneous)
         frame["markers"]["tool"].set_transform(_translation(tool_frames[i]))
+        for node_name, poses in moving_poses.items():
+            frame["obstacles"][node_name].set_transform(poses[i])
     viewer.set_animation(anim, play=play, repetitions=1)
 
     # What the page's controls and caption show (see .controls).
-    start = replay_start(q_path, times)
-    k_closest = closest_frame(plan, len(frames), float(fps), start)
-    caption = _info_html(plan, closest, q_path is not None, title if title is not None else f"cfpath — {robot.name}")
+    caption = _info_html(plan, closest, q_path is not None, title if title is not None else f"cfpath — {robot.name}",
+                         closest_time, moving)
     replay = {
         "duration": (len(frames) - 1) / fps,
         "start": start,
