@@ -28,6 +28,7 @@ from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, Obstac
 from .simulate import Rollout, RolloutMetrics, simulate
 from .splice import Spliced, splice
 from .study import Study, load_study, sweep
+from .target import Rendezvous, TargetMotion, rendezvous
 from .trajectory import Trajectory, Window, paper_amplitude
 
 __version__ = "0.1.0"
@@ -53,6 +54,7 @@ __all__ = [
     "PDGravity",
     "Plan",
     "PlanningError",
+    "Rendezvous",
     "ReplanReport",
     "Replanner",
     "Robot",
@@ -68,6 +70,7 @@ __all__ = [
     "Sphere",
     "Spliced",
     "Study",
+    "TargetMotion",
     "ToolGoal",
     "Trajectory",
     "Waypoints",
@@ -79,6 +82,7 @@ __all__ = [
     "load_study",
     "paper_amplitude",
     "plan",
+    "rendezvous",
     "save",
     "simulate",
     "solve_ik",
