@@ -2,7 +2,9 @@
 
 :func:`simulate` integrates the *plant's* rigid-body dynamics ``θ̈ = ABA(θ, θ̇, τ)`` (Pinocchio) under a
 :class:`~cfpath.control.Controller` whose own robot is its *model*, so model mismatch is one argument
-(``plant=robot.with_payload(1.0)`` or ``plant=robot.with_mass_scale(1.2)``).
+(``plant=robot.with_payload(1.0)`` or ``plant=robot.with_mass_scale(1.2)``). This module checks the inputs and
+assembles the :class:`Rollout`; the closed loop is :mod:`cfpath.integrate`, the measurements :mod:`cfpath.measure`,
+the replanning :mod:`cfpath.replan`.
 
 Time grid and control
     ``t_k = k·dt`` for ``k = 0 … N`` with ``N = ⌈duration / dt⌉`` (the trajectory holds its goal at rest past its
@@ -56,15 +58,16 @@ Executed clearance
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
-import pinocchio as pin
 
 from ._validate import MIN_STEP, per_joint, positive
 from .control import Controller
 from .errors import ArgumentTypeError, InvalidArgument, SimulationDiverged
+from .integrate import integrate
+from .measure import base_wrenches, clearances
+from .measure import metrics as measure_metrics
 from .robot import Robot
 from .rollout import Hold, Integrator, Rollout, RolloutMetrics, _frozen
 from .scene import Scene
@@ -91,8 +94,6 @@ DEFAULT_CLEARANCE_DT = 0.01
 MAX_STEPS = 10_000_000
 #: Fewest steps a rollout takes (a coarser ``dt`` gives meaningless metrics).
 _MIN_STEPS = 10
-#: The state is checked for finiteness every this many steps.
-_CHECK_EVERY = 256
 
 
 # -- inputs ------------------------------------------------------------------------------------------------------
@@ -152,232 +153,6 @@ def _check_plant(controller: Controller, plant: Robot, trajectory: Trajectory, s
             f"plant {plant.name!r}: effort limit of joint {plant.joint_names[j]} is {effort[j]} N·m; "
             "saturation needs limits > 0 (pass saturate=False to simulate without them)"
         )
-
-
-# -- the loop ----------------------------------------------------------------------------------------------------
-
-
-def _stage_matrices(h: float, integrator: Integrator) -> tuple[np.ndarray, ...]:
-    """Matrices mapping the work array ``Y = [q; qd; 1; a1; a2; a3; a4]`` ``(7, nq)`` to stage and next states.
-
-    Runge–Kutta–Nyström form of classical RK4 on ``(q, qd)``: stage 2 is ``(q + h/2 qd, qd + h/2 a1)``, stage 3
-    ``(q + h/2 qd + h²/4 a1, qd + h/2 a2)``, stage 4 ``(q + h qd + h²/2 a2, qd + h a3)``, and the step
-    ``q⁺ = q + h qd + h²/6 (a1 + a2 + a3)``, ``qd⁺ = qd + h/6 (a1 + 2a2 + 2a3 + a4)`` — algebraically identical to
-    RK4 on the first-order system, with one small matrix product per stage.
-
-    Row 2 of ``Y`` is all ones, so ``Y.reshape(-1)[: 2 nq + 1]`` is the homogeneous state ``[q; qd; 1]`` the control
-    law takes. The stage matrices ``(3, 7)`` copy that row as their third output row (a stage state ``S`` ``(3, nq)``
-    then flattens to a homogeneous ``[q_s; qd_s; 1; …]`` too); the step matrix ``(2, 7)`` writes ``q⁺, qd⁺`` only.
-    """
-    h2, hh = 0.5 * h, h * h
-    ones = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
-    if integrator == "euler":  # semi-implicit: qd⁺ = qd + h a1, q⁺ = q + h qd⁺
-        return (np.array([[1.0, h, 0, hh, 0, 0, 0], [0.0, 1.0, 0, h, 0, 0, 0]]),)
-    m2 = np.array([[1.0, h2, 0, 0, 0, 0, 0], [0.0, 1.0, 0, h2, 0, 0, 0], ones])
-    m3 = np.array([[1.0, h2, 0, hh / 4, 0, 0, 0], [0.0, 1.0, 0, 0, h2, 0, 0], ones])
-    m4 = np.array([[1.0, h, 0, 0, hh / 2, 0, 0], [0.0, 1.0, 0, 0, 0, h, 0], ones])
-    mf = np.array([[1.0, h, 0, hh / 6, hh / 6, hh / 6, 0], [0.0, 1.0, 0, h / 6, h / 3, h / 3, h / 6]])
-    return m2, m3, m4, mf
-
-
-def _integrate(
-    law,
-    plant: Robot,
-    q0: np.ndarray,
-    qd0: np.ndarray,
-    n_steps: int,
-    dt: float,
-    integrator: Integrator,
-    continuous: bool,
-    lower: np.ndarray | None,
-    upper: np.ndarray | None,
-    noise: np.ndarray | None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Run the closed loop. Returns records ``(n+1, 4, nq)`` of (q, qd, 1, qdd), applied and commanded torques.
-
-    The law gets the homogeneous measured state ``x = [q; qd; 1]`` (:data:`~cfpath.control.ControlLaw`), a view of
-    the work array. ``noise`` ``(n+1, 2 nq + 1)`` is added to it (its last column is 0). With ``continuous`` the
-    law's reference index is ``2k`` at ``t_k`` and ``2k + 1`` at ``t_k + dt/2``.
-    """
-    nq = plant.nq
-    n1, n2 = 2 * nq + 1, 2 * nq
-    model, data = plant.model, plant.model.createData()
-    aba, minimum, maximum, isfinite = pin.aba, np.minimum, np.maximum, np.isfinite
-    mats = _stage_matrices(dt, integrator)
-    rk4 = integrator == "rk4"
-    if rk4:
-        m2, m3, m4, mf = (m.dot for m in mats)
-    else:
-        (mf,) = (m.dot for m in mats)
-    work = np.zeros((7, nq))  # rows: q, qd, 1, a1, a2, a3, a4
-    work[0], work[1], work[2] = q0, qd0, 1.0
-    x = work.reshape(-1)[:n1]  # persistent views of the live state: x = [q; qd; 1]
-    q, qd = work[0], work[1]
-    states = np.empty((n_steps + 1, 4, nq))  # rows of work[:4]: q, qd, 1, a1 = qdd
-    tau_rec = np.empty((n_steps + 1, nq))
-    cmd_rec = np.empty((n_steps + 1, nq))
-    saturate = lower is not None and upper is not None
-    if lower is None or upper is None:  # never read without saturation; arrays keep the loop's types simple
-        lower = upper = np.zeros(nq)
-    stride = 2 if continuous else 1
-
-    def stage(j: int, s: np.ndarray, k: int) -> np.ndarray:
-        """Acceleration at the stage state ``s`` ``(3, nq)`` (rows q, qd, 1) under the law at reference index ``j``."""
-        qs, qds = s[0], s[1]
-        xs = s.reshape(-1)[:n1]
-        if noise is None:
-            cmd = law(j, xs, qs, qds)
-        else:
-            xs = xs + noise[k]
-            cmd = law(j, xs, xs[:nq], xs[nq:n2])
-        return aba(model, data, qs, qds, minimum(maximum(cmd, lower), upper) if saturate else cmd)
-
-    probe = np.asarray(law(0, x, q, qd))
-    if probe.shape != (nq,):
-        raise InvalidArgument(f"the controller's law returned shape {probe.shape}, expected ({nq},) torques [N·m]")
-
-    def diverged(k: int) -> SimulationDiverged:
-        rows = ~(isfinite(states[: k + 1]).all(axis=(1, 2)) & isfinite(tau_rec[: k + 1]).all(axis=1))
-        when = float(np.flatnonzero(rows)[0] if rows.any() else k + 1) * dt
-        return SimulationDiverged(
-            f"the closed loop diverged: the state or torque is not finite at t = {when:.6g} s "
-            f"(gains too high for dt = {dt:g} s, or an unstable controller)",
-            time=when,
-        )
-
-    with np.errstate(all="ignore"):
-        for k in range(n_steps + 1):
-            if noise is None:
-                cmd = law(stride * k, x, q, qd)
-            else:
-                xm = x + noise[k]
-                cmd = law(stride * k, xm, xm[:nq], xm[nq:n2])
-            tau = minimum(maximum(cmd, lower), upper) if saturate else cmd
-            cmd_rec[k] = cmd
-            tau_rec[k] = tau
-            work[3] = aba(model, data, q, qd, tau)
-            states[k] = work[:4]
-            if k == n_steps:
-                break
-            if rk4:
-                if continuous:
-                    j = 2 * k + 1
-                    work[4] = stage(j, m2(work), k)
-                    work[5] = stage(j, m3(work), k)
-                    work[6] = stage(j + 1, m4(work), k)
-                else:
-                    s = m2(work)
-                    work[4] = aba(model, data, s[0], s[1], tau)
-                    s = m3(work)
-                    work[5] = aba(model, data, s[0], s[1], tau)
-                    s = m4(work)
-                    work[6] = aba(model, data, s[0], s[1], tau)
-            work[:2] = mf(work)  # rows q, qd only: the ones row stays 1
-            if not (k & (_CHECK_EVERY - 1)) and not isfinite(x).all():
-                raise diverged(k)
-    if not (isfinite(states).all() and isfinite(tau_rec).all()):
-        raise diverged(n_steps)
-    return states, tau_rec, cmd_rec
-
-
-# -- post-processing ---------------------------------------------------------------------------------------------
-
-
-def _base_wrenches(robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Wrench of the arm on its base ``(n, 6)`` [N, N·m] and the arm's centre of mass ``(n, 3)`` [m]."""
-    model, data = robot.model, robot.model.createData()
-    roots = [i for i in range(1, model.njoints) if model.parents[i] == 0]
-    rnea, com = pin.rnea, pin.centerOfMass
-    # RNEA updates data.liMi but not data.oMi (Pinocchio 4.1); for a joint on the base, oMi = liMi.
-    placement, forces = data.liMi, data.f
-    n = q.shape[0]
-    wrench = np.empty((n, 6))
-    centre = np.empty((n, 3))
-    single = roots[0] if len(roots) == 1 else None
-    for i in range(n):
-        rnea(model, data, q[i], qd[i], qdd[i])
-        if single is not None:
-            wrench[i] = placement[single].act(forces[single]).vector
-        else:
-            wrench[i] = sum(placement[r].act(forces[r]).vector for r in roots)
-        centre[i] = com(model, data, q[i], False)
-    return -wrench, centre
-
-
-def _clearances(scene: Scene, plant: Robot, q: np.ndarray, t: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    idx = np.arange(0, q.shape[0], stride)
-    if idx[-1] != q.shape[0] - 1:
-        idx = np.append(idx, q.shape[0] - 1)
-    if len(scene) == 0:
-        return t[idx], np.zeros((len(idx), 0))
-    checker = scene.distance_model(plant)
-    checker.reset()  # no warm start from earlier queries: the same rollout gives the same clearances, bitwise
-    return t[idx], np.array([checker.distances(q[i], t[i]) for i in idx])  # moving obstacles at the times
-
-
-def _metrics(
-    *,
-    t: np.ndarray,
-    q: np.ndarray,
-    qd: np.ndarray,
-    tau: np.ndarray,
-    cmd: np.ndarray,
-    q_des: np.ndarray,
-    tool: np.ndarray,
-    tool_des: np.ndarray,
-    wrench: np.ndarray,
-    wrench_dyn: np.ndarray,
-    clearance_t: np.ndarray,
-    clearance: np.ndarray,
-    names: Sequence[str],
-    has_scene: bool,
-    plant: Robot,
-    continuous: bool,
-) -> RolloutMetrics:
-    err = q_des - q
-    abs_err = np.abs(err)
-    held = 0.5 * (tau[:-1] + tau[1:]) if continuous else tau[:-1]
-    work = np.abs(held * np.diff(q, axis=0))
-    power = np.abs(tau * qd)
-    peak_torque = np.abs(tau).max(axis=0)
-    clamped = cmd != tau
-    steps = clamped.sum(axis=0)
-    first = np.flatnonzero(clamped.any(axis=1))
-    beyond = np.maximum(np.maximum(q - plant.upper, plant.lower - q), 0.0)
-    min_clearance = min_time = min_name = None
-    if has_scene:
-        if clearance.size:
-            i, o = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
-            min_clearance, min_time, min_name = float(clearance[i, o]), float(clearance_t[i]), names[int(o)]
-        else:
-            min_clearance = math.inf
-    return RolloutMetrics(
-        tracking_error_rms=float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
-        tracking_error_max=float(abs_err.max()),
-        joint_error_rms=_frozen(np.sqrt(np.mean(err**2, axis=0))),
-        joint_error_max=_frozen(abs_err.max(axis=0)),
-        final_error=float(abs_err[-1].max()),
-        tool_error_max=float(np.linalg.norm(tool - tool_des, axis=1).max()),
-        peak_torque=_frozen(peak_torque),
-        peak_torque_command=_frozen(np.abs(cmd).max(axis=0)),
-        torque_ratio=_frozen(peak_torque / plant.effort_limit),
-        saturated=bool(first.size),
-        saturation_steps=_frozen(steps),
-        saturation_time=float(t[first[0]]) if first.size else None,
-        peak_power=_frozen(power.max(axis=0)),
-        peak_total_power=float(power.sum(axis=1).max()),
-        energy=float(work.sum()),
-        energy_per_joint=_frozen(work.sum(axis=0)),
-        base_force_peak=float(np.linalg.norm(wrench[:, :3], axis=1).max()),
-        base_moment_peak=float(np.linalg.norm(wrench[:, 3:], axis=1).max()),
-        base_force_dynamic_peak=float(np.linalg.norm(wrench_dyn[:, :3], axis=1).max()),
-        base_moment_dynamic_peak=float(np.linalg.norm(wrench_dyn[:, 3:], axis=1).max()),
-        peak_velocity_ratio=_frozen(np.abs(qd).max(axis=0) / plant.velocity_limit),
-        position_limit_violation=float(beyond.max()),
-        min_clearance=min_clearance,
-        min_clearance_time=min_time,
-        min_clearance_obstacle=min_name,
-    )
 
 
 # -- entry point -------------------------------------------------------------------------------------------------
@@ -508,20 +283,20 @@ def simulate(
         upper = np.array(plant.effort_limit, dtype=float)
         lower = -upper
 
-    states, tau, cmd = _integrate(law, plant, q0, qd0, n_steps, dt, integrator, continuous, lower, upper, noise)
+    states, tau, cmd = integrate(law, plant, q0, qd0, n_steps, dt, integrator, continuous, lower, upper, noise)
     q, qd, qdd = (np.ascontiguousarray(states[:, i]) for i in (0, 1, 3))
 
     tool = plant.tool_positions(q)
     tool_des = plant.tool_positions(q_des)
-    wrench, centre = _base_wrenches(plant, q, qd, qdd)
+    wrench, centre = base_wrenches(plant, q, qd, qdd)
     weight = plant.total_mass * np.array(plant.model.gravity.linear)
     wrench_dyn = wrench - np.hstack([np.broadcast_to(weight, centre.shape), np.cross(centre, weight)])
     if scene is not None:
-        clearance_t, clearance = _clearances(scene, plant, q, t, clearance_stride)
+        clearance_t, clearance = clearances(scene, plant, q, t, clearance_stride)
         names = scene.names
     else:
         clearance_t, clearance, names = np.zeros(0), np.zeros((0, 0)), ()
-    metrics = _metrics(
+    metrics = measure_metrics(
         t=t,
         q=q,
         qd=qd,
