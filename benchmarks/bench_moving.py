@@ -8,24 +8,32 @@ against the obstacle frozen where it is at t = 0 (what a one-shot planner sees);
 executed clearance is measured against the moving obstacle at the true times.
 
 Reported: the fraction of scenes where the executed path comes closer than d0 (static, replanned), the executed
-minimum clearance distribution, replan wall time p50/p99 over every replan (target p99 <= 10 ms), failures and
-stops, and the energy of the replanned rollout over the static one's.
+minimum clearance distribution, replan wall time p50/p99 over every replan (target p99 <= 10 ms) and the same
+for the replan's CPU time (``time.process_time``: less sensitive to other processes on a shared machine), failures
+and stops, and the energy cost of replanning: the replanned rollout's energy over the static one's (p5/p50/p95,
+mean) and the extra joules. Figures (``results/bench_moving_*.png``): the executed minimum distance over time of
+the first scenes of each robot, static vs replanned, with d0 (``_distance.png``); the distribution of the
+executed minimum clearance, static vs replanned (``_clearance.png``); the energy ratio per scene
+(``_energy.png``).
 
-Run: ``python -m benchmarks moving [--scenes N]`` (N per robot; default 50, i.e. 100 scenes).
+Run: ``python -m benchmarks moving [--scenes N] [--curves K]`` (N per robot, default 50, i.e. 100 scenes; K scenes
+per robot drawn over time, default 4).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
 try:
-    from ._common import table, write_results
+    from ._common import RESULTS, table, write_results
 except ImportError:  # run as a script
-    from _common import table, write_results  # type: ignore[no-redef]
+    from _common import RESULTS, table, write_results  # type: ignore[no-redef]
 
 import cfpath
 
@@ -62,7 +70,7 @@ def scene_for(robot: cfpath.Robot, seed: int):
     return goal, truth, cfpath.Scene([frozen]), speed
 
 
-def run_scene(robot: cfpath.Robot, seed: int) -> dict:
+def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False) -> dict:
     goal, truth, frozen, speed = scene_for(robot, seed)
     row: dict = {"robot": robot.name, "seed": seed, "speed": speed}
     try:
@@ -83,21 +91,84 @@ def run_scene(robot: cfpath.Robot, seed: int) -> dict:
         static_min=float(r_static.metrics.min_clearance), replan_min=float(r_replan.metrics.min_clearance),
         replans=report.replans, failures=report.failures, stops=report.stops,
         times=[e.wall_time for e in report.events if e.outcome != "idle"],
+        cpu_times=[e.cpu_time for e in report.events if e.outcome != "idle"],
         failure_reasons=sorted({e.detail.split(":")[0][:60] for e in report.events if e.detail}),
         energy_ratio=float(r_replan.metrics.energy / r_static.metrics.energy),
+        energy_static=float(r_static.metrics.energy), energy_replan=float(r_replan.metrics.energy),
     )
+    if curves:
+        row["curves"] = {label: (r.clearance_t, r.clearance.min(axis=1))
+                         for label, r in (("static", r_static), ("replanned", r_replan))}
     return row
+
+
+def plot(rows: list[dict], path_prefix) -> list:
+    """The three figures (see the module docstring); returns the paths written."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    done = [r for r in rows if "skipped" not in r]
+    written = []
+    shown = [r for r in done if "curves" in r]
+    if shown:
+        fig = Figure(figsize=(11, 2.6 * math.ceil(len(shown) / 2)), layout="constrained")
+        FigureCanvasAgg(fig)
+        for k, r in enumerate(shown):
+            ax = fig.add_subplot(math.ceil(len(shown) / 2), 2, k + 1)
+            for label, color in (("static", "#ff7f0e"), ("replanned", "#1f77b4")):
+                t, d = r["curves"][label]
+                ax.plot(t, d, color=color, linewidth=1.3, label=f"{label} (min {1e3 * d.min():.0f} mm)")
+            ax.axhline(D0, color="#d62728", linestyle="--", linewidth=1.0, label="d0")
+            ax.axhline(0.0, color="black", linewidth=0.7)
+            ax.set_title(f"{r['robot']} seed {r['seed']}: {r['speed']:.2f} m/s", fontsize=9)
+            ax.set_ylim(min(-0.05, ax.get_ylim()[0]), 0.4)
+            ax.set_xlabel("time [s]", fontsize=8)
+            ax.set_ylabel("distance [m]", fontsize=8)
+            ax.legend(fontsize=7, loc="upper right")
+        path = Path(f"{path_prefix}_distance.png")
+        fig.savefig(path, dpi=110)
+        written.append(path)
+    fig = Figure(figsize=(7, 3.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for key, label, color in (("static_min", "static plan", "#ff7f0e"), ("replan_min", "replanned", "#1f77b4")):
+        values = np.sort([r[key] for r in done])
+        ax.step(values, np.arange(1, len(values) + 1) / len(values), where="post", color=color, label=label)
+    ax.axvline(D0, color="#d62728", linestyle="--", label="d0")
+    ax.set_xlabel("executed minimum clearance [m]")
+    ax.set_ylabel("fraction of scenes")
+    ax.set_title(f"{len(done)} crossing scenes (arm6, UR5)")
+    ax.legend()
+    path = Path(f"{path_prefix}_clearance.png")
+    fig.savefig(path, dpi=110)
+    written.append(path)
+    fig = Figure(figsize=(7, 3.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for name, color in (("arm6", "#2ca02c"), ("ur5", "#9467bd")):
+        ratios = [r["energy_ratio"] for r in done if r["robot"] == name]
+        if ratios:
+            ax.hist(ratios, bins=20, alpha=0.6, color=color, label=f"{name} (median {np.median(ratios):.2f})")
+    ax.axvline(1.0, color="black", linewidth=0.8)
+    ax.set_xlabel("energy of the replanned rollout / the static plan's")
+    ax.set_ylabel("scenes")
+    ax.legend()
+    path = Path(f"{path_prefix}_energy.png")
+    fig.savefig(path, dpi=110)
+    written.append(path)
+    return written
 
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=50, help="scenes per robot")
+    parser.add_argument("--curves", type=int, default=4, help="scenes per robot drawn over time")
     args = parser.parse_args(argv)
     rows = []
     for name in ("arm6", "ur5"):
         robot = cfpath.load_robot(name)
         for seed in range(args.scenes):
-            rows.append(run_scene(robot, seed))
+            rows.append(run_scene(robot, seed, curves=seed < args.curves))
             print(f"{name} {seed}: {rows[-1].get('skipped') or {k: rows[-1][k] for k in ('static_min', 'replan_min')}}",
                   file=sys.stderr)
     summary = []
@@ -106,6 +177,9 @@ def main(argv=None) -> dict:
         if not done:
             continue
         times = np.concatenate([r["times"] for r in done]) * 1e3
+        cpu = np.concatenate([r["cpu_times"] for r in done]) * 1e3
+        ratios = np.array([r["energy_ratio"] for r in done])
+        extra = np.array([r["energy_replan"] - r["energy_static"] for r in done])
         static_min = np.array([r["static_min"] for r in done])
         replan_min = np.array([r["replan_min"] for r in done])
         summary.append({
@@ -118,17 +192,23 @@ def main(argv=None) -> dict:
             "static min p50 [m]": float(np.percentile(static_min, 50)),
             "p50 [ms]": float(np.percentile(times, 50)), "p99 [ms]": float(np.percentile(times, 99)),
             "failures": int(sum(r["failures"] for r in done)), "stops": int(sum(r["stops"] for r in done)),
-            "energy ratio p50": float(np.median([r["energy_ratio"] for r in done])),
+            "cpu p50 [ms]": float(np.percentile(cpu, 50)), "cpu p99 [ms]": float(np.percentile(cpu, 99)),
+            "energy ratio p5": float(np.percentile(ratios, 5)), "energy ratio p50": float(np.median(ratios)),
+            "energy ratio p95": float(np.percentile(ratios, 95)), "energy ratio mean": float(ratios.mean()),
+            "extra energy p50 [J]": float(np.median(extra)),
         })
     columns = [("robot", "s"), ("scenes", "d"), ("skipped", "d"), ("static<d0", ".2f"), ("replan<d0", ".2f"),
                ("replan<d0-1mm", ".2f"), ("replan min p5 [m]", ".4f"), ("replan min p50 [m]", ".4f"),
                ("static min p50 [m]", ".4f"), ("p50 [ms]", ".1f"), ("p99 [ms]", ".1f"), ("failures", "d"),
-               ("stops", "d"), ("energy ratio p50", ".3f")]
+               ("stops", "d"), ("cpu p50 [ms]", ".1f"), ("cpu p99 [ms]", ".1f"), ("energy ratio p5", ".3f"),
+               ("energy ratio p50", ".3f"), ("energy ratio p95", ".3f"), ("energy ratio mean", ".3f"),
+               ("extra energy p50 [J]", ".3f")]
     print(table(summary, columns))
-    payload = {"d0": D0, "duration": DURATION, "summary": summary,
-               "scenes": [{k: v for k, v in r.items() if k != "times"} for r in rows]}
+    figures = plot(rows, RESULTS / "bench_moving")
+    payload = {"d0": D0, "duration": DURATION, "summary": summary, "figures": [p.name for p in figures],
+               "scenes": [{k: v for k, v in r.items() if k not in ("times", "cpu_times", "curves")} for r in rows]}
     path = write_results("bench_moving", payload)
-    print(f"wrote {path}")
+    print(f"wrote {path} and {', '.join(str(p) for p in figures)}")
     return payload
 
 

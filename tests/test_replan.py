@@ -39,6 +39,7 @@ def test_replanning_clears_a_crossing_sphere_the_static_plan_hits(arm6, crossing
     report = rollout.replan
     assert report.replans >= 80 and report.failures == 0
     assert 0.0 < report.replan_time(50) <= report.replan_time(99)
+    assert 0.0 < report.replan_time(50, cpu=True) <= report.replan_time(99, cpu=True)  # CPU time recorded too
     # executed clearance >= d0 − what the tracking error can move the robot's surface by
     slack = float(crossing.scene.checker(arm6).reach @ rollout.metrics.joint_error_max)
     assert rollout.metrics.min_clearance >= D0 - slack - 1e-6
@@ -131,3 +132,28 @@ def test_the_running_reference_is_kept_only_while_it_clears_the_prediction(arm6,
     far = cfpath.Scene([cfpath.Sphere([2.0, 2.0, 2.0], 0.05, motion=cfpath.Linear(velocity=[0.0, 0.0, 0.01]))])
     assert _still_clear(arm6, far, piece, 1.0, T, D0)
     assert not _still_clear(arm6, observe(crossing.scene, 1.0, cfpath.Sensing(), None), piece, 1.0, T, D0)
+
+
+def test_widened_layouts_last_at_least_the_minimum_window():
+    """Replans widen short windows about their middle, inside the trajectory, and merge the ones that then overlap;
+    a layout that becomes equal to an earlier one is not tried twice."""
+    from cfpath.replan import WidenedLayouts, _widened
+
+    a, b = frozenset({0}), frozenset({1})
+    spans = [(0.01, 0.02, a, 0.02), (2.0, 1.0, b, 2.5), (2.9, 0.05, a, 2.92)]
+    out = _widened(spans, 0.5, 3.0)
+    # the first: 0.5 s from 0 (its middle 0.02 s is too close to the start to centre it); the third overlaps the
+    # second once widened (2.5 .. 3.0 s, kept inside the 3 s trajectory): they become one window serving both
+    assert out == [(0.0, 0.5, a, 0.02), (2.0, 1.0, a | b, 2.5)]
+    assert all(0.0 <= s[0] and s[0] + s[1] <= 3.0 + 1e-12 and s[1] >= 0.5 for s in out)
+    assert _widened([(1.0, 0.8, a, 1.4)], 0.5, 3.0) == [(1.0, 0.8, a, 1.4)]  # long enough: as it is
+
+    def inner(encounters, duration, period, scale, mode):
+        yield [(1.0, 0.25, a, 1.0)], None
+        yield [(1.0625, 0.125, a, 1.0)], 0.01  # widened: the same window as the first layout's
+        yield [(0.0, duration, a, 1.5)], 0.01
+
+    layouts = list(WidenedLayouts(inner, 0.5)([], 3.0, None, 2.0, "optimised"))
+    assert [spans for spans, _ in layouts] == [[(0.875, 0.5, a, 1.0)], [(0.0, 3.0, a, 1.5)]]
+    # a user period or fixed mode: the windows are the user's
+    assert list(WidenedLayouts(inner, 0.5)([], 3.0, 0.01, 2.0, "optimised"))[0][0] == [(1.0, 0.25, a, 1.0)]

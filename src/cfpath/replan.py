@@ -169,6 +169,8 @@ class ReplanEvent:
             to the arrival time to replan: the reference is kept).
         wall_time: Wall time of the replan (planning and checks) [s].
         detail: The planning error's message for failures, else "".
+        cpu_time: CPU time of this process during the replan [s] (``time.process_time``: unlike the wall time, it
+            does not count time other processes held the CPU).
 
     (``"stopping"``: a replan failed while a safe stop runs; the stop goes on.)
     """
@@ -177,6 +179,7 @@ class ReplanEvent:
     outcome: str
     wall_time: float
     detail: str = ""
+    cpu_time: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -211,10 +214,54 @@ class ReplanReport:
         """Failed replans whose running reference still held the clearance."""
         return sum(e.outcome == "kept" for e in self.events)
 
-    def replan_time(self, percentile: float) -> float:
-        """A percentile of the replan wall times [s] (NaN if none ran)."""
-        times = [e.wall_time for e in self.events if e.outcome != "idle"]
+    def replan_time(self, percentile: float, *, cpu: bool = False) -> float:
+        """A percentile of the replan wall times [s] (CPU times with ``cpu``; NaN if none ran)."""
+        times = [e.cpu_time if cpu else e.wall_time for e in self.events if e.outcome != "idle"]
         return float(np.percentile(times, percentile)) if times else math.nan
+
+
+@dataclass(frozen=True)
+class WidenedLayouts:
+    """A layout generator (:class:`~cfpath.planning.strategy.LayoutGenerator`) whose windows last at least
+    ``min_period`` [s]: each shorter window of ``inner``'s layouts is widened about its middle (kept inside the
+    trajectory), overlapping windows are merged, and a layout equal to an earlier one is skipped.
+
+    Why: a replan from a moving state can meet a brief dip below the clearance (a few ms), and its window, a few ms
+    long, has a huge acceleration bound (``48 |a| / T'²``) that makes the whole trajectory's certificate sample
+    densely: on bench_moving's slowest replans such a layout cost ~0.5 s before the next layout succeeded.
+    A window of at least ``min_period`` deviates the path a little longer but is smooth and cheap to certify.
+    Deterministic: the layouts are a function of the encounters.
+    """
+
+    inner: object
+    min_period: float
+
+    def __call__(self, encounters, duration: float, period: float | None, scale: float, mode: str):
+        seen: list = []
+        for spans, spacing in self.inner(encounters, duration, period, scale, mode):  # type: ignore[operator]
+            if period is None and mode == "optimised":
+                spans = _widened(spans, self.min_period, duration)
+            if spans in seen:
+                continue
+            seen.append(spans)
+            yield spans, spacing
+
+
+def _widened(spans, min_period: float, duration: float) -> list:
+    """``spans`` ``(t_start, period, obstacles, t_closest)`` with every period at least ``min_period`` [s]."""
+    out: list[list] = []
+    for t0, T, obstacles, t_closest in sorted(spans, key=lambda s: s[0]):
+        if T < min_period:
+            width = min(min_period, duration)
+            t0 = min(max(t0 + 0.5 * T - 0.5 * width, 0.0), duration - width)
+            T = width
+        if out and t0 < out[-1][0] + out[-1][1] - 1e-12:  # overlaps the previous window: one window for both
+            prev = out[-1]
+            start, end = prev[0], max(prev[0] + prev[1], t0 + T)
+            out[-1] = [start, end - start, prev[2] | obstacles, 0.5 * (start + end)]
+        else:
+            out.append([t0, T, obstacles, t_closest])
+    return [(float(a), float(b), frozenset(c), float(d)) for a, b, c, d in out]
 
 
 @dataclass(frozen=True)
@@ -232,6 +279,8 @@ class Replanner:
         strategy: The planner's strategy for replans (default cfpath's; ``Strategy(rescue=None)`` skips the rescue
             pass, which can take ~10× longer, but then more replans fail: measured on bench_moving, one of 100
             scenes then stopped the arm in the obstacle's way, which a safe stop cannot prevent).
+        min_window: Shortest avoidance window of a replan [s] (:class:`WidenedLayouts` around the strategy's
+            layouts); None: the strategy's windows as they are.
     """
 
     period: float = 0.05
@@ -241,6 +290,7 @@ class Replanner:
     min_duration: float = 0.5
     stop_time: float = 0.5
     strategy: Strategy = DEFAULT_STRATEGY
+    min_window: float | None = 0.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -250,6 +300,8 @@ class Replanner:
             object.__setattr__(self, "clearance", positive(self.clearance, "Replanner.clearance", "m", allow_zero=True))
         object.__setattr__(self, "min_duration", positive(self.min_duration, "Replanner.min_duration", "s"))
         object.__setattr__(self, "stop_time", positive(self.stop_time, "Replanner.stop_time", "s"))
+        if self.min_window is not None:
+            object.__setattr__(self, "min_window", positive(self.min_window, "Replanner.min_window", "s"))
         if not isinstance(self.sensing, Sensing):
             raise TypeError(f"Replanner.sensing must be a cfpath.Sensing, got {type(self.sensing).__name__}")
 
@@ -263,13 +315,16 @@ class Replanner:
         arrival = plan.duration
         sensing = self.sensing
         rng = np.random.default_rng(sensing.seed) if sensing.seed is not None else None
+        strategy = self.strategy
+        if self.min_window is not None:
+            strategy = dataclasses.replace(strategy, layouts=WidenedLayouts(strategy.layouts, self.min_window))
         reference: object = plan.trajectory
         events = []
         n = math.floor(until / self.period + 1e-9)
         for k in range(1, n + 1):
             t_k = k * self.period
             remaining = arrival - t_k
-            begin = time.perf_counter()
+            begin, begin_cpu = time.perf_counter(), time.process_time()
             if remaining < self.min_duration:
                 events.append(ReplanEvent(t_k, "idle", 0.0))
                 continue
@@ -277,21 +332,25 @@ class Replanner:
             state = reference(t_k)  # type: ignore[operator]
             try:
                 new = make_plan(robot, predicted, None, goal, remaining, clearance, start_state=state,
-                                bump_kind="smooth", strategy=self.strategy)
+                                bump_kind="smooth", strategy=strategy)
             except PlanningError as exc:
                 piece = _running(reference, t_k)
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on
-                    events.append(ReplanEvent(t_k, "stopping", time.perf_counter() - begin, str(exc)))
+                    events.append(ReplanEvent(t_k, "stopping", time.perf_counter() - begin, str(exc),
+                                              time.process_time() - begin_cpu))
                 elif _still_clear(robot, predicted, piece, t_k, arrival, clearance):
-                    events.append(ReplanEvent(t_k, "kept", time.perf_counter() - begin, str(exc)))
+                    events.append(ReplanEvent(t_k, "kept", time.perf_counter() - begin, str(exc),
+                                              time.process_time() - begin_cpu))
                 else:
                     reference = Spliced(reference, SafeStop(reference, t_k, self.stop_time), t_k)
                     # the arrival moves back by the stop: later replans start from the (nearly) stopped arm
                     arrival = t_k + self.stop_time + max(remaining, self.min_duration)
-                    events.append(ReplanEvent(t_k, "stopped", time.perf_counter() - begin, str(exc)))
+                    events.append(ReplanEvent(t_k, "stopped", time.perf_counter() - begin, str(exc),
+                                              time.process_time() - begin_cpu))
                 continue
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
-            events.append(ReplanEvent(t_k, "replanned", time.perf_counter() - begin))
+            events.append(ReplanEvent(t_k, "replanned", time.perf_counter() - begin, "",
+                                      time.process_time() - begin_cpu))
         return ReplanReport(tuple(events), reference)
 
 
