@@ -2,8 +2,9 @@
 
 Each scene: a robot (arm6 or UR5) moves from home to a seeded goal in 5 s; a sphere or a box crosses its nominal
 tool path at a seeded time (30–70 % of the motion) at 0.05–0.3 m/s in a seeded direction (redrawn until it is at
-least 3 d0 from the start at t = 0 and from the goal at the end). The *static* plan is made
-against the obstacle frozen where it is at t = 0 (what a one-shot planner sees); the *replanned* rollout runs
+least 3 d0 from the start at t = 0 and from the goal at the end, the goal at least 1 cm clear of self-collision).
+The *static* plan is made against the obstacle frozen where it is at t = 0 (what a one-shot planner sees); the
+*replanned* rollout runs
 ``cfpath.Replanner(period=0.05)`` (exact sensing) on it. Both are tracked by computed torque at 1 kHz and their
 executed clearance is measured against the moving obstacle at the true times.
 
@@ -48,6 +49,10 @@ def scene_for(robot: cfpath.Robot, seed: int):
     home = robot.home
     for _ in range(50):  # redraw until the obstacle is clear of the start at t = 0 and of the goal at the end
         goal = np.clip(home + rng.uniform(-1.0, 1.0, robot.nq), lower, upper)
+        try:  # and the goal clear of self-collision (twice the planner's default self clearance)
+            robot.check_self_collision(goal, "goal", 0.01)
+        except cfpath.PlanningError:
+            continue
         nominal = cfpath.Trajectory.quintic(home, goal, DURATION)
         t_c = rng.uniform(0.3, 0.7) * DURATION
         p_c = robot.tool_position(nominal(t_c)[0])

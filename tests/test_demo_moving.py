@@ -21,7 +21,7 @@ from cfpath.scenario import load_scenario, parse_scenario
 from cfpath.viz.controls import REPLAY_NODE, REPLAY_PROPERTY
 
 from .test_moving import dense_moving
-from .test_viz import animation, by_type, commands
+from .test_viz import _red, animation, browser, by_type, commands  # noqa: F401  (browser: the fixture)
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -166,3 +166,28 @@ def test_moving_obstacles_get_animation_tracks_and_a_timed_closest_approach(arm6
     assert float(caption.group(1)) == pytest.approx(1e3 * dense.min(), abs=0.06)
     assert float(caption.group(2)) == pytest.approx(t[k], abs=1e-9)
     assert replay["closest"] == pytest.approx(t[k], abs=1e-9)  # the slider's mark and the page's opening frame
+
+
+def test_browser_shows_the_sphere_moving(browser, demo_out):  # noqa: F811 (the fixture imported above)
+    """In Chromium, the replanned demo's page at the first and the last frame: the red sphere is elsewhere."""
+    import io
+    import time
+
+    page = demo_out[0] / "replanned" / "scene.html"
+    browser.get(page.as_uri())
+    deadline = time.monotonic() + 20.0
+    while not browser.execute_script("return window.cfpathSceneLoaded === true"):
+        assert time.monotonic() < deadline, "the scene did not load"
+        time.sleep(0.05)
+    frames = "var done = arguments[0]; requestAnimationFrame(() => requestAnimationFrame(() => done(true)));"
+    centroids = []
+    for t in (0.0, MOVING_SCENARIO["duration"]):
+        browser.execute_script(f"window.cfpathControls.seek({t});")
+        browser.execute_async_script(frames)
+        image = mpimg.imread(io.BytesIO(browser.get_screenshot_as_png()))[..., :3]
+        mask = _red(image)
+        assert mask.mean() > 0.0005, f"no red sphere on screen at t = {t} s"
+        rows, cols = np.nonzero(mask)
+        centroids.append((rows.mean(), cols.mean()))
+    moved = np.hypot(centroids[1][0] - centroids[0][0], centroids[1][1] - centroids[0][1])
+    assert moved > 20.0, f"the sphere moved {moved:.1f} px on screen over the replay"
