@@ -156,4 +156,4 @@ def test_widened_layouts_last_at_least_the_minimum_window():
     layouts = list(WidenedLayouts(inner, 0.5)([], 3.0, None, 2.0, "optimised"))
     assert [spans for spans, _ in layouts] == [[(0.875, 0.5, a, 1.0)], [(0.0, 3.0, a, 1.5)]]
     # a user period or fixed mode: the windows are the user's
-    assert list(WidenedLayouts(inner, 0.5)([], 3.0, 0.01, 2.0, "optimised"))[0][0] == [(1.0, 0.25, a, 1.0)]
+    assert next(iter(WidenedLayouts(inner, 0.5)([], 3.0, 0.01, 2.0, "optimised")))[0] == [(1.0, 0.25, a, 1.0)]

@@ -10,7 +10,8 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
    without rotation).
 3. **Replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the plan's goal,
    arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction (``t0 = t_k``), with the
-   smooth bump, and **splice** it on (:func:`cfpath.splice`: no jump in q, q̇, q̈).
+   smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), and **splice** it on
+   (:func:`cfpath.splice`: no jump in q, q̇, q̈).
 4. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
    the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero in ``stop_time``
@@ -19,7 +20,7 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
 The desired state never depends on the plant's measured state, so the replanner runs ahead of the integration,
 causally (replan k uses only observations up to t_k): the rollout then tracks the spliced reference. Counted and
 reported in :class:`ReplanReport` (``rollout.replan``): replans, failures, kept references, safe stops, replan wall
-times (p50/p99); the rollout's executed clearance is measured against the true obstacles at the true times.
+and CPU times (p50/p99); the rollout's executed clearance is measured against the true obstacles at the true times.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .scene import Scene
 from .splice import Spliced, splice
 
-__all__ = ["ReplanEvent", "ReplanReport", "Replanner", "SafeStop", "Sensing", "observe"]
+__all__ = ["ReplanEvent", "ReplanReport", "Replanner", "SafeStop", "Sensing", "WidenedLayouts", "observe"]
 
 #: [s] step of the central differences that give an observed obstacle's velocity
 _DIFFERENCE_STEP = 1e-4
