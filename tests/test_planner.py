@@ -189,7 +189,9 @@ def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(a
 def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6):
     """A random two-sphere query, 10.8 cm deep in sphere0 without deviation, on which the SQP alternates between two
     linearisations at every window layout. Amplitude vectors sampled in the limit box (the last pass over the
-    layouts) find one that clears both spheres, and the segment below it one at d0."""
+    layouts) find one that clears both spheres, and the segment below it one at d0. (Without the rescue the layout
+    that comes closest may be one whose deviation clears sphere0 but brings link_2 onto the base: the error then
+    names that pair.)"""
     from cfpath.planning import Strategy
 
     start = np.array([-0.336065532910081, -0.8162784318218252, 1.7356167544646923, 0.38689553759752915,
@@ -203,8 +205,10 @@ def test_a_window_the_sqp_cannot_solve_is_rescued_by_sampling(arm6):
     d0, duration = 0.015798484476783795, 3.640658249133376
     plan = cfpath.plan(arm6, scene, start, goal, duration, d0)
     assert_at_clearance(plan, d0)
-    with pytest.raises(cfpath.PlanningError, match="sphere0"):
+    with pytest.raises(cfpath.PlanningError, match="sphere0|'base_link' and 'link_2'"):
         cfpath.plan(arm6, scene, start, goal, duration, d0, strategy=Strategy(rescue=None))
+    with pytest.raises(cfpath.PlanningError, match="sphere0"):
+        cfpath.plan(arm6, scene, start, goal, duration, d0, strategy=Strategy(rescue=None), self_clearance=None)
 
 
 def test_the_first_pass_optimises_every_window_afresh(arm6):

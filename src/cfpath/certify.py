@@ -290,15 +290,18 @@ def sample_distances(
         idx = fail.nonzero()[0]
         # an interval may fail only because an end holds a lower bound instead of a distance: compute those
         # exactly first (bisecting could never fix them, the bounds would stay). Only a bound at or below the
-        # end's smallest computed distance can be what holds the interval down.
+        # end's smallest computed distance, and below what the interval needs at that end given the other end's
+        # (``2 target + L h − dmin_other``: the other end only rises), can be what holds the interval down.
         loose = idx[:0]
         if not (exact[idx].all() and exact[idx + 1].all()):
-            is_end = np.zeros(len(t), dtype=bool)
-            is_end[idx] = True
-            is_end[idx + 1] = True
-            ends = is_end.nonzero()[0]
+            needed = 2.0 * target + lipschitz[idx] * h[idx]
+            cut = np.full(len(t), -np.inf)
+            np.maximum.at(cut, idx, needed - dmin[idx + 1])
+            np.maximum.at(cut, idx + 1, needed - dmin[idx])
+            ends = (cut > -np.inf).nonzero()[0]
             d_ends, exact_ends = d[ends], exact[ends]
-            holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None])
+            holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None]) \
+                & (d_ends < cut[ends][:, None])
             loose = ends[holding.any(axis=1)]
         if loose.size:
             _compute(checker, trajectory, t, d, exact, loose, holding[holding.any(axis=1)])

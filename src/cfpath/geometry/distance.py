@@ -132,6 +132,7 @@ class DistanceModel:
         self.robot_geometry = self._motion.robot_geometry
         self._scale = np.ones(self.n_obstacles)
         self._offset = np.zeros(self.n_obstacles)
+        self._views: dict[tuple[bytes, bytes], DistanceModel] = {}  # affine views, one per map
         self._prepare()
 
     def _prepare(self) -> None:
@@ -158,15 +159,26 @@ class DistanceModel:
         distances and gradients alike; its rate becomes ``rate · scale``), sharing the columns (and their
         warm-start state: :meth:`reset` resets both).
 
-        The planner maps a robot–robot column with required distance c_self onto its own clearance c by
-        ``c + (d − c_self) / 2``: ``>= c`` exactly when ``d >= c_self``, and (rate 2 × ½) no faster than an obstacle
-        column, so the reach, the scan, the window bounds and the certificate need no per-column rate or clearance.
-        Entries with scale 1 and offset 0 report the distance itself, bitwise.
+        The planner maps a robot–robot column with required distance c_self onto its own clearance c by the shift
+        ``d + c − c_self``: ``>= c`` exactly when ``d >= c_self``, and (rate 1, see
+        :mod:`cfpath.geometry.self_columns`) no faster than an obstacle column, so the reach, the scan, the window
+        bounds and the certificate need no per-column rate or clearance.
+        Entries with scale 1 and offset 0 report the distance itself, bitwise. The same map twice gives the same view
+        (built once: it holds nothing a query changes but the shared columns, which :meth:`reset` resets).
         """
-        view = copy.copy(self)
-        view._scale = np.asarray(scale, dtype=float).copy()
-        view._offset = np.asarray(offset, dtype=float).copy()
-        view._prepare()
+        scale = np.asarray(scale, dtype=float)
+        offset = np.asarray(offset, dtype=float)
+        key = (scale.tobytes(), offset.tobytes())
+        views = self._views
+        view = views.get(key)
+        if view is None:  # a view is a pure function of this model and the map: built once per map
+            view = copy.copy(self)
+            view._views = {}
+            view._scale = scale.copy()
+            view._offset = offset.copy()
+            view._prepare()
+            if len(views) < 16:
+                views[key] = view
         return view
 
     def reset(self) -> None:

@@ -24,7 +24,7 @@ from .duration import EnergyCurve, RetimedPlan, retimed_plan, timed_plan
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
-from .self_collision import check_self_clear, named_link, planning_scene, scan_seed
+from .self_collision import check_self_clear, end_distances, named_link, planning_scene, scan_seed
 from .strategy import DEFAULT_STRATEGY, Strategy
 
 __all__ = ["Plan", "plan"]
@@ -292,13 +292,15 @@ def plan(
     labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
     if self_clearance is not None:
         self_clearance = positive(self_clearance, "self_clearance", "m", allow_zero=True)
-        check_self_clear(robot, zip(labels, points), self_clearance)
     stages = planning_scene(robot, scene, clearance, self_clearance)
     if stages is not None:
         scene = stages  # type: ignore[assignment]  # the stages see the self columns as more columns
     checker = scene.checker(robot)
     checker.reset()  # no warm start from earlier queries: a plan is a function of its inputs
-    _check_clear(checker, scene.names, zip(labels, points), clearance, nominal.times)
+    ends = end_distances(checker, points, nominal.times)
+    if self_clearance is not None:
+        check_self_clear(robot, zip(labels, points), self_clearance, stages, ends)
+    _check_clear(checker, scene.names, zip(labels, points), clearance, ends)
     mode: Literal["optimised", "fixed"] = "fixed" if amplitude is not None else "optimised"
     if checker.n_obstacles == 0:
         cert = certify(checker, nominal)
@@ -308,7 +310,8 @@ def plan(
     # where the nominal comes too close: the encounters, and the band the optimised window minima must land in
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
                             min_step=duration / 4000.0, initial_samples=SCAN_SAMPLES,
-                            seed=None if stages is None else scan_seed(checker, nominal, SCAN_SAMPLES, clearance))
+                            seed=None if stages is None else scan_seed(checker, nominal, SCAN_SAMPLES, clearance,
+                                                                       (ends[0], ends[-1])))
     encounters = find_encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance
@@ -469,11 +472,10 @@ def _start_state(robot: Robot, start, start_state, via) -> tuple[np.ndarray, np.
     return q, arrays[0], arrays[1]
 
 
-def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float, times=None) -> None:
-    """Raise PlanningError if a labelled configuration is closer than the clearance to an obstacle (moving
-    obstacles at ``times``, one per configuration)."""
-    for k, (label, q) in enumerate(labelled):
-        d = checker.distances(q, None if times is None else float(times[k]))
+def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float, distances: np.ndarray) -> None:
+    """Raise PlanningError if a labelled configuration is closer than the clearance to an obstacle (``distances``:
+    each configuration's row of :func:`end_distances`)."""
+    for (label, q), d in zip(labelled, distances):
         if d.size and d.min() < clearance:
             o = int(np.argmin(d))
             link = checker.column_closest(q, o, gradient=False).link

@@ -23,7 +23,7 @@ from ..geometry.self_columns import planning_map
 from ..robot import Robot
 from ..scene import Scene
 
-__all__ = ["PlanningScene", "check_self_clear", "named_link", "planning_scene", "scan_seed"]
+__all__ = ["PlanningScene", "check_self_clear", "end_distances", "named_link", "planning_scene", "scan_seed"]
 
 
 class PlanningScene:
@@ -99,12 +99,35 @@ def planning_scene(robot: Robot, scene: Scene, clearance: float, self_clearance:
     return PlanningScene(scene, model.affine(scale, offset), scale, offset)
 
 
-def check_self_clear(robot: Robot, labelled, self_clearance: float) -> None:
+def end_distances(checker: DistanceModel, points: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Every column's distance at each of ``points`` ``(k, nq)`` [rad] (start, vias, goal), the moving obstacles at
+    ``times`` ``(k,)`` [s] → ``(k, n_obstacles)`` [m] (what the planner's stages see: self columns mapped)."""
+    out = np.empty((len(points), checker.n_obstacles))
+    checker.fill(np.asarray(points, dtype=float), out, None, np.asarray(times, dtype=float) if checker.timed else None)
+    return out
+
+
+#: [m] a mapped self column within this of the clearance at a labelled configuration is checked by the robot's own
+#: self-collision check (the columns' GJK warm start may differ from its fresh one by ~1e-6 m)
+END_CHECK_MARGIN = 1e-4
+
+
+def check_self_clear(robot: Robot, labelled, self_clearance: float, stages: PlanningScene | None = None,
+                     distances: np.ndarray | None = None) -> None:
     """Raise ``PlanningError(constraint="self_collision")`` naming both links and the depth if a labelled
-    configuration (start, via, goal) has a self-collision pair closer than ``self_clearance`` [m]."""
+    configuration (start, via, goal) has a self-collision pair closer than ``self_clearance`` [m].
+
+    With ``stages`` and ``distances`` (each configuration's row of :func:`end_distances` on ``stages.model``), only
+    the configurations whose mapped self columns come within :data:`END_CHECK_MARGIN` of the clearance are checked
+    again (the others are clear by that margin)."""
     if not robot.self_collision_pairs:
         return
-    for label, q in labelled:
+    for k, (label, q) in enumerate(labelled):
+        if stages is not None and distances is not None:
+            n = stages.n_scene
+            true = (distances[k, n:] - stages.offset[n:]) / stages.scale[n:]
+            if not true.size or true.min() >= self_clearance + END_CHECK_MARGIN:
+                continue
         robot.check_self_collision(q, label, self_clearance)
 
 
@@ -122,54 +145,95 @@ def named_link(error: PlanningError, checker: DistanceModel, names: tuple[str, .
                          link=link)
 
 
-#: every this many samples of the scan's first grid the self columns are computed; between them they are bounded
-SCAN_STRIDE = 4
-#: [m] a self column bounded this far above the scan's level is not queried at the first grid's other samples
+#: [m] a self column bounded this far above the scan's level is not queried at the first grid's samples
 SCAN_MARGIN = 5e-3
 
 
-def scan_seed(checker: DistanceModel, nominal, samples: int, level: float
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
+              ends: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.certify.sample_distances` makes it) with
-    every obstacle column computed, and the self columns (``checker.masked``) computed every :data:`SCAN_STRIDE`
-    samples and, in between, only where the bound from those samples is below ``level + SCAN_MARGIN`` [m];
-    elsewhere the bound stands in (``exact`` false). The bound on ``[t_a, t_b]``: ``d(t) >= d(t_a) − L (t − t_a)``
-    and ``d(t_b) − L (t_b − t)``, ``L = Σ_j R_j (|q̇_j(t_a)| + |q̇_j(t_b)| + A_j h) / 2`` with the column's reach
-    over the joints between its links (the certificate's bound, see :mod:`cfpath.certify`)."""
+    every obstacle column computed and the self columns (``checker.masked``) computed only where needed, by
+    conservative advancement in configuration space; elsewhere a guaranteed lower bound stands in (``exact``
+    false).
+
+    A self column's distance is Lipschitz in the configuration with the reach ``R`` of the joints between its links
+    (:mod:`cfpath.geometry.self_columns`; the box reach over the nominal's whole configuration box, which holds
+    every sample and every straight segment between two), so along the polygon through the samples
+    ``d(q_k) >= d(q_i) − |S_k − S_i|`` with ``S_k = Σ_{l<k} Σ_j R_j |q_{l+1,j} − q_{l,j}|``. From the first sample,
+    each column is computed at the first sample its bounds do not keep ``SCAN_MARGIN`` [m] above ``level``; the
+    samples between are bounded from both computed neighbours. Self pairs far from contact cost a few queries per
+    plan, not one per sample. ``ends``: every column's distance at the nominal's start and end (known already:
+    :func:`end_distances`), not queried again."""
     t = np.linspace(0.0, nominal.duration, max(2, int(samples)))
     q, qd = nominal.positions_velocities(t)
     n, m = len(t), checker.n_obstacles
-    masked = np.array(checker.masked, dtype=int)
+    masked = list(checker.masked)
     need = np.ones((n, m), dtype=bool)
-    coarse = np.zeros(n, dtype=bool)
-    coarse[::SCAN_STRIDE] = True
-    coarse[-1] = True
-    need[np.ix_(~coarse, masked)] = False
+    need[:, masked] = False
     d = np.full((n, m), -np.inf)
-    checker.fill(q, d, need, t)  # (the times: moving obstacles need them)
-    if masked.size and (~coarse).any():
-        idx = coarse.nonzero()[0]
-        speed, acc = np.abs(qd), nominal.acceleration_bound()
-        fine = (~coarse).nonzero()[0]
-        k = np.searchsorted(idx, fine)  # fine sample in (idx[k − 1], idx[k])
-        a, b = idx[k - 1], idx[k]
-        h = t[b] - t[a]
-        vmax = 0.5 * (speed[a] + speed[b] + acc[None, :] * h[:, None])  # (fine, nv)
-        lipschitz = vmax @ checker.masked_reach.T  # (fine, masked)
-        cols = masked
-        bound = np.maximum(d[a][:, cols] - lipschitz * (t[fine] - t[a])[:, None],
-                           d[b][:, cols] - lipschitz * (t[b] - t[fine])[:, None])
-        block = d[np.ix_(fine, cols)]
-        near = bound < level + SCAN_MARGIN
-        block[~near] = bound[~near]
-        d[np.ix_(fine, cols)] = block
-        exact_block = near
-        sub = np.zeros((len(fine), m), dtype=bool)
-        sub[:, cols] = near
-        rows = sub.any(axis=1).nonzero()[0]
-        if rows.size:
-            part = d[fine[rows]]
-            checker.fill(q[fine[rows]], part, sub[rows], t[fine[rows]])
-            d[fine[rows]] = part
-        need[np.ix_(fine, cols)] = exact_block
+    if ends is not None:
+        d[0], d[-1] = ends
+        need[[0, -1]] = False
+    checker.fill(q, d, need, t)  # the obstacle columns (the times: moving obstacles need them)
+    if ends is not None:
+        need[[0, -1]] = True
+    if not masked:
+        return t, d, need
+    reach = checker.reach_within(*nominal.position_range())
+    weights = reach[None, :] * (checker.masked_reach > 0.0)  # (masked, nv): the joints between each pair's links
+    steps = np.abs(np.diff(q, axis=0)) @ weights.T  # (n − 1, masked)
+    path = np.zeros((n, len(masked)))
+    np.cumsum(steps, axis=0, out=path[1:])
+    # a bound must stay above the level by the margin and by what the certificate's interval bound on each side
+    # of the sample takes off, (L h) / 2 (the certificate's speed bound; on the nominal, outside the windows, the
+    # final trajectory's is no larger): then no far pair holds an interval of the scan's grid down
+    h = t[1:] - t[:-1]
+    taken = 0.5 * h * ((0.5 * (np.abs(qd[:-1]) + np.abs(qd[1:])) + nominal.acceleration_bound()[None, :] * h[:, None])
+                       @ checker.reach + getattr(checker, "obstacle_speed", 0.0))
+    floor = level + SCAN_MARGIN + np.maximum(np.append(taken, 0.0), np.append(0.0, taken))
+    cols = np.array(masked)
+    sub = d[:, cols]  # (n, masked)
+    known = need[:, cols].copy()
+    index = np.arange(n)[:, None]
+    # a first guess of where to compute (one round for all columns): a column that stays as far as at the nominal's
+    # ends is kept above the floor by computed samples 2 (d_end − floor) apart along its path
+    spacing = 2.0 * (np.minimum(sub[0], sub[-1]) - floor.max())
+    ask = np.zeros((n, m), dtype=bool)
+    for c in (path[-1] > np.maximum(spacing, 0.0)).nonzero()[0].tolist():
+        if spacing[c] <= 0.0:
+            ask[:, cols[c]] = True
+        else:
+            pieces = math.ceil(float(path[-1, c]) / float(spacing[c]))
+            ask[np.searchsorted(path[:, c], path[-1, c] * np.arange(1, pieces) / pieces), cols[c]] = True
+    ask &= ~need
+    while ask.any():
+        rows = ask.any(axis=1).nonzero()[0]
+        block = d[rows]
+        checker.fill(q[rows], block, ask[rows], t[rows])
+        d[rows] = block
+        new = ask[:, cols]
+        sub[new] = d[:, cols][new]
+        known |= new
+        # bound every sample from its nearest computed neighbours on either side; then compute the middle sample of
+        # every run of samples whose bounds stay below the floor (all columns in one round)
+        left = np.maximum.accumulate(np.where(known, index, 0), axis=0)
+        right = np.minimum.accumulate(np.where(known, index, n - 1)[::-1], axis=0)[::-1]
+        bound = np.maximum(np.take_along_axis(sub, left, 0) - (path - np.take_along_axis(path, left, 0)),
+                           np.take_along_axis(sub, right, 0) - (np.take_along_axis(path, right, 0) - path))
+        open_ = ~known & (bound < floor[:, None])
+        ask = np.zeros((n, m), dtype=bool)
+        if open_.any():
+            # runs of open samples per column (the columns laid end to end, a closed sample between them)
+            flat = np.zeros((len(cols), n + 1), dtype=bool)
+            flat[:, :n] = open_.T
+            edges = np.diff(np.concatenate(([False], flat.ravel())).astype(np.int8))
+            middle = ((edges == 1).nonzero()[0] + (edges == -1).nonzero()[0] - 1) // 2
+            ask[middle % (n + 1), cols[middle // (n + 1)]] = True
+    if not known.all():
+        left = np.maximum.accumulate(np.where(known, index, 0), axis=0)
+        right = np.minimum.accumulate(np.where(known, index, n - 1)[::-1], axis=0)[::-1]
+        bound = np.maximum(np.take_along_axis(sub, left, 0) - (path - np.take_along_axis(path, left, 0)),
+                           np.take_along_axis(sub, right, 0) - (np.take_along_axis(path, right, 0) - path))
+        d[:, cols] = np.where(known, sub, bound)
+    need[:, cols] = known
     return t, d, need
