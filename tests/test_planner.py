@@ -106,9 +106,9 @@ def test_window_minimum_at_the_window_edge(panda):
     def counting_solver(problem, served, *args, **kwargs):
         minima = problem.minima
 
-        def counted(a, threshold):
+        def counted(a, threshold, *more):
             calls.append(float(np.linalg.norm(a)))
-            return minima(a, threshold)
+            return minima(a, threshold, *more)
 
         problem.minima = counted  # this problem only, for this solve
         try:

@@ -53,8 +53,27 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     cuts: tuple[np.ndarray, np.ndarray] | None = None  # the previous minimum-norm step's constraints G a >= r
     previous_worst: float | None = None
     edge = EDGE_BUMP * float(problem.b.max())
+    # self columns rarely bind: while unserved they are checked only at an amplitude the solver would return (one
+    # found below ``low`` there joins the served ones and the iterations go on)
+    lazy = set(getattr(getattr(problem, "checker", None), "masked", ()))
+
+    def clear_of_lazy(a: np.ndarray) -> bool:
+        """Whether every unserved self column is >= ``low`` at ``a`` (those below join ``served``)."""
+        skipped = lazy - served
+        if not skipped:
+            return True
+        mins, _ = problem.minima(a, high + CONSTRAINT_BAND)
+        below = {o for o in skipped if mins[o] < low}
+        served.update(below)
+        return not below
+
     for _ in range(max_iterations):
-        mins, candidates = problem.minima(a, high + CONSTRAINT_BAND)
+        skip = sorted(lazy - served)
+        if skip:
+            mins, candidates = problem.minima(a, high + CONSTRAINT_BAND, skip)
+            mins[skip] = np.inf  # not computed: only their bounds, which are checked at the end
+        else:
+            mins, candidates = problem.minima(a, high + CONSTRAINT_BAND)
         served |= set((mins < low).nonzero()[0].tolist())
         active = sorted(served)
         worst = min(active, key=lambda o: mins[o]) if active else int(np.argmin(mins))
@@ -68,7 +87,9 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
             if best is None or norm_a < best[0] - 1e-12 or (excess <= 0.0):
                 best = (norm_a, a.copy())
             if excess <= 0.0:
-                return a, served
+                if clear_of_lazy(a):
+                    return a, served
+                continue  # a self column below the band joined the served ones: optimise again from here
             if short is not None and mins[worst] > high and all(
                 b_c < edge for o, _, _, b_c, is_window_min, _ in candidates if is_window_min and o == worst
             ):
@@ -140,6 +161,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
         # in a and below the band at a = 0, so somewhere between the two it lies in the band
         a_band = band_search(problem, served, best[1], lb, ub, short, low, high)
+        if a_band is None:
+            clear_of_lazy(best[1])  # (a self column below the band joins the served ones for a re-optimisation)
         return (best[1] if a_band is None else a_band), served
     assert closest is not None
     distance, a_closest, worst = closest

@@ -99,8 +99,12 @@ class WindowProblem:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
 
-    def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[Candidate]]:
+    def minima(self, a: np.ndarray, threshold: float, skip: list[int] | None = None
+               ) -> tuple[np.ndarray, list[Candidate]]:
         """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
+
+        Columns in ``skip`` are not computed: their guaranteed lower bound stands in (in ``mins`` too), and they have
+        no candidates (the solver checks unserved self columns only at the amplitudes it would return).
 
         Returns:
             ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
@@ -123,6 +127,8 @@ class WindowProblem:
                 bound[:, masked] = D_prev[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a - a_prev))
             np.maximum(D, bound, out=D)
         need = D < threshold + CONSTRAINT_BAND
+        if skip:
+            need[:, skip] = False
         near = need.any(axis=0)
         self.checker.fill(q, D, need, self.t if self.checker.timed else None)
         a = a.copy()
