@@ -59,11 +59,11 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
 
     def clear_of_lazy(a: np.ndarray) -> bool:
         """Whether every unserved self column is >= ``low`` at ``a`` (those below join ``served``)."""
-        skipped = lazy - served
+        skipped = sorted(lazy - served)
         if not skipped:
             return True
-        mins, _ = problem.minima(a, high + CONSTRAINT_BAND)
-        below = {o for o in skipped if mins[o] < low}
+        mins = problem.lowest(a, skipped, low)
+        below = {o for o, m in zip(skipped, mins.tolist()) if m < low}
         served.update(below)
         return not below
 

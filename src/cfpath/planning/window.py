@@ -99,6 +99,44 @@ class WindowProblem:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
 
+    def _bounds(self, a: np.ndarray) -> np.ndarray:
+        """Guaranteed lower bounds of every column's distance on the grid at amplitude ``a`` ``(n, n_obstacles)`` [m]:
+        from the scan of the nominal and from the last call's entries (the deviation b(t) a moves the distances by at
+        most b(t) Σ_j R_j |a_j|, the reach of the joints between its links for a self column)."""
+        reach = self.checker.reach
+        D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
+        masked = self.checker.masked  # columns moved by some joints only (self pairs): tighter bounds
+        if masked:
+            D[:, masked] = self.nominal_lower[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a))
+        if self._previous is not None:
+            # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
+            # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
+            a_prev, D_prev = self._previous
+            bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
+            if masked:
+                bound[:, masked] = D_prev[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a - a_prev))
+            np.maximum(D, bound, out=D)
+        return D
+
+    def lowest(self, a: np.ndarray, columns: list[int], level: float) -> np.ndarray:
+        """The window minimum [m] of each of ``columns`` at ``a`` where it may be below ``level`` [m] (computed
+        where the bounds are below it), else a guaranteed lower bound ``>= level``. After :meth:`minima` at the same
+        ``a``, the computed entries join its last evaluation (the certificate's seed)."""
+        D = self._bounds(a)
+        need = np.zeros(D.shape, dtype=bool)
+        need[:, columns] = D[:, columns] < level
+        if need.any():
+            q = self.q_nom + self.b[:, None] * a
+            rows = need.any(axis=1).nonzero()[0]
+            block = D[rows]
+            self.checker.fill(q[rows], block, need[rows], self.t[rows] if self.checker.timed else None)
+            D[rows] = block
+            last = getattr(self, "last", None)
+            if last is not None and len(last[1]) == len(self.t) and np.array_equal(last[0], a):
+                last[2][need] = D[need]
+                last[3][need] = True
+        return D[:, columns].min(axis=0)
+
     def minima(self, a: np.ndarray, threshold: float, skip: list[int] | None = None
                ) -> tuple[np.ndarray, list[Candidate]]:
         """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
@@ -112,20 +150,7 @@ class WindowProblem:
             several constraints, so that the optimiser does not oscillate between them.
         """
         q = self.q_nom + self.b[:, None] * a
-        reach = self.checker.reach
-        # guaranteed lower bounds everywhere; the entries that may matter are computed below
-        D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
-        masked = self.checker.masked  # columns moved by some joints only (self pairs): tighter bounds
-        if masked:
-            D[:, masked] = self.nominal_lower[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a))
-        if self._previous is not None:
-            # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
-            # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
-            a_prev, D_prev = self._previous
-            bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
-            if masked:
-                bound[:, masked] = D_prev[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a - a_prev))
-            np.maximum(D, bound, out=D)
+        D = self._bounds(a)
         need = D < threshold + CONSTRAINT_BAND
         if skip:
             need[:, skip] = False
