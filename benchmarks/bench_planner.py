@@ -241,7 +241,10 @@ def random_scenes(seeds, ompl: bool = True) -> dict:
         scenes = [t.scene() for t in tasks]
         peers = []
         for task, scene in zip(tasks, scenes):
-            scene.checker(robot)  # the per-scene distance model, built outside the timing (as OMPL's model is)
+            # the per-scene distance models, built outside the timing (as OMPL's model is): the obstacles', and the
+            # one with the robot's self-collision columns that plan() uses by default (~2-4 ms to build per scene)
+            scene.checker(robot)
+            scene.distance_model(robot, self_collision=True)
             if have_ompl:
                 from ._peers import OmplPlanner
 

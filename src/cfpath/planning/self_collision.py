@@ -206,14 +206,15 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
             pieces = math.ceil(float(path[-1, c]) / float(spacing[c]))
             ask[np.searchsorted(path[:, c], path[-1, c] * np.arange(1, pieces) / pieces), cols[c]] = True
     ask &= ~need
-    while ask.any():
-        rows = ask.any(axis=1).nonzero()[0]
-        block = d[rows]
-        checker.fill(q[rows], block, ask[rows], t[rows])
-        d[rows] = block
-        new = ask[:, cols]
-        sub[new] = d[:, cols][new]
-        known |= new
+    while True:
+        if ask.any():
+            rows = ask.any(axis=1).nonzero()[0]
+            block = d[rows]
+            checker.fill(q[rows], block, ask[rows], t[rows])
+            d[rows] = block
+            new = ask[:, cols]
+            sub[new] = d[:, cols][new]
+            known |= new
         # bound every sample from its nearest computed neighbours on either side; then compute the middle sample of
         # every run of samples whose bounds stay below the floor (all columns in one round)
         left = np.maximum.accumulate(np.where(known, index, 0), axis=0)
@@ -221,19 +222,15 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
         bound = np.maximum(np.take_along_axis(sub, left, 0) - (path - np.take_along_axis(path, left, 0)),
                            np.take_along_axis(sub, right, 0) - (np.take_along_axis(path, right, 0) - path))
         open_ = ~known & (bound < floor[:, None])
+        if not open_.any():
+            break
+        # runs of open samples per column (the columns laid end to end, a closed sample between them)
+        flat = np.zeros((len(cols), n + 1), dtype=bool)
+        flat[:, :n] = open_.T
+        edges = np.diff(np.concatenate(([False], flat.ravel())).astype(np.int8))
+        middle = ((edges == 1).nonzero()[0] + (edges == -1).nonzero()[0] - 1) // 2
         ask = np.zeros((n, m), dtype=bool)
-        if open_.any():
-            # runs of open samples per column (the columns laid end to end, a closed sample between them)
-            flat = np.zeros((len(cols), n + 1), dtype=bool)
-            flat[:, :n] = open_.T
-            edges = np.diff(np.concatenate(([False], flat.ravel())).astype(np.int8))
-            middle = ((edges == 1).nonzero()[0] + (edges == -1).nonzero()[0] - 1) // 2
-            ask[middle % (n + 1), cols[middle // (n + 1)]] = True
-    if not known.all():
-        left = np.maximum.accumulate(np.where(known, index, 0), axis=0)
-        right = np.minimum.accumulate(np.where(known, index, n - 1)[::-1], axis=0)[::-1]
-        bound = np.maximum(np.take_along_axis(sub, left, 0) - (path - np.take_along_axis(path, left, 0)),
-                           np.take_along_axis(sub, right, 0) - (np.take_along_axis(path, right, 0) - path))
-        d[:, cols] = np.where(known, sub, bound)
+        ask[middle % (n + 1), cols[middle // (n + 1)]] = True
+    d[:, cols] = np.where(known, sub, bound)
     need[:, cols] = known
     return t, d, need
