@@ -29,9 +29,33 @@ def rescue_window(problem: WindowProblem, served: set[int], low: float, high: fl
     candidates = rng.uniform(lb, ub, size=(samples, len(lb))) * rng.uniform(0.0, 1.0, size=(samples, 1))
     candidates = np.minimum(np.maximum(candidates, lb), ub)  # scaled towards 0: outside the box only if 0 is
     threshold = high + CONSTRAINT_BAND
+    # a sample is rejected as soon as one grid entry is below low: first the entries that rejected the last
+    # samples (a few queries), then the columns but the self ones (rarely what rejects), then all of them
+    checker = getattr(problem, "checker", None)  # (a stand-in problem without one: every sample in full)
+    skip = [o for o in getattr(checker, "masked", ()) if o not in served]
+    witnesses: list[tuple[int, int]] = []
+    column = getattr(checker, "distance_column", None)
+    timed = bool(getattr(checker, "timed", False))
     for a in candidates[np.argsort((candidates * candidates).sum(axis=1), kind="stable")]:
-        mins, _ = problem.minima(a, threshold)
+        if column is not None and any(float(column((problem.q_nom[k] + problem.b[k] * a)[None, :], o,
+                            problem.t[k : k + 1] if timed else None)[0]) < low for k, o in witnesses):
+            continue
+        mins = None
+        if skip:
+            mins, _ = problem.minima(a, threshold, skip)
+            mins[skip] = np.inf
+        if mins is None or float(mins.min()) >= low:
+            mins, _ = problem.minima(a, threshold)
         worst = float(mins.min())
+        if worst < low:
+            if column is None:
+                continue
+            _, _, D, need = problem.last
+            exact = np.where(need, D, np.inf)
+            k, o = np.unravel_index(int(np.argmin(exact)), exact.shape)
+            if exact[k, o] < low and (int(k), int(o)) not in witnesses:
+                witnesses = [(int(k), int(o)), *witnesses[:7]]
+            continue
         if worst > high:
             a = band_search(problem, served, a, lb, ub, None, low, high)
         if a is not None and worst >= low:
