@@ -30,6 +30,11 @@ def dense_recheck(plan: cfpath.Plan, n: int = 801) -> None:
     assert plan.min_clearance <= d.min() + 1e-9, f"certificate {plan.min_clearance:.6f} m above the dense {d.min():.6f} m"
     assert np.all(q <= plan.robot.upper + 1e-9) and np.all(q >= plan.robot.lower - 1e-9)
     assert np.all(np.abs(qd) <= plan.robot.velocity_limit + 1e-9)
+    if plan.self_clearance is not None and plan.robot.self_collision_pairs:  # the self pairs likewise
+        dense_self = min(float(plan.robot.self_distances(x).min()) for x in q)
+        assert plan.min_self_clearance >= plan.self_clearance
+        assert plan.min_self_clearance <= dense_self + 1e-9, \
+            f"self certificate {plan.min_self_clearance:.6f} m above the dense {dense_self:.6f} m"
 
 
 @pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])

@@ -227,3 +227,34 @@ def test_self_collision_plans_do_not_depend_on_earlier_plans(ur5):
     again = cfpath.plan(ur5, scene, FOLD_START, FOLD_GOAL, 4.0, 0.02)
     assert [w.amplitude.tobytes() for w in again.windows] == [w.amplitude.tobytes() for w in first.windows]
     assert again.min_self_clearance == first.min_self_clearance
+
+
+@pytest.mark.parametrize("name", ["arm6", "ur5", "panda"])
+def test_the_scans_self_bounds_are_below_the_true_distances(name, request):
+    """The scan's self columns are computed at a few samples and bounded in configuration space elsewhere
+    (planning.self_collision.scan_seed): every bound is below the independent distance (robot.self_distances, a
+    fresh Coal query) at its sample, and most samples of a far pair are bounded, not computed."""
+    import sys
+    from pathlib import Path
+
+    from cfpath.planning.self_collision import end_distances, planning_scene, scan_seed
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks._tasks import random_scene
+
+    robot = request.getfixturevalue(name)
+    bounded = 0
+    for seed in (7000, 7001, 7002):
+        task = random_scene(robot, seed)
+        stages = planning_scene(robot, task.scene(), task.clearance, 0.005)
+        model = stages.model
+        nominal = cfpath.Trajectory.quintic(task.start, task.goal, task.duration)
+        ends = end_distances(model, np.array([task.start, task.goal]), np.array([0.0, task.duration]))
+        t, d, exact = scan_seed(model, nominal, 65, task.clearance, (ends[0], ends[-1]))
+        n = stages.n_scene
+        true = np.array([robot.self_distances(q) for q in nominal(t)[0]])  # (samples, pairs), independent
+        mapped = d[:, n:] - stages.offset[n:]
+        assert np.all(mapped <= true + 2e-6), float((mapped - true).max())  # (2e-6: Coal's GJK accuracy)
+        assert np.all(np.abs(mapped - true)[exact[:, n:]] < 2e-6)
+        bounded += int((~exact[:, n:]).sum())
+    assert bounded > 0.5 * 3 * len(t) * len(robot.self_collision_pairs)
