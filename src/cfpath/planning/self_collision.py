@@ -5,9 +5,10 @@ The stages (scan, encounters, windows, certificate) keep one clearance ``c`` for
 true distance ``d`` and required distance ``c_self`` is reported to them as ``d + c − c_self``
 (:meth:`~cfpath.geometry.distance.DistanceModel.affine`), which is ``>= c`` exactly when ``d >= c_self``, with the
 same gradient and the same speed bound as an obstacle's distance (rate 1: see :mod:`cfpath.geometry.self_columns`).
-The reach and every obstacle column are then bitwise those of the obstacle-only model: plans whose self pairs
-stay far from contact keep their samples (the self columns are only bounded, not queried, where the bounds keep
-them far above the clearance), and their windows.
+The reach and every obstacle column are then those of the obstacle-only model: plans whose self pairs stay far
+from contact keep their windows (the self columns are bounded in configuration space by the scan, not queried,
+where the bounds keep them far above the clearance, and the window solver checks an unserved self column only at
+an amplitude it would return), up to the order of Coal's warm-started queries (~1e-6 m on GJK pairs).
 """
 
 from __future__ import annotations
