@@ -196,6 +196,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
     sub = d[:, cols]  # (n, masked)
     known = need[:, cols].copy()
     index = np.arange(n)[:, None]
+    which = np.arange(len(cols))[None, :]
     # a first guess of where to compute (one round for all columns): a column that stays as far as at the nominal's
     # ends is kept above the floor by computed samples 2 (d_end − floor) apart along its path
     spacing = 2.0 * (np.minimum(sub[0], sub[-1]) - floor.max())
@@ -220,8 +221,7 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
         # every run of samples whose bounds stay below the floor (all columns in one round)
         left = np.maximum.accumulate(np.where(known, index, 0), axis=0)
         right = np.minimum.accumulate(np.where(known, index, n - 1)[::-1], axis=0)[::-1]
-        bound = np.maximum(np.take_along_axis(sub, left, 0) - (path - np.take_along_axis(path, left, 0)),
-                           np.take_along_axis(sub, right, 0) - (np.take_along_axis(path, right, 0) - path))
+        bound = np.maximum(sub[left, which] - (path - path[left, which]), sub[right, which] - (path[right, which] - path))
         open_ = ~known & (bound < floor[:, None])
         if not open_.any():
             break
