@@ -37,10 +37,8 @@ def find_encounters(samples, clearance: float) -> list[Encounter]:
         return float(t[i] + (t[j] - t[i]) * (da - clearance) / (da - db)) if da > db else float(t[i])
 
     out = []
-    for o in range(d.shape[1]):
+    for o in (d < clearance).any(axis=0).nonzero()[0].tolist():  # (most columns never come close)
         below = d[:, o] < clearance
-        if not below.any():
-            continue
         idx = np.flatnonzero(below)
         runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
         for run in runs:

@@ -70,10 +70,9 @@ class PlanningScene:
             obstacles = obstacles._replace(samples=cert.samples)
         else:
             obstacles = Certificate(math.inf, math.inf, cert.t_min, np.zeros(0), np.zeros(0), cert.samples)
-        lower = [self.true_distance(o, float(cert.obstacle_lower_bound[o])) for o in range(n, len(self.names))]
-        sampled = {self.names[o]: self.true_distance(o, float(cert.obstacle_sampled_min[o]))
-                   for o in range(n, len(self.names))}
-        return obstacles, min(lower), sampled
+        lower = (cert.obstacle_lower_bound[n:] - self.offset[n:]) / self.scale[n:]  # true distances
+        sampled = (cert.obstacle_sampled_min[n:] - self.offset[n:]) / self.scale[n:]
+        return obstacles, float(lower.min()), dict(zip(self.names[n:], sampled.tolist()))
 
     def translated(self, error: PlanningError, self_clearance: float) -> PlanningError:
         """A clearance error about a self column, restated in true distances (others unchanged)."""
