@@ -99,17 +99,11 @@ class WindowProblem:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
 
-    def minima(self, a: np.ndarray, threshold: float) -> tuple[np.ndarray, list[Candidate]]:
-        """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
-
-        Returns:
-            ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
-            ``(obstacle, distance [m], configuration, bump value, is the window minimum, path direction)``. Several local minima of one obstacle become
-            several constraints, so that the optimiser does not oscillate between them.
-        """
-        q = self.q_nom + self.b[:, None] * a
+    def _bounds(self, a: np.ndarray) -> np.ndarray:
+        """Guaranteed lower bounds of every column's distance on the grid at amplitude ``a`` ``(n, n_obstacles)`` [m]:
+        from the scan of the nominal and from the last call's entries (the deviation b(t) a moves the distances by at
+        most b(t) Σ_j R_j |a_j|, the reach of the joints between its links for a self column)."""
         reach = self.checker.reach
-        # guaranteed lower bounds everywhere; the entries that may matter are computed below
         D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
         masked = self.checker.masked  # columns moved by some joints only (self pairs): tighter bounds
         if masked:
@@ -122,7 +116,44 @@ class WindowProblem:
             if masked:
                 bound[:, masked] = D_prev[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a - a_prev))
             np.maximum(D, bound, out=D)
+        return D
+
+    def lowest(self, a: np.ndarray, columns: list[int], level: float) -> np.ndarray:
+        """The window minimum [m] of each of ``columns`` at ``a`` where it may be below ``level`` [m] (computed
+        where the bounds are below it), else a guaranteed lower bound ``>= level``. After :meth:`minima` at the same
+        ``a``, the computed entries join its last evaluation (the certificate's seed)."""
+        D = self._bounds(a)
+        need = np.zeros(D.shape, dtype=bool)
+        need[:, columns] = D[:, columns] < level
+        if need.any():
+            q = self.q_nom + self.b[:, None] * a
+            rows = need.any(axis=1).nonzero()[0]
+            block = D[rows]
+            self.checker.fill(q[rows], block, need[rows], self.t[rows] if self.checker.timed else None)
+            D[rows] = block
+            last = getattr(self, "last", None)
+            if last is not None and len(last[1]) == len(self.t) and np.array_equal(last[0], a):
+                last[2][need] = D[need]
+                last[3][need] = True
+        return D[:, columns].min(axis=0)
+
+    def minima(self, a: np.ndarray, threshold: float, skip: list[int] | None = None
+               ) -> tuple[np.ndarray, list[Candidate]]:
+        """Window minimum per obstacle [m], and every local minimum in time below ``threshold``.
+
+        Columns in ``skip`` are not computed: their guaranteed lower bound stands in (in ``mins`` too), and they have
+        no candidates (the solver checks unserved self columns only at the amplitudes it would return).
+
+        Returns:
+            ``(mins, candidates)``: ``mins`` ``(n_obstacles,)`` and, for each local minimum below the threshold,
+            ``(obstacle, distance [m], configuration, bump value, is the window minimum, path direction)``. Several local minima of one obstacle become
+            several constraints, so that the optimiser does not oscillate between them.
+        """
+        q = self.q_nom + self.b[:, None] * a
+        D = self._bounds(a)
         need = D < threshold + CONSTRAINT_BAND
+        if skip:
+            need[:, skip] = False
         near = need.any(axis=0)
         self.checker.fill(q, D, need, self.t if self.checker.timed else None)
         a = a.copy()
