@@ -366,3 +366,46 @@ def test_cli_plan_reports_what_set_the_duration(tmp_path, monkeypatch, capsys):
     assert len(report["energy_curve"]["energy_J"]) == len(report["energy_curve"]["duration_s"]) > 10
     assert "T set by" in out and "acceleration jumps are checked against the acceleration limit" in out
     assert (tmp_path / "out" / "energy_vs_duration.png").stat().st_size > 10_000
+
+
+def test_min_time_honours_t0_and_refuses_a_moving_start_state(arm6):
+    """duration="min-time" with t0: the ball is far at t = 0 and on the path at t0 + T/2. The plan from t0 must see
+    it there (before the fix t0 was ignored and the plan of t0 = 0 came back, which hits the ball)."""
+    from .test_moving import dense_moving
+
+    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, 1.0)
+    mid = arm6.tool_position(nominal(0.5)[0])
+    v = np.array([0.0, 0.0, -0.04])
+    lift = 0.25
+    scene = cfpath.Scene([cfpath.Sphere(mid + [0.0, 0.0, lift], 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
+    early = cfpath.plan(arm6, scene, arm6.home, GOAL, "min-time", 0.02)
+    t0 = lift / 0.04 - 0.5 * early.duration  # the ball is at mid when the early plan is half-way
+    shifted = scene.shifted(t0)
+    t = np.linspace(0.0, early.duration, 1501)
+    assert dense_moving(arm6, shifted, early.trajectory, t).min() < 0.02  # the t0 = 0 plan would hit it
+    try:
+        late = cfpath.plan(arm6, scene, arm6.home, GOAL, "min-time", 0.02, t0=t0)
+    except cfpath.PlanningError:
+        pass  # refusing is honest too
+    else:
+        t = np.linspace(0.0, late.duration, 1501)
+        assert 0.02 <= late.min_clearance <= dense_moving(arm6, shifted, late.trajectory, t).min() + 1e-9
+    with pytest.raises(cfpath.InvalidArgument, match="start_state"):
+        zero = np.zeros(arm6.nq)
+        cfpath.plan(arm6, scene, None, GOAL, "min-time", 0.02, start_state=(arm6.home, zero, zero))
+
+
+def test_plan_limit_check_bounds_the_finite_difference_acceleration(ur5):
+    """plan.limit_check: the reported acceleration peak is an upper bound of the trajectory's acceleration (central
+    differences of positions on a dense grid) and not vacuous; the UR5's generic defaults are reported as such."""
+    goal = np.array([1.0, -1.2, 1.4, -1.5, -1.2, 0.6])
+    p = cfpath.plan(ur5, cfpath.Scene([]), ur5.home, goal, 3.0, 0.02)
+    check = p.limit_check
+    t = np.linspace(0.0, p.duration, 30001)
+    q = np.array([p.trajectory(ti)[0] for ti in t[::10]])
+    h = t[10] - t[0]
+    qdd = (q[2:] - 2 * q[1:-1] + q[:-2]) / h**2
+    fd = np.abs(qdd).max(axis=0)
+    assert np.all(check.acceleration_peak >= fd - 1e-6)
+    assert np.all(check.acceleration_peak <= 1.05 * fd + 1e-6)
+    assert check.enforced == (False, False)

@@ -8,7 +8,7 @@
 * :mod:`.limits` — joint position and velocity limit checks;
 * :mod:`.certificate` — the certificate of a layout, with re-optimisation where it falls short;
 * :mod:`.global_route` — the fallback route through OMPL's RRT-Connect where no local deformation clears;
-* :mod:`.duration` — ``duration="min-time"``/``"min-energy"``: one plan at a reference duration, scaled, re-certified;
+* :mod:`.duration` — ``duration="min-time"``/``"min-energy"``: one plan at a reference duration, scaled (re-certified with moving obstacles);
 * :mod:`.plan` — :func:`plan` and :class:`Plan`;
 * :mod:`.strategy` — :class:`Strategy`, the injectable solver, rescue and layouts.
 """

@@ -196,8 +196,7 @@ def _check_scaled(robot: Robot, peaks: dict[str, tuple[np.ndarray, int]], k: flo
     """Raise PlanningError if the path run ``k`` times faster than the timing of ``peaks`` (see :class:`_Shortest`)
     may exceed a velocity, acceleration or jerk limit.
 
-    The check of :func:`cfpath.planning.limits.check_scaled_limits` without evaluating the scaled trajectory again:
-    each peak is a rigorous bound of a derivative of order p over the reference's continuous time (sampled maxima
+    The scaled trajectory is not evaluated again: each peak is a rigorous bound of a derivative of order p over the reference's continuous time (sampled maxima
     plus the allowance between samples), and that derivative of the path run k times faster is k^p times it at the
     corresponding time, so ``k^p · peak`` bounds it over the whole scaled trajectory.
     """

@@ -20,7 +20,7 @@ from ..robot import Robot
 from ..timing import _bounds, _grid, acceleration_jumps, derivatives
 from ..trajectory import Trajectory
 
-__all__ = ["check_limits", "check_motion_limits", "check_scaled_limits", "limit_excess", "motion_excess",
+__all__ = ["check_limits", "check_motion_limits", "limit_excess", "motion_excess",
            "polynomial_excess", "window_limit_excess"]
 
 #: coefficients (τ⁰ … τ⁵) of P(τ) and of the Hermite terms H_v0, H_a0, H_v1, H_a1 (see cfpath.trajectory.hermite)
@@ -187,34 +187,3 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=(), *, jerk
             amount=float(pos[j]),
         )
     check_motion_limits(robot, traj, what, jerk)
-
-
-def check_scaled_limits(robot: Robot, traj: Trajectory, what: str, samples: int = 2001) -> None:
-    """Raise PlanningError if a uniformly time-scaled trajectory may exceed its velocity, acceleration or jerk limits
-    — the generic defaults included (``duration="min-time"``/``"min-energy"`` time the path against them).
-
-    The configurations are those of a checked plan (the position limits hold); the derivatives are re-evaluated on
-    the scaled trajectory: sampled maxima on :func:`cfpath.timing`'s grid (``samples`` uniform times plus both sides
-    of every via and window edge) plus the next derivative's bound times half the spacing, the same rigorous bounds
-    the shortest duration was computed from (a grid that scales with the trajectory, so the check is not looser).
-    """
-    t = _grid(traj, samples)
-    h = float(np.diff(t).max())
-    _, qd, qdd, q3 = derivatives(traj, t)
-    jerk_bound, snap_bound = _bounds(traj)
-    smooth = not np.any(acceleration_jumps(traj) > 0.0)
-    checks = [("velocity", np.abs(qd).max(axis=0) + traj.acceleration_bound() * h / 2.0, robot.velocity_limit, 1),
-              ("acceleration", np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0, robot.acceleration_limit, 2)]
-    if smooth:
-        checks.append(("jerk", np.abs(q3).max(axis=0) + snap_bound * h / 2.0, robot.jerk_limit, 3))
-    for kind, peak, limit, order in checks:
-        excess = peak - limit
-        j = int(np.argmax(excess))
-        if excess[j] > 1e-9 * max(1.0, float(limit[j])):
-            unit = robot.unit(j, order)
-            raise PlanningError(
-                f"{what} exceeds the {kind} limit of {robot.joint_label(j)} by up to {excess[j]:.4g} "
-                f"{unit} (limit {limit[j]:.4g} {unit})",
-                constraint=f"{kind}_limit",
-                amount=float(excess[j]),
-            )

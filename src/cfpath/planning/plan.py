@@ -15,6 +15,7 @@ from .._validate import MIN_STEP, positive
 from ..certify import Certificate, certify, sample_distances
 from ..errors import ArgumentTypeError, InvalidArgument, PlanningError
 from ..ik import goal_configuration
+from ..limit_check import MotionLimitCheck, motion_limit_check
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
@@ -98,6 +99,12 @@ class Plan:
     def duration(self) -> float:
         """Trajectory duration [s]."""
         return self.trajectory.duration
+
+    @property
+    def limit_check(self) -> MotionLimitCheck:
+        """The trajectory's peak acceleration and jerk per joint against the robot's limits, and which of them are
+        enforced (given limits) or only reported (the generic defaults); see :mod:`cfpath.limit_check`."""
+        return motion_limit_check(self.robot, self.trajectory)
 
     @property
     def windows(self) -> tuple[Window, ...]:
@@ -205,8 +212,9 @@ def plan(
             (a position with or without an orientation), solved by inverse kinematics.
         duration: Total duration T [s]; or ``"min-time"``, the shortest duration within the velocity,
             acceleration, jerk and effort limits, or ``"min-energy"``, the least-energy duration up to
-            ``max_duration`` (both: planned once at a reference duration, then scaled uniformly and re-certified;
-            see :mod:`cfpath.planning.duration`; ``plan.limiting`` says what set it).
+            ``max_duration`` (both: planned once at a reference duration, then scaled uniformly; the certificate
+            carries over for still obstacles and is computed anew with moving ones; not from a moving
+            ``start_state``; see :mod:`cfpath.planning.duration`; ``plan.limiting`` says what set it).
         clearance: Minimum robot–obstacle distance d0 [m].
         via: Optional via configurations ``(m, nq)`` [rad].
         stop: With ``via``: rest at every via (rest-to-rest segments, the paper's form; the default, so plans
@@ -261,6 +269,14 @@ def plan(
         raise ArgumentTypeError(f"scene must be a cfpath.Scene (cfpath.Scene([obstacles...])), got "
                                 f"{type(scene).__name__}")
     if isinstance(duration, str):
+        if start_state is not None:
+            raise InvalidArgument(f"duration={duration!r} scales a trajectory that starts and ends at rest; from a "
+                                  "moving start_state give the duration in seconds", argument="start_state")
+        t0 = float(t0)
+        if not np.isfinite(t0):
+            raise InvalidArgument(f"t0 must be a finite time [s], got {t0!r}", argument="t0")
+        if t0 != 0.0:
+            scene = scene.shifted(t0)  # the candidate plans and the re-certification see the obstacles from t0 on
         return _timed(robot, scene, start, goal, duration, clearance, max_duration, effort_margin, t_begin,
                       {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
                        "tolerance": tolerance, "certificate_tolerance": certificate_tolerance,
