@@ -21,6 +21,7 @@ from .common import (
     _shade_windows,
     _window_handles,
 )
+from .timed import contradicts, has_motion, plan_distances
 from .workspace import split_obstacles, workspace
 
 if TYPE_CHECKING:
@@ -36,10 +37,9 @@ CONTACT_STYLE: dict[str, Any] = {"color": "black", "linestyle": "-", "linewidth"
 
 
 def planned_clearance(plan: Plan, t: np.ndarray, nominal: bool = False) -> np.ndarray:
-    """Signed distance from the robot to each obstacle along the plan (or its nominal) ``(len(t), n_obstacles)`` [m]."""
-    trajectory = plan.nominal if nominal else plan.trajectory
-    q = np.atleast_2d(trajectory(np.asarray(t, dtype=float))[0])
-    return np.array([plan.scene.distances(plan.robot, qk) for qk in q]).reshape(len(q), len(plan.scene))
+    """Signed distance from the robot to each obstacle along the plan (or its nominal) at the plan times ``t``
+    ``(n,)`` [s], every moving obstacle at its pose at each time → ``(len(t), n_obstacles)`` [m]."""
+    return plan_distances(plan, t, nominal)
 
 
 def executed_clearance(plan: Plan, rollout: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -96,6 +96,9 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     ``plan.certificate.obstacle_lower_bound``; the plan's overall ``min_clearance`` without a certificate) and
     contact (black). Avoidance windows shaded. The y axis shows the range near the obstacle, where d0 matters.
 
+    A moving obstacle is measured where it is at each time (:mod:`.timed`); a certified bound that a measured
+    distance falls below (a plan made against another prediction of the motion) is said not to hold.
+
     Args:
         plan: The plan.
         rollout: Optional simulated rollout (its ``clearance_t``, ``clearance``, ``obstacle_names``).
@@ -130,6 +133,8 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
         ax.set_axis_off()
         fig.suptitle(f"Clearance — {_mode_label(plan)}")
         return fig
+    moving = {name for name, ob in zip(plan.scene.names, plan.scene.obstacles) if getattr(ob, "motion", None)}
+    refuted = False
     ncols = 1 if len(shown) <= 3 else 2
     nrows = math.ceil(len(shown) / ncols)
     fig = _new_figure(9.5 if ncols == 1 else 13.0, 2.4 * nrows + 1.4)
@@ -152,7 +157,12 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.set_ylabel("distance [m]")
         j = int(np.argmin(planned[:, o]))
-        title = f"{name}: planned min {planned[j, o]:.4g} m at {t[j]:.2f} s, certified ≥ {bounds[o]:.4g} m"
+        certified = f"certified ≥ {bounds[o]:.4g} m"
+        if contradicts(float(bounds[o]), float(planned[j, o])):
+            certified = "the plan's certificate does not hold for this motion (planned against another prediction)"
+            refuted = True
+        kind = " (moving)" if name in moving else ""
+        title = f"{name}{kind}: planned min {planned[j, o]:.4g} m at {t[j]:.2f} s, {certified}"
         if executed is not None:
             title += f", executed min {float(np.min(executed[1][:, o])):.4g} m"
         ax.set_title(title, fontsize=9)
@@ -167,7 +177,8 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
         handles.append(Line2D([], [], label="simulated (CTC)", **ROLLOUT_STYLE))
     handles += [
         Line2D([], [], label=f"d₀ = {plan.clearance:.4g} m", **CLEARANCE_STYLE),
-        Line2D([], [], label="certified lower bound", **BOUND_STYLE),
+        Line2D([], [], label="certified lower bound" + (" (of the plan, not for this motion)" if refuted else ""),
+               **BOUND_STYLE),
         Line2D([], [], label="contact (d = 0)", **CONTACT_STYLE),
         *_window_handles(plan),
     ]
@@ -176,5 +187,7 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     note = f"\nnot shown (farther): {', '.join(hidden[:6])}{' …' if len(hidden) > 6 else ''}" if hidden else ""
     if far:
         note += f"\noutside the robot's workspace: {_far_list(far)}"
+    if has_motion(plan):
+        note += "\nmoving obstacles: every distance is to the obstacle where it is at that time"
     fig.suptitle(f"Clearance to each obstacle — {_mode_label(plan)}{note}")
     return fig

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -13,7 +14,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
-from ..scene import ObstacleDistance
+from .timed import Approach, closest_approach_along, has_motion
 
 if TYPE_CHECKING:
     from ..planner import Plan
@@ -121,31 +122,51 @@ def _inverse_dynamics(plan: Plan, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     return np.array([robot.inverse_dynamics(q[k], qd[k], qdd[k]) for k in range(len(q))])
 
 
-def _closest_approach(plan: Plan) -> tuple[ObstacleDistance, np.ndarray] | None:
-    """The witness points at ``plan.min_clearance_time`` and the configuration there, or None without obstacles."""
-    if len(plan.scene) == 0 or not math.isfinite(plan.min_clearance_time):
-        return None
-    t = min(max(plan.min_clearance_time, 0.0), plan.duration)
-    q = plan.trajectory(t)[0]
-    per_obstacle = plan.scene.closest(plan.robot, q, gradient=False)
-    if not per_obstacle:
-        return None
-    return min(per_obstacle, key=lambda c: c.distance), q
+def _closest_approach(plan: Plan) -> Approach | None:
+    """The closest approach along the plan (:func:`.timed.closest_approach_along`: for a scene where something
+    moves, measured with every obstacle where it is at each time), or None without obstacles; computed once per
+    plan (a function of the plan alone)."""
+    key = id(plan)
+    cached = _APPROACHES.get(key)
+    if cached is not None and cached[0]() is plan:
+        return cached[1]
+    approach = closest_approach_along(plan)
+    def forget(_: object) -> None:
+        _APPROACHES.pop(key, None)
+
+    try:
+        ref = weakref.ref(plan, forget)
+    except TypeError:  # not weak-referenceable: no cache
+        return approach
+    _APPROACHES[key] = (ref, approach)
+    return approach
+
+
+_APPROACHES: dict[int, tuple[weakref.ReferenceType, Approach | None]] = {}
+
+
+def _closest_time(plan: Plan) -> float:
+    """The time of the closest approach along the plan [s] (nan without one)."""
+    approach = _closest_approach(plan)
+    return math.nan if approach is None else approach.t
 
 
 def _shade_windows(ax: Any, plan: Plan, closest_time: bool = True) -> None:
     for w in plan.windows:
         ax.axvspan(w.t_start, w.t_end, color=WINDOW_COLOR, alpha=0.15, linewidth=0)
-    if closest_time and len(plan.scene) and math.isfinite(plan.min_clearance_time):
-        ax.axvline(plan.min_clearance_time, **CLOSEST_STYLE)
+    if closest_time and len(plan.scene):
+        t = _closest_time(plan)
+        if math.isfinite(t):
+            ax.axvline(t, **CLOSEST_STYLE)
 
 
 def _window_handles(plan: Plan) -> list[Any]:
     handles: list[Any] = []
     if plan.windows:
         handles.append(Patch(color=WINDOW_COLOR, alpha=0.3, label="avoidance window"))
-    if len(plan.scene) and math.isfinite(plan.min_clearance_time):
-        handles.append(Line2D([], [], label="closest approach", **CLOSEST_STYLE))
+    if len(plan.scene) and math.isfinite(_closest_time(plan)):
+        label = "closest approach (obstacles moving)" if has_motion(plan) else "closest approach"
+        handles.append(Line2D([], [], label=label, **CLOSEST_STYLE))
     return handles
 
 

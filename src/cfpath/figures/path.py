@@ -11,6 +11,7 @@ Only what lies in the robot's workspace is drawn (:mod:`.workspace`): farther ob
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from scipy.spatial import ConvexHull, QhullError
 
+from ..geometry.moving import placement_at, shifted
 from ..scene import Obstacle, ObstacleDistance
 from .common import (
     CLOSEST_STYLE,
@@ -38,6 +40,7 @@ from .common import (
     _mode_label,
     _new_figure,
 )
+from .timed import certificate_note
 from .workspace import joint_origins, split_obstacles, workspace
 
 if TYPE_CHECKING:
@@ -57,6 +60,7 @@ VIEWS: tuple[tuple[str, tuple[int, int], tuple[float, float, float]], ...] = (
 _AXIS = ("x [m]", "y [m]", "z [m]")
 _ARM_STYLE: dict[str, Any] = {"color": "#555555", "linewidth": 2.2, "marker": "o", "markersize": 3, "alpha": 0.7}
 _WITNESS_STYLE: dict[str, Any] = {"color": CLOSEST_STYLE["color"], "linewidth": 2.0, "marker": "o", "markersize": 4}
+_TRACK_STYLE: dict[str, Any] = {"color": "#8c1c1c", "linestyle": ":", "linewidth": 1.2}
 _WINDOW_STYLE: dict[str, Any] = {"color": WINDOW_COLOR, "linewidth": 5.0, "alpha": 0.45, "solid_capstyle": "butt"}
 
 
@@ -74,6 +78,8 @@ class _PathData:
     approach: ObstacleDistance | None
     lo: np.ndarray  # axis limits, same scale on every axis
     hi: np.ndarray
+    tracks: list[np.ndarray]  # centre of each moving obstacle over the plan (n, 3)
+    moving_at: float | None  # the time the moving obstacles are drawn at [s] (None: nothing moves)
 
 
 #: Segments around each circle of a round obstacle in the figures.
@@ -104,12 +110,18 @@ def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
     windows = [planned[(t >= w.t_start) & (t <= w.t_end)] for w in plan.windows]
     space = workspace(robot)
     near, far = split_obstacles(plan, space)
-    obstacles = [(name, o, _surface_points(o)) for name, o in near]
     closest = _closest_approach(plan)
     arm = approach = None
-    clouds = [np.zeros((1, 3))] + [p for _, p, _ in paths]
+    t_star = 0.0 if closest is None else closest.t
+    # a moving obstacle is drawn where it is at the closest approach (the witness segment touches it), with the
+    # track of its centre over the plan
+    moving = [(name, o) for name, o in near if getattr(o, "motion", None) is not None]
+    tracks = [_centre_track(o, plan.duration) for _, o in moving]
+    near = [(name, _frozen_at(o, t_star)) for name, o in near]
+    obstacles = [(name, o, _surface_points(o)) for name, o in near]
+    clouds = [np.zeros((1, 3))] + [p for _, p, _ in paths] + [space.clip(track) for track in tracks]
     if closest is not None:
-        approach, q_star = closest
+        approach, q_star = closest.distance, closest.q
         arm = joint_origins(robot, q_star)
         clouds.append(arm)
         if space.reaches(approach.obstacle_point[None, :]):
@@ -121,7 +133,19 @@ def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
     center = 0.5 * (lo + hi)
     half = 0.5 * max(span, 0.1) * 1.08  # one scale on every axis: a cube around the scene
     return _PathData(paths, windows, planned[0], planned[-1], obstacles, far, arm, approach,
-                     center - half, center + half)
+                     center - half, center + half, tracks, t_star if moving else None)
+
+
+def _frozen_at(obstacle: Obstacle, t: float) -> Obstacle:
+    """``obstacle`` fixed where it is at time ``t`` [s] (itself if it does not move)."""
+    if getattr(obstacle, "motion", None) is None:
+        return obstacle
+    return dataclasses.replace(shifted(obstacle, t), motion=None)
+
+
+def _centre_track(obstacle: Obstacle, duration: float, n: int = 60) -> np.ndarray:
+    """The centre of a moving obstacle at ``n`` times over ``[0, duration]`` ``(n, 3)`` [m]."""
+    return np.array([placement_at(obstacle, t).translation for t in np.linspace(0.0, duration, n)])
 
 
 def _pieces(points: np.ndarray, n: int = _PIECES) -> list[np.ndarray]:
@@ -181,7 +205,11 @@ def _draw_depth_sorted(ax: Any, data: _PathData, toward: np.ndarray, project: An
 
 
 def _draw_markers(ax: Any, data: _PathData, project: Any) -> None:
-    """Start, goal and the witness segment of the closest approach, above everything else."""
+    """Start, goal, the moving obstacles' tracks and the witness segment of the closest approach, above everything."""
+    for track in data.tracks:
+        ax.plot(*project(track), zorder=20, **_TRACK_STYLE)
+        ax.plot(*project(track[:1]), zorder=20, color=_TRACK_STYLE["color"], marker="o", markersize=3,
+                linestyle="")
     if data.approach is not None:
         segment = np.array([data.approach.robot_point, data.approach.obstacle_point])
         ax.plot(*project(segment), zorder=21, **_WITNESS_STYLE)
@@ -272,7 +300,10 @@ def _legend_handles(data: _PathData) -> list[Any]:
         handles += [Line2D([], [], label="arm at the closest approach", **_ARM_STYLE),
                     Line2D([], [], label="closest approach", **_WITNESS_STYLE)]
     if data.obstacles:
-        handles.append(Line2D([], [], color=OBSTACLE_COLOR, linewidth=6.0, alpha=0.35, label="obstacles"))
+        label = "obstacles" if data.moving_at is None else f"obstacles (moving ones at t = {data.moving_at:.2f} s)"
+        handles.append(Line2D([], [], color=OBSTACLE_COLOR, linewidth=6.0, alpha=0.35, label=label))
+    if data.tracks:
+        handles.append(Line2D([], [], label="moving obstacle's centre, t = 0 (dot) to the end", **_TRACK_STYLE))
     return handles
 
 
@@ -288,8 +319,11 @@ def _approach_text(plan: Plan, data: _PathData) -> str:
     if data.approach is None:
         return "no obstacles"
     a = data.approach
-    return (f"closest approach {1e3 * a.distance:.1f} mm ({a.link} ↔ {a.obstacle}) at t = "
-            f"{plan.min_clearance_time:.2f} s; certified ≥ {1e3 * plan.min_clearance:.1f} mm")
+    if data.moving_at is None:
+        return (f"closest approach {1e3 * a.distance:.1f} mm ({a.link} ↔ {a.obstacle}) at t = "
+                f"{plan.min_clearance_time:.2f} s; certified ≥ {1e3 * plan.min_clearance:.1f} mm")
+    return (f"closest approach {1e3 * a.distance:.1f} mm ({a.link} ↔ {a.obstacle}) at t = {data.moving_at:.2f} s, "
+            f"obstacles moving (drawn there at that time); {certificate_note(plan, a.distance)}")
 
 
 def path_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:

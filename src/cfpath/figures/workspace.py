@@ -127,13 +127,41 @@ def workspace(robot: Robot) -> Workspace:
 
 
 def split_obstacles(plan: Plan, space: Workspace) -> tuple[list[tuple[str, Obstacle]], list[tuple[str, float]]]:
-    """The plan's obstacles that reach into the workspace, and the (name, distance from the base [m]) of the others."""
+    """The plan's obstacles that reach into the workspace, and the (name, distance from the base [m]) of the others.
+
+    A moving obstacle counts as reaching in if it does at any of :data:`MOTION_SAMPLES` times over the plan (its
+    distance: the smallest over them).
+    """
     near: list[tuple[str, Obstacle]] = []
     far: list[tuple[str, float]] = []
     for name, obstacle in zip(plan.scene.names, plan.scene.obstacles):
-        points = obstacle_points(obstacle)
-        if space.reaches(points):
+        poses = _poses_over(obstacle, plan.duration)
+        if any(space.reaches(points) for points in poses):
             near.append((name, obstacle))
         else:
-            far.append((name, space.distance(points)))
+            far.append((name, min(space.distance(points) for points in poses)))
     return near, far
+
+
+#: Times over the plan at which a moving obstacle is tested against the workspace.
+MOTION_SAMPLES = 50
+
+
+def _poses_over(obstacle: Obstacle, duration: float) -> list[np.ndarray]:
+    """The obstacle's bounding-box corners (:func:`obstacle_points`) at its fixed pose, or at
+    :data:`MOTION_SAMPLES` times over ``[0, duration]`` [s] if it moves."""
+    if getattr(obstacle, "motion", None) is None:
+        return [obstacle_points(obstacle)]
+    from ..geometry.moving import placement_at
+
+    base = obstacle_points(obstacle)
+    centre = np.asarray(obstacle.placement().translation, dtype=float)
+    half = 0.5 * (base[1] - base[0])
+    radius = float(np.linalg.norm(half))  # a rotating obstacle stays within its box's circumscribed sphere
+    turns = bool(np.any(getattr(obstacle.motion, "angular_velocity", np.zeros(3))))
+    offset = np.full(3, radius) if turns else half
+    points = []
+    for t in np.linspace(0.0, max(duration, 0.0), MOTION_SAMPLES):
+        c = np.asarray(placement_at(obstacle, float(t)).translation, dtype=float) + (0.5 * (base[0] + base[1]) - centre)
+        points.append(np.array([c - offset, c + offset]))
+    return points
