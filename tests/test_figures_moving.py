@@ -136,3 +136,17 @@ def test_an_obstacle_that_moves_into_the_workspace_is_drawn(arm6, crossing):
     still = cfpath.Scene([cfpath.Sphere(far_start, RADIUS, name="ball")])
     near, far = split_obstacles(dataclasses.replace(plan, scene=still), workspace(arm6))
     assert not near and [name for name, _ in far] == ["ball"]
+
+
+def test_report_gives_the_closest_approach_along_the_motion(crossing, arm6):
+    from cfpath.report import plan_report
+
+    plan, centre = crossing
+    moving = plan_report(plan)["along_motion"]
+    t = moving["closest_approach_time_s"]
+    assert moving["obstacles"] == ["ball"] and moving["closest_approach_obstacle"] == "ball"
+    assert moving["closest_approach_m"] == pytest.approx(
+        coal_distance(arm6, plan.trajectory(t)[0], centre + VELOCITY * t), abs=1e-9)
+    assert moving["certificate_refuted"] == (moving["closest_approach_m"] < plan.min_clearance)
+    still = dataclasses.replace(plan, scene=cfpath.Scene([cfpath.Sphere(centre, RADIUS, name="ball")]))
+    assert plan_report(still)["along_motion"] is None

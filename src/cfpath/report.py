@@ -18,7 +18,7 @@ from .scene import Scene
 from .simulate import Rollout
 
 __all__ = [
-    "geometry_columns", "plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json",
+    "geometry_columns", "moving_report", "plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json",
 ]
 
 
@@ -39,8 +39,33 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def moving_report(plan: Plan) -> dict[str, Any] | None:
+    """For a scene where something moves, the closest approach along the plan measured with every obstacle where it
+    is at each time (:func:`cfpath.figures.timed.closest_approach_along`) and whether it refutes the plan's
+    certificate (a plan made against another prediction of the motion, such as the moving demo's static plan);
+    None if nothing moves. The plan's own ``min_clearance_certified_m`` and ``min_clearance_time_s`` are against the
+    obstacles it was planned for."""
+    from .figures.timed import closest_approach_along, contradicts, has_motion
+
+    if len(plan.scene) == 0 or not has_motion(plan):
+        return None
+    approach = closest_approach_along(plan)
+    assert approach is not None
+    d = approach.distance
+    return {
+        "obstacles": [name for name, ob in zip(plan.scene.names, plan.scene.obstacles)
+                      if getattr(ob, "motion", None) is not None],
+        "closest_approach_m": d.distance,
+        "closest_approach_time_s": approach.t,
+        "closest_approach_link": d.link,
+        "closest_approach_obstacle": d.obstacle,
+        "certificate_refuted": contradicts(plan.min_clearance, d.distance),
+    }
+
+
 def plan_report(plan: Plan) -> dict[str, Any]:
-    """The plan's numbers: mode, duration, clearance, certificate, windows, acceleration jumps [SI units]."""
+    """The plan's numbers: mode, duration, clearance, certificate, windows, acceleration jumps [SI units]; with
+    moving obstacles also ``along_motion`` (:func:`moving_report`)."""
     cert = plan.certificate
     return _jsonable(
         {
@@ -77,6 +102,7 @@ def plan_report(plan: Plan) -> dict[str, Any]:
                 }
                 for w in plan.windows
             ],
+            "along_motion": moving_report(plan),
         }
     )
 

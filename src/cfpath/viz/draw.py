@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..figures.timed import closest_approach_along
 from ..figures.workspace import obstacle_points, workspace
 from ..scene import ObstacleDistance
 from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
@@ -82,14 +83,11 @@ def closest_frame(plan: Plan, n_frames: int, fps: float, start: float) -> int | 
 
 
 def _closest_approach(plan: Plan) -> ObstacleDistance | None:
-    """Witness points of the plan's minimum distance (at ``plan.min_clearance_time``), or None without obstacles."""
-    if len(plan.scene) == 0 or not math.isfinite(plan.min_clearance_time):
-        return None
-    t = min(max(plan.min_clearance_time, 0.0), plan.duration)
-    q = plan.trajectory(t)[0]
-    per_obstacle = plan.scene.closest(plan.robot, q, gradient=False)
-    return min(per_obstacle, key=lambda c: c.distance) if per_obstacle else None
-
+    """Witness points of the plan's minimum distance, or None without obstacles: at ``plan.min_clearance_time`` in a
+    scene where nothing moves, else measured with every obstacle where it is at each time
+    (:func:`cfpath.figures.timed.closest_approach_along`; the replay itself uses :func:`.moving.closest_along_replay`)."""
+    approach = closest_approach_along(plan)
+    return None if approach is None else approach.distance
 
 
 def _swatch(color: int, label: str) -> str:
