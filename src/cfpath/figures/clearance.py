@@ -159,7 +159,7 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
         j = int(np.argmin(planned[:, o]))
         certified = f"certified ≥ {bounds[o]:.4g} m"
         if contradicts(float(bounds[o]), float(planned[j, o])):
-            certified = "the plan's certificate does not hold for this motion (planned against another prediction)"
+            certified = "certificate does not hold for this motion"
             refuted = True
         kind = " (moving)" if name in moving else ""
         title = f"{name}{kind}: planned min {planned[j, o]:.4g} m at {t[j]:.2f} s, {certified}"
@@ -177,7 +177,7 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
         handles.append(Line2D([], [], label="simulated (CTC)", **ROLLOUT_STYLE))
     handles += [
         Line2D([], [], label=f"d₀ = {plan.clearance:.4g} m", **CLEARANCE_STYLE),
-        Line2D([], [], label="certified lower bound" + (" (of the plan, not for this motion)" if refuted else ""),
+        Line2D([], [], label="certified lower bound" + (" (not for this motion)" if refuted else ""),
                **BOUND_STYLE),
         Line2D([], [], label="contact (d = 0)", **CONTACT_STYLE),
         *_window_handles(plan),

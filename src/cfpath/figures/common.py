@@ -165,7 +165,7 @@ def _window_handles(plan: Plan) -> list[Any]:
     if plan.windows:
         handles.append(Patch(color=WINDOW_COLOR, alpha=0.3, label="avoidance window"))
     if len(plan.scene) and math.isfinite(_closest_time(plan)):
-        label = "closest approach (obstacles moving)" if has_motion(plan) else "closest approach"
+        label = "closest approach (moving)" if has_motion(plan) else "closest approach"
         handles.append(Line2D([], [], label=label, **CLOSEST_STYLE))
     return handles
 

@@ -300,10 +300,10 @@ def _legend_handles(data: _PathData) -> list[Any]:
         handles += [Line2D([], [], label="arm at the closest approach", **_ARM_STYLE),
                     Line2D([], [], label="closest approach", **_WITNESS_STYLE)]
     if data.obstacles:
-        label = "obstacles" if data.moving_at is None else f"obstacles (moving ones at t = {data.moving_at:.2f} s)"
+        label = "obstacles" if data.moving_at is None else f"obstacles (moving: at {data.moving_at:.2f} s)"
         handles.append(Line2D([], [], color=OBSTACLE_COLOR, linewidth=6.0, alpha=0.35, label=label))
     if data.tracks:
-        handles.append(Line2D([], [], label="moving obstacle's centre, t = 0 (dot) to the end", **_TRACK_STYLE))
+        handles.append(Line2D([], [], label="moving centre's track (dot: t = 0)", **_TRACK_STYLE))
     return handles
 
 
@@ -323,7 +323,7 @@ def _approach_text(plan: Plan, data: _PathData) -> str:
         return (f"closest approach {1e3 * a.distance:.1f} mm ({a.link} ↔ {a.obstacle}) at t = "
                 f"{plan.min_clearance_time:.2f} s; certified ≥ {1e3 * plan.min_clearance:.1f} mm")
     return (f"closest approach {1e3 * a.distance:.1f} mm ({a.link} ↔ {a.obstacle}) at t = {data.moving_at:.2f} s, "
-            f"obstacles moving (drawn there at that time); {certificate_note(plan, a.distance)}")
+            f"obstacles moving (drawn where they are then)\n{certificate_note(plan, a.distance)}")
 
 
 def path_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:

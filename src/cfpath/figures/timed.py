@@ -131,6 +131,5 @@ def certificate_note(plan: Plan, measured: float) -> str:
     for, which may be another prediction (then a measured distance below it shows it does not hold here)."""
     bound = plan.min_clearance
     if contradicts(bound, measured):
-        return (f"the plan's certificate (≥ {1e3 * bound:.1f} mm) does not hold for these moving obstacles "
-                f"(planned against another prediction)")
+        return f"the plan's certificate (≥ {1e3 * bound:.1f} mm) does not hold for this motion (made for another)"
     return f"the plan was certified ≥ {1e3 * bound:.1f} mm against the obstacles it was planned for"
