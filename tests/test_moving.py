@@ -257,3 +257,19 @@ def test_polynomial_limit_excess_is_exact(arm6):
         dense_vel = np.abs(qd).max(axis=0) - arm6.velocity_limit
         np.testing.assert_allclose(pos, dense_pos, atol=1e-9)
         np.testing.assert_allclose(vel, dense_vel, atol=1e-6)
+
+
+def test_scene_distances_take_the_moving_obstacles_time():
+    """Scene.distances/distance/closest with t=: the moving sphere where it is at t, the same numbers as a still
+    sphere placed at c + v·t (and not those of its t = 0 pose)."""
+    robot = cfpath.load_robot("arm6")
+    q = robot.home
+    c, v, t = np.array([0.3, 0.2, 0.5]), np.array([0.05, -0.02, 0.01]), 3.0
+    moving = cfpath.Scene([cfpath.Sphere(c, 0.04, name="s", motion=cfpath.Linear(velocity=v))])
+    still = cfpath.Scene([cfpath.Sphere(c + v * t, 0.04, name="s")])
+    assert moving.distances(robot, q, t)[0] == pytest.approx(still.distances(robot, q)[0], abs=1e-9)
+    assert moving.distance(robot, q, t=t) == pytest.approx(still.distance(robot, q), abs=1e-9)
+    assert moving.closest(robot, q, t=t)[0].distance == pytest.approx(still.closest(robot, q)[0].distance, abs=1e-9)
+    assert abs(moving.distances(robot, q)[0] - still.distances(robot, q)[0]) > 1e-3  # t = 0 is elsewhere
+    with pytest.raises(cfpath.InvalidArgument, match="t must be a finite"):
+        moving.distances(robot, q, float("nan"))

@@ -409,3 +409,8 @@ def test_plan_limit_check_bounds_the_finite_difference_acceleration(ur5):
     assert np.all(check.acceleration_peak >= fd - 1e-6)
     assert np.all(check.acceleration_peak <= 1.05 * fd + 1e-6)
     assert check.enforced == (False, False)
+    from cfpath.report import plan_report
+
+    limits = plan_report(p)["motion_limits"]
+    assert limits["acceleration"]["enforced"] is False
+    assert limits["acceleration"]["peak"][ur5.joint_names[0]] == pytest.approx(check.acceleration_peak[0])

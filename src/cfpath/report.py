@@ -103,6 +103,8 @@ def plan_report(plan: Plan) -> dict[str, Any]:
                 for w in plan.windows
             ],
             "along_motion": moving_report(plan),
+            # peak acceleration/jerk per joint against the limits; "enforced": false for the generic defaults
+            "motion_limits": plan.limit_check.as_dict(plan.robot.joint_names),
         }
     )
 

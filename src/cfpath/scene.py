@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .errors import InvalidArgument
 from .geometry.cell import skipped_geometries
 from .geometry.distance import DistanceModel, ObstacleDistance
 from .geometry.moving import shifted as _shifted
@@ -127,19 +128,34 @@ class Scene:
         model.reset()  # the Scene's queries do not depend on what was computed before them
         return model
 
-    def distances(self, robot: Robot, q) -> np.ndarray:
-        """Minimum signed distance from the robot to each obstacle ``(len(scene),)`` [m].
+    def distances(self, robot: Robot, q, t: float = 0.0) -> np.ndarray:
+        """Minimum signed distance from the robot to each obstacle ``(len(scene),)`` [m], moving obstacles where
+        they are at time ``t`` [s] on their clock (default 0).
 
         Like :meth:`distance` and :meth:`closest`, the answer does not depend on earlier queries (the model is
         reset first).
         """
-        return self._fresh(robot).distances(robot.check_configuration(q, within_limits=False))
+        return self._fresh(robot).distances(robot.check_configuration(q, within_limits=False), _time(t))
 
-    def distance(self, robot: Robot, q) -> float:
-        """Minimum signed distance between any robot geometry and any obstacle [m] (``inf`` for an empty scene)."""
-        d = self.distances(robot, q)
+    def distance(self, robot: Robot, q, t: float = 0.0) -> float:
+        """Minimum signed distance between any robot geometry and any obstacle [m] (``inf`` for an empty scene),
+        moving obstacles at time ``t`` [s]."""
+        d = self.distances(robot, q, t)
         return float(d.min()) if d.size else math.inf
 
-    def closest(self, robot: Robot, q, *, gradient: bool = True) -> list[ObstacleDistance]:
-        """Per obstacle: distance, closest robot geometry, witness points, normal and (optionally) ∂d/∂q."""
-        return self._fresh(robot).closest(robot.check_configuration(q, within_limits=False), self.names, gradient)
+    def closest(self, robot: Robot, q, *, gradient: bool = True, t: float = 0.0) -> list[ObstacleDistance]:
+        """Per obstacle: distance, closest robot geometry, witness points, normal and (optionally) ∂d/∂q; moving
+        obstacles at time ``t`` [s]."""
+        return self._fresh(robot).closest(robot.check_configuration(q, within_limits=False), self.names, gradient,
+                                          t=_time(t))
+
+
+def _time(t) -> float:
+    """``t`` as a finite time [s] (InvalidArgument otherwise)."""
+    try:
+        value = float(t)
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"t must be a time in seconds, got {t!r}", argument="t") from None
+    if not math.isfinite(value):
+        raise InvalidArgument(f"t must be a finite time [s], got {t!r}", argument="t")
+    return value
