@@ -19,6 +19,7 @@ import pytest
 
 import cfpath
 from cfpath.planning import global_route as gr
+from cfpath.planning import route_checks
 
 from .independent import dense_distances
 
@@ -96,8 +97,27 @@ def test_fallback_trajectory_is_certified_and_clear_on_a_dense_independent_check
     np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-12)
     assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
     assert np.all(np.abs(qd) <= arm6.velocity_limit * (1.0 + 1e-9))
-    # it passes through the route's vias
+    # it passes through the route's vias; resting at them: moving through them, the C² trajectory would leave
+    # joint_2's limit near the via the route puts there
     np.testing.assert_allclose(plan.trajectory(plan.trajectory.times)[0], route.waypoints, atol=1e-12)
+    assert plan.trajectory.stops
+    with pytest.raises(cfpath.PlanningError) as info:
+        gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, stop=False, self_clearance=None)
+    assert info.value.constraint == "joint_limit"
+
+
+def test_plan_through_keeps_moving_through_the_vias_where_that_plan_succeeds(arm6):
+    wp = np.array([arm6.home, 0.5 * (arm6.home + GOAL) + [0.0, 0.2, 0.0, 0.3, 0.0, 0.0], GOAL])
+    scene = cfpath.Scene([cfpath.Sphere([-0.6, -0.6, 0.2], 0.05)])
+    plan = gr.plan_through(arm6, scene, wp, 10.0, CLEARANCE)
+    assert not plan.trajectory.stops and plan.min_clearance >= CLEARANCE
+    t = plan.trajectory.times
+    q, qd, _ = plan.trajectory(t)
+    np.testing.assert_allclose(q, wp, atol=1e-12)
+    assert np.abs(qd[1]).max() > 0.05 and np.abs(qd[[0, -1]]).max() < 1e-12  # it moves at the via, rests at the ends
+    rest = gr.plan_through(arm6, scene, wp, 10.0, CLEARANCE, stop=True)
+    assert rest.trajectory.stops
+    np.testing.assert_allclose(rest.trajectory(t)[1], 0.0, atol=1e-12)
 
 
 def test_route_duration_is_the_velocity_limit_of_rest_to_rest_vias(arm6, route):
@@ -108,8 +128,13 @@ def test_route_duration_is_the_velocity_limit_of_rest_to_rest_vias(arm6, route):
     ratio = (np.abs(traj(t)[1]) / arm6.velocity_limit).max()
     assert 0.999 <= ratio <= 1.0 + 1e-9  # the limit is reached, not exceeded
     with pytest.raises(cfpath.PlanningError) as info:
-        gr.plan_through(arm6, cfpath.Scene([]), wp, 0.9 * T, CLEARANCE)
+        gr.plan_through(arm6, cfpath.Scene([]), wp, 0.9 * T, CLEARANCE, stop=True)
     assert info.value.constraint == "velocity_limit"
+    # moving through the vias: the C² trajectory at T_free is the one at 1 s slowed uniformly; its peak is the limit
+    T_free = gr.route_duration(arm6, wp, stop=False)
+    free = cfpath.Trajectory.through(wp, T_free, stop=False)
+    ratio = (np.abs(free(np.linspace(0.0, T_free, 20001))[1]) / arm6.velocity_limit).max()
+    assert 0.999 <= ratio <= 1.0 + 1e-9
 
 
 def test_same_inputs_and_seed_give_bitwise_the_same_route_in_one_process(arm6, scene, route):
@@ -125,6 +150,7 @@ import sys
 import numpy as np
 import cfpath
 from cfpath.planning import global_route as gr
+from cfpath.planning import route_checks
 sys.path.insert(0, {root!r})
 from tests.test_global_route import wall, GOAL, CLEARANCE
 robot = cfpath.load_robot("arm6")
@@ -158,7 +184,7 @@ def test_start_closer_than_the_clearance_is_refused_with_context(arm6):
 
 def test_shortcut_straightens_a_free_zigzag_and_never_lengthens():
     zigzag = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, -1.0], [3.0, 1.0], [4.0, 0.0]])
-    assert gr._shortcut(zigzag, lambda a, b: True).tolist() == [[0.0, 0.0], [4.0, 0.0]]
+    assert route_checks.shortcut(zigzag, lambda a, b: True).tolist() == [[0.0, 0.0], [4.0, 0.0]]
 
     def outside_square(a, b):  # segment misses the square |x - 2| < 0.5, |y| < 0.5 (sampled finely)
         s = np.linspace(0.0, 1.0, 2001)[:, None]
@@ -166,9 +192,9 @@ def test_shortcut_straightens_a_free_zigzag_and_never_lengthens():
         return not np.any((np.abs(p[:, 0] - 2.0) < 0.5) & (np.abs(p[:, 1]) < 0.5))
 
     detour = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [3.0, 2.0], [3.0, 0.0], [4.0, 0.0]])
-    short = gr._shortcut(detour, outside_square)
+    short = route_checks.shortcut(detour, outside_square)
     assert all(outside_square(a, b) for a, b in itertools.pairwise(short))
-    assert gr._path_length(short) < gr._path_length(detour) - 1.0
+    assert route_checks.path_length(short) < route_checks.path_length(detour) - 1.0
     np.testing.assert_array_equal(short[[0, -1]], detour[[0, -1]])
 
 
@@ -199,8 +225,26 @@ def test_the_fallback_route_keeps_the_self_clearance_too(arm6, scene, route):
     # the obstacle-only route passes a via where base_link and link_2 overlap; the planner's route keeps both
     # constraint kinds, and the plan through it is certified against both
     assert arm6.self_distances(route.waypoints[1]).min() < 0.005
-    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, 12.0, CLEARANCE, fallback="ompl")
+    # (seed 3: a shorter search, for CI time; with the self pairs the passage through the window is narrow, and
+    # seed 0 needs 13 times more tree extensions than without them)
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, 12.0, CLEARANCE, fallback="ompl", seed=3)
     assert plan.route == "global" and plan.min_clearance >= CLEARANCE and plan.min_self_clearance >= 0.005
     q = plan.trajectory(np.linspace(0.0, plan.duration, 2001))[0]
     assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
     assert min(arm6.self_distances(qk).min() for qk in q[::4]) >= 0.005 - 1e-6
+
+
+def test_with_a_fallback_the_local_method_gets_one_pass_and_no_rescue(arm6, scene, route):
+    events: list[str] = []
+    strategy = cfpath.planning.strategy.Strategy(observe=events.append)
+    duration = max(10.0, 1.05 * gr.route_duration(arm6, route.waypoints))
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback="ompl", self_clearance=None,
+                       strategy=strategy)
+    assert plan.route == "global"
+    local = events[:events.index("solved")] if "solved" in events else events
+    assert "rescue pass" not in local and "layout 0" in local
+    events.clear()
+    with pytest.raises(cfpath.PlanningError):
+        cfpath.plan(arm6, scene, arm6.home, GOAL, duration, CLEARANCE, fallback=None, self_clearance=None,
+                    strategy=strategy)
+    assert "rescue pass" in events

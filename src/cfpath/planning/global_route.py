@@ -4,17 +4,7 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
 * **Validity.** A configuration is valid when its distance to every obstacle (cfpath's distance model, the one the
   planner and the certificate use) is at least ``clearance + padding``; the search stays inside the joint limits (the
   state space's bounds; straight segments between configurations inside the box stay inside it).
-* **Motions** (straight joint-space segments q(s) = a + s (b − a), s ∈ [0, 1]) are checked by *conservative
-  advancement*, per obstacle: every robot point moves by at most ``L = Σ_j R_j |b_j − a_j|`` per unit of s (R: the
-  distance model's per-joint reach over the segment's bounding box, ``reach_within``), so a distance d_o measured at s
-  keeps obstacle o at least ``clearance`` away on ``[s, s + (d_o − clearance) / L]``; the next evaluation of obstacle o
-  is at the end of that interval. A motion is accepted when every obstacle's intervals cover the segment, and rejected
-  as soon as one evaluation is closer than ``clearance + padding`` (so each step advances by at least padding / L, and
-  every sampled configuration of an accepted motion is valid). An accepted segment therefore provably keeps every
-  obstacle at least ``clearance`` away over its whole continuous length — no resolution to tune: far from obstacles
-  one evaluation covers a long segment, near them the steps shrink. The certificate of the trajectory built on the
-  route (:func:`plan_through`) is what guarantees the clearance of the timed motion; rest-to-rest vias follow the
-  route's segments exactly, so that certificate then holds without any avoidance window.
+* **Motions** and the **shortcutter**: see :mod:`cfpath.planning.route_checks`.
 * **Reproducibility.** The ompl 2.0.1 Python bindings let a Python class derive from ``StateSampler`` but offer no way
   to install one for RRT-Connect (``StateSpace.setStateSamplerAllocator`` is not bound and
   ``RealVectorStateSpace.allocDefaultStateSampler`` cannot be overridden from Python), so the samples come from
@@ -28,20 +18,14 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
   tree extensions (deterministic) or ``time_limit`` seconds (a safety net; a search cut by it raises). Another thread
   creating OMPL generators *during* a call would break this; OMPL users that rely on seeding OMPL once per process
   see their seed sequence restarted by each call.
-* **Shortcutting** is deterministic (OMPL's ``PathSimplifier`` draws random shortcuts): greedily, from each kept
-  waypoint the farthest later one reachable by a valid straight segment; then a few rounds that pull each via
-  towards the midpoint of its neighbours (fractions 1, ½, ¼, else joint by joint: the joints the obstacles do not
-  constrain, often the wrist, stop wandering), split every segment in four and shortcut greedily again (the path never
-  lengthens). On the benchmark scenes the joint-by-joint pull halves the route's length.
 """
 
 from __future__ import annotations
 
-import heapq
+import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,8 +35,12 @@ from ..errors import InvalidArgument, PlanningError
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
+from ..trajectory import Trajectory
+from .limits import polynomial_excess
 from .plan import Plan, plan
+from .route_checks import Validity, path_length, shortcut
 from .self_collision import planning_scene
+from .strategy import DEFAULT_STRATEGY
 
 __all__ = ["Route", "find_route", "global_route", "plan_through", "route_duration"]
 
@@ -97,145 +85,12 @@ class Route:
     @property
     def length(self) -> float:
         """Euclidean joint-space length of the shortcut route [rad]."""
-        return float(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1).sum())
+        return path_length(self.waypoints)
 
     @property
     def raw_length(self) -> float:
         """Euclidean joint-space length of RRT-Connect's path [rad]."""
-        return float(np.linalg.norm(np.diff(self.raw_waypoints, axis=0), axis=1).sum())
-
-
-class _Validity:
-    """Configuration and straight-motion validity on the distance model (see the module docstring).
-
-    Per-call state only (a cache of the distances of the configurations already evaluated in full, counters).
-    """
-
-    def __init__(self, model, clearance: float, padding: float) -> None:
-        self.model = model
-        self.clearance = clearance
-        self.threshold = clearance + padding
-        self.n_obstacles = int(model.n_obstacles)
-        # the joints that move each column: all of them for an obstacle, the joints between its links for a self
-        # pair (its distance changes through those only), so a self pair's steps are not held back by the others
-        columns = getattr(model, "columns", ())
-        nv = int(model.model.nv)
-        masks = [getattr(c, "joint_mask", None) for c in columns] if len(columns) == self.n_obstacles else []
-        self.masks = np.array([np.ones(nv) if m is None else np.asarray(m, dtype=float) for m in masks]
-                              ) if masks else np.ones((self.n_obstacles, nv))
-        self.evaluations = 0
-        self._cache: dict[bytes, np.ndarray] = {}
-
-    def distances(self, q: np.ndarray) -> np.ndarray:
-        """Distance to each obstacle at ``q`` [m] (cached per configuration)."""
-        key = q.tobytes()
-        d = self._cache.get(key)
-        if d is None:
-            d = np.asarray(self.model.distances(q), dtype=float)
-            self.evaluations += self.n_obstacles
-            self._cache[key] = d
-        return d
-
-    def state(self, q: np.ndarray) -> bool:
-        """Every obstacle at least ``clearance + padding`` away."""
-        return self.n_obstacles == 0 or bool(self.distances(q).min() >= self.threshold)
-
-    def motion(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """The straight segment a → b keeps every obstacle at least ``clearance`` away (and ``b`` is valid)."""
-        if self.n_obstacles == 0:
-            return True
-        d_a, d_b = self.distances(a), self.distances(b)
-        if d_b.min() < self.threshold or d_a.min() < self.threshold:
-            return False
-        delta = b - a
-        reach = np.asarray(self.model.reach_within(np.minimum(a, b), np.maximum(a, b)), dtype=float)
-        # per column, a bound on its distance's change per unit of s [m] (the motion of the robot points it sees)
-        rates = self.masks @ (reach * np.abs(delta))
-        if not np.any(rates > 0.0):
-            return True
-        c = self.clearance
-        with np.errstate(divide="ignore"):
-            covered = np.where(rates > 0.0, (d_a - c) / rates, np.inf).tolist()  # column o keeps c on [0, covered]
-            tail = np.where(rates > 0.0, 1.0 - (d_b - c) / rates, -np.inf).tolist()  # ... and on [tail, 1]
-        lipschitz = rates.tolist()
-        # the open obstacles, least covered first (ties by index: deterministic)
-        heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
-        heapq.heapify(heap)
-        column = self.model.distance_column
-        threshold = self.threshold
-        while heap:
-            s, o = heap[0]
-            d = float(column((a + s * delta)[None, :], o)[0])
-            self.evaluations += 1
-            if d < threshold:
-                return False
-            s += (d - c) / lipschitz[o]
-            if s < tail[o]:
-                heapq.heapreplace(heap, (s, o))
-            else:
-                heapq.heappop(heap)
-        return True
-
-
-def _path_length(p: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-
-
-def _shortcut(points: np.ndarray, valid: Callable[[np.ndarray, np.ndarray], bool], rounds: int = 3,
-              split: int = 4) -> np.ndarray:
-    """Deterministic shortcutting (see the module docstring); ``valid(a, b)`` checks a straight motion.
-
-    Greedy farthest-reachable first; then per round, each via pulled towards its neighbours' midpoint (if no
-    fraction is valid, joint by joint onto it), every segment
-    split into ``split`` equal parts and the greedy pass again (it then shortcuts between points inside segments).
-    No step lengthens the path (a chord is never longer than the polyline it replaces, and the pull moves a via
-    along a convex function of its position towards its minimum); rounds stop when the length stops falling.
-    """
-
-    def greedy(p: np.ndarray) -> np.ndarray:
-        keep = [0]
-        i = 0
-        while i < len(p) - 1:
-            j = len(p) - 1
-            while j > i + 1 and not valid(p[i], p[j]):
-                j -= 1
-            keep.append(j)
-            i = j
-        return p[keep]
-
-    def pull(p: np.ndarray) -> np.ndarray:
-        p = p.copy()
-        for k in range(1, len(p) - 1):
-            mid = 0.5 * (p[k - 1] + p[k + 1])
-            for fraction in (1.0, 0.5, 0.25):
-                candidate = p[k] + fraction * (mid - p[k])
-                if valid(p[k - 1], candidate) and valid(candidate, p[k + 1]):
-                    p[k] = candidate
-                    break
-            else:  # joint by joint: joints the obstacles do not constrain (often the wrist) stop wandering
-                for j in range(p.shape[1]):
-                    if p[k, j] == mid[j]:
-                        continue
-                    candidate = p[k].copy()
-                    candidate[j] = mid[j]
-                    if valid(p[k - 1], candidate) and valid(candidate, p[k + 1]):
-                        p[k] = candidate
-        return p
-
-    def densify(p: np.ndarray) -> np.ndarray:
-        f = np.arange(split)[:, None] / split
-        parts = [p[i] + f * (p[i + 1] - p[i]) for i in range(len(p) - 1)]
-        return np.vstack([*parts, p[-1:]])
-
-    p = greedy(np.array(points, dtype=float))
-    for _ in range(rounds):
-        if len(p) <= 2:
-            break
-        before = _path_length(p)
-        p = greedy(densify(pull(p)))
-        if _path_length(p) > before - 1e-6 * max(before, 1.0):
-            break
-    return p
+        return path_length(self.raw_waypoints)
 
 
 def _route_scene(robot: Robot, scene: Scene, clearance: float, self_clearance: float | None):
@@ -251,7 +106,7 @@ def _ompl_seed(seed: int) -> int:
     return 1 + int(seed) % (2**31 - 2)
 
 
-def _search(robot: Robot, validity: _Validity, start: np.ndarray, goal: np.ndarray, seed: int, time_limit: float,
+def _search(robot: Robot, validity: Validity, start: np.ndarray, goal: np.ndarray, seed: int, time_limit: float,
             max_iterations: int, step: float | None) -> tuple[np.ndarray | None, int]:
     """RRT-Connect from start to goal: the raw path ``(m, nq)`` or None, and the number of tree extensions."""
     from ompl import base as ob  # type: ignore[import-untyped]
@@ -376,7 +231,7 @@ def find_route(
             )
         margin = min(margin, float(d[o] - clearance))
     padding = min(padding, 0.9 * margin)
-    validity = _Validity(model, clearance, padding)
+    validity = Validity(model, clearance, padding)
 
     t0 = time.perf_counter()
     raw: np.ndarray | None
@@ -396,7 +251,7 @@ def find_route(
             constraint="clearance",
         )
     raw[0], raw[-1] = q_start, q_goal  # exactly the caller's configurations
-    waypoints = _shortcut(raw, validity.motion, shortcut_rounds)
+    waypoints = shortcut(raw, validity.motion, shortcut_rounds)
     t2 = time.perf_counter()
     waypoints.setflags(write=False)
     raw.setflags(write=False)
@@ -410,28 +265,41 @@ def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, s
                       max_iterations=max_iterations).waypoints
 
 
-def route_duration(robot: Robot, waypoints) -> float:
-    """Shortest duration [s] for which rest-to-rest segments through ``waypoints`` (``Trajectory.through``, which
-    times each segment in proportion to its largest joint displacement) stay within the velocity limits.
+def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
+    """Shortest duration [s] for which the segments through ``waypoints`` (``Trajectory.through``, which times each
+    segment in proportion to its largest joint displacement) stay within the velocity limits.
 
-    A quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with ``T_i = T span_i / Σ span`` every segment
-    then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
+    Rest-to-rest (``stop=True``): a quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with
+    ``T_i = T span_i / Σ span`` every segment then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
+    Non-stop (``stop=False``): the C² trajectory at duration T is the one at duration 1 slowed uniformly (its via
+    velocities are those of a spline on times proportional to T), so its peak speed is that of duration 1 over T;
+    the peak at duration 1 is found exactly (the real roots of each quintic segment's acceleration).
     """
     wp = np.asarray(waypoints, dtype=float)
     if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
+    vmax = np.asarray(robot.velocity_limit, dtype=float)
+    if not stop and len(wp) > 2:
+        _, excess = polynomial_excess(robot, Trajectory.through(wp, 1.0, stop=False))
+        return float(((excess + vmax) / vmax).max())
     dq = np.abs(np.diff(wp, axis=0))
     span = dq.max(axis=1)
     span = np.maximum(span, 1e-3 * max(float(span.max()), 1e-9))  # as Trajectory.through
-    ratio = dq / span[:, None] / np.asarray(robot.velocity_limit, dtype=float)[None, :]
+    ratio = dq / span[:, None] / vmax[None, :]
     return float(_QUINTIC_PEAK_VELOCITY * span.sum() * ratio.max())
 
 
-def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearance: float, **plan_kwargs) -> Plan:
+def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearance: float, *,
+                 stop: bool | None = None, **plan_kwargs) -> Plan:
     """cfpath's certified trajectory through a route's waypoints: :func:`cfpath.plan` with the interior waypoints as
-    ``via`` (rest-to-rest segments: the nominal follows the route's straight segments exactly, so a route from
-    :func:`find_route` with the same clearance needs no avoidance window; where a segment still comes too close, the
-    planner adds companion-curve windows), certified like any plan.
+    ``via``, certified like any plan; where the trajectory still comes too close, the planner adds companion-curve
+    windows.
+
+    ``stop=None`` (default): the arm keeps moving through the vias (``stop=False``: one C² trajectory, no stop at
+    the route's corners, which it cuts by less than the route's padding on the benchmark scenes) if that plan
+    succeeds within the limits and the clearance, else rests at every via (``stop=True``: rest-to-rest segments
+    follow the route's straight segments exactly, so a route from :func:`find_route` with the same clearance
+    needs no window). The choice depends on the inputs only (deterministic).
 
     Args:
         robot: The robot.
@@ -439,13 +307,24 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
         waypoints: Start, vias and goal ``(k, nq)`` [rad].
         duration: Total duration [s]; at least :func:`route_duration` for the velocity limits.
         clearance: d0 [m].
+        stop: Rest at every via (True), keep moving (False), or the first of those that succeeds (None).
         **plan_kwargs: Passed to :func:`cfpath.plan` (``bump_kind``, ``tolerance``...).
 
     Raises:
-        PlanningError: As :func:`cfpath.plan` (e.g. ``velocity_limit`` when ``duration`` is too short).
+        PlanningError: As :func:`cfpath.plan` (e.g. ``velocity_limit`` when ``duration`` is too short); with
+            ``stop=None``, the rest-to-rest plan's error.
     """
     wp = np.asarray(waypoints, dtype=float)
     if wp.ndim != 2 or wp.shape[0] < 2:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
     via = wp[1:-1] if len(wp) > 2 else None
-    return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, **plan_kwargs)
+    if via is not None and stop is None:
+        # one pass over the layouts (no rescue pass): where that does not clear, resting at the vias will
+        strategy = plan_kwargs.get("strategy", DEFAULT_STRATEGY)
+        try:
+            return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=False,
+                        **{**plan_kwargs, "strategy": dataclasses.replace(strategy, rescue=None)})
+        except PlanningError:
+            pass  # the corners cut too close or the C² trajectory leaves a limit: rest at the vias
+    return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=True if stop is None else stop,
+                **plan_kwargs)

@@ -228,9 +228,11 @@ def plan(
         fallback: ``"ompl"``: where the local method cannot clear an obstacle (optimised mode), search a global route
             with OMPL's RRT-Connect on the same distance model (:mod:`cfpath.planning.global_route`: seeded,
             deterministic, padded by 1 cm) through every via, then plan and certify the trajectory through the
-            route's via points at the same ``duration`` (rest-to-rest vias; a route too long for the velocity limits
-            in that duration raises ``velocity_limit`` saying the duration it needs). ``None`` (default): raise. Not
-            with moving obstacles (the route is searched in a still scene): the local failure is raised.
+            route's via points at the same ``duration`` (without stopping at them where that plan succeeds, else
+            resting at each; a route too long for the velocity limits in that duration raises ``velocity_limit``
+            saying the duration it needs). The local method then gets one pass over its layouts, without the
+            sampling rescue pass. ``None`` (default): the rescue pass, then raise. Not with moving obstacles (the
+            route is searched in a still scene): the local failure is raised.
         seed: Seed of the global route's search (same inputs and seed, same plan).
         self_clearance: Minimum distance kept between every pair of ``robot.self_collision_pairs`` [m], certified
             like the obstacle clearance (``plan.min_self_clearance``); default 5 mm (the pairs closer than that at
@@ -318,7 +320,10 @@ def plan(
     # the layouts in turn (a layout fails if a window cannot be optimised or its certificate cannot be brought to
     # the clearance); if every one fails, once more with each window whose solver fails rescued
     layouts = list(strategy.layouts(encounters, duration, period, window_scale, mode))
-    passes = (False,) if mode == "fixed" or strategy.rescue is None else (False, True)
+    # (with a fallback the local method gets one pass: where no layout clears without rescue, the global route
+    # is cheaper than the sampling rescue; a budget of passes, not of time, so the plan stays a function of its inputs)
+    early_exit = fallback is not None and not getattr(checker, "timed", False)
+    passes = (False,) if mode == "fixed" or strategy.rescue is None or early_exit else (False, True)
     failure: PlanningError | None = None
     tried: dict = {}
     for rescue in passes:
@@ -366,7 +371,7 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
     if fallback != "ompl":
         raise InvalidArgument(f"fallback must be 'ompl' or None, got {fallback!r}")
     # OMPL is imported on first use
-    from .global_route import find_route, route_duration
+    from .global_route import find_route, plan_through, route_duration
 
     pieces: list[np.ndarray] = []
     try:
@@ -379,15 +384,17 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
         raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
                             obstacle=failure.obstacle, amount=failure.amount) from exc
     route = np.concatenate(pieces)
-    needed = route_duration(robot, route)
-    if needed > duration:
+    # through the vias without stopping if that fits the velocity limits, else resting at them (plan_through)
+    fits = {stop: route_duration(robot, route, stop=stop) <= duration for stop in (False, True)}
+    if not any(fits.values()):
+        needed = min(route_duration(robot, route, stop=stop) for stop in (False, True))
         raise PlanningError(
-            f"{failure}; a global route exists but its rest-to-rest vias need a duration of at least {needed:.4g} s "
+            f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
             f"for the velocity limits (duration {duration:.4g} s)",
             constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
         )
-    result = plan(robot, scene, route[0], route[-1], duration, clearance, via=route[1:-1] if len(route) > 2 else None,
-                  **plan_kwargs)
+    result = plan_through(robot, scene, route, duration, clearance, stop=None if all(fits.values()) else fits[True],
+                          **plan_kwargs)
     route.setflags(write=False)
     return dataclasses.replace(result, route="global", route_waypoints=route,
                                planning_time=time.perf_counter() - t_begin)

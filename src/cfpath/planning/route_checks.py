@@ -1,0 +1,163 @@
+"""The global route's checks (issue 18): which configurations and straight joint-space motions are valid on
+cfpath's distance model, and the deterministic shortcutter (:mod:`cfpath.planning.global_route` uses both).
+
+* **Motions** (straight joint-space segments q(s) = a + s (b − a), s ∈ [0, 1]) are checked by *conservative
+  advancement*, per column (an obstacle, or a self-collision pair): the distance of column o changes by at most
+  ``L_o = Σ_j m_oj R_j |b_j − a_j|`` per unit of s (R: the distance model's per-joint reach over the segment's
+  bounding box, ``reach_within``; m_o: all joints for an obstacle, the joints between its two links for a self pair,
+  whose distance the other joints do not change), so a distance d_o measured at s
+  keeps obstacle o at least ``clearance`` away on ``[s, s + (d_o − clearance) / L]``; the next evaluation of obstacle o
+  is at the end of that interval. A motion is accepted when every obstacle's intervals cover the segment, and rejected
+  as soon as one evaluation is closer than ``clearance + padding`` (so each step advances by at least padding / L, and
+  every sampled configuration of an accepted motion is valid). An accepted segment therefore provably keeps every
+  obstacle at least ``clearance`` away over its whole continuous length — no resolution to tune: far from obstacles
+  one evaluation covers a long segment, near them the steps shrink. The certificate of the trajectory built on the
+  route (:func:`cfpath.planning.global_route.plan_through`) is what guarantees the clearance of the timed motion.
+* **Shortcutting** is deterministic (OMPL's ``PathSimplifier`` draws random shortcuts): greedily, from each kept
+  waypoint the farthest later one reachable by a valid straight segment; then a few rounds that pull each via
+  towards the midpoint of its neighbours (fractions 1, ½, ¼, else joint by joint: the joints the obstacles do not
+  constrain, often the wrist, stop wandering), split every segment in four and shortcut greedily again (the path never
+  lengthens). On the benchmark scenes the joint-by-joint pull halves the route's length.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["Validity", "path_length", "shortcut"]
+
+
+class Validity:
+    """Configuration and straight-motion validity on the distance model (see the module docstring).
+
+    Per-call state only (a cache of the distances of the configurations already evaluated in full, counters).
+    """
+
+    def __init__(self, model, clearance: float, padding: float) -> None:
+        self.model = model
+        self.clearance = clearance
+        self.threshold = clearance + padding
+        self.n_obstacles = int(model.n_obstacles)
+        # the joints that move each column: all of them for an obstacle, the joints between its links for a self
+        # pair (its distance changes through those only), so a self pair's steps are not held back by the others
+        columns = getattr(model, "columns", ())
+        nv = int(model.model.nv)
+        masks = [getattr(c, "joint_mask", None) for c in columns] if len(columns) == self.n_obstacles else []
+        self.masks = np.array([np.ones(nv) if m is None else np.asarray(m, dtype=float) for m in masks]
+                              ) if masks else np.ones((self.n_obstacles, nv))
+        self.evaluations = 0
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Distance to each obstacle at ``q`` [m] (cached per configuration)."""
+        key = q.tobytes()
+        d = self._cache.get(key)
+        if d is None:
+            d = np.asarray(self.model.distances(q), dtype=float)
+            self.evaluations += self.n_obstacles
+            self._cache[key] = d
+        return d
+
+    def state(self, q: np.ndarray) -> bool:
+        """Every obstacle at least ``clearance + padding`` away."""
+        return self.n_obstacles == 0 or bool(self.distances(q).min() >= self.threshold)
+
+    def motion(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The straight segment a → b keeps every obstacle at least ``clearance`` away (and ``b`` is valid)."""
+        if self.n_obstacles == 0:
+            return True
+        d_a, d_b = self.distances(a), self.distances(b)
+        if d_b.min() < self.threshold or d_a.min() < self.threshold:
+            return False
+        delta = b - a
+        reach = np.asarray(self.model.reach_within(np.minimum(a, b), np.maximum(a, b)), dtype=float)
+        # per column, a bound on its distance's change per unit of s [m] (the motion of the robot points it sees)
+        rates = self.masks @ (reach * np.abs(delta))
+        if not np.any(rates > 0.0):
+            return True
+        c = self.clearance
+        with np.errstate(divide="ignore"):
+            covered = np.where(rates > 0.0, (d_a - c) / rates, np.inf).tolist()  # column o keeps c on [0, covered]
+            tail = np.where(rates > 0.0, 1.0 - (d_b - c) / rates, -np.inf).tolist()  # ... and on [tail, 1]
+        lipschitz = rates.tolist()
+        # the open obstacles, least covered first (ties by index: deterministic)
+        heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
+        heapq.heapify(heap)
+        column = self.model.distance_column
+        threshold = self.threshold
+        while heap:
+            s, o = heap[0]
+            d = float(column((a + s * delta)[None, :], o)[0])
+            self.evaluations += 1
+            if d < threshold:
+                return False
+            s += (d - c) / lipschitz[o]
+            if s < tail[o]:
+                heapq.heapreplace(heap, (s, o))
+            else:
+                heapq.heappop(heap)
+        return True
+
+
+def path_length(p: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def shortcut(points: np.ndarray, valid: Callable[[np.ndarray, np.ndarray], bool], rounds: int = 3,
+              split: int = 4) -> np.ndarray:
+    """Deterministic shortcutting (see the module docstring); ``valid(a, b)`` checks a straight motion.
+
+    Greedy farthest-reachable first; then per round, each via pulled towards its neighbours' midpoint (if no
+    fraction is valid, joint by joint onto it), every segment
+    split into ``split`` equal parts and the greedy pass again (it then shortcuts between points inside segments).
+    No step lengthens the path (a chord is never longer than the polyline it replaces, and the pull moves a via
+    along a convex function of its position towards its minimum); rounds stop when the length stops falling.
+    """
+
+    def greedy(p: np.ndarray) -> np.ndarray:
+        keep = [0]
+        i = 0
+        while i < len(p) - 1:
+            j = len(p) - 1
+            while j > i + 1 and not valid(p[i], p[j]):
+                j -= 1
+            keep.append(j)
+            i = j
+        return p[keep]
+
+    def pull(p: np.ndarray) -> np.ndarray:
+        p = p.copy()
+        for k in range(1, len(p) - 1):
+            mid = 0.5 * (p[k - 1] + p[k + 1])
+            for fraction in (1.0, 0.5, 0.25):
+                candidate = p[k] + fraction * (mid - p[k])
+                if valid(p[k - 1], candidate) and valid(candidate, p[k + 1]):
+                    p[k] = candidate
+                    break
+            else:  # joint by joint: joints the obstacles do not constrain (often the wrist) stop wandering
+                for j in range(p.shape[1]):
+                    if p[k, j] == mid[j]:
+                        continue
+                    candidate = p[k].copy()
+                    candidate[j] = mid[j]
+                    if valid(p[k - 1], candidate) and valid(candidate, p[k + 1]):
+                        p[k] = candidate
+        return p
+
+    def densify(p: np.ndarray) -> np.ndarray:
+        f = np.arange(split)[:, None] / split
+        parts = [p[i] + f * (p[i + 1] - p[i]) for i in range(len(p) - 1)]
+        return np.vstack([*parts, p[-1:]])
+
+    p = greedy(np.array(points, dtype=float))
+    for _ in range(rounds):
+        if len(p) <= 2:
+            break
+        before = path_length(p)
+        p = greedy(densify(pull(p)))
+        if path_length(p) > before - 1e-6 * max(before, 1.0):
+            break
+    return p
