@@ -6,7 +6,10 @@ Scenes (per robot, ``--seeds`` seeded scenes of each kind, the robot's query fro
   random points of the straight joint-space query (its swept volume); spheres closer than 5 cm to the start or goal
   configuration are redrawn.
 * ``wall``: a vertical wall (four 3 cm boxes) in the half-plane at the azimuth halfway between the start and goal tool
-  positions, from just outside the base column to 0.8 m further out, around a random window 0.3–0.45 m wide.
+  positions, from just beyond the upper arm (the origin of joint 3 at start and goal + 5 cm, at least 12 cm from the
+  base axis) to 0.8 m further out, around a random window 0.3–0.45 m wide centred within the tool's reach; a wall is
+  kept only if OMPL RRT-Connect alone (seed 7919 + the scene's, 3 s) passes it (until issue 18's second round the
+  wall started at 12 cm for every robot, with the window anywhere: no arm6 wall was passable, by any planner).
 * ``shelf``: a box open towards the robot (five 2 cm plates, inside 0.25–0.35 × 0.3–0.4 × 0.25–0.35 m) around the goal
   tool position: the tool must reach in through the open side.
 
@@ -14,15 +17,20 @@ Per scene, back to back (so machine load hits them alike):
 
 * ``local``: ``cfpath.plan`` (the local deformation; fails with PlanningError on many of these scenes);
 * ``global``: ``cfpath.global_route.find_route`` (RRT-Connect on cfpath's distance model, clearance + 1 cm padding,
-  deterministic shortcut) then ``plan_through`` (rest-to-rest vias, certified), duration max(D, 1.05 × the route's
-  velocity-limited duration);
-* ``local+fallback``: the local result if it succeeded, else the global one (time: both);
+  deterministic shortcut) then ``plan_through`` (through the vias without stopping where that plan succeeds, else
+  resting at them; certified), duration max(D, 1.05 × the route's velocity-limited duration);
+* ``local+fallback``: ``cfpath.plan(..., fallback="ompl", seed=seed)``, what a user gets: the local method's layouts
+  once (no rescue pass), then the global route where they fail (``route`` says which, time end to end);
 * ``OMPL``: RRT-Connect + ``simplifySolution()`` + TOPP-RA (roboplan) on the same Coal model with the clearance as
-  Coal's security margin (``_peers.OmplPlanner``, the peer of ``bench_peers``).
+  Coal's security margin (``_peers.OmplPlanner``, the peer of ``bench_peers``);
+* ``roboplan``: its RRT-Connect + shortcutter + TOPP-RA, obstacles inflated by the clearance (not on the Panda,
+  whose finger joints roboplan sees and cfpath locks).
 
 Metrics: solved counts, plan time (certificate included for cfpath), path length [rad], energy [J] (ComputedTorque
-tracking at 1 kHz on the exact model, ``cfpath.simulate``) and peak jerk [rad/s³] of ``global`` and of OMPL slowed
-uniformly to the same duration, and the certified clearance of every cfpath output.
+tracking at 1 kHz on the exact model, ``cfpath.simulate``) and peak jerk [rad/s³] of ``global`` and of OMPL and
+roboplan slowed uniformly to the same duration, how many ``global`` trajectories keep moving through their vias
+(``nonstop``), the certified clearance of every cfpath output, and how many OMPL outputs keep the robot's
+self-collision pairs 5 mm apart (``ompl_self``, sampled: the peers plan against the obstacles only).
 
 Run: ``python -m benchmarks global [--seeds N] [--robots arm6 ur5 panda] [--kinds clutter-10 wall ...]``.
 """
@@ -50,8 +58,13 @@ import cfpath
 from cfpath.planning import global_route as gr
 
 CLEARANCE = _tasks.CLEARANCE
+#: The self clearance cfpath keeps (its default) [m]; the peers' outputs are re-checked against it.
+SELF_CLEARANCE = 0.005
 #: Time limit of both RRT-Connect searches (OMPL alone: its default 5 s) [s].
 ROUTE_TIME_LIMIT = 5.0
+#: A wall is kept only if OMPL alone (another seed than the benchmark's, this time limit [s]) passes it; at most
+#: this many walls are tried per scene.
+WALL_CHECK_SEED, WALL_CHECK_TIME, WALL_CHECKS = 7919, 3.0, 8
 KINDS = ("clutter-10", "clutter-30", "clutter-60", "wall", "shelf")
 #: Per robot: start, goal [rad] and the duration D cfpath plans for [s].
 QUERIES = {
@@ -90,28 +103,48 @@ def _azimuth(p: np.ndarray) -> float:
     return math.atan2(float(p[1]), float(p[0]))
 
 
-def wall(robot, start, goal, rng) -> list:
+def _solvable(robot, obstacles: list, start: np.ndarray, goal: np.ndarray, seed: int) -> bool:
+    """OMPL RRT-Connect alone (the peer, its own seed sequence: not the benchmark's seed) solves the query."""
+    scene = cfpath.Scene(obstacles)
+    planner = _peers.OmplPlanner(robot, scene, CLEARANCE, _tasks.PEER_ACCELERATION, None, timeout=WALL_CHECK_TIME)
+    return planner.plan(start, goal, WALL_CHECK_SEED + seed).trajectory is not None
+
+
+def wall(robot, start, goal, rng, seed: int = 0) -> list:
     ps, pg = robot.tool_position(start), robot.tool_position(goal)
     a, b = _azimuth(ps), _azimuth(pg)
     phi = a + 0.5 * math.remainder(b - a, 2 * math.pi)
     u = np.array([math.cos(phi), math.sin(phi), 0.0])
     z_lo, z_hi = min(ps[2], pg[2]) - 0.35, max(ps[2], pg[2]) + 0.35
+    # the wall starts beyond the upper arm (the origin of joint 3 at start and goal, + 5 cm): the forearm and the
+    # tool reach through the window, whose centre lies within the tool's reach (radially up to 10 cm beyond the
+    # farther tool position, in height within 10 cm of the tool heights)
+    elbow = max(float(np.hypot(*_points(robot, q)[1, :2])) for q in (start, goal))
+    reach = max(float(np.hypot(*p[:2])) for p in (ps, pg)) + 0.10
+    zt_lo, zt_hi = min(ps[2], pg[2]) - 0.10, max(ps[2], pg[2]) + 0.10
 
     def box(r_a, r_b, z_a, z_b):
         c = u * (0.5 * (r_a + r_b))
         c[2] = 0.5 * (z_a + z_b)
         return cfpath.Box(c, [r_b - r_a, 0.03, z_b - z_a], rpy=[0.0, 0.0, phi])
 
-    for r0 in np.arange(0.12, 0.40, 0.02):
+    checks = 0
+    for r0 in np.arange(max(0.12, elbow + 0.05), 0.40, 0.02):
         r1 = r0 + 0.8
         for _ in range(20):
             w, h = rng.uniform(0.3, 0.45, 2)
-            rc = rng.uniform(r0 + 0.05 + w / 2, r1 - 0.05 - w / 2)
-            zc = rng.uniform(z_lo + 0.05 + h / 2, z_hi - 0.05 - h / 2)
+            r_min, z_min, z_max = r0 + 0.05 + w / 2, z_lo + 0.05 + h / 2, z_hi - 0.05 - h / 2
+            rc = rng.uniform(r_min, max(r_min, min(r1 - 0.05 - w / 2, reach - w / 2)))
+            zc = rng.uniform(max(z_min, min(zt_lo, z_max)), min(z_max, max(zt_hi, z_min)))
             ra, rb, za, zb = rc - w / 2, rc + w / 2, zc - h / 2, zc + h / 2
             obs = [box(r0, r1, z_lo, za), box(r0, r1, zb, z_hi), box(r0, ra, za, zb), box(rb, r1, za, zb)]
-            if _clear(robot, obs, start, goal):
+            if not _clear(robot, obs, start, goal):
+                continue
+            checks += 1
+            if _solvable(robot, obs, start, goal, seed):
                 return obs
+            if checks >= WALL_CHECKS:
+                raise RuntimeError(f"OMPL alone solves none of {checks} walls that clear the start and goal")
     raise RuntimeError("no wall clears the start and goal")
 
 
@@ -149,7 +182,7 @@ def make_scene(robot_name: str, robot, kind: str, seed: int) -> list:
     rng = np.random.default_rng([list(QUERIES).index(robot_name), KINDS.index(kind), seed])
     if kind.startswith("clutter-"):
         return clutter(robot, start, goal, int(kind.split("-")[1]), rng)
-    return wall(robot, start, goal, rng) if kind == "wall" else shelf(robot, start, goal, rng)
+    return wall(robot, start, goal, rng, seed) if kind == "wall" else shelf(robot, start, goal, rng)
 
 
 def _metrics(traj, robot, goal, sim, duration: float | None = None) -> dict:
@@ -158,6 +191,13 @@ def _metrics(traj, robot, goal, sim, duration: float | None = None) -> dict:
     out = kinematics(traj, robot, goal)
     out.update(tracking(traj, robot, sim))
     return {k: out[k] for k in ("duration", "path_length", "peak_jerk", "energy", "peak_velocity_ratio") if k in out}
+
+
+def _self_min(robot, traj, samples: int = 401) -> float:
+    """The smallest distance between the robot's self-collision pairs along ``traj`` (sampled) [m]: the peers plan
+    against the obstacles only, cfpath keeps the pairs 5 mm apart."""
+    q = traj(np.linspace(0.0, traj.duration, samples))[0]
+    return float(min(np.min(robot.self_distances(x)) for x in q)) if robot.self_collision_pairs else math.inf
 
 
 def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
@@ -181,7 +221,7 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
     try:
         route = gr.find_route(robot, scene, start, goal, CLEARANCE, seed=seed, time_limit=ROUTE_TIME_LIMIT)
         t1 = time.perf_counter()
-        T = max(D, 1.05 * gr.route_duration(robot, route.waypoints))
+        T = max(D, 1.05 * min(gr.route_duration(robot, route.waypoints, stop=s) for s in (False, True)))
         glob = gr.plan_through(robot, scene, route.waypoints, T, CLEARANCE)
         t2 = time.perf_counter()
         rec["global"] = {"ok": True, "time": t2 - t0, "route_time": t1 - t0, "through_time": t2 - t1,
@@ -190,28 +230,39 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
                          "windows": len(glob.windows), "certified": glob.min_clearance,
                          "iterations": route.iterations, "evaluations": route.evaluations,
                          "waypoints": np.asarray(route.waypoints).tolist()}
-        # the same vias passed without stopping (C² spline; plan() cannot build it yet): does the padding suffice?
-        free = cfpath.Trajectory.through(route.waypoints, T, stop=False)
-        t_dense = np.linspace(0.0, T, 4001)
-        rec["global"]["nonstop"] = {
-            "certified": float(cfpath.certify(scene.checker(robot), free).lower_bound),
-            "peak_velocity_ratio": float((np.abs(free(t_dense)[1]) / robot.velocity_limit).max()),
-        }
     except cfpath.PlanningError as exc:
         rec["global"] = {"ok": False, "time": time.perf_counter() - t0, "error": str(exc)[:200]}
-    fb_ok = rec["local"]["ok"] or rec["global"]["ok"]
-    rec["fallback"] = {"ok": fb_ok, "time": rec["local"]["time"] + (0.0 if rec["local"]["ok"] else rec["global"]["time"])}
+    # what a user gets: the local method with the fallback (one pass of local layouts, then the global route)
+    t0 = time.perf_counter()
+    try:
+        fb = cfpath.plan(robot, scene, start, goal, D, CLEARANCE, fallback="ompl", seed=seed)
+        rec["fallback"] = {"ok": True, "time": time.perf_counter() - t0, "route": fb.route,
+                           "certified": fb.min_clearance, "stops": bool(fb.trajectory.stops)}
+    except cfpath.PlanningError as exc:
+        rec["fallback"] = {"ok": False, "time": time.perf_counter() - t0, "error": str(exc)[:200]}
     ompl = _peers.OmplPlanner(robot, scene, CLEARANCE, _tasks.PEER_ACCELERATION, timer)
     res = ompl.plan(start, goal, seed + 1)
     rec["ompl"] = {"ok": res.trajectory is not None, "time": res.time, "phases": res.phases,
                    "waypoints": None if res.waypoints is None else len(res.waypoints), "error": res.error}
     ompl_traj = res.resample(1e-3) if res.resample is not None and res.trajectory is not None else res.trajectory
+    rp_traj = None
+    if timer is not None:  # roboplan RRT-Connect + shortcut + TOPP-RA, its scene built outside the timing
+        rscene = _peers.roboplan_scene(robot, scene, CLEARANCE, _tasks.PEER_ACCELERATION)
+        rp = _peers.RoboplanPlanner(rscene, _peers.ToppraTimer(rscene)).plan(start, goal, seed + 1)
+        rec["roboplan"] = {"ok": rp.trajectory is not None, "time": rp.time, "error": rp.error}
+        rp_traj = rp.resample(1e-3) if rp.resample is not None and rp.trajectory is not None else rp.trajectory
+        if rp_traj is not None:
+            rec["roboplan"]["self_min"] = _self_min(robot, rp_traj)
     if glob is not None:
         rec["global"]["metrics"] = _metrics(glob.trajectory, robot, goal, sim)
+        rec["global"]["stops"] = bool(glob.trajectory.stops)
+        if rp_traj is not None:
+            rec["roboplan"]["metrics_at_global"] = _metrics(rp_traj, robot, goal, sim, glob.duration)
     if local is not None:
         rec["local"]["metrics"] = _metrics(local.trajectory, robot, goal, sim)
     if ompl_traj is not None:
         rec["ompl"]["own_duration"] = float(ompl_traj.duration)
+        rec["ompl"]["self_min"] = _self_min(robot, ompl_traj)
         if glob is not None:
             rec["ompl"]["metrics_at_global"] = _metrics(ompl_traj, robot, goal, sim, glob.duration)
         if local is not None:
@@ -236,7 +287,8 @@ def summarise(records: list[dict]) -> list[dict]:
         both = [r for r in recs if r["global"]["ok"] and "metrics_at_global" in r["ompl"]]
         fb_times = [r["fallback"]["time"] for r in recs if r["fallback"]["ok"]]
         om_times = [r["ompl"]["time"] for r in recs if r["ompl"]["ok"]]
-        cert = [r[k]["certified"] >= CLEARANCE for r in recs for k in ("local", "global") if r[k]["ok"]]
+        cert = [r[k]["certified"] >= CLEARANCE for r in recs for k in ("local", "global", "fallback") if r[k]["ok"]]
+        with_rp = [r for r in recs if r["global"]["ok"] and "metrics_at_global" in r.get("roboplan", {})]
         rows.append({
             "robot": robot, "scenes": kind, "n": n,
             "local": f"{sum(r['local']['ok'] for r in recs)}/{n}",
@@ -253,7 +305,14 @@ def summarise(records: list[dict]) -> list[dict]:
             "E_ompl": _med([r["ompl"]["metrics_at_global"].get("energy") for r in both]),
             "jerk_glob": _med([r["global"]["metrics"]["peak_jerk"] for r in both]),
             "jerk_ompl": _med([r["ompl"]["metrics_at_global"]["peak_jerk"] for r in both]),
+            "rp": f"{sum(r.get('roboplan', {}).get('ok', False) for r in recs)}/{n}" if with_rp else "-",
+            "E_rp": _med([r["roboplan"]["metrics_at_global"].get("energy") for r in with_rp]),
+            "jerk_rp": _med([r["roboplan"]["metrics_at_global"]["peak_jerk"] for r in with_rp]),
+            "nonstop": f"{sum(not r['global'].get('stops', True) for r in recs if r['global']['ok'])}/"
+                       f"{sum(r['global']['ok'] for r in recs)}",
             "certified": f"{sum(cert)}/{len(cert)}",
+            "ompl_self": f"{sum(r['ompl'].get('self_min', -1.0) >= SELF_CLEARANCE for r in recs if r['ompl']['ok'])}/"
+                         f"{sum(r['ompl']['ok'] for r in recs)}",
         })
     return rows
 
@@ -261,7 +320,8 @@ def summarise(records: list[dict]) -> list[dict]:
 COLUMNS = [("robot", "s"), ("scenes", "s"), ("local", "s"), ("local+fb", "s"), ("global", "s"), ("ompl", "s"),
            ("t_fb_ms", ".0f"), ("t_glob_ms", ".0f"), ("t_ompl_ms", ".0f"), ("x_ompl", ".2f"), ("vias", ".0f"),
            ("len_glob", ".2f"), ("len_ompl", ".2f"), ("E_glob", ".2f"), ("E_ompl", ".2f"), ("jerk_glob", ".1f"),
-           ("jerk_ompl", ".1f"), ("certified", "s")]
+           ("jerk_ompl", ".1f"), ("rp", "s"), ("E_rp", ".2f"), ("jerk_rp", ".1f"), ("nonstop", "s"),
+           ("certified", "s"), ("ompl_self", "s")]
 
 
 def main(argv: list[str] | None = None) -> dict:
