@@ -5,6 +5,16 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
   planner and the certificate use) is at least ``clearance + padding``; the search stays inside the joint limits (the
   state space's bounds; straight segments between configurations inside the box stay inside it).
 * **Motions** and the **shortcutter**: see :mod:`cfpath.planning.route_checks`.
+* **Self-collision pairs** (the planner's, with ``self_clearance``) are columns like the obstacles, each advancing
+  at the rate of the joints between its two links. They cost the search little per tree extension (0.77 against
+  0.69 ms on the test wall) but forbid the postures the obstacle-only routes lean on (arm6 routes through
+  q2 ≈ −1.03 rad, where base_link and link_2 interpenetrate by 14 mm): the remaining passages are narrow, and
+  RRT-Connect needs many more extensions there (13× on the test wall, 17× on a 30-sphere clutter scene). Neither
+  the self pairs' padding (1 mm or 10 mm: the same tree), a shorter range nor (L)BKPIECE changes that.
+* **Through the route** (:func:`plan_through`): the arm keeps moving through the vias (one C² trajectory) where
+  that plan succeeds, else rests at each via (rest-to-rest segments follow the route's straight segments exactly:
+  no window is needed). The non-stop trajectory cuts the route's corners by less than the padding on the
+  benchmark scenes; it fails where its spline overshoots a joint limit near a via on that limit.
 * **Reproducibility.** The ompl 2.0.1 Python bindings let a Python class derive from ``StateSampler`` but offer no way
   to install one for RRT-Connect (``StateSpace.setStateSamplerAllocator`` is not bound and
   ``RealVectorStateSpace.allocDefaultStateSampler`` cannot be overridden from Python), so the samples come from
