@@ -225,10 +225,14 @@ def test_the_fallback_route_keeps_the_self_clearance_too(arm6, scene, route):
     # the obstacle-only route passes a via where base_link and link_2 overlap; the planner's route keeps both
     # constraint kinds, and the plan through it is certified against both
     assert arm6.self_distances(route.waypoints[1]).min() < 0.005
-    # (seed 3: a shorter search, for CI time; with the self pairs the passage through the window is narrow, and
+    # (seed 5: a short search, for CI time; with the self pairs the passage through the window is narrow, and
     # seed 0 needs 13 times more tree extensions than without them)
-    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, 12.0, CLEARANCE, fallback="ompl", seed=3)
+    plan = cfpath.plan(arm6, scene, arm6.home, GOAL, 12.0, CLEARANCE, fallback="ompl", seed=5)
     assert plan.route == "global" and plan.min_clearance >= CLEARANCE and plan.min_self_clearance >= 0.005
+    # the route itself: its waypoints keep the self pairs' padding, its segments (densely) the self clearance
+    wp = np.asarray(plan.route_waypoints)
+    assert min(arm6.self_distances(qk).min() for qk in wp) >= 0.005 + gr.DEFAULT_SELF_PADDING - 1e-9
+    assert min(arm6.self_distances(qk).min() for qk in _segment_samples(wp, 2e-3)) >= 0.005 - 1e-9
     q = plan.trajectory(np.linspace(0.0, plan.duration, 2001))[0]
     assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
     assert min(arm6.self_distances(qk).min() for qk in q[::4]) >= 0.005 - 1e-6

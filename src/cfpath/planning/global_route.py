@@ -9,8 +9,11 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
   at the rate of the joints between its two links. They cost the search little per tree extension (0.77 against
   0.69 ms on the test wall) but forbid the postures the obstacle-only routes lean on (arm6 routes through
   q2 ≈ −1.03 rad, where base_link and link_2 interpenetrate by 14 mm): the remaining passages are narrow, and
-  RRT-Connect needs many more extensions there (13× on the test wall, 17× on a 30-sphere clutter scene). Neither
-  the self pairs' padding (1 mm or 10 mm: the same tree), a shorter range nor (L)BKPIECE changes that.
+  RRT-Connect needs many more extensions there (13× on the test wall, 17× on a 30-sphere clutter scene with the
+  obstacles' 10 mm padding on the self pairs too). The self pairs therefore keep a padding of their own, 1 mm
+  (``self_padding``): on four seeds of the test wall and four arm6 30-sphere scenes, with a budget of 8000
+  extensions, 3 of the 8 searches succeed with 10 mm, 5 with 2.5 mm, 7 with 1 mm (the 30-sphere scene of seed 1:
+  6071, then 1333 extensions). A shorter range or (L)BKPIECE does not help.
 * **Through the route** (:func:`plan_through`): the arm keeps moving through the vias (one C² trajectory) where
   that plan succeeds, else rests at each via (rest-to-rest segments follow the route's straight segments exactly:
   no window is needed). The non-stop trajectory cuts the route's corners by less than the padding on the
@@ -58,6 +61,8 @@ __all__ = ["Route", "find_route", "global_route", "plan_through", "route_duratio
 _OMPL_LOCK = threading.Lock()
 #: Default extra margin of the search over the clearance [m].
 DEFAULT_PADDING = 0.01
+#: Default extra margin of the search over the self clearance, for the self-collision pairs [m].
+DEFAULT_SELF_PADDING = 0.001
 #: Default longest RRT-Connect extension [rad].
 DEFAULT_STEP = 2.0
 #: Peak |q̇| of the rest-to-rest quintic over Δq / T (15/8).
@@ -80,6 +85,7 @@ class Route:
         shortcut_time: Wall time of the shortcutter [s].
         evaluations: Robot–obstacle distance evaluations (one obstacle at one configuration) in all.
         iterations: RRT-Connect tree extensions.
+        self_padding: The extra margin every waypoint keeps between the self-collision pairs [m].
     """
 
     waypoints: np.ndarray
@@ -91,6 +97,7 @@ class Route:
     shortcut_time: float
     evaluations: int
     iterations: int
+    self_padding: float = 0.0
 
     @property
     def length(self) -> float:
@@ -186,6 +193,7 @@ def find_route(
     shortcut_rounds: int = 3,
     step: float | None = DEFAULT_STEP,
     self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
+    self_padding: float = DEFAULT_SELF_PADDING,
 ) -> Route:
     """Search a collision-free joint-space route with OMPL's RRT-Connect, then shortcut it deterministically.
 
@@ -205,6 +213,8 @@ def find_route(
         shortcut_rounds: Rounds of the shortcutter (pull, split, greedy).
         self_clearance: Distance every route configuration and segment keeps between the robot's self-collision
             pairs [m] (the planner's default 5 mm; None: obstacles only).
+        self_padding: The self pairs' padding [m] (lowered like ``padding``): the pairs move slowly against each
+            other, and a smaller margin leaves the search wider passages (see the module docstring).
         step: RRT-Connect's range, the longest tree extension [rad] (Euclidean); None: OMPL's default, a fifth of
             the joint-limit box's diagonal (2.2 rad for arm6, 6 rad for the UR5's ±2π joints: its routes then wander
             and come out twice as long).
@@ -227,7 +237,8 @@ def find_route(
     route_scene = _route_scene(robot, scene, clearance, self_clearance)
     model = route_scene.checker(robot)
     names = route_scene.names
-    margin = math.inf
+    n_scene = len(scene)
+    margins = np.full(len(names), math.inf)
     for label, q in (("start", q_start), ("goal", q_goal)):
         d = np.asarray(model.distances(q), dtype=float)
         if d.size == 0:
@@ -239,9 +250,11 @@ def find_route(
                 f"(by {clearance - d[o]:.3g} m): no route can start there",
                 constraint="clearance", obstacle=names[o], amount=float(clearance - d[o]),
             )
-        margin = min(margin, float(d[o] - clearance))
-    padding = min(padding, 0.9 * margin)
-    validity = Validity(model, clearance, padding)
+        margins = np.minimum(margins, d - clearance)
+    # the obstacles' padding, and the self pairs' (a self column's margin is over the self clearance)
+    padding = min(padding, 0.9 * float(margins[:n_scene].min(initial=math.inf)))
+    self_padding = min(positive(self_padding, "self_padding", "m"), 0.9 * float(margins[n_scene:].min(initial=math.inf)))
+    validity = Validity(model, clearance, np.where(np.arange(len(names)) < n_scene, padding, self_padding))
 
     t0 = time.perf_counter()
     raw: np.ndarray | None
@@ -265,7 +278,8 @@ def find_route(
     t2 = time.perf_counter()
     waypoints.setflags(write=False)
     raw.setflags(write=False)
-    return Route(waypoints, raw, clearance, padding, int(seed), t1 - t0, t2 - t1, validity.evaluations, iterations)
+    return Route(waypoints, raw, clearance, padding, int(seed), t1 - t0, t2 - t1, validity.evaluations, iterations,
+                 self_padding if n_scene < len(names) else 0.0)
 
 
 def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, seed: int = 0,

@@ -36,11 +36,12 @@ class Validity:
     Per-call state only (a cache of the distances of the configurations already evaluated in full, counters).
     """
 
-    def __init__(self, model, clearance: float, padding: float) -> None:
+    def __init__(self, model, clearance: float, padding: float | np.ndarray) -> None:
         self.model = model
         self.clearance = clearance
-        self.threshold = clearance + padding
         self.n_obstacles = int(model.n_obstacles)
+        # per column, the distance every evaluation must keep [m]: clearance + that column's padding
+        self.thresholds = clearance + np.broadcast_to(np.asarray(padding, dtype=float), (self.n_obstacles,))
         # the joints that move each column: all of them for an obstacle, the joints between its links for a self
         # pair (its distance changes through those only), so a self pair's steps are not held back by the others
         columns = getattr(model, "columns", ())
@@ -63,14 +64,14 @@ class Validity:
 
     def state(self, q: np.ndarray) -> bool:
         """Every obstacle at least ``clearance + padding`` away."""
-        return self.n_obstacles == 0 or bool(self.distances(q).min() >= self.threshold)
+        return self.n_obstacles == 0 or bool(np.all(self.distances(q) >= self.thresholds))
 
     def motion(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The straight segment a → b keeps every obstacle at least ``clearance`` away (and ``b`` is valid)."""
         if self.n_obstacles == 0:
             return True
         d_a, d_b = self.distances(a), self.distances(b)
-        if d_b.min() < self.threshold or d_a.min() < self.threshold:
+        if np.any(d_b < self.thresholds) or np.any(d_a < self.thresholds):
             return False
         delta = b - a
         reach = np.asarray(self.model.reach_within(np.minimum(a, b), np.maximum(a, b)), dtype=float)
@@ -87,12 +88,12 @@ class Validity:
         heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
         heapq.heapify(heap)
         column = self.model.distance_column
-        threshold = self.threshold
+        threshold = self.thresholds.tolist()
         while heap:
             s, o = heap[0]
             d = float(column((a + s * delta)[None, :], o)[0])
             self.evaluations += 1
-            if d < threshold:
+            if d < threshold[o]:
                 return False
             s += (d - c) / lipschitz[o]
             if s < tail[o]:
