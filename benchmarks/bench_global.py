@@ -17,8 +17,8 @@ Per scene, back to back (so machine load hits them alike):
 
 * ``local``: ``cfpath.plan`` (the local deformation; fails with PlanningError on many of these scenes);
 * ``global``: ``cfpath.global_route.find_route`` (RRT-Connect on cfpath's distance model, clearance + 1 cm padding,
-  deterministic shortcut) then ``plan_through`` (through the vias without stopping where that plan succeeds, else
-  resting at them; certified), duration max(D, 1.05 × the route's velocity-limited duration);
+  deterministic shortcut) then ``plan_through`` (resting at the vias, its default; certified), duration
+  max(D, 1.05 × the route's velocity-limited duration);
 * ``local+fallback``: ``cfpath.plan(..., fallback="ompl", seed=seed)``, what a user gets: the local method's layouts
   once (no rescue pass), then the global route where they fail (``route`` says which, time end to end);
 * ``OMPL``: RRT-Connect + ``simplifySolution()`` + TOPP-RA (roboplan) on the same Coal model with the clearance as
@@ -221,7 +221,7 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
     try:
         route = gr.find_route(robot, scene, start, goal, CLEARANCE, seed=seed, time_limit=ROUTE_TIME_LIMIT)
         t1 = time.perf_counter()
-        T = max(D, 1.05 * min(gr.route_duration(robot, route.waypoints, stop=s) for s in (False, True)))
+        T = max(D, 1.05 * gr.route_duration(robot, route.waypoints))
         glob = gr.plan_through(robot, scene, route.waypoints, T, CLEARANCE)
         t2 = time.perf_counter()
         rec["global"] = {"ok": True, "time": t2 - t0, "route_time": t1 - t0, "through_time": t2 - t1,

@@ -97,25 +97,27 @@ def test_fallback_trajectory_is_certified_and_clear_on_a_dense_independent_check
     np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-12)
     assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
     assert np.all(np.abs(qd) <= arm6.velocity_limit * (1.0 + 1e-9))
-    # it passes through the route's vias; resting at them: moving through them, the C² trajectory would leave
-    # joint_2's limit near the via the route puts there
+    # it passes through the route's vias, resting at them; moving through them, the C² trajectory would leave
+    # joint_2's limit near the via the route puts there (stop=None then rests)
     np.testing.assert_allclose(plan.trajectory(plan.trajectory.times)[0], route.waypoints, atol=1e-12)
     assert plan.trajectory.stops
     with pytest.raises(cfpath.PlanningError) as info:
         gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, stop=False, self_clearance=None)
     assert info.value.constraint == "joint_limit"
+    assert gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, stop=None,
+                           self_clearance=None).trajectory.stops
 
 
 def test_plan_through_keeps_moving_through_the_vias_where_that_plan_succeeds(arm6):
     wp = np.array([arm6.home, 0.5 * (arm6.home + GOAL) + [0.0, 0.2, 0.0, 0.3, 0.0, 0.0], GOAL])
     scene = cfpath.Scene([cfpath.Sphere([-0.6, -0.6, 0.2], 0.05)])
-    plan = gr.plan_through(arm6, scene, wp, 10.0, CLEARANCE)
+    plan = gr.plan_through(arm6, scene, wp, 10.0, CLEARANCE, stop=None)
     assert not plan.trajectory.stops and plan.min_clearance >= CLEARANCE
     t = plan.trajectory.times
     q, qd, _ = plan.trajectory(t)
     np.testing.assert_allclose(q, wp, atol=1e-12)
     assert np.abs(qd[1]).max() > 0.05 and np.abs(qd[[0, -1]]).max() < 1e-12  # it moves at the via, rests at the ends
-    rest = gr.plan_through(arm6, scene, wp, 10.0, CLEARANCE, stop=True)
+    rest = gr.plan_through(arm6, scene, wp, 10.0, CLEARANCE)  # the default: resting at the vias
     assert rest.trajectory.stops
     np.testing.assert_allclose(rest.trajectory(t)[1], 0.0, atol=1e-12)
 

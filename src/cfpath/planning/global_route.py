@@ -14,10 +14,10 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
   (``self_padding``): on four seeds of the test wall and four arm6 30-sphere scenes, with a budget of 8000
   extensions, 3 of the 8 searches succeed with 10 mm, 5 with 2.5 mm, 7 with 1 mm (the 30-sphere scene of seed 1:
   6071, then 1333 extensions). A shorter range or (L)BKPIECE does not help.
-* **Through the route** (:func:`plan_through`): the arm keeps moving through the vias (one C² trajectory) where
-  that plan succeeds, else rests at each via (rest-to-rest segments follow the route's straight segments exactly:
-  no window is needed). The non-stop trajectory cuts the route's corners by less than the padding on the
-  benchmark scenes; it fails where its spline overshoots a joint limit near a via on that limit.
+* **Through the route** (:func:`plan_through`): rest-to-rest at every via by default (the segments follow the
+  route's proved straight segments: no window is needed; and less energy than moving through the vias, see
+  :func:`plan_through`), or one C² trajectory through them (``stop=False``/``None``), which cuts the corners by less
+  than the padding on the benchmark scenes and fails where its spline overshoots a joint limit near a via.
 * **Reproducibility.** The ompl 2.0.1 Python bindings let a Python class derive from ``StateSampler`` but offer no way
   to install one for RRT-Connect (``StateSpace.setStateSamplerAllocator`` is not bound and
   ``RealVectorStateSpace.allocDefaultStateSampler`` cannot be overridden from Python), so the samples come from
@@ -314,16 +314,19 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
 
 
 def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearance: float, *,
-                 stop: bool | None = None, **plan_kwargs) -> Plan:
+                 stop: bool | None = True, **plan_kwargs) -> Plan:
     """cfpath's certified trajectory through a route's waypoints: :func:`cfpath.plan` with the interior waypoints as
     ``via``, certified like any plan; where the trajectory still comes too close, the planner adds companion-curve
     windows.
 
-    ``stop=None`` (default): the arm keeps moving through the vias (``stop=False``: one C² trajectory, no stop at
-    the route's corners, which it cuts by less than the route's padding on the benchmark scenes) if that plan
-    succeeds within the limits and the clearance, else rests at every via (``stop=True``: rest-to-rest segments
-    follow the route's straight segments exactly, so a route from :func:`find_route` with the same clearance
-    needs no window). The choice depends on the inputs only (deterministic).
+    ``stop=True`` (default): the arm rests at every via (rest-to-rest segments follow the route's straight segments
+    exactly, so a route from :func:`find_route` with the same clearance needs no window). ``stop=False``: one C²
+    trajectory that keeps moving through the vias (it cuts the route's corners, by less than the padding on the
+    benchmark scenes). ``stop=None``: the non-stop plan if it succeeds within the limits and the clearance (one
+    pass over the layouts), else rest-to-rest (deterministic). Rest-to-rest is the default because it spends less
+    energy: at the benchmark's durations the energy is mostly gravity work, and the spline overshoots between the
+    vias (on 13 routes of arm6 and UR5 scenes, resting used less energy on 9; the non-stop peak jerk is lower, but
+    both are far below TOPP-RA's).
 
     Args:
         robot: The robot.
@@ -331,7 +334,7 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
         waypoints: Start, vias and goal ``(k, nq)`` [rad].
         duration: Total duration [s]; at least :func:`route_duration` for the velocity limits.
         clearance: d0 [m].
-        stop: Rest at every via (True), keep moving (False), or the first of those that succeeds (None).
+        stop: Rest at every via (True), keep moving (False), or keep moving where that succeeds (None).
         **plan_kwargs: Passed to :func:`cfpath.plan` (``bump_kind``, ``tolerance``...).
 
     Raises:

@@ -228,9 +228,9 @@ def plan(
         fallback: ``"ompl"``: where the local method cannot clear an obstacle (optimised mode), search a global route
             with OMPL's RRT-Connect on the same distance model (:mod:`cfpath.planning.global_route`: seeded,
             deterministic, padded by 1 cm) through every via, then plan and certify the trajectory through the
-            route's via points at the same ``duration`` (without stopping at them where that plan succeeds, else
-            resting at each; a route too long for the velocity limits in that duration raises ``velocity_limit``
-            saying the duration it needs). The local method then gets one pass over its layouts, without the
+            route's via points at the same ``duration`` (resting at each, or moving through them where only that
+            fits the velocity limits; a route too long for both raises ``velocity_limit`` saying the duration it
+            needs). The local method then gets one pass over its layouts, without the
             sampling rescue pass. ``None`` (default): the rescue pass, then raise. Not with moving obstacles (the
             route is searched in a still scene): the local failure is raised.
         seed: Seed of the global route's search (same inputs and seed, same plan).
@@ -384,7 +384,7 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
         raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
                             obstacle=failure.obstacle, amount=failure.amount) from exc
     route = np.concatenate(pieces)
-    # through the vias without stopping if that fits the velocity limits, else resting at them (plan_through)
+    # resting at the vias if that fits the velocity limits (less energy), else moving through them (plan_through)
     fits = {stop: route_duration(robot, route, stop=stop) <= duration for stop in (False, True)}
     if not any(fits.values()):
         needed = min(route_duration(robot, route, stop=stop) for stop in (False, True))
@@ -393,8 +393,7 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
             f"for the velocity limits (duration {duration:.4g} s)",
             constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
         )
-    result = plan_through(robot, scene, route, duration, clearance, stop=None if all(fits.values()) else fits[True],
-                          **plan_kwargs)
+    result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
     route.setflags(write=False)
     return dataclasses.replace(result, route="global", route_waypoints=route,
                                planning_time=time.perf_counter() - t_begin)
