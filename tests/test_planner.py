@@ -250,6 +250,29 @@ def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6):
     assert_reaches_clearance(plan, D0, ["ball"])
 
 
+def test_a_re_optimisation_that_changes_nothing_ends_the_layout(arm6):
+    """A stand-in SQP that returns no deviation for the first layout's window: the first re-optimisation gives the
+    same amplitudes (the same trajectory, whose certificate fell short), so the layout fails at once instead of
+    certifying the same trajectory three more times; the next layout is planned and certified."""
+    from cfpath.planning import Strategy
+    from cfpath.planning.solver import optimise_window as optimise
+
+    first, events = [], []
+
+    def lazy_on_the_first_window(problem, served, *args, **kwargs):
+        if not first:
+            first.append((problem.t_s, problem.period))
+        if (problem.t_s, problem.period) == first[0]:
+            return np.zeros(problem.robot.nq), served
+        return optimise(problem, served, *args, **kwargs)
+
+    plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0,
+                       strategy=Strategy(solver=lazy_on_the_first_window, observe=events.append))
+    first_layout = events[events.index("layout 0") + 1:events.index("layout 1")]
+    assert first_layout == ["re-optimise"]
+    assert_reaches_clearance(plan, D0, ["ball"])
+
+
 def test_every_window_a_rescue_pass_reaches_is_rescued(arm6):
     """Three obstacles, three windows per layout, with an SQP that always fails: the first pass stops each layout at
     its first window, so the later windows are first optimised in the rescue pass; they are rescued there too."""

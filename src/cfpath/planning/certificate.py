@@ -87,6 +87,9 @@ class Certifier:
                     self.strategy.note("rescue")
                 new_windows.append(Window(window.t_start, window.period, a, self.bump_kind,
                                           tuple(names[o] for o in sorted(served))))
+            if all(np.array_equal(w.amplitude, v.amplitude) and w.obstacles == v.obstacles
+                   for w, v in zip(new_windows, windows)):
+                break  # the same trajectory again: its certificate would fall short again (the layout fails)
             windows = new_windows
             traj = nominal.with_windows(windows)
             cert, dips = self.certificate(traj, problems)

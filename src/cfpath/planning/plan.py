@@ -195,7 +195,8 @@ def plan(
     within ``tolerance`` of it (whichever needs fewer samples: where an optimised path runs just above the clearance,
     proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima. Where the bound
     is below the clearance (a dip between a window grid's samples), the windows are re-optimised on grids refined
-    near the dips, up to three times, before the layout counts as failed.
+    near the dips, up to three times (stopping as soon as one leaves every amplitude as it was), before the layout
+    counts as failed.
 
     Args:
         robot: The robot.
