@@ -67,6 +67,21 @@ def test_the_same_plan_twice_after_other_plans_and_queries(arm6):
             np.testing.assert_array_equal(a, b)
 
 
+def test_the_same_plan_after_queries_on_another_scene_of_the_robot(arm6):
+    """The self-collision columns are built once per robot and shared by every scene's model of it (a replan builds
+    a scene every period): queries on another scene leave their warm starts in them, and the plan is the same."""
+    scene, other = cfpath.Scene(OBSTACLES), cfpath.Scene([cfpath.Sphere([0.3, -0.3, 0.5], 0.05)])
+    first = the_plan(arm6, scene)
+    mine, theirs = (s.distance_model(arm6, self_collision=True) for s in (scene, other))
+    assert theirs.columns[-1] is mine.columns[-1] and theirs.columns[-1].kind == "self"
+    cfpath.plan(arm6, other, arm6.home, [1.0, 0.5, 1.7, 0.2, 0.4, 0.0], 8.0, 0.03)
+    qs = random_configurations(arm6, 40, seed=4)
+    theirs.fill(qs, np.empty((len(qs), theirs.n_obstacles)))
+    again = the_plan(arm6, scene)
+    for a, b in zip(plan_arrays(first), plan_arrays(again), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_without_reset_the_history_changes_the_plan(arm6, monkeypatch):
     """The scene above is sensitive to the warm start: with reset() disabled, the same request after the same
     disturbance gives a different plan (so the test above can fail)."""

@@ -18,6 +18,8 @@ carries ``joint_mask`` ``(nv,)`` (1 on the joints of that path): the window boun
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pinocchio as pin
 
@@ -27,8 +29,27 @@ from .columns import PairColumn
 __all__ = ["planning_map", "self_columns"]
 
 
+#: per robot, its self columns (built once: they depend on the robot only; the cache does not keep it alive)
+_BUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def self_columns(robot: Robot, data: pin.Data) -> list[PairColumn]:
-    """One column per self-collision link pair of ``robot`` (empty if it has none)."""
+    """One column per self-collision link pair of ``robot`` (empty if it has none).
+
+    The columns are built once per robot and shared by every scene's distance model of that robot (a replan
+    builds a new scene every period; the self columns are the same for all of them). They share their warm-start
+    state too: :meth:`~cfpath.geometry.distance.DistanceModel.reset` (which :func:`cfpath.plan` calls) restores
+    the state they were built with, so a plan does not depend on what any scene queried before it.
+    """
+    columns = _BUILT.get(robot)
+    if columns is None:
+        columns = _build(robot, data)
+        _BUILT[robot] = columns
+    return list(columns)
+
+
+def _build(robot: Robot, data: pin.Data) -> list[PairColumn]:
+    """The columns of :func:`self_columns`, newly built."""
     sc = robot.self_collision
     gm = sc.geometry_model
     base = gm.copy()
