@@ -84,12 +84,21 @@ def test_the_same_plan_after_queries_on_another_scene_of_the_robot(arm6):
 
 def test_without_reset_the_history_changes_the_plan(arm6, monkeypatch):
     """The scene above is sensitive to the warm start: with reset() disabled, the same request after the same
-    disturbance gives a different plan (so the test above can fail)."""
+    disturbances gives a different plan (so the test above can fail). Which disturbance shows it depends on the
+    low bits of the GJK pairs' first queries: a few in turn, the plan after each."""
     scene = cfpath.Scene(OBSTACLES)
     first = plan_hash(the_plan(arm6, scene))
     monkeypatch.setattr(cfpath.DistanceModel, "reset", lambda self: None)
-    disturb(arm6, scene)
-    assert plan_hash(the_plan(arm6, scene)) != first
+    hashes = []
+    for goal, duration, clearance in (([1.0, 0.5, 1.7, 0.2, 0.4, 0.0], 8.0, 0.03),
+                                      ([0.8, 0.6, 1.5, 0.0, 0.3, 0.1], 9.0, 0.025)):
+        cfpath.plan(arm6, scene, arm6.home, goal, duration, clearance)
+        for seed in (3, 5):
+            model = scene.distance_model(arm6)
+            qs = random_configurations(arm6, 40, seed=seed)
+            model.fill(qs, np.empty((len(qs), model.n_obstacles)))
+            hashes.append(plan_hash(the_plan(arm6, scene)))
+    assert any(h != first for h in hashes)
 
 
 def test_the_same_plan_in_a_fresh_process(arm6):

@@ -10,7 +10,8 @@ cfpath bounds the motion between samples instead:
   bounding sphere is computed, plus how far the joints below it can move those spheres within the box. For real
   arms, whose configuration-independent bound assumes the arm stretched out, that is often 1.5–2× tighter (it is
   used when it lowers the speed bound by 10 % or more);
-* on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound),
+* on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound there:
+  the segments' bound plus the bound of each avoidance window that overlaps the interval),
   ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``;
 * the signed distance is 1-Lipschitz in the points' motion, so ``|ḋ| <= L_k = Σ_j R_j (…)`` on the interval, and
   ``min d >= (d(t_k) + d(t_k + h) − L_k h) / 2`` there.
@@ -119,7 +120,7 @@ def _compute(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, d: n
 def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray,
                      obstacle_speed: float = 0.0):
     h = t[1:] - t[:-1]
-    vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
+    vmax = 0.5 * (speed[:-1] + speed[1:] + acc * h[:, None])  # acc: (nq,) or per interval (n − 1, nq)
     lipschitz = vmax @ reach
     if obstacle_speed:  # moving obstacles: their points' speed adds (static scenes: the same numbers as ever)
         lipschitz = lipschitz + obstacle_speed
@@ -238,7 +239,7 @@ def sample_distances(
     if n_obstacles == 0:
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach if reach is None else reach
-    acc = trajectory.acceleration_bound()
+    interval_acceleration = _interval_acceleration(trajectory)
     if seed is None:
         d, speed = _evaluate(checker, trajectory, t)
         exact = np.ones(d.shape, dtype=bool)
@@ -268,7 +269,8 @@ def sample_distances(
     strays = seed is not None
     while True:
         dmin = d.min(axis=1)
-        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc, getattr(checker, "obstacle_speed", 0.0))
+        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, interval_acceleration(t),
+                                               getattr(checker, "obstacle_speed", 0.0))
         reference, target = goal(np.where(exact, d, np.inf).min())
         if strays:
             # a bound (not a distance) below the target is itself what the certificate would report: compute it.
@@ -337,6 +339,32 @@ def sample_distances(
         d = np.concatenate([d, d_new])[order]
         exact = np.concatenate([exact, need])[order]
         speed = np.concatenate([speed, speed_new])[order]
+
+
+def _interval_acceleration(trajectory: Trajectory):
+    """A function of the sample times ``t`` ``(n,)`` giving a bound on ``|q̈_j|`` over each interval
+    ``[t_k, t_k+1]``: ``(nq,)`` for all of them, or ``(n − 1, nq)``.
+
+    A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)
+    counts on the intervals that overlap it, not everywhere (one short window, whose term ~1/T'² is large, would
+    otherwise make every interval of the trajectory need a short step). The segments' term is the trajectory's
+    without windows (:meth:`Trajectory.acceleration_bound` of the same segments).
+    """
+    windows = trajectory.windows if isinstance(trajectory, Trajectory) else ()  # (a spliced reference: global)
+    if not windows:
+        acc = trajectory.acceleration_bound()
+        return lambda t: acc
+    segments = trajectory.with_windows(()).acceleration_bound()
+    starts = np.array([w.t_start for w in windows])
+    ends = np.array([w.t_end for w in windows])
+    bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
+
+    def per_interval(t: np.ndarray) -> np.ndarray:
+        # closed overlaps (an interval touching a window's end counts it: the bound only grows)
+        overlaps = (t[:-1, None] <= ends[None, :]) & (t[1:, None] >= starts[None, :])
+        return segments + overlaps.astype(float) @ bumps
+
+    return per_interval
 
 
 def certificate_from(samples: DistanceSamples) -> Certificate:
