@@ -87,6 +87,13 @@ class Linear:
             rotation = pin.exp3(self.angular_velocity * t) @ rotation
         return pin.SE3(rotation, base.translation + self.velocity * t)
 
+    def translations(self, base: pin.SE3, ts: np.ndarray) -> np.ndarray | None:
+        """The centre at each time of ``ts`` ``(n,)`` [s] → ``(n, 3)`` [m] if the orientation stays ``base``'s
+        (no angular velocity), else None."""
+        if self.angular_velocity.any():
+            return None
+        return base.translation[None, :] + np.multiply.outer(ts, self.velocity)
+
     def placements(self, base: pin.SE3, ts: np.ndarray) -> list[pin.SE3]:
         """:meth:`placement` at each time of ``ts`` ``(n,)`` [s] (vectorised)."""
         centres = base.translation[None, :] + np.multiply.outer(ts, self.velocity)
@@ -138,9 +145,13 @@ class Waypoints:
         """See :meth:`Motion.placement`."""
         return pin.SE3(base.rotation, self.centre(t))
 
+    def translations(self, base: pin.SE3, ts: np.ndarray) -> np.ndarray:
+        """The centre at each time of ``ts`` ``(n,)`` [s] → ``(n, 3)`` [m] (the orientation stays ``base``'s)."""
+        return np.stack([np.interp(ts, self.times, self.positions[:, i]) for i in range(3)], axis=1)
+
     def placements(self, base: pin.SE3, ts: np.ndarray) -> list[pin.SE3]:
         """:meth:`placement` at each time of ``ts`` ``(n,)`` [s] (vectorised)."""
-        centres = np.stack([np.interp(ts, self.times, self.positions[:, i]) for i in range(3)], axis=1)
+        centres = self.translations(base, ts)
         rotation = base.rotation
         return [pin.SE3(rotation, c) for c in centres]
 
@@ -236,6 +247,13 @@ class MovingColumn(PairColumn):
             self.fixed_pair, self.fixed_distance = None, math.inf
         self.speed = self._motion.speed_bound(shape_radius(shape))
         self._time: float | None = 0.0
+        # the hot path moves the obstacle by writing its centre into the geometry model's placement in place
+        # (Pinocchio hands out its translation as a writable view): checked here, else it builds poses
+        view = self._object.placement.translation
+        before = np.array(view)
+        view[:] = before + 1.0
+        self._in_place = bool(np.array_equal(self._object.placement.translation, before + 1.0))
+        self._object.placement = self._motion.placement(self._base, 0.0)
 
     def at(self, t: float) -> None:
         """Put the obstacle where it is at time ``t`` [s] (for the untimed queries that follow)."""
@@ -250,10 +268,20 @@ class MovingColumn(PairColumn):
         gmodel, gdata, results, obj = self.gmodel, self.gdata, self._results, self._object
         compute = pin.computeDistances
         ts = np.asarray(ts, dtype=float)
+        out = np.empty(len(qs))
+        translations = getattr(self._motion, "translations", None) if self._in_place else None
+        centres = None if translations is None else translations(self._base, ts)
+        if centres is not None:  # the orientation stays the base one: write the centres in place (~5x cheaper)
+            view = obj.placement.translation
+            for k, (q, c) in enumerate(zip(qs, centres)):
+                view[:] = c
+                out[k] = results[compute(model, data, gmodel, gdata, q)].min_distance
+            if len(ts):
+                self._time = float(ts[-1])
+            return out
         placements = getattr(self._motion, "placements", None)
         poses = placements(self._base, ts) if placements is not None else \
             [self._motion.placement(self._base, t) for t in ts.tolist()]
-        out = np.empty(len(qs))
         for k, (q, pose) in enumerate(zip(qs, poses)):
             obj.placement = pose
             out[k] = results[compute(model, data, gmodel, gdata, q)].min_distance
