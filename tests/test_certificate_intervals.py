@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.certify import _interval_acceleration, certified_samples
+from cfpath.certify import _Accelerations, certified_samples
 
 from .independent import dense_distances
 
@@ -29,8 +29,12 @@ def test_every_interval_bound_holds_at_dense_samples(arm6, bump):
     traj = windowed(arm6, bump)
     t = np.concatenate([np.linspace(0.0, 10.0, 41), [1.99, 2.0, 5.0, 5.6, 5.75, 5.9, 5.95]])
     t = np.unique(t)
-    acc = _interval_acceleration(traj)(t)
+    reach = cfpath.Scene([]).distance_model(arm6).reach
+    bounds = _Accelerations(traj, reach)
+    acc = bounds.per_interval(t)
     assert acc.shape == (len(t) - 1, arm6.nq)
+    # the certificate's per-interval sum Σ_j reach_j A_j is that of these bounds
+    np.testing.assert_allclose(bounds.reach_sum(t), acc @ reach, rtol=1e-12)
     worst = np.zeros(len(t) - 1)
     for k in range(len(t) - 1):
         dense = np.linspace(t[k], t[k + 1], 201)

@@ -118,10 +118,16 @@ def _compute(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, d: n
 
 
 def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray,
-                     obstacle_speed: float = 0.0):
+                     obstacle_speed: float = 0.0, acc_reach: np.ndarray | None = None):
+    """Interval lengths, Lipschitz bounds and lower bounds. ``acc`` ``(nq,)`` bounds every interval's
+    acceleration; or ``acc_reach`` ``(n − 1,)`` gives each interval's ``Σ_j reach_j A_j`` (the same sum, per
+    interval: see :class:`_Accelerations`)."""
     h = t[1:] - t[:-1]
-    vmax = 0.5 * (speed[:-1] + speed[1:] + acc * h[:, None])  # acc: (nq,) or per interval (n − 1, nq)
-    lipschitz = vmax @ reach
+    if acc_reach is None:
+        vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
+        lipschitz = vmax @ reach
+    else:  # Σ_j R_j (|q̇_j(a)| + |q̇_j(b)| + A_j h) / 2, the A_j term summed per interval
+        lipschitz = (0.5 * (speed[:-1] + speed[1:])) @ reach + 0.5 * h * acc_reach
     if obstacle_speed:  # moving obstacles: their points' speed adds (static scenes: the same numbers as ever)
         lipschitz = lipschitz + obstacle_speed
     lower = 0.5 * (d[:-1] + d[1:] - (lipschitz * h)[:, None])
@@ -239,7 +245,7 @@ def sample_distances(
     if n_obstacles == 0:
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach if reach is None else reach
-    interval_acceleration = _interval_acceleration(trajectory)
+    accelerations = _Accelerations(trajectory, reach)
     if seed is None:
         d, speed = _evaluate(checker, trajectory, t)
         exact = np.ones(d.shape, dtype=bool)
@@ -269,8 +275,8 @@ def sample_distances(
     strays = seed is not None
     while True:
         dmin = d.min(axis=1)
-        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, interval_acceleration(t),
-                                               getattr(checker, "obstacle_speed", 0.0))
+        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, accelerations.global_bound,
+                                               getattr(checker, "obstacle_speed", 0.0), accelerations.reach_sum(t))
         reference, target = goal(np.where(exact, d, np.inf).min())
         if strays:
             # a bound (not a distance) below the target is itself what the certificate would report: compute it.
@@ -341,30 +347,44 @@ def sample_distances(
         speed = np.concatenate([speed, speed_new])[order]
 
 
-def _interval_acceleration(trajectory: Trajectory):
-    """A function of the sample times ``t`` ``(n,)`` giving a bound on ``|q̈_j|`` over each interval
-    ``[t_k, t_k+1]``: ``(nq,)`` for all of them, or ``(n − 1, nq)``.
+class _Accelerations:
+    """Bounds on ``|q̈_j|`` per interval ``[t_k, t_k+1]`` of the sample times.
 
     A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)
     counts on the intervals that overlap it, not everywhere (one short window, whose term ~1/T'² is large, would
     otherwise make every interval of the trajectory need a short step). The segments' term is the trajectory's
-    without windows (:meth:`Trajectory.acceleration_bound` of the same segments).
+    without windows (:meth:`Trajectory.acceleration_bound` of the same segments). Without windows (and for
+    trajectories that are not a :class:`Trajectory`, e.g. a spliced reference) the one global bound is used.
     """
-    windows = trajectory.windows if isinstance(trajectory, Trajectory) else ()  # (a spliced reference: global)
-    if not windows:
-        acc = trajectory.acceleration_bound()
-        return lambda t: acc
-    segments = trajectory.with_windows(()).acceleration_bound()
-    starts = np.array([w.t_start for w in windows])
-    ends = np.array([w.t_end for w in windows])
-    bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
 
-    def per_interval(t: np.ndarray) -> np.ndarray:
+    def __init__(self, trajectory: Trajectory, reach: np.ndarray) -> None:
+        windows = trajectory.windows if isinstance(trajectory, Trajectory) else ()
+        self.global_bound = trajectory.acceleration_bound()
+        self.windows = bool(windows)
+        if windows:
+            self.segments = trajectory.with_windows(()).acceleration_bound()
+            self.starts = np.array([w.t_start for w in windows])
+            self.ends = np.array([w.t_end for w in windows])
+            self.bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
+            self._segments_reach = float(self.segments @ reach)
+            self._bumps_reach = self.bumps @ reach
+
+    def _overlaps(self, t: np.ndarray) -> np.ndarray:
         # closed overlaps (an interval touching a window's end counts it: the bound only grows)
-        overlaps = (t[:-1, None] <= ends[None, :]) & (t[1:, None] >= starts[None, :])
-        return segments + overlaps.astype(float) @ bumps
+        return ((t[:-1, None] <= self.ends[None, :]) & (t[1:, None] >= self.starts[None, :])).astype(float)
 
-    return per_interval
+    def per_interval(self, t: np.ndarray) -> np.ndarray:
+        """The bound on each interval of ``t`` ``(n,)`` [s] → ``(n − 1, nq)`` [rad/s²]."""
+        if not self.windows:
+            return np.broadcast_to(self.global_bound, (len(t) - 1, len(self.global_bound)))
+        return self.segments + self._overlaps(t) @ self.bumps
+
+    def reach_sum(self, t: np.ndarray) -> np.ndarray | None:
+        """``Σ_j reach_j A_j`` on each interval of ``t`` (the ``reach`` given on construction), or None without
+        windows (the global bound then serves every interval, as it always has)."""
+        if not self.windows:
+            return None
+        return self._segments_reach + self._overlaps(t) @ self._bumps_reach
 
 
 def certificate_from(samples: DistanceSamples) -> Certificate:
