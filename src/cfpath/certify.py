@@ -56,6 +56,8 @@ _MAX_PIECES = 32
 _SPLIT_SAFETY = 1.5
 #: the box reach (see the module docstring) is used when it lowers the speed bound by at least this fraction
 _BOX_REACH_GAIN = 0.1
+#: per-interval acceleration bounds are used when the windows' terms are at least this fraction of the bound
+_WINDOW_ACC_GAIN = 0.1
 
 
 class DistanceSamples(NamedTuple):
@@ -353,38 +355,54 @@ class _Accelerations:
     A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)
     counts on the intervals that overlap it, not everywhere (one short window, whose term ~1/T'² is large, would
     otherwise make every interval of the trajectory need a short step). The segments' term is the trajectory's
-    without windows (:meth:`Trajectory.acceleration_bound` of the same segments). Without windows (and for
-    trajectories that are not a :class:`Trajectory`, e.g. a spliced reference) the one global bound is used.
+    without windows (:meth:`Trajectory.acceleration_bound` of the same segments). The one global bound serves every
+    interval when the windows' terms are less than :data:`_WINDOW_ACC_GAIN` of ``Σ_j reach_j A_j`` (a slightly
+    tighter bound saves no samples), without windows, and for trajectories that are not a :class:`Trajectory`
+    (e.g. a spliced reference).
     """
 
     def __init__(self, trajectory: Trajectory, reach: np.ndarray) -> None:
         windows = trajectory.windows if isinstance(trajectory, Trajectory) else ()
         self.global_bound = trajectory.acceleration_bound()
-        self.windows = bool(windows)
-        if windows:
-            self.segments = trajectory.with_windows(()).acceleration_bound()
-            self.starts = np.array([w.t_start for w in windows])
-            self.ends = np.array([w.t_end for w in windows])
-            self.bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
-            self._segments_reach = float(self.segments @ reach)
-            self._bumps_reach = self.bumps @ reach
+        self.windows = False
+        if not windows:
+            return
+        self.bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
+        self._bumps_reach = self.bumps @ reach
+        if float(self._bumps_reach.sum()) < _WINDOW_ACC_GAIN * float(self.global_bound @ reach):
+            return
+        self.windows = True
+        self.segments = trajectory.with_windows(()).acceleration_bound()
+        self.starts = np.array([w.t_start for w in windows])
+        self.ends = np.array([w.t_end for w in windows])
+        self._segments_reach = float(self.segments @ reach)
 
-    def _overlaps(self, t: np.ndarray) -> np.ndarray:
-        # closed overlaps (an interval touching a window's end counts it: the bound only grows)
-        return ((t[:-1, None] <= self.ends[None, :]) & (t[1:, None] >= self.starts[None, :])).astype(float)
+    def _ranges(self, t: np.ndarray):
+        """Per window, the intervals ``k`` of ``t`` it overlaps (closed: an interval touching a window's end counts
+        it; the bound only grows): ``t[k] <= end`` and ``t[k + 1] >= start``, a contiguous range as ``t`` is
+        sorted."""
+        first = np.maximum(np.searchsorted(t, self.starts, side="left") - 1, 0).tolist()
+        stop = np.minimum(np.searchsorted(t, self.ends, side="right"), len(t) - 1).tolist()
+        return zip(first, stop)
 
     def per_interval(self, t: np.ndarray) -> np.ndarray:
         """The bound on each interval of ``t`` ``(n,)`` [s] → ``(n − 1, nq)`` [rad/s²]."""
         if not self.windows:
-            return np.broadcast_to(self.global_bound, (len(t) - 1, len(self.global_bound)))
-        return self.segments + self._overlaps(t) @ self.bumps
+            return np.broadcast_to(self.global_bound, (len(t) - 1, len(self.global_bound))).copy()
+        out = np.tile(self.segments, (len(t) - 1, 1))
+        for (first, stop), bump in zip(self._ranges(t), self.bumps):
+            out[first:stop] += bump
+        return out
 
     def reach_sum(self, t: np.ndarray) -> np.ndarray | None:
-        """``Σ_j reach_j A_j`` on each interval of ``t`` (the ``reach`` given on construction), or None without
-        windows (the global bound then serves every interval, as it always has)."""
+        """``Σ_j reach_j A_j`` on each interval of ``t`` (the ``reach`` given on construction), or None when the
+        global bound serves every interval."""
         if not self.windows:
             return None
-        return self._segments_reach + self._overlaps(t) @ self._bumps_reach
+        out = np.full(len(t) - 1, self._segments_reach)
+        for (first, stop), bump in zip(self._ranges(t), self._bumps_reach.tolist()):
+            out[first:stop] += bump
+        return out
 
 
 def certificate_from(samples: DistanceSamples) -> Certificate:
