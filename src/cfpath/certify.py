@@ -355,7 +355,7 @@ class _Accelerations:
     A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)
     counts on the intervals that overlap it, not everywhere (one short window, whose term ~1/T'² is large, would
     otherwise make every interval of the trajectory need a short step). The segments' term is the trajectory's
-    without windows (:meth:`Trajectory.acceleration_bound` of the same segments). The one global bound serves every
+    without windows (:meth:`Trajectory.acceleration_bound` less the windows' terms). The one global bound serves every
     interval when the windows' terms are less than :data:`_WINDOW_ACC_GAIN` of ``Σ_j reach_j A_j`` (a slightly
     tighter bound saves no samples), without windows, and for trajectories that are not a :class:`Trajectory`
     (e.g. a spliced reference).
@@ -372,7 +372,11 @@ class _Accelerations:
         if float(self._bumps_reach.sum()) < _WINDOW_ACC_GAIN * float(self.global_bound @ reach):
             return
         self.windows = True
-        self.segments = trajectory.with_windows(()).acceleration_bound()
+        # the segments' term: the global bound (segments + every window, summed in floating point) less the
+        # windows' terms, plus the rounding of those sums (<= 2 (k + 1) eps · global for k windows, doubled here):
+        # the same bound as the trajectory's without windows, without building that trajectory
+        rounding = 4.0 * (len(windows) + 1) * np.finfo(float).eps * self.global_bound
+        self.segments = np.maximum(self.global_bound - self.bumps.sum(axis=0), 0.0) + rounding
         self.starts = np.array([w.t_start for w in windows])
         self.ends = np.array([w.t_end for w in windows])
         self._segments_reach = float(self.segments @ reach)
