@@ -10,7 +10,8 @@ cfpath bounds the motion between samples instead:
   bounding sphere is computed, plus how far the joints below it can move those spheres within the box. For real
   arms, whose configuration-independent bound assumes the arm stretched out, that is often 1.5–2× tighter (it is
   used when it lowers the speed bound by 10 % or more);
-* on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound),
+* on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound there:
+  the segments' bound plus the bound of each avoidance window that overlaps the interval),
   ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``;
 * the signed distance is 1-Lipschitz in the points' motion, so ``|ḋ| <= L_k = Σ_j R_j (…)`` on the interval, and
   ``min d >= (d(t_k) + d(t_k + h) − L_k h) / 2`` there.
@@ -55,6 +56,8 @@ _MAX_PIECES = 32
 _SPLIT_SAFETY = 1.5
 #: the box reach (see the module docstring) is used when it lowers the speed bound by at least this fraction
 _BOX_REACH_GAIN = 0.1
+#: per-interval acceleration bounds are used when the windows' terms are at least this fraction of the bound
+_WINDOW_ACC_GAIN = 0.1
 
 
 class DistanceSamples(NamedTuple):
@@ -117,10 +120,16 @@ def _compute(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, d: n
 
 
 def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray,
-                     obstacle_speed: float = 0.0):
+                     obstacle_speed: float = 0.0, acc_reach: np.ndarray | None = None):
+    """Interval lengths, Lipschitz bounds and lower bounds. ``acc`` ``(nq,)`` bounds every interval's
+    acceleration; or ``acc_reach`` ``(n − 1,)`` gives each interval's ``Σ_j reach_j A_j`` (the same sum, per
+    interval: see :class:`_Accelerations`)."""
     h = t[1:] - t[:-1]
-    vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
-    lipschitz = vmax @ reach
+    if acc_reach is None:
+        vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
+        lipschitz = vmax @ reach
+    else:  # Σ_j R_j (|q̇_j(a)| + |q̇_j(b)| + A_j h) / 2, the A_j term summed per interval
+        lipschitz = (0.5 * (speed[:-1] + speed[1:])) @ reach + 0.5 * h * acc_reach
     if obstacle_speed:  # moving obstacles: their points' speed adds (static scenes: the same numbers as ever)
         lipschitz = lipschitz + obstacle_speed
     lower = 0.5 * (d[:-1] + d[1:] - (lipschitz * h)[:, None])
@@ -238,7 +247,7 @@ def sample_distances(
     if n_obstacles == 0:
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach if reach is None else reach
-    acc = trajectory.acceleration_bound()
+    accelerations = _Accelerations(trajectory, reach)
     if seed is None:
         d, speed = _evaluate(checker, trajectory, t)
         exact = np.ones(d.shape, dtype=bool)
@@ -268,7 +277,8 @@ def sample_distances(
     strays = seed is not None
     while True:
         dmin = d.min(axis=1)
-        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, acc, getattr(checker, "obstacle_speed", 0.0))
+        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, accelerations.global_bound,
+                                               getattr(checker, "obstacle_speed", 0.0), accelerations.reach_sum(t))
         reference, target = goal(np.where(exact, d, np.inf).min())
         if strays:
             # a bound (not a distance) below the target is itself what the certificate would report: compute it.
@@ -337,6 +347,66 @@ def sample_distances(
         d = np.concatenate([d, d_new])[order]
         exact = np.concatenate([exact, need])[order]
         speed = np.concatenate([speed, speed_new])[order]
+
+
+class _Accelerations:
+    """Bounds on ``|q̈_j|`` per interval ``[t_k, t_k+1]`` of the sample times.
+
+    A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)
+    counts on the intervals that overlap it, not everywhere (one short window, whose term ~1/T'² is large, would
+    otherwise make every interval of the trajectory need a short step). The segments' term is the trajectory's
+    without windows (:meth:`Trajectory.acceleration_bound` less the windows' terms). The one global bound serves every
+    interval when the windows' terms are less than :data:`_WINDOW_ACC_GAIN` of ``Σ_j reach_j A_j`` (a slightly
+    tighter bound saves no samples), without windows, and for trajectories that are not a :class:`Trajectory`
+    (e.g. a spliced reference).
+    """
+
+    def __init__(self, trajectory: Trajectory, reach: np.ndarray) -> None:
+        windows = trajectory.windows if isinstance(trajectory, Trajectory) else ()
+        self.global_bound = trajectory.acceleration_bound()
+        self.windows = False
+        if not windows:
+            return
+        self.bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
+        self._bumps_reach = self.bumps @ reach
+        if float(self._bumps_reach.sum()) < _WINDOW_ACC_GAIN * float(self.global_bound @ reach):
+            return
+        self.windows = True
+        # the segments' term: the global bound (segments + every window, summed in floating point) less the
+        # windows' terms, plus the rounding of those sums (<= 2 (k + 1) eps · global for k windows, doubled here):
+        # the same bound as the trajectory's without windows, without building that trajectory
+        rounding = 4.0 * (len(windows) + 1) * np.finfo(float).eps * self.global_bound
+        self.segments = np.maximum(self.global_bound - self.bumps.sum(axis=0), 0.0) + rounding
+        self.starts = np.array([w.t_start for w in windows])
+        self.ends = np.array([w.t_end for w in windows])
+        self._segments_reach = float(self.segments @ reach)
+
+    def _ranges(self, t: np.ndarray):
+        """Per window, the intervals ``k`` of ``t`` it overlaps (closed: an interval touching a window's end counts
+        it; the bound only grows): ``t[k] <= end`` and ``t[k + 1] >= start``, a contiguous range as ``t`` is
+        sorted."""
+        first = np.maximum(np.searchsorted(t, self.starts, side="left") - 1, 0).tolist()
+        stop = np.minimum(np.searchsorted(t, self.ends, side="right"), len(t) - 1).tolist()
+        return zip(first, stop)
+
+    def per_interval(self, t: np.ndarray) -> np.ndarray:
+        """The bound on each interval of ``t`` ``(n,)`` [s] → ``(n − 1, nq)`` [rad/s²]."""
+        if not self.windows:
+            return np.broadcast_to(self.global_bound, (len(t) - 1, len(self.global_bound))).copy()
+        out = np.tile(self.segments, (len(t) - 1, 1))
+        for (first, stop), bump in zip(self._ranges(t), self.bumps):
+            out[first:stop] += bump
+        return out
+
+    def reach_sum(self, t: np.ndarray) -> np.ndarray | None:
+        """``Σ_j reach_j A_j`` on each interval of ``t`` (the ``reach`` given on construction), or None when the
+        global bound serves every interval."""
+        if not self.windows:
+            return None
+        out = np.full(len(t) - 1, self._segments_reach)
+        for (first, stop), bump in zip(self._ranges(t), self._bumps_reach.tolist()):
+            out[first:stop] += bump
+        return out
 
 
 def certificate_from(samples: DistanceSamples) -> Certificate:
