@@ -116,42 +116,6 @@ def test_ur5_on_a_table_plans_and_reports_the_base_contact_once(ur5):
     assert worst >= p.min_clearance - 2e-6
 
 
-def test_arm6_on_the_floor_plans_its_spinning_first_link_is_a_contact_no_motion_changes():
-    """arm6's base and its first link (a cylinder spinning about the vertical axis) both rest on a floor at z = 0:
-    the base is fixed, the link moves but its contact cannot change, so both are reported once and not planned
-    against; the plan is certified and an independent dense check shows the link stays in contact (< 5 mm) while every
-    other moving geometry keeps the clearance."""
-    arm6 = cfpath.load_robot("arm6")
-    floor = cfpath.Box([0.0, 0.0, -0.02], [1.6, 1.6, 0.04], name="floor")
-    goal = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        p = cfpath.plan(arm6, cfpath.Scene([floor]), arm6.home, goal, 10.0, 0.03)
-    messages = [str(w.message) for w in caught]
-    assert any("'base_link'" in m and "fixed to the world" in m for m in messages), messages
-    assert any("'link_1'" in m and "every one of" in m for m in messages), messages
-    assert p.min_clearance >= 0.03
-    links = cfpath.geometry.cell.link_names(arm6.model, arm6.collision_model)
-    data, gdata = arm6.model.createData(), arm6.collision_model.createData()
-    M = floor.placement()
-    shape = (floor.shape(), coal.Transform3s(M.rotation, M.translation))
-    contact, others = -np.inf, np.inf
-    for q in p.trajectory(np.linspace(0.0, 10.0, 501))[0]:
-        pin.updateGeometryPlacements(arm6.model, data, arm6.collision_model, gdata, q)
-        for g, go in enumerate(arm6.collision_model.geometryObjects):
-            Mg = gdata.oMg[g]
-            d = coal.distance(go.geometry, coal.Transform3s(Mg.rotation, Mg.translation), *shape,
-                              coal.DistanceRequest(), coal.DistanceResult())
-            if go.parentJoint == 0:
-                continue
-            if links[g] == "link_1" and d < 5e-3:
-                contact = max(contact, d)
-            else:
-                others = min(others, d)
-    assert contact < 5e-3  # the dropped contact is there all along: no plan could have avoided it
-    assert others >= p.min_clearance - 2e-6
-
-
 def test_clearance_errors_name_the_link_and_allowed_contacts(ur5):
     goal = np.array([0.5, -1.2, 1.0, -1.0, -1.5, 0.3])
     tool = ur5.tool_position(goal)

@@ -7,11 +7,6 @@
   naming the link and the obstacle, when the scene's distance model of the robot is built. Fixed geometry farther
   away still counts (its distance is computed once, see :class:`~cfpath.geometry.columns.PairColumn`): a start too
   close to it is refused, naming the link.
-* **Contacts no motion changes**: a moving robot geometry in contact with a static obstacle at the neutral
-  configuration *and* at every one of :data:`CONTACT_SAMPLES` configurations drawn over the joint ranges (a fixed
-  seed: the answer is a function of the robot and the scene) — e.g. arm6's first link, a cylinder spinning about the
-  vertical axis on the floor its base stands on — is treated like a fixed contact (left out, one warning), by the same
-  rule as self-collision pairs that collide at every sampled configuration: no plan could avoid it.
 * **Allowed contacts**: ``Scene(..., allowed=[("link", "obstacle"), ...])`` leaves out every pair of that link's
   geometries with that obstacle (e.g. a gripper finger resting in a fixture). Link names are checked against the
   robot when its distance model is built (:class:`ValueError` listing the links otherwise).
@@ -23,17 +18,14 @@ import warnings
 from collections.abc import Sequence
 
 import coal
-import numpy as np
 import pinocchio as pin
 
 from .obstacles import Obstacle
 
-__all__ = ["CONTACT_DISTANCE", "CONTACT_SAMPLES", "link_names", "skipped_geometries"]
+__all__ = ["CONTACT_DISTANCE", "link_names", "skipped_geometries"]
 
 #: [m] a fixed robot geometry closer than this to a static obstacle rests on it: not planned against, one warning
 CONTACT_DISTANCE = 5e-3
-#: configurations drawn over the joint ranges to tell a contact no motion changes (see the module docstring)
-CONTACT_SAMPLES = 64
 
 
 def link_names(model: pin.Model, geometry: pin.GeometryModel) -> list[str]:
@@ -65,54 +57,26 @@ def skipped_geometries(model: pin.Model, geometry: pin.GeometryModel, obstacles:
         if link not in known:
             raise ValueError(f"allowed: link {link!r} has no collision geometry on this robot; links: "
                              f"{', '.join(known)}")
+    fixed = [k for k, go in enumerate(geometry.geometryObjects) if go.parentJoint == 0]
     data, gdata = model.createData(), geometry.createData()
-    pin.updateGeometryPlacements(model, data, geometry, gdata, pin.neutral(model))
-    samples: list[pin.GeometryData] | None = None
+    if fixed:
+        pin.updateGeometryPlacements(model, data, geometry, gdata, pin.neutral(model))
     out = []
     for ob, name in zip(obstacles, names):
         skip = {k for k, link in enumerate(links) if (link, name) in allowed}
-        M = ob.placement()
-        shape, tf = ob.shape(), coal.Transform3s(M.rotation, M.translation)
-
-        def distance(g: pin.GeometryData, k: int, shape=shape, tf=tf) -> float:
-            Mk = g.oMg[k]
-            return coal.distance(geometry.geometryObjects[k].geometry, coal.Transform3s(Mk.rotation, Mk.translation),
-                                 shape, tf, coal.DistanceRequest(), coal.DistanceResult())
-
-        for k, go in enumerate(geometry.geometryObjects):
-            if k in skip:  # allowed explicitly: no warning
-                continue
-            d = distance(gdata, k)
-            if d >= CONTACT_DISTANCE:
-                continue
-            if go.parentJoint == 0:
-                skip.add(k)
-                warnings.warn(
-                    f"link {links[k]!r} is {d:.4g} m from obstacle {name!r}: it is fixed to the world, so the "
-                    f"contact cannot change during a motion and is not planned against", stacklevel=2)
-                continue
-            if samples is None:
-                samples = _sampled_placements(model, geometry)
-            if all(distance(g, k) < CONTACT_DISTANCE for g in samples):
-                skip.add(k)
-                warnings.warn(
-                    f"link {links[k]!r} is {d:.4g} m from obstacle {name!r} and within {CONTACT_DISTANCE} m of it at "
-                    f"every one of {CONTACT_SAMPLES} sampled configurations: no motion changes the contact, so it is "
-                    f"not planned against (Scene(allowed=...) to say so without this warning)", stacklevel=2)
+        if fixed:
+            M = ob.placement()
+            shape, tf = ob.shape(), coal.Transform3s(M.rotation, M.translation)
+            for k in fixed:
+                if k in skip:  # allowed explicitly: no warning
+                    continue
+                Mk = gdata.oMg[k]
+                d = coal.distance(geometry.geometryObjects[k].geometry, coal.Transform3s(Mk.rotation, Mk.translation),
+                                  shape, tf, coal.DistanceRequest(), coal.DistanceResult())
+                if d < CONTACT_DISTANCE:
+                    skip.add(k)
+                    warnings.warn(
+                        f"link {links[k]!r} is {d:.4g} m from obstacle {name!r}: it is fixed to the world, so the "
+                        f"contact cannot change during a motion and is not planned against", stacklevel=2)
         out.append(frozenset(skip))
-    return out
-
-
-def _sampled_placements(model: pin.Model, geometry: pin.GeometryModel) -> list[pin.GeometryData]:
-    """The geometry placements at :data:`CONTACT_SAMPLES` configurations drawn uniformly over the joint ranges
-    (unbounded joints over ±π), from a local generator with a fixed seed."""
-    rng = np.random.default_rng(0)
-    lower = np.clip(model.lowerPositionLimit, -np.pi, np.pi)
-    upper = np.clip(model.upperPositionLimit, -np.pi, np.pi)
-    data = model.createData()
-    out = []
-    for _ in range(CONTACT_SAMPLES):
-        g = geometry.createData()
-        pin.updateGeometryPlacements(model, data, geometry, g, rng.uniform(lower, upper))
-        out.append(g)
     return out
