@@ -18,7 +18,10 @@ import importlib
 import sys
 import time
 import traceback
+import warnings
 from pathlib import Path
+
+from cfpath.limit_check import MotionLimitWarning
 
 ORDER = ("dynamics", "control", "planner", "peers", "sweep", "timing")
 
@@ -32,6 +35,9 @@ def available() -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv``, run the selected benchmarks, return the exit status (1 if any failed)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    # The benchmarks time plans on robots with only the generic acceleration/jerk defaults (UR5, Panda): one
+    # MotionLimitWarning per plan would bury the tables under hundreds of lines; plan.limit_check keeps the numbers.
+    warnings.filterwarnings("ignore", category=MotionLimitWarning)
     names_all = available()
     if argv and argv[0] in ("-h", "--help"):
         print(__doc__)
