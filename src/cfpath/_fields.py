@@ -69,6 +69,15 @@ def _check_keys(table: dict, allowed: set[str], where: str) -> None:
         raise ScenarioError(f"{prefix}{unknown[0]}", f"unknown field (allowed: {', '.join(sorted(allowed))})")
 
 
+def _table(data: dict, name: str, allowed: set[str]) -> dict:
+    """The optional ``[name]`` table of ``data`` (``{}`` when absent), checked to be a table with known keys only."""
+    table = data.get(name, {})
+    if not isinstance(table, dict):
+        raise ScenarioError(name, f"must be a table ([{name}])")
+    _check_keys(table, allowed, name)
+    return table
+
+
 def _resolve(path_value: Any, name: str, base: Path) -> Path:
     if not isinstance(path_value, str) or not path_value:
         raise ScenarioError(name, f"must be a file path string, got {_show(path_value)}")

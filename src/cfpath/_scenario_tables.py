@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _vector
+from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _table, _vector
 from ._stderr import captured_stderr
 from ._validate import MAX_COORDINATE
 from .errors import ScenarioError
@@ -54,10 +54,7 @@ def controller_table(data: dict[str, Any]) -> dict[str, Any]:
     Raises:
         ScenarioError: The first invalid field, with its value and why.
     """
-    controller_value = data.get("controller", {})
-    if not isinstance(controller_value, dict):
-        raise ScenarioError("controller", "must be a table ([controller])")
-    _check_keys(controller_value, _CONTROLLER, "controller")
+    controller_value = _table(data, "controller", _CONTROLLER)
     ctype = controller_value.get("type", "ctc")
     if ctype not in ("ctc", "pd"):
         raise ScenarioError("controller.type", f'must be "ctc" or "pd", got {_show(ctype)}')
@@ -86,10 +83,7 @@ def plant_table(data: dict[str, Any]) -> dict[str, Any]:
     Raises:
         ScenarioError: The first invalid field, with its value and why.
     """
-    plant_value = data.get("plant", {})
-    if not isinstance(plant_value, dict):
-        raise ScenarioError("plant", "must be a table ([plant])")
-    _check_keys(plant_value, _PLANT, "plant")
+    plant_value = _table(data, "plant", _PLANT)
     plant: dict[str, Any] = {}
     if "payload" in plant_value:
         plant["payload"] = _number(plant_value["payload"], "plant.payload", nonnegative=True)

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import _check_keys, _number, _show, _vector
+from ._fields import _number, _show, _table, _vector
 from .errors import ScenarioError
 
 __all__ = ["timing_fields"]
@@ -40,10 +40,7 @@ def timing_fields(data: dict[str, Any]) -> tuple[float | str, float | None, floa
     stop = data.get("stop", True)
     if not isinstance(stop, bool):
         raise ScenarioError("stop", f"must be true or false, got {_show(stop)}")
-    limits_value = data.get("limits", {})
-    if not isinstance(limits_value, dict):
-        raise ScenarioError("limits", "must be a table ([limits])")
-    _check_keys(limits_value, _LIMITS, "limits")
+    limits_value = _table(data, "limits", _LIMITS)
     limits = {key: _vector(v, f"limits.{key}") if isinstance(v, list) else _number(v, f"limits.{key}", positive=True)
               for key, v in limits_value.items()}
     for key, v in limits.items():
