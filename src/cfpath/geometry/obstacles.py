@@ -225,11 +225,15 @@ class _Elongated(Obstacle):
         object.__setattr__(self, "radius", _length(self.radius, f"{self.kind}.radius"))
         object.__setattr__(self, "length", _length(self.length, f"{self.kind}.length"))
 
-    def _extent(self, round_ends: bool) -> np.ndarray:
-        """Half-widths of the bounding box: the axis segment's, plus the disc's (or the sphere's) [m]."""
+    #: whether the ends are hemispheres (capsule) rather than flat discs (cylinder)
+    _round_ends = False
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.bounds`: the axis segment's half-widths plus the disc's (or the sphere's) [m]."""
         axis = self.placement().rotation[:, 2]
-        radial = self.radius if round_ends else self.radius * np.sqrt(np.maximum(1.0 - axis * axis, 0.0))
-        return 0.5 * self.length * np.abs(axis) + radial
+        radial = self.radius if self._round_ends else self.radius * np.sqrt(np.maximum(1.0 - axis * axis, 0.0))
+        extent = 0.5 * self.length * np.abs(axis) + radial
+        return self.center - extent, self.center + extent
 
 
 @dataclass(frozen=True)
@@ -242,11 +246,6 @@ class Cylinder(_Elongated):
         """The Coal geometry."""
         return coal.Cylinder(self.radius, self.length)
 
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """See :meth:`Obstacle.bounds`."""
-        extent = self._extent(round_ends=False)
-        return self.center - extent, self.center + extent
-
     def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`Obstacle.surface`: two rings of ``resolution`` vertices and the two cap centres."""
         h = 0.5 * self.length
@@ -258,15 +257,11 @@ class Capsule(_Elongated):
     """A capsule: a cylinder of ``length`` along local z capped by hemispheres. Attributes as :class:`Cylinder`."""
 
     kind = "capsule"
+    _round_ends = True
 
     def shape(self) -> coal.CollisionGeometry:
         """The Coal geometry."""
         return coal.Capsule(self.radius, self.length)
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """See :meth:`Obstacle.bounds`."""
-        extent = self._extent(round_ends=True)
-        return self.center - extent, self.center + extent
 
     def local_surface(self, resolution: int = DEFAULT_RESOLUTION) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`Obstacle.surface`: two hemispheres of ``resolution // 4`` latitude bands each."""
