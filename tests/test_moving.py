@@ -273,3 +273,15 @@ def test_scene_distances_take_the_moving_obstacles_time():
     assert abs(moving.distances(robot, q)[0] - still.distances(robot, q)[0]) > 1e-3  # t = 0 is elsewhere
     with pytest.raises(cfpath.InvalidArgument, match="t must be a finite"):
         moving.distances(robot, q, float("nan"))
+
+
+@pytest.mark.parametrize("t0", [float("nan"), float("inf"), "5", None])
+def test_t0_must_be_a_finite_real_time(t0):
+    """plan(t0=...) with a given duration or "min-time": a non-finite or non-number start time is refused naming t0."""
+    robot = cfpath.load_robot("arm6")
+    scene = cfpath.Scene([cfpath.Sphere([0.3, 0.2, 0.5], 0.04, motion=cfpath.Linear(velocity=[0.05, 0.0, 0.0]))])
+    goal = [1.2, 0.4, 1.9, 0.0, 0.5, 0.0]
+    for duration in (8.0, "min-time"):
+        with pytest.raises(cfpath.InvalidArgument, match="t0 must be a finite time") as info:
+            cfpath.plan(robot, scene, robot.home, goal, duration, 0.02, t0=t0)
+        assert info.value.argument == "t0"

@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import InvalidArgument
 
-__all__ = ["MAX_COORDINATE", "MIN_STEP", "per_joint", "point", "positive", "real_array"]
+__all__ = ["MAX_COORDINATE", "MIN_STEP", "finite_time", "per_joint", "point", "positive", "real_array"]
 
 #: Largest coordinate [m] accepted for a position in a scene (obstacle centres, mesh vertices): 1 km.
 MAX_COORDINATE = 1.0e3
@@ -95,6 +95,18 @@ def positive(value, what: str, unit: str = "", *, allow_zero: bool = False, mini
         raise InvalidArgument(f"{what} = {value!r}{suffix} is below the smallest accepted {minimum:g}{suffix}",
                               argument=what)
     return x
+
+
+def finite_time(value, what: str) -> float:
+    """A finite real time of any sign [s] as a float (a clock reading: ``t0``, the moving obstacles' ``t``).
+
+    Raises:
+        InvalidArgument: Naming ``what`` and the value.
+    """
+    real = _is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf")
+    if not real or not math.isfinite(float(value)):
+        raise InvalidArgument(f"{what} must be a finite time [s], got {value!r}", argument=what)
+    return float(value)
 
 
 def point(value, what: str) -> np.ndarray:

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import InvalidArgument
+from ._validate import finite_time
 from .geometry.cell import skipped_geometries
 from .geometry.distance import DistanceModel, ObstacleDistance
 from .geometry.moving import shifted as _shifted
@@ -135,7 +135,7 @@ class Scene:
         Like :meth:`distance` and :meth:`closest`, the answer does not depend on earlier queries (the model is
         reset first).
         """
-        return self._fresh(robot).distances(robot.check_configuration(q, within_limits=False), _time(t))
+        return self._fresh(robot).distances(robot.check_configuration(q, within_limits=False), finite_time(t, "t"))
 
     def distance(self, robot: Robot, q, t: float = 0.0) -> float:
         """Minimum signed distance between any robot geometry and any obstacle [m] (``inf`` for an empty scene),
@@ -147,15 +147,4 @@ class Scene:
         """Per obstacle: distance, closest robot geometry, witness points, normal and (optionally) ∂d/∂q; moving
         obstacles at time ``t`` [s]."""
         return self._fresh(robot).closest(robot.check_configuration(q, within_limits=False), self.names, gradient,
-                                          t=_time(t))
-
-
-def _time(t) -> float:
-    """``t`` as a finite time [s] (InvalidArgument otherwise)."""
-    try:
-        value = float(t)
-    except (TypeError, ValueError):
-        raise InvalidArgument(f"t must be a time in seconds, got {t!r}", argument="t") from None
-    if not math.isfinite(value):
-        raise InvalidArgument(f"t must be a finite time [s], got {t!r}", argument="t")
-    return value
+                                          t=finite_time(t, "t"))

@@ -11,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from .._validate import MIN_STEP, positive
+from .._validate import MIN_STEP, finite_time, positive
 from ..certify import Certificate, certify, sample_distances
 from ..errors import ArgumentTypeError, InvalidArgument, PlanningError
 from ..ik import goal_configuration
@@ -275,9 +275,7 @@ def plan(
         if start_state is not None:
             raise InvalidArgument(f"duration={duration!r} scales a trajectory that starts and ends at rest; from a "
                                   "moving start_state give the duration in seconds", argument="start_state")
-        t0 = float(t0)
-        if not np.isfinite(t0):
-            raise InvalidArgument(f"t0 must be a finite time [s], got {t0!r}", argument="t0")
+        t0 = finite_time(t0, "t0")
         if t0 != 0.0:
             scene = scene.shifted(t0)  # the candidate plans and the re-certification see the obstacles from t0 on
         return _timed(robot, scene, start, goal, duration, clearance, max_duration, effort_margin, t_begin,
@@ -302,9 +300,7 @@ def plan(
         nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(
             points, duration, stop=bool(stop))
     check_limits(robot, nominal, "the nominal trajectory", jerk=len(scene) == 0)  # windows may make it unbounded
-    t0 = float(t0)
-    if not np.isfinite(t0):
-        raise InvalidArgument(f"t0 must be a finite time [s], got {t0!r}", argument="t0")
+    t0 = finite_time(t0, "t0")
     if t0 != 0.0:
         scene = scene.shifted(t0)
     user_scene = scene
