@@ -228,14 +228,12 @@ def test_the_first_pass_optimises_every_window_afresh(arm6):
     assert_at_clearance(plan, 0.02)
 
 
-def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6):
-    """A stand-in SQP that returns no deviation for the first layout's window: its certificate stays below the
-    clearance through every re-optimisation, so that layout fails like one whose SQP fails, and the next (the
-    whole trajectory) is planned and certified."""
-    from cfpath.planning import Strategy
+def _lazy_on_the_first_window():
+    """A stand-in window solver that returns no deviation for the first window it is asked about (and the real SQP
+    for every other), and the list that records that first window's ``(t_s, period)``."""
     from cfpath.planning.solver import optimise_window as optimise
 
-    first = []
+    first: list = []
 
     def lazy_on_the_first_window(problem, served, *args, **kwargs):
         if not first:
@@ -243,6 +241,17 @@ def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6):
         if (problem.t_s, problem.period) == first[0]:
             return np.zeros(problem.robot.nq), served
         return optimise(problem, served, *args, **kwargs)
+
+    return lazy_on_the_first_window, first
+
+
+def test_a_layout_whose_certificate_fails_gives_way_to_the_next(arm6):
+    """A stand-in SQP that returns no deviation for the first layout's window: its certificate stays below the
+    clearance through every re-optimisation, so that layout fails like one whose SQP fails, and the next (the
+    whole trajectory) is planned and certified."""
+    from cfpath.planning import Strategy
+
+    lazy_on_the_first_window, first = _lazy_on_the_first_window()
 
     plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0,
                        strategy=Strategy(solver=lazy_on_the_first_window))
@@ -255,16 +264,9 @@ def test_a_re_optimisation_that_changes_nothing_ends_the_layout(arm6):
     same amplitudes (the same trajectory, whose certificate fell short), so the layout fails at once instead of
     certifying the same trajectory three more times; the next layout is planned and certified."""
     from cfpath.planning import Strategy
-    from cfpath.planning.solver import optimise_window as optimise
 
-    first, events = [], []
-
-    def lazy_on_the_first_window(problem, served, *args, **kwargs):
-        if not first:
-            first.append((problem.t_s, problem.period))
-        if (problem.t_s, problem.period) == first[0]:
-            return np.zeros(problem.robot.nq), served
-        return optimise(problem, served, *args, **kwargs)
+    lazy_on_the_first_window, _ = _lazy_on_the_first_window()
+    events: list = []
 
     plan = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, ARM6_GOAL, 10.0, D0,
                        strategy=Strategy(solver=lazy_on_the_first_window, observe=events.append))
