@@ -150,3 +150,22 @@ def test_report_gives_the_closest_approach_along_the_motion(crossing, arm6):
     assert moving["certificate_refuted"] == (moving["closest_approach_m"] < plan.min_clearance)
     still = dataclasses.replace(plan, scene=cfpath.Scene([cfpath.Sphere(centre, RADIUS, name="ball")]))
     assert plan_report(still)["along_motion"] is None
+
+
+def test_report_of_a_moving_plan_does_not_import_the_plotting_stack():
+    """report.json's closest approach along the motion comes from cfpath.approach, not from the figures package:
+    writing a report (``cfpath plan --no-figures``, sweep workers) must not pay matplotlib's import."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, cfpath\n"
+        "from cfpath.report import plan_report\n"
+        "r = cfpath.load_robot('arm6')\n"
+        "s = cfpath.Scene([cfpath.Sphere([0.3, 0.2, 0.9], 0.04, motion=cfpath.Linear(velocity=[0.02, 0.0, 0.0]))])\n"
+        "p = cfpath.plan(r, s, r.home, [1.2, 0.4, 1.9, 0.0, 0.5, 0.0], 8.0, 0.02)\n"
+        "assert plan_report(p)['along_motion'] is not None\n"
+        "print('matplotlib' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr

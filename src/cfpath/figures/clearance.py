@@ -9,6 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..approach import contradicts, has_motion, plan_distances
 from .common import (
     _SAMPLES,
     NOMINAL_STYLE,
@@ -21,7 +22,6 @@ from .common import (
     _shade_windows,
     _window_handles,
 )
-from .timed import contradicts, has_motion, plan_distances
 from .workspace import split_obstacles, workspace
 
 if TYPE_CHECKING:
@@ -96,7 +96,7 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     ``plan.certificate.obstacle_lower_bound``; the plan's overall ``min_clearance`` without a certificate) and
     contact (black). Avoidance windows shaded. The y axis shows the range near the obstacle, where d0 matters.
 
-    A moving obstacle is measured where it is at each time (:mod:`.timed`); a certified bound that a measured
+    A moving obstacle is measured where it is at each time (:mod:`cfpath.approach`); a certified bound that a measured
     distance falls below (a plan made against another prediction of the motion) is said not to hold.
 
     Args:

@@ -14,7 +14,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
-from .timed import Approach, closest_approach_along, has_motion
+from ..approach import Approach, closest_approach_along, has_motion
 
 if TYPE_CHECKING:
     from ..planner import Plan
@@ -123,7 +123,7 @@ def _inverse_dynamics(plan: Plan, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 
 
 def _closest_approach(plan: Plan) -> Approach | None:
-    """The closest approach along the plan (:func:`.timed.closest_approach_along`: for a scene where something
+    """The closest approach along the plan (:func:`cfpath.approach.closest_approach_along`: for a scene where something
     moves, measured with every obstacle where it is at each time), or None without obstacles; computed once per
     plan (a function of the plan alone)."""
     key = id(plan)

@@ -25,6 +25,7 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from scipy.spatial import ConvexHull, QhullError
 
+from ..approach import certificate_note
 from ..geometry.moving import placement_at, shifted
 from ..scene import Obstacle, ObstacleDistance
 from .common import (
@@ -40,7 +41,6 @@ from .common import (
     _mode_label,
     _new_figure,
 )
-from .timed import certificate_note
 from .workspace import joint_origins, split_obstacles, workspace
 
 if TYPE_CHECKING:

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..figures.timed import closest_approach_along
+from ..approach import closest_approach_along
 from ..figures.workspace import obstacle_points, workspace
 from ..scene import ObstacleDistance
 from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
@@ -85,7 +85,7 @@ def closest_frame(plan: Plan, n_frames: int, fps: float, start: float) -> int | 
 def _closest_approach(plan: Plan) -> ObstacleDistance | None:
     """Witness points of the plan's minimum distance, or None without obstacles: at ``plan.min_clearance_time`` in a
     scene where nothing moves, else measured with every obstacle where it is at each time
-    (:func:`cfpath.figures.timed.closest_approach_along`; the replay itself uses :func:`.moving.closest_along_replay`)."""
+    (:func:`cfpath.approach.closest_approach_along`; the replay itself uses :func:`.moving.closest_along_replay`)."""
     approach = closest_approach_along(plan)
     return None if approach is None else approach.distance
 
