@@ -38,13 +38,7 @@ def has_motion(plan: Plan) -> bool:
 def distances_along(plan: Plan, q: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Signed distance to each obstacle at configurations ``q`` ``(n, nq)`` [rad] reached at plan times ``t``
     ``(n,)`` [s], each moving obstacle at its pose at that time → ``(n, n_obstacles)`` [m] (no warm start)."""
-    model = plan.scene.distance_model(plan.robot)
-    model.reset()  # a function of the plan alone
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    out = np.empty((len(q), model.n_obstacles))
-    if len(q):
-        model.fill(q, out, None, np.asarray(t, dtype=float).reshape(len(q)) if model.timed else None)
-    return out
+    return plan.scene.distances_along(plan.robot, q, t)
 
 
 def plan_distances(plan: Plan, t: np.ndarray, nominal: bool = False) -> np.ndarray:

@@ -133,12 +133,8 @@ def geometry_columns(robot: Robot, scene: Scene | None, q: np.ndarray, t: np.nda
     header = ["tool_x", "tool_y", "tool_z"]
     columns = [robot.tool_positions(q)]
     if scene is not None and len(scene):
-        model = scene.distance_model(robot)
-        model.reset()  # exact distances that do not depend on earlier queries
-        d = np.empty((len(q), model.n_obstacles))
-        model.fill(q, d, None, t if model.timed else None)
         header += [f"d_{name}" for name in scene.names]
-        columns.append(d)
+        columns.append(scene.distances_along(robot, q, t))  # exact, independent of earlier queries
     return header, np.column_stack(columns)
 
 

@@ -137,6 +137,17 @@ class Scene:
         """
         return self._fresh(robot).distances(robot.check_configuration(q, within_limits=False), finite_time(t, "t"))
 
+    def distances_along(self, robot: Robot, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Minimum signed distance to each obstacle at configurations ``q`` ``(n, nq)`` [rad] reached at times ``t``
+        ``(n,)`` [s], each moving obstacle where it is at that time → ``(n, len(scene))`` [m] (no warm start; the
+        configurations are used as given, for plans and rollouts that were already checked)."""
+        model = self._fresh(robot)
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = np.empty((len(q), model.n_obstacles))
+        if len(q):
+            model.fill(q, out, None, np.asarray(t, dtype=float).reshape(len(q)) if model.timed else None)
+        return out
+
     def distance(self, robot: Robot, q, t: float = 0.0) -> float:
         """Minimum signed distance between any robot geometry and any obstacle [m] (``inf`` for an empty scene),
         moving obstacles at time ``t`` [s]."""
