@@ -13,12 +13,15 @@ cfpath bounds the motion between samples instead:
 * on an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (the trajectory's analytic acceleration bound there:
   the segments' bound plus the bound of each avoidance window that overlaps the interval),
   ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``;
-* the signed distance is 1-Lipschitz in the points' motion, so ``|ḋ| <= L_k = Σ_j R_j (…)`` on the interval, and
-  ``min d >= (d(t_k) + d(t_k + h) − L_k h) / 2`` there.
+* the signed distance is 1-Lipschitz in the points' motion, so each column's ``|ḋ_c| <= L_kc = Σ_j W_cj (…) + s_c``
+  on the interval, and ``min d_c >= (d_c(t_k) + d_c(t_k + h) − L_kc h) / 2`` there: ``W_c`` is the reach on the
+  joints that move the column's points relative to each other (every joint for an obstacle, those between its
+  links for a self pair) and ``s_c`` the speed bound of the column's own moving obstacle (0 if it stands still),
+  see :mod:`cfpath.certify_bounds`.
 
-Moving obstacles (:mod:`cfpath.geometry.moving`) are placed at each sample's time, and their speed bound
-(``checker.obstacle_speed``) adds to ``L_k``: the distance is 1-Lipschitz in the motion of both sides, so the bound
-holds over continuous time for the predicted motion of the obstacles.
+Moving obstacles (:mod:`cfpath.geometry.moving`) are placed at each sample's time; the distance is 1-Lipschitz in
+the motion of both sides, so with their speed in ``L_kc`` the bound holds over continuous time for the predicted
+motion of the obstacles.
 
 Intervals whose bound is not good enough are bisected (conservative advancement in time): far from obstacles the
 intervals stay long, near them they shrink until the bound is within ``tolerance`` of the sampled minimum. The result
@@ -33,6 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .certify_bounds import ColumnRates, _Accelerations
+from .certify_bounds import box_reach as _box_reach
 from .geometry.distance import DistanceModel
 from .trajectory import Trajectory
 
@@ -54,10 +59,6 @@ _DISTANCE_ACCURACY = 2e-6
 _MAX_PIECES = 32
 #: more pieces than the end values say are needed, to save refinement rounds
 _SPLIT_SAFETY = 1.5
-#: the box reach (see the module docstring) is used when it lowers the speed bound by at least this fraction
-_BOX_REACH_GAIN = 0.1
-#: per-interval acceleration bounds are used when the windows' terms are at least this fraction of the bound
-_WINDOW_ACC_GAIN = 0.1
 
 
 class DistanceSamples(NamedTuple):
@@ -67,14 +68,18 @@ class DistanceSamples(NamedTuple):
         t: Sample times ``(n,)`` [s], increasing.
         distances: Distance to each obstacle ``(n, n_obstacles)`` [m], exact where ``exact`` is true and a
             guaranteed lower bound elsewhere.
-        speed_bound: ``L_k`` for each interval ``(n − 1,)`` [m/s].
+        speed_bound: A bound on every column's rate on each interval ``(n − 1,)`` [m/s] (the largest of
+            ``column_speed``).
         exact: Which entries of ``distances`` were computed ``(n, n_obstacles)``; far obstacles are only bounded.
+        column_speed: Each column's own bound ``L_kc`` ``(n − 1, n_obstacles)`` [m/s] (see the module docstring),
+            or None: ``speed_bound`` for every column.
     """
 
     t: np.ndarray
     distances: np.ndarray
     speed_bound: np.ndarray
     exact: np.ndarray
+    column_speed: np.ndarray | None = None
 
 
 class Certificate(NamedTuple):
@@ -117,23 +122,6 @@ def _compute(checker: DistanceModel, trajectory: Trajectory, t: np.ndarray, d: n
     checker.fill(trajectory.positions_velocities(t[rows])[0], block, which, t[rows] if getattr(checker, "timed", False) else None)
     d[rows] = block
     exact[rows] |= which
-
-
-def _interval_bounds(t: np.ndarray, d: np.ndarray, speed: np.ndarray, reach: np.ndarray, acc: np.ndarray,
-                     obstacle_speed: float = 0.0, acc_reach: np.ndarray | None = None):
-    """Interval lengths, Lipschitz bounds and lower bounds. ``acc`` ``(nq,)`` bounds every interval's
-    acceleration; or ``acc_reach`` ``(n − 1,)`` gives each interval's ``Σ_j reach_j A_j`` (the same sum, per
-    interval: see :class:`_Accelerations`)."""
-    h = t[1:] - t[:-1]
-    if acc_reach is None:
-        vmax = 0.5 * (speed[:-1] + speed[1:] + acc[None, :] * h[:, None])
-        lipschitz = vmax @ reach
-    else:  # Σ_j R_j (|q̇_j(a)| + |q̇_j(b)| + A_j h) / 2, the A_j term summed per interval
-        lipschitz = (0.5 * (speed[:-1] + speed[1:])) @ reach + 0.5 * h * acc_reach
-    if obstacle_speed:  # moving obstacles: their points' speed adds (static scenes: the same numbers as ever)
-        lipschitz = lipschitz + obstacle_speed
-    lower = 0.5 * (d[:-1] + d[1:] - (lipschitz * h)[:, None])
-    return h, lipschitz, lower
 
 
 def certify(
@@ -201,16 +189,6 @@ def local_minima(samples: DistanceSamples, level: float, most: int = 8) -> np.nd
     return samples.t[k[np.argsort(d[k], kind="stable")[:most]]]
 
 
-def _box_reach(checker: DistanceModel, trajectory: Trajectory, t_start: float, t_end: float) -> np.ndarray | None:
-    """The reach over the box of configurations the trajectory visits on ``[t_start, t_end]``, if it lowers the
-    speed bound Σ_j R_j max|q̇_j| by at least ``_BOX_REACH_GAIN`` (a slightly tighter bound saves no samples)."""
-    if checker.n_obstacles == 0:
-        return None
-    reach = checker.reach_within(*trajectory.position_range(t_start, t_end))
-    speed = trajectory.velocity_bound()
-    return reach if float(reach @ speed) < (1.0 - _BOX_REACH_GAIN) * float(checker.reach @ speed) else None
-
-
 def sample_distances(
     checker: DistanceModel,
     trajectory: Trajectory,
@@ -248,6 +226,7 @@ def sample_distances(
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach if reach is None else reach
     accelerations = _Accelerations(trajectory, reach)
+    rates = ColumnRates(checker, reach)
     if seed is None:
         d, speed = _evaluate(checker, trajectory, t)
         exact = np.ones(d.shape, dtype=bool)
@@ -276,9 +255,7 @@ def sample_distances(
 
     strays = seed is not None
     while True:
-        dmin = d.min(axis=1)
-        h, lipschitz, lower = _interval_bounds(t, dmin[:, None], speed, reach, accelerations.global_bound,
-                                               getattr(checker, "obstacle_speed", 0.0), accelerations.reach_sum(t))
+        h, lipschitz, lower = rates.interval_bounds(t, d, speed, accelerations)
         reference, target = goal(np.where(exact, d, np.inf).min())
         if strays:
             # a bound (not a distance) below the target is itself what the certificate would report: compute it.
@@ -290,44 +267,42 @@ def sample_distances(
                 _compute(checker, trajectory, t, d, exact, rows, stray[rows])
                 continue
             strays = False
-        fail = lower[:, 0] < target
+        short = lower < target  # (interval, column): the columns whose bound falls short there
+        fail = short.any(axis=1)
         if level is not None:
+            dmin = d.min(axis=1)
             fail &= (dmin[:-1] >= level) & (dmin[1:] >= level)
         if min_step > 0.0:
             fail &= h > min_step
         if not fail.any() or len(t) >= max_samples:
-            return DistanceSamples(t, d, lipschitz, exact)
+            return DistanceSamples(t, d, lipschitz.max(axis=1), exact, lipschitz)
         idx = fail.nonzero()[0]
-        # an interval may fail only because an end holds a lower bound instead of a distance: compute those
-        # exactly first (bisecting could never fix them, the bounds would stay). Only a bound at or below the
-        # end's smallest computed distance, and below what the interval needs at that end given the other end's
-        # (``2 target + L h − dmin_other``: the other end only rises), can be what holds the interval down.
-        loose = idx[:0]
-        if not (exact[idx].all() and exact[idx + 1].all()):
-            needed = 2.0 * target + lipschitz[idx] * h[idx]
-            cut = np.full(len(t), -np.inf)
-            np.maximum.at(cut, idx, needed - dmin[idx + 1])
-            np.maximum.at(cut, idx + 1, needed - dmin[idx])
-            ends = (cut > -np.inf).nonzero()[0]
-            d_ends, exact_ends = d[ends], exact[ends]
-            holding = ~exact_ends & (d_ends <= np.where(exact_ends, d_ends, np.inf).min(axis=1)[:, None]) \
-                & (d_ends < cut[ends][:, None])
-            loose = ends[holding.any(axis=1)]
-        if loose.size:
-            _compute(checker, trajectory, t, d, exact, loose, holding[holding.any(axis=1)])
+        short = short[idx]
+        # a column may fall short only because an end holds a lower bound instead of a distance: compute those
+        # exactly first (bisecting could never fix them, the bounds would stay)
+        loose_a, loose_b = short & ~exact[idx], short & ~exact[idx + 1]
+        if loose_a.any() or loose_b.any():
+            which = np.zeros(d.shape, dtype=bool)
+            which[idx] = loose_a
+            which[idx + 1] |= loose_b
+            rows = which.any(axis=1).nonzero()[0]
+            _compute(checker, trajectory, t, d, exact, rows, which[rows])
             # the exact values only raise these intervals' bounds (and may lower the sampled minimum, hence the
             # target): re-assess the failing ones in place rather than in a whole new round
-            dmin[loose] = d[loose].min(axis=1)
             reference, target = goal(np.where(exact, d, np.inf).min())
-            idx = idx[0.5 * (dmin[idx] + dmin[idx + 1] - lipschitz[idx] * h[idx]) < target]
+            lower[idx] = 0.5 * (d[idx] + d[idx + 1] - lipschitz[idx] * h[idx, None])
+            short = np.less(lower[idx], target)
+            keep = short.any(axis=1)
+            idx, short = idx[keep], short[keep]
             if not idx.size:
                 continue
-        # split each failing interval into as many pieces as its Lipschitz bound says it needs (at least 2), so
-        # that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target, with a safety factor as
-        # the distance inside is usually lower than at the ends (a round costs the bookkeeping of ~60 queries)
-        slack = 0.5 * (dmin[idx] + dmin[idx + 1]) - target
-        needed = np.ceil(_SPLIT_SAFETY * h[idx] * lipschitz[idx] / (2.0 * np.maximum(slack, 1e-300)))
-        pieces = np.minimum(np.where(slack > 0.0, np.maximum(needed, 2.0), 2.0), _MAX_PIECES).astype(int)
+        # split each failing interval into as many pieces as its columns' Lipschitz bounds say they need (at least
+        # 2), so that few refinement rounds are needed: L h' / 2 <= (d_a + d_b) / 2 − target, with a safety factor
+        # as the distance inside is usually lower than at the ends (a round costs the bookkeeping of ~60 queries)
+        slack = 0.5 * (d[idx] + d[idx + 1]) - target
+        needed = np.ceil(_SPLIT_SAFETY * h[idx, None] * lipschitz[idx] / (2.0 * np.maximum(slack, 1e-300)))
+        needed = np.where(slack > 0.0, np.maximum(needed, 2.0), 2.0)
+        pieces = np.minimum(np.where(short, needed, 2.0).max(axis=1), _MAX_PIECES).astype(int)
         if min_step > 0.0:
             pieces = np.minimum(pieces, np.maximum(2, (h[idx] / min_step).astype(int)))
         owner = np.repeat(idx, pieces - 1)
@@ -335,10 +310,11 @@ def sample_distances(
         first = np.repeat(np.cumsum(pieces - 1) - (pieces - 1), pieces - 1)
         frac = (np.arange(len(owner)) - first + 1) / np.repeat(pieces, pieces - 1)
         t_new = t[owner] + frac * h[owner]
-        # an obstacle whose distance is guaranteed to stay well above the reference there is only bounded
-        reach_a = frac * h[owner]
-        reach_b = (1.0 - frac) * h[owner]
-        bound = np.maximum(d[owner] - (lipschitz[owner] * reach_a)[:, None], d[owner + 1] - (lipschitz[owner] * reach_b)[:, None])
+        # a column whose distance is guaranteed to stay well above the reference there is only bounded
+        reach_a = (frac * h[owner])[:, None]
+        reach_b = ((1.0 - frac) * h[owner])[:, None]
+        rate = lipschitz[owner]
+        bound = np.maximum(d[owner] - rate * reach_a, d[owner + 1] - rate * reach_b)
         need = bound < reference + _LAZY_MARGIN
         d_new, speed_new = _evaluate(checker, trajectory, t_new, bound, need)
         t = np.concatenate([t, t_new])
@@ -349,73 +325,14 @@ def sample_distances(
         speed = np.concatenate([speed, speed_new])[order]
 
 
-class _Accelerations:
-    """Bounds on ``|q̈_j|`` per interval ``[t_k, t_k+1]`` of the sample times.
-
-    A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)
-    counts on the intervals that overlap it, not everywhere (one short window, whose term ~1/T'² is large, would
-    otherwise make every interval of the trajectory need a short step). The segments' term is the trajectory's
-    without windows (:meth:`Trajectory.acceleration_bound` less the windows' terms). The one global bound serves every
-    interval when the windows' terms are less than :data:`_WINDOW_ACC_GAIN` of ``Σ_j reach_j A_j`` (a slightly
-    tighter bound saves no samples), without windows, and for trajectories that are not a :class:`Trajectory`
-    (e.g. a spliced reference).
-    """
-
-    def __init__(self, trajectory: Trajectory, reach: np.ndarray) -> None:
-        windows = trajectory.windows if isinstance(trajectory, Trajectory) else ()
-        self.global_bound = trajectory.acceleration_bound()
-        self.windows = False
-        if not windows:
-            return
-        self.bumps = np.array([w.acceleration_bound for w in windows])  # (n_windows, nq)
-        self._bumps_reach = self.bumps @ reach
-        if float(self._bumps_reach.sum()) < _WINDOW_ACC_GAIN * float(self.global_bound @ reach):
-            return
-        self.windows = True
-        # the segments' term: the global bound (segments + every window, summed in floating point) less the
-        # windows' terms, plus the rounding of those sums (<= 2 (k + 1) eps · global for k windows, doubled here):
-        # the same bound as the trajectory's without windows, without building that trajectory
-        rounding = 4.0 * (len(windows) + 1) * np.finfo(float).eps * self.global_bound
-        self.segments = np.maximum(self.global_bound - self.bumps.sum(axis=0), 0.0) + rounding
-        self.starts = np.array([w.t_start for w in windows])
-        self.ends = np.array([w.t_end for w in windows])
-        self._segments_reach = float(self.segments @ reach)
-
-    def _ranges(self, t: np.ndarray):
-        """Per window, the intervals ``k`` of ``t`` it overlaps (closed: an interval touching a window's end counts
-        it; the bound only grows): ``t[k] <= end`` and ``t[k + 1] >= start``, a contiguous range as ``t`` is
-        sorted."""
-        first = np.maximum(np.searchsorted(t, self.starts, side="left") - 1, 0).tolist()
-        stop = np.minimum(np.searchsorted(t, self.ends, side="right"), len(t) - 1).tolist()
-        return zip(first, stop)
-
-    def per_interval(self, t: np.ndarray) -> np.ndarray:
-        """The bound on each interval of ``t`` ``(n,)`` [s] → ``(n − 1, nq)`` [rad/s²]."""
-        if not self.windows:
-            return np.broadcast_to(self.global_bound, (len(t) - 1, len(self.global_bound))).copy()
-        out = np.tile(self.segments, (len(t) - 1, 1))
-        for (first, stop), bump in zip(self._ranges(t), self.bumps):
-            out[first:stop] += bump
-        return out
-
-    def reach_sum(self, t: np.ndarray) -> np.ndarray | None:
-        """``Σ_j reach_j A_j`` on each interval of ``t`` (the ``reach`` given on construction), or None when the
-        global bound serves every interval."""
-        if not self.windows:
-            return None
-        out = np.full(len(t) - 1, self._segments_reach)
-        for (first, stop), bump in zip(self._ranges(t), self._bumps_reach.tolist()):
-            out[first:stop] += bump
-        return out
-
-
 def certificate_from(samples: DistanceSamples) -> Certificate:
     """Turn adaptive samples into a certificate (valid whatever the sampling; tight if the sampling was)."""
     t, d = samples.t, samples.distances
     if d.shape[1] == 0:
         return Certificate(np.inf, np.inf, 0.0, np.zeros(0), np.zeros(0), 0)
     h = t[1:] - t[:-1]
-    lower = 0.5 * (d[:-1] + d[1:] - (samples.speed_bound * h)[:, None])
+    speed = samples.speed_bound[:, None] if samples.column_speed is None else samples.column_speed
+    lower = 0.5 * (d[:-1] + d[1:] - speed * h[:, None])
     per_obstacle_lower = np.minimum(lower.min(axis=0), d.min(axis=0))
     d_exact = np.where(samples.exact, d, np.inf)
     dmin = d_exact.min(axis=1)

@@ -105,7 +105,14 @@ class DistanceModel:
             configuration (the robot's :class:`~cfpath.geometry.motion.MotionBounds` times the largest column rate).
         obstacle_speed: [m/s] what moving obstacles add to that: every column's distance changes at most
             ``reach · |q̇| + obstacle_speed`` (the largest speed bound of a moving obstacle; 0 if none moves).
+        column_weights: ``(n_obstacles, nv)``: column ``o``'s own bound is ``(reach · column_weights[o]) · |q̇| +
+            column_speed[o]`` [m/s] (1 on the joints that move its two sides relative to each other — every joint
+            for a robot–obstacle column, those between its links for a self pair — times its rate over the
+            largest; 0 elsewhere). Also with a tighter reach (:meth:`reach_within`).
+        column_speed: ``(n_obstacles,)`` [m/s]: the speed bound of each column's own moving obstacle (0 for still
+            obstacles and robot–robot columns).
         timed: Whether a column needs the sample times (a moving obstacle).
+        block_columns: The columns that :meth:`fill_block` computes together (the robot's self pairs).
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), names: Sequence[str] | None = None,
@@ -144,12 +151,31 @@ class DistanceModel:
         masks: list[Any] = [getattr(c, "joint_mask", None) for c in self.columns]
         self.masked: list[int] = [o for o, m in enumerate(masks) if m is not None]
         self.masked_reach: Any = np.array([self.reach * masks[o] for o in self.masked]) if self.masked else None
+        # per column, the factor of the reach in its own rate bound: its rate over the largest, on its joints
+        weights = np.ones((self.n_obstacles, self.model.nv))
+        for o, rate in enumerate(rates):
+            if masks[o] is not None:
+                weights[o] = masks[o]
+            if rate != self._rate:
+                weights[o] *= rate / self._rate
+        self.column_weights: np.ndarray = weights
+        self.column_speed: np.ndarray = np.array([float(getattr(c, "speed", 0.0)) for c in self.columns])
         # the hot path: a pair column's Pinocchio objects inline (one call less per column), others through theirs
         self._jobs: list[tuple[Any, Any, Any, float, float, float]] = [
             (c.gmodel, c.gdata, c.results, c.fixed_distance, s, b) if type(c) is PairColumn
             else (None, c.distances_at, True, math.inf, s, b) if is_timed(c)
             else (None, c.distances, None, math.inf, s, b)
             for c, s, b in zip(self.columns, self._scale.tolist(), self._offset.tolist())]
+        # the columns one query per configuration gives at once (a robot's self pairs, :class:`SelfBlock`)
+        blocks = [getattr(c, "block", None) for c in self.columns]
+        self.block_columns: list[int] = [o for o, b in enumerate(blocks) if b is not None]
+        self._block: Any = blocks[self.block_columns[0]] if self.block_columns else None
+        if any(blocks[o] is not self._block for o in self.block_columns):
+            self.block_columns, self._block = [], None  # (columns of several robots' blocks: one at a time)
+        if self._block is not None:
+            self._block_index = [c.block_index for c in (self.columns[o] for o in self.block_columns)]  # type: ignore[attr-defined]
+            self._block_scale = self._scale[self.block_columns]
+            self._block_offset = self._offset[self.block_columns]
         self._moving = [c for c in self.columns if is_timed(c)]
         self.timed = bool(self._moving)
         self.obstacle_speed = max((float(getattr(c, "speed", 0.0)) for c in self.columns), default=0.0)
@@ -189,6 +215,8 @@ class DistanceModel:
         """
         for column in self.columns:
             column.reset()
+        if self._block is not None:
+            self._block.reset()
 
     def reach_within(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
         """A per-joint reach bound (as :attr:`reach`) valid for every configuration in the box ``[lower, upper]``
@@ -219,6 +247,15 @@ class DistanceModel:
         for o in need.any(axis=0).nonzero()[0].tolist():
             rows = need[:, o].nonzero()[0]
             out[rows, o] = column(qs[rows], o, None if t is None else t[rows])
+
+    def fill_block(self, qs: np.ndarray, out: np.ndarray) -> None:
+        """Write every column of :attr:`block_columns` at ``qs`` ``(n, nq)`` [rad] into ``out[:, block_columns]``
+        ``(n, n_obstacles)`` [m], one query per configuration for all of them (the robot's self pairs:
+        :class:`~cfpath.geometry.self_columns.SelfBlock`); nothing if there are none."""
+        if self._block is None or not len(qs):
+            return
+        d = self._block.distances(self.model, self.data, qs)[:, self._block_index]
+        out[:, self.block_columns] = d * self._block_scale + self._block_offset
 
     def distance_column(self, qs: np.ndarray, o: int, t: np.ndarray | None = None) -> np.ndarray:
         """Column ``o``'s minimum signed distance at each configuration of ``qs`` ``(n, nq)`` → ``(n,)`` [m]; ``t``

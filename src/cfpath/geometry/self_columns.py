@@ -14,6 +14,12 @@ the near link's side of a common ancestor) is within ``reach_j`` of its axis, so
 reach_j |q̇_j| <= Σ_j reach_j |q̇_j|``: the same bound as a robot–obstacle distance (each joint counts once, on
 whichever side of the path it lies), also with the box reach of :meth:`MotionBounds.reach_within`. Each column
 carries ``joint_mask`` ``(nv,)`` (1 on the joints of that path): the window bounds use ``reach · joint_mask``.
+
+Every column of a robot also carries ``block`` (a :class:`SelfBlock`, shared) and ``block_index``: the block holds
+every pair of the robot in one geometry model, so that one query per configuration gives every self column at once
+(the planner's end distances and its scan of the nominal need all of them at the same configurations; a query per
+column and configuration costs a Python call each). Its distances are the columns' (the same pairs and geometries;
+they may differ from a column's own query at ~1e-6 m on GJK pairs, whose warm starts differ).
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ import pinocchio as pin
 from ..robot import Robot
 from .columns import PairColumn
 
-__all__ = ["planning_map", "self_columns"]
+__all__ = ["SelfBlock", "planning_map", "self_columns"]
 
 
 #: per robot, its self columns (built once: they depend on the robot only; the cache does not keep it alive)
@@ -57,6 +63,7 @@ def _build(robot: Robot, data: pin.Data) -> list[PairColumn]:
     pairs_of: dict[int, list[tuple[int, int]]] = {}
     for p, k in zip(gm.collisionPairs, sc.pair_of.tolist()):
         pairs_of.setdefault(int(k), []).append((int(p.first), int(p.second)))
+    block = SelfBlock(robot, base, pairs_of, data)
     columns = []
     for k, (a, b) in enumerate(sc.pairs):
         # a geometry model of this pair's geometries only: a query places 2–3 geometries, not all of the robot's
@@ -71,8 +78,46 @@ def _build(robot: Robot, data: pin.Data) -> list[PairColumn]:
             for j in path_joints(robot.model, *column.joints(p)):
                 mask[robot.model.joints[j].idx_v] = 1.0
         column.joint_mask = mask  # type: ignore[attr-defined]
+        column.block, column.block_index = block, k  # type: ignore[attr-defined]
         columns.append(column)
     return columns
+
+
+class SelfBlock:
+    """Every self-collision pair of a robot in one :class:`~cfpath.geometry.columns.PairColumn`: one query per
+    configuration gives the distance of every self column (see the module docstring).
+
+    Args:
+        robot: The robot.
+        geometry: Its self-collision geometries without pairs (copied here).
+        pairs_of: Per self column ``k``, its pairs of geometry indices.
+        data: A data of the robot's model.
+    """
+
+    def __init__(self, robot: Robot, geometry: pin.GeometryModel, pairs_of: dict[int, list[tuple[int, int]]],
+                 data: pin.Data) -> None:
+        pairs = [pair for k in sorted(pairs_of) for pair in pairs_of[k]]
+        owner = np.array([k for k in sorted(pairs_of) for _ in pairs_of[k]], dtype=int)
+        self.column = PairColumn("self", "self", geometry.copy(), pairs, robot.model, data, rate=1.0)
+        self.n_columns = len(pairs_of)
+        #: where each column's pairs start in the pair order (sorted by column: ``np.minimum.reduceat``)
+        self._starts = np.searchsorted(owner, np.arange(self.n_columns))
+
+    def distances(self, model: pin.Model, data: pin.Data, qs: np.ndarray) -> np.ndarray:
+        """Every self column's distance at each configuration of ``qs`` ``(n, nq)`` → ``(n, n_columns)`` [m]
+        (one query per configuration)."""
+        column = self.column
+        gmodel, gdata, results = column.gmodel, column.gdata, column.results
+        compute = pin.computeDistances
+        pairs = np.empty((len(qs), len(results)))
+        for i, q in enumerate(qs):
+            compute(model, data, gmodel, gdata, q)
+            pairs[i] = [r.min_distance for r in results]  # (the fixed pairs keep their construction-time result)
+        return np.minimum.reduceat(pairs, self._starts, axis=1)
+
+    def reset(self) -> None:
+        """See :meth:`PairColumn.reset`."""
+        self.column.reset()
 
 
 def path_joints(model: pin.Model, first: int, second: int) -> set[int]:

@@ -64,8 +64,9 @@ class PlanningScene:
         n = self.n_scene
         if samples is None or len(self.names) == n:
             return cert, math.inf, {}
+        speed = None if samples.column_speed is None else samples.column_speed[:, :n]
         obstacles = certificate_from(DistanceSamples(samples.t, samples.distances[:, :n], samples.speed_bound,
-                                                     samples.exact[:, :n]))
+                                                     samples.exact[:, :n], speed))
         if n:  # the sample count stays that of the whole certificate
             obstacles = obstacles._replace(samples=cert.samples)
         else:
@@ -102,8 +103,15 @@ def planning_scene(robot: Robot, scene: Scene, clearance: float, self_clearance:
 def end_distances(checker: DistanceModel, points: np.ndarray, times: np.ndarray) -> np.ndarray:
     """Every column's distance at each of ``points`` ``(k, nq)`` [rad] (start, vias, goal), the moving obstacles at
     ``times`` ``(k,)`` [s] → ``(k, n_obstacles)`` [m] (what the planner's stages see: self columns mapped)."""
+    points = np.asarray(points, dtype=float)
     out = np.empty((len(points), checker.n_obstacles))
-    checker.fill(np.asarray(points, dtype=float), out, None, np.asarray(times, dtype=float) if checker.timed else None)
+    block = getattr(checker, "block_columns", [])
+    need = None
+    if block:  # the self columns: one query per configuration for all of them
+        need = np.ones(out.shape, dtype=bool)
+        need[:, block] = False
+        checker.fill_block(points, out)
+    checker.fill(points, out, need, np.asarray(times, dtype=float) if checker.timed else None)
     return out
 
 
@@ -159,10 +167,13 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
     A self column's distance is Lipschitz in the configuration with the reach ``R`` of the joints between its links
     (:mod:`cfpath.geometry.self_columns`; the box reach over the nominal's whole configuration box, which holds
     every sample and every straight segment between two), so along the polygon through the samples
-    ``d(q_k) >= d(q_i) − |S_k − S_i|`` with ``S_k = Σ_{l<k} Σ_j R_j |q_{l+1,j} − q_{l,j}|``. From the first sample,
-    each column is computed at the first sample its bounds do not keep ``SCAN_MARGIN`` [m] above ``level``; the
-    samples between are bounded from both computed neighbours. Self pairs far from contact cost a few queries per
-    plan, not one per sample. ``ends``: every column's distance at the nominal's start and end (known already:
+    ``d(q_k) >= d(q_i) − |S_k − S_i|`` with ``S_k = Σ_{l<k} Σ_j R_j |q_{l+1,j} − q_{l,j}|``. Every self column is
+    computed at the same samples (one query per sample for all of them: the robot's
+    :class:`~cfpath.geometry.self_columns.SelfBlock`), by bisection from the two ends: the middle sample of every
+    gap between computed samples is computed while a sample in the gap has a column whose bound from the gap's
+    ends is not ``SCAN_MARGIN`` [m] above ``level`` (plus what that column's certificate interval bound takes off
+    on either side). Self pairs far from contact cost a few queries per plan, not one per sample and column.
+    ``ends``: every column's distance at the nominal's start and end (known already:
     :func:`end_distances`), not queried again."""
     t = np.linspace(0.0, nominal.duration, max(2, int(samples)))
     q, qd = nominal.positions_velocities(t)
@@ -179,58 +190,55 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
         need[[0, -1]] = True
     if not masked:
         return t, d, need
+    cols = np.array(masked)
+    if set(masked) <= set(getattr(checker, "block_columns", ())):
+        def compute(rows: np.ndarray) -> None:  # every masked column at these rows, one query per row
+            block = np.empty((len(rows), m))
+            checker.fill_block(q[rows], block)
+            sub[rows] = block[:, cols]
+    else:
+        def compute(rows: np.ndarray) -> None:  # (columns without a block: one query per column and row)
+            block = np.empty((len(rows), m))
+            ask = np.zeros((len(rows), m), dtype=bool)
+            ask[:, cols] = True
+            checker.fill(q[rows], block, ask, t[rows])
+            sub[rows] = block[:, cols]
     reach = checker.reach_within(*nominal.position_range())
     weights = reach[None, :] * (checker.masked_reach > 0.0)  # (masked, nv): the joints between each pair's links
     steps = np.abs(np.diff(q, axis=0)) @ weights.T  # (n − 1, masked)
     path = np.zeros((n, len(masked)))
     np.cumsum(steps, axis=0, out=path[1:])
-    # a bound must stay above the level by the margin and by what the certificate's interval bound on each side
-    # of the sample takes off, (L h) / 2 (the certificate's speed bound; on the nominal, outside the windows, the
-    # final trajectory's is no larger): then no far pair holds an interval of the scan's grid down
+    # a bound must stay above the level by the margin and by what the certificate's interval bound of the column
+    # on each side of the sample takes off, (L_c h) / 2 (its speed bound with the configuration-independent
+    # reach; on the nominal, outside the windows, the final trajectory's is no larger): then no far pair holds an
+    # interval of the scan's grid down
     h = t[1:] - t[:-1]
-    taken = 0.5 * h * ((0.5 * (np.abs(qd[:-1]) + np.abs(qd[1:])) + nominal.acceleration_bound()[None, :] * h[:, None])
-                       @ checker.reach + getattr(checker, "obstacle_speed", 0.0))
-    floor = level + SCAN_MARGIN + np.maximum(np.append(taken, 0.0), np.append(0.0, taken))
-    cols = np.array(masked)
+    rates = checker.reach[None, :] * checker.column_weights[cols]
+    taken = (0.5 * h)[:, None] * (((0.5 * (np.abs(qd[:-1]) + np.abs(qd[1:])))
+                                   + nominal.acceleration_bound()[None, :] * h[:, None]) @ rates.T
+                                  + checker.column_speed[cols])
+    zero = np.zeros((1, len(cols)))
+    floor = level + SCAN_MARGIN + np.maximum(np.vstack([taken, zero]), np.vstack([zero, taken]))  # (n, masked)
     sub = d[:, cols]  # (n, masked)
-    known = need[:, cols].copy()
-    index = np.arange(n)[:, None]
-    which = np.arange(len(cols))[None, :]
-    # a first guess of where to compute (one round for all columns): a column that stays as far as at the nominal's
-    # ends is kept above the floor by computed samples 2 (d_end − floor) apart along its path
-    spacing = 2.0 * (np.minimum(sub[0], sub[-1]) - floor.max())
-    ask = np.zeros((n, m), dtype=bool)
-    for c in (path[-1] > np.maximum(spacing, 0.0)).nonzero()[0].tolist():
-        if spacing[c] <= 0.0:
-            ask[:, cols[c]] = True
-        else:
-            pieces = math.ceil(float(path[-1, c]) / float(spacing[c]))
-            ask[np.searchsorted(path[:, c], path[-1, c] * np.arange(1, pieces) / pieces), cols[c]] = True
-    ask &= ~need
+    if ends is None:
+        compute(np.array([0, n - 1]))
+    # bisection in the samples, every column at once: bound every sample from its nearest computed neighbours on
+    # either side; compute the middle sample of every gap between computed samples that holds a sample whose
+    # bound falls below the floor
+    known = np.zeros(n, dtype=bool)
+    known[[0, -1]] = True
+    index = np.arange(n)
     while True:
-        if ask.any():
-            rows = ask.any(axis=1).nonzero()[0]
-            block = d[rows]
-            checker.fill(q[rows], block, ask[rows], t[rows])
-            d[rows] = block
-            new = ask[:, cols]
-            sub[new] = d[:, cols][new]
-            known |= new
-        # bound every sample from its nearest computed neighbours on either side; then compute the middle sample of
-        # every run of samples whose bounds stay below the floor (all columns in one round)
-        left = np.maximum.accumulate(np.where(known, index, 0), axis=0)
-        right = np.minimum.accumulate(np.where(known, index, n - 1)[::-1], axis=0)[::-1]
-        bound = np.maximum(sub[left, which] - (path - path[left, which]), sub[right, which] - (path[right, which] - path))
-        open_ = ~known & (bound < floor[:, None])
+        left = np.maximum.accumulate(np.where(known, index, 0))
+        right = np.minimum.accumulate(np.where(known, index, n - 1)[::-1])[::-1]
+        bound = np.maximum(sub[left] - (path - path[left]), sub[right] - (path[right] - path))
+        open_ = ~known & (bound < floor).any(axis=1)
         if not open_.any():
             break
-        # runs of open samples per column (the columns laid end to end, a closed sample between them)
-        flat = np.zeros((len(cols), n + 1), dtype=bool)
-        flat[:, :n] = open_.T
-        edges = np.diff(np.concatenate(([False], flat.ravel())).astype(np.int8))
-        middle = ((edges == 1).nonzero()[0] + (edges == -1).nonzero()[0] - 1) // 2
-        ask = np.zeros((n, m), dtype=bool)
-        ask[middle % (n + 1), cols[middle // (n + 1)]] = True
-    d[:, cols] = np.where(known, sub, bound)
-    need[:, cols] = known
+        gaps = np.unique(left[open_])
+        rows = (gaps + right[gaps + 1]) // 2
+        compute(rows)
+        known[rows] = True
+    d[:, cols] = np.where(known[:, None], sub, bound)
+    need[:, cols] = known[:, None]
     return t, d, need
