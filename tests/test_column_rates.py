@@ -110,9 +110,16 @@ def test_the_self_block_gives_every_self_column(name, request):
     block = np.full((len(qs), model.n_obstacles), np.nan)
     model.fill_block(qs, block)
     assert np.isnan(block[:, 0]).all()  # the obstacle column is left as it was
-    columns = np.empty_like(block)
-    model.fill(qs, columns)
+    columns = np.array([model.distance_column(qs, o) for o in range(model.n_obstacles)]).T  # a query per column
     np.testing.assert_allclose(block[:, 1:], columns[:, 1:], atol=2e-6)
+    # fill() on some entries: the same distances, only where asked
+    some = np.zeros(block.shape, dtype=bool)
+    some[::2, 1:] = True
+    some[1, 0] = True
+    filled = np.full(block.shape, np.nan)
+    model.fill(qs, filled, some)
+    np.testing.assert_allclose(filled[some], columns[some], atol=2e-6)
+    assert np.isnan(filled[~some]).all()
     np.testing.assert_allclose(end_distances(model, qs[:3], np.zeros(3)), columns[:3], atol=2e-6)
 
 
@@ -127,8 +134,7 @@ def test_the_scan_seed_bounds_every_self_column_from_below(ur5):
     model.reset()
     ends = end_distances(model, np.array([start, goal]), np.array([0.0, 5.0]))
     t, d, exact = scan_seed(model, nominal, 65, 0.02, (ends[0], ends[-1]))
-    truth = np.empty_like(d)
-    model.fill(nominal(t)[0], truth)
+    truth = np.array([model.distance_column(nominal(t)[0], o) for o in range(model.n_obstacles)]).T
     cols = model.block_columns
     assert exact[:, cols].all(axis=1).sum() >= 3 and not exact[:, cols].all()  # some samples computed, not all
     assert np.all(exact[:, cols] == exact[:, cols[:1]])  # the same samples for every self column
