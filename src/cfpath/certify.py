@@ -23,8 +23,9 @@ Moving obstacles (:mod:`cfpath.geometry.moving`) are placed at each sample's tim
 the motion of both sides, so with their speed in ``L_kc`` the bound holds over continuous time for the predicted
 motion of the obstacles.
 
-Intervals whose bound is not good enough are bisected (conservative advancement in time): far from obstacles the
-intervals stay long, near them they shrink until the bound is within ``tolerance`` of the sampled minimum. The result
+Intervals where a column's bound is not good enough are split, into as many pieces as the columns that fall short
+need (conservative advancement in time, per column): far from obstacles the intervals stay long, near them they
+shrink until the bound is within ``tolerance`` of the sampled minimum. The result
 is a guaranteed lower bound on the minimum distance over the whole continuous trajectory. At the new samples, an
 obstacle whose distance the neighbouring samples already guarantee to be far above the level is not queried: the
 guaranteed lower bound stands in for it, which keeps every bound valid and makes far obstacles nearly free.
