@@ -92,7 +92,8 @@ def test_demo_moving_static_collides_and_replanned_clears(demo_out, arm6):
     report = json.loads((out / "report.json").read_text())
     static, replanned = report["runs"]
     d0 = MOVING_SCENARIO["clearance"]
-    assert static["executed min [m]"] < 0.0 and replanned["replans"] >= 80 and replanned["stops"] == 0
+    assert static["executed min [m]"] < 0.0 and replanned["replans"] >= 1 \
+        and replanned["replans"] + replanned["held"] >= 80 and replanned["stops"] == 0
     truth = parse_scenario(MOVING_SCENARIO).scene()
     for run, row in (("static", static), ("replanned", replanned)):
         header, rows = _csv(out / run / "rollout.csv")

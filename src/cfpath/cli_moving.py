@@ -26,7 +26,7 @@ DEFAULT_OUT = "cfpath-demo-moving"
 
 def moving_rows(demo) -> list[dict]:
     """The table of :func:`cfpath.demo.moving_demo`'s two runs: executed minimum distance, clear or not, replans
-    (None for the static run)."""
+    and periods held without one (None for the static run)."""
     d0 = demo.static.clearance
     rows = []
     for label, rollout in (("static", demo.static_rollout), ("replanned", demo.replanned_rollout)):
@@ -38,6 +38,7 @@ def moving_rows(demo) -> list[dict]:
             "d0 [m]": d0,
             "result": "clear" if m.min_clearance >= d0 else ("collides" if m.min_clearance < 0.0 else "below d0"),
             "replans": report.replans if report is not None else None,
+            "held": report.held if report is not None else None,
             "failures": report.failures if report is not None else None,
             "stops": report.stops if report is not None else None,
             "replan p50 [ms]": 1e3 * report.replan_time(50) if report is not None else None,

@@ -8,19 +8,25 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
 2. **Predict**: constant linear and angular velocity from the observation (:class:`~cfpath.geometry.moving.Linear`),
    for ``horizon`` seconds after it if a horizon is given (then held: :class:`~cfpath.geometry.moving.Waypoints`,
    without rotation).
-3. **Replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the plan's goal,
-   arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction (``t0 = t_k``), with the
-   smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), and **splice** it on
-   (:func:`cfpath.splice`: no jump in q, q̇, q̈).
-4. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
+3. **Hold** the running reference if it is still certified against the new prediction: the certificate it was
+   planned with (per obstacle, over the rest of it) less how far the new prediction moves any obstacle point from
+   where the certified one put it (:func:`cfpath.geometry.moving.drift`, no distance query) is still at least the
+   clearance. The initial plan is never held this way (its certificate may be of another scene than
+   ``plan.scene``, e.g. the obstacle frozen where it is at t = 0).
+4. Otherwise **replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the
+   plan's goal, arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction
+   (``t0 = t_k``), with the smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), and
+   **splice** it on (:func:`cfpath.splice`: no jump in q, q̇, q̈).
+5. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
    the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero in ``stop_time``
    [s], so velocities only shrink and the positions stay on the path, inside the joint limits it kept).
 
 The desired state never depends on the plant's measured state, so the replanner runs ahead of the integration,
 causally (replan k uses only observations up to t_k): the rollout then tracks the spliced reference. Counted and
-reported in :class:`ReplanReport` (``rollout.replan``): replans, failures, kept references, safe stops, replan wall
-and CPU times (p50/p99); the rollout's executed clearance is measured against the true obstacles at the true times.
+reported in :class:`ReplanReport` (``rollout.replan``): replans, held references, failures, kept references, safe
+stops, replan wall and CPU times of every period (p50/p99); the rollout's executed clearance is measured against
+the true obstacles at the true times.
 """
 
 from __future__ import annotations
@@ -34,12 +40,12 @@ import numpy as np
 import pinocchio as pin
 
 from ._validate import positive
-from .certify import certify
+from .certify import Certificate, certify
 from .errors import PlanningError
-from .geometry.moving import Linear, Waypoints, placement_at
+from .geometry.moving import Linear, Waypoints, drift, placement_at, shifted
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .scene import Scene
-from .splice import Spliced, splice
+from .splice import SafeStop, Spliced, splice
 
 __all__ = ["ReplanEvent", "ReplanReport", "Replanner", "SafeStop", "Sensing", "WidenedLayouts", "observe"]
 
@@ -105,58 +111,7 @@ def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator |
         if "rpy" in ob.__dict__:
             changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
         obstacles.append(dataclasses.replace(ob, **changes))
-    return Scene(obstacles)
-
-
-@dataclass(frozen=True)
-class SafeStop:
-    """The path of ``trajectory`` from ``t_stop`` on, re-timed so that it stops in ``stop_time`` [s].
-
-    Path parameter ``s(τ) = τ − τ³/T² + τ⁴/(2T³)`` (T = ``stop_time``): ``ṡ`` falls from 1 to 0 with zero slope at
-    both ends, so q, q̇, q̈ are continuous with the trajectory's at ``t_stop``, every velocity only shrinks
-    (``q̇ = q'(s) ṡ``, ``0 <= ṡ <= 1``) and the arm rests at ``q(t_stop + T/2)``, on the path.
-
-    Attributes:
-        trajectory: The running trajectory (callable ``t -> (q, qd, qdd)``).
-        t_stop: When the stop begins, on ``trajectory``'s clock [s].
-        stop_time: How long the stop takes [s].
-    """
-
-    trajectory: object
-    t_stop: float
-    stop_time: float
-
-    @property
-    def duration(self) -> float:
-        """The stop's duration [s] (it holds still after it)."""
-        return self.stop_time
-
-    @property
-    def nq(self) -> int:
-        """Number of joints."""
-        return int(self.trajectory.nq)  # type: ignore[attr-defined]
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Where the arm stops [rad]."""
-        return self(self.stop_time)[0]
-
-    def __call__(self, t):
-        """Positions, velocities and accelerations at times ``t`` [s] from the start of the stop."""
-        t_arr = np.asarray(t, dtype=float)
-        scalar = t_arr.ndim == 0
-        T = self.stop_time
-        tau = np.clip(t_arr.reshape(-1), 0.0, T)
-        x = tau / T
-        s = tau - tau**3 / T**2 + tau**4 / (2.0 * T**3)
-        ds = 1.0 - 3.0 * x**2 + 2.0 * x**3
-        dds = (-6.0 * x + 6.0 * x**2) / T
-        q, qd, qdd = self.trajectory(self.t_stop + s)  # type: ignore[operator]
-        out_qd = qd * ds[:, None]
-        out_qdd = qdd * (ds * ds)[:, None] + qd * dds[:, None]
-        if scalar:
-            return q[0], out_qd[0], out_qdd[0]
-        return q, out_qd, out_qdd
+    return Scene(obstacles, allowed=scene.allowed)
 
 
 @dataclass(frozen=True)
@@ -165,7 +120,8 @@ class ReplanEvent:
 
     Attributes:
         t: Time on the plan's clock [s].
-        outcome: ``"replanned"``, ``"kept"`` (replan failed, the running reference still clears the prediction),
+        outcome: ``"replanned"``, ``"held"`` (no replan: the running reference's certificate still holds against the
+            new prediction), ``"kept"`` (replan failed, the running reference still clears the prediction),
             ``"stopped"`` (replan failed and the reference does not clear it: safe stop) or ``"idle"`` (too close
             to the arrival time to replan: the reference is kept).
         wall_time: Wall time of the replan (planning and checks) [s].
@@ -201,6 +157,11 @@ class ReplanReport:
         return sum(e.outcome == "replanned" for e in self.events)
 
     @property
+    def held(self) -> int:
+        """Periods whose running reference was still certified against the new prediction (no replan needed)."""
+        return sum(e.outcome == "held" for e in self.events)
+
+    @property
     def failures(self) -> int:
         """Replans that failed (kept or stopped)."""
         return sum(e.outcome in ("kept", "stopped", "stopping") for e in self.events)
@@ -216,7 +177,8 @@ class ReplanReport:
         return sum(e.outcome == "kept" for e in self.events)
 
     def replan_time(self, percentile: float, *, cpu: bool = False) -> float:
-        """A percentile of the replan wall times [s] (CPU times with ``cpu``; NaN if none ran)."""
+        """A percentile of the wall times [s] of the periods that were not idle (held ones included: the time the
+        period's check took; CPU times with ``cpu``; NaN if none ran)."""
         times = [e.cpu_time if cpu else e.wall_time for e in self.events if e.outcome != "idle"]
         return float(np.percentile(times, percentile)) if times else math.nan
 
@@ -282,6 +244,9 @@ class Replanner:
             scenes then stopped the arm in the obstacle's way, which a safe stop cannot prevent).
         min_window: Shortest avoidance window of a replan [s] (:class:`WidenedLayouts` around the strategy's
             layouts); None: the strategy's windows as they are.
+        tolerance: The replans' ``tolerance`` [m] (:func:`cfpath.plan`: their window minima land in
+            ``[clearance, clearance + tolerance]``).
+        certificate_tolerance: The replans' ``certificate_tolerance`` [m] (:func:`cfpath.plan`).
     """
 
     period: float = 0.05
@@ -292,6 +257,8 @@ class Replanner:
     stop_time: float = 0.5
     strategy: Strategy = DEFAULT_STRATEGY
     min_window: float | None = 0.5
+    tolerance: float = 1e-3
+    certificate_tolerance: float = 2.5e-4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -320,39 +287,81 @@ class Replanner:
         if self.min_window is not None:
             strategy = dataclasses.replace(strategy, layouts=WidenedLayouts(strategy.layouts, self.min_window))
         reference: object = plan.trajectory
+        # what the running piece is certified against (None: the initial plan, whose scene may not be the one its
+        # certificate was computed on, and safe stops)
+        certified: _Certified | None = None
         events = []
         n = math.floor(until / self.period + 1e-9)
         for k in range(1, n + 1):
             t_k = k * self.period
             remaining = arrival - t_k
             begin, begin_cpu = time.perf_counter(), time.process_time()
+
+            def event(outcome: str, detail: str = "", t_k=t_k, begin=begin, begin_cpu=begin_cpu) -> ReplanEvent:
+                return ReplanEvent(t_k, outcome, time.perf_counter() - begin, detail, time.process_time() - begin_cpu)
+
             if remaining < self.min_duration:
                 events.append(ReplanEvent(t_k, "idle", 0.0))
                 continue
             predicted = observe(truth, t_k, sensing, rng, self.horizon)  # on the clock of the replan (0 at t_k)
+            piece = _running(reference, t_k)
+            if certified is not None and certified.holds(predicted, t_k, _end(piece, arrival), clearance):
+                events.append(event("held"))
+                continue
             state = reference(t_k)  # type: ignore[operator]
             try:
                 new = make_plan(robot, predicted, None, goal, remaining, clearance, start_state=state,
-                                bump_kind="smooth", strategy=strategy)
+                                bump_kind="smooth", strategy=strategy, tolerance=self.tolerance,
+                                certificate_tolerance=self.certificate_tolerance)
             except PlanningError as exc:
-                piece = _running(reference, t_k)
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on
-                    events.append(ReplanEvent(t_k, "stopping", time.perf_counter() - begin, str(exc),
-                                              time.process_time() - begin_cpu))
-                elif _still_clear(robot, predicted, piece, t_k, arrival, clearance):
-                    events.append(ReplanEvent(t_k, "kept", time.perf_counter() - begin, str(exc),
-                                              time.process_time() - begin_cpu))
+                    events.append(event("stopping", str(exc)))
+                    continue
+                cert = _clear_certificate(robot, predicted, piece, t_k, arrival, clearance)
+                if cert is not None:
+                    certified = _Certified(predicted, t_k, cert.obstacle_lower_bound)
+                    events.append(event("kept", str(exc)))
                 else:
                     reference = Spliced(reference, SafeStop(reference, t_k, self.stop_time), t_k)
+                    certified = None
                     # the arrival moves back by the stop: later replans start from the (nearly) stopped arm
                     arrival = t_k + self.stop_time + max(remaining, self.min_duration)
-                    events.append(ReplanEvent(t_k, "stopped", time.perf_counter() - begin, str(exc),
-                                              time.process_time() - begin_cpu))
+                    events.append(event("stopped", str(exc)))
                 continue
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
-            events.append(ReplanEvent(t_k, "replanned", time.perf_counter() - begin, "",
-                                      time.process_time() - begin_cpu))
+            certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound) \
+                if new.certificate is not None else None
+            events.append(event("replanned"))
         return ReplanReport(tuple(events), reference)
+
+
+@dataclass(frozen=True)
+class _Certified:
+    """What the running piece of the reference is certified against: the prediction ``scene`` (whose clock starts
+    at ``clock`` on the plan's clock [s]) and, per obstacle of it, a certified lower bound of the distance [m] over
+    the rest of the piece."""
+
+    scene: Scene
+    clock: float
+    bounds: np.ndarray
+
+    def holds(self, predicted: Scene, t_k: float, t_end: float, clearance: float) -> bool:
+        """Whether the piece is certified at least ``clearance`` [m] from ``predicted`` (clock starting at ``t_k``)
+        from ``t_k`` to ``t_end`` [s]: every obstacle's bound less how far the new prediction puts any of its
+        points from where the certified one did (:func:`~cfpath.geometry.moving.drift`), without a distance
+        query."""
+        old, new = self.scene.obstacles, predicted.obstacles
+        if len(old) != len(new) or self.scene.allowed != predicted.allowed:
+            return False
+        lag, span = t_k - self.clock, max(t_end - t_k, 0.0)
+        return all(bound - drift(shifted(a, lag), b, 0.0, span) >= clearance
+                   for a, b, bound in zip(old, new, self.bounds.tolist()))
+
+
+def _end(piece: tuple[object, float], arrival: float) -> float:
+    """The end of the running piece's certified part on the plan's clock [s]: the arrival or the piece's end."""
+    traj, offset = piece
+    return min(arrival, offset + float(getattr(traj, "duration", math.inf)))
 
 
 def _running(reference, t: float) -> tuple[object, float]:
@@ -367,17 +376,27 @@ def _running(reference, t: float) -> tuple[object, float]:
     return reference, offset
 
 
-def _still_clear(robot, predicted: Scene, piece: tuple[object, float], t_k: float, t_end: float,
-                 clearance: float) -> bool:
-    """Whether the running piece of the reference stays at least ``clearance`` from the predicted obstacles
-    (``predicted``'s clock starts at ``t_k``) from ``t_k`` to ``t_end`` [s] (certified, :func:`cfpath.certify`)."""
+def _clear_certificate(robot, predicted: Scene, piece: tuple[object, float], t_k: float, t_end: float,
+                       clearance: float) -> Certificate | None:
+    """The certificate of the running piece of the reference against the predicted obstacles (``predicted``'s
+    clock starts at ``t_k``) from ``t_k`` to ``t_end`` [s] (:func:`cfpath.certify`) if it is at least
+    ``clearance`` [m], else None."""
     traj, offset = piece
     if not hasattr(traj, "acceleration_bound"):
-        return False
+        return None
     checker = predicted.shifted(offset - t_k).checker(robot)  # on the piece's clock
     checker.reset()
     start = t_k - offset
     end = min(t_end - offset, traj.duration)  # type: ignore[attr-defined]
     if end <= start:
-        return True
-    return certify(checker, traj, t_start=start, t_end=end).lower_bound >= clearance  # type: ignore[arg-type]
+        return Certificate(math.inf, math.inf, start, np.full(len(predicted), math.inf),
+                           np.full(len(predicted), math.inf), 0)
+    cert = certify(checker, traj, t_start=start, t_end=end)  # type: ignore[arg-type]
+    return cert if cert.lower_bound >= clearance else None
+
+
+def _still_clear(robot, predicted: Scene, piece: tuple[object, float], t_k: float, t_end: float,
+                 clearance: float) -> bool:
+    """Whether the running piece of the reference stays at least ``clearance`` from the predicted obstacles
+    (``predicted``'s clock starts at ``t_k``) from ``t_k`` to ``t_end`` [s] (certified, :func:`cfpath.certify`)."""
+    return _clear_certificate(robot, predicted, piece, t_k, t_end, clearance) is not None

@@ -3,6 +3,7 @@
 A plan made with ``start_state = old(t_splice)`` (:func:`cfpath.plan`) starts where the old trajectory is at
 ``t_splice``, with its velocity and acceleration, so the spliced trajectory has no jump in position, velocity or
 acceleration there (with the smooth bump, a window starting at the splice adds no acceleration jump either).
+:class:`SafeStop` is the piece a replanner splices on when it must stop the arm along its current path.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Spliced", "splice"]
+__all__ = ["SafeStop", "Spliced", "splice"]
 
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -104,3 +105,54 @@ def splice(old, new, t_splice: float, *, tolerance: float = 1e-9) -> Spliced:
             raise ValueError(f"splice at t = {t_splice:.6g} s: the new trajectory's {name} of joint {j} differs from "
                              f"the old one's by {jump[j]:.3g} (plan it with start_state=old(t_splice))")
     return Spliced(old, new, t_splice)
+
+
+@dataclass(frozen=True)
+class SafeStop:
+    """The path of ``trajectory`` from ``t_stop`` on, re-timed so that it stops in ``stop_time`` [s].
+
+    Path parameter ``s(τ) = τ − τ³/T² + τ⁴/(2T³)`` (T = ``stop_time``): ``ṡ`` falls from 1 to 0 with zero slope at
+    both ends, so q, q̇, q̈ are continuous with the trajectory's at ``t_stop``, every velocity only shrinks
+    (``q̇ = q'(s) ṡ``, ``0 <= ṡ <= 1``) and the arm rests at ``q(t_stop + T/2)``, on the path.
+
+    Attributes:
+        trajectory: The running trajectory (callable ``t -> (q, qd, qdd)``).
+        t_stop: When the stop begins, on ``trajectory``'s clock [s].
+        stop_time: How long the stop takes [s].
+    """
+
+    trajectory: object
+    t_stop: float
+    stop_time: float
+
+    @property
+    def duration(self) -> float:
+        """The stop's duration [s] (it holds still after it)."""
+        return self.stop_time
+
+    @property
+    def nq(self) -> int:
+        """Number of joints."""
+        return int(self.trajectory.nq)  # type: ignore[attr-defined]
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Where the arm stops [rad]."""
+        return self(self.stop_time)[0]
+
+    def __call__(self, t):
+        """Positions, velocities and accelerations at times ``t`` [s] from the start of the stop."""
+        t_arr = np.asarray(t, dtype=float)
+        scalar = t_arr.ndim == 0
+        T = self.stop_time
+        tau = np.clip(t_arr.reshape(-1), 0.0, T)
+        x = tau / T
+        s = tau - tau**3 / T**2 + tau**4 / (2.0 * T**3)
+        ds = 1.0 - 3.0 * x**2 + 2.0 * x**3
+        dds = (-6.0 * x + 6.0 * x**2) / T
+        q, qd, qdd = self.trajectory(self.t_stop + s)  # type: ignore[operator]
+        out_qd = qd * ds[:, None]
+        out_qdd = qdd * (ds * ds)[:, None] + qd * dds[:, None]
+        if scalar:
+            return q[0], out_qd[0], out_qdd[0]
+        return q, out_qd, out_qdd

@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from .columns import PairColumn
 
-__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "motion_from_table", "placement_at", "shifted"]
+__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "drift", "motion_from_table", "placement_at", "shifted"]
 
 
 def _zeros3() -> np.ndarray:
@@ -208,6 +208,59 @@ def shifted(obstacle, t0: float):
         changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
     # (a kind without rpy, a sphere, looks the same turned)
     return dataclasses.replace(obstacle, **changes)
+
+
+def _translating(motion) -> bool:
+    """Whether ``motion`` only translates its obstacle (no motion, waypoints, or linear without rotation)."""
+    return motion is None or isinstance(motion, Waypoints) or (isinstance(motion, Linear)
+                                                                and not motion.angular_velocity.any())
+
+
+def _same_body(a, b) -> bool:
+    """Whether obstacles ``a`` and ``b`` are the same body (kind, name, every field but the centre and the motion,
+    the orientation included, bitwise)."""
+    if type(a) is not type(b):
+        return False
+    for f in dataclasses.fields(a):
+        if f.name in ("center", "motion") or not f.compare:
+            continue
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if not np.array_equal(x, y):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def drift(a, b, t_start: float, t_end: float) -> float:
+    """A bound on how far any point of obstacle ``b`` is from the same point of obstacle ``a`` at any time of
+    ``[t_start, t_end]`` [s] (both on the same clock) [m]; ``inf`` when the bound is not known: different bodies
+    (kind, name, shape, orientation) or a motion that turns.
+
+    Both bodies then keep one orientation and their centres move piecewise linearly in time (:class:`Linear`
+    without rotation, :class:`Waypoints`, or no motion), so their difference is piecewise linear: its largest norm
+    is at ``t_start``, ``t_end`` or a waypoint time between them. The signed distance to a body is 1-Lipschitz in
+    its translation, so a distance certified against ``a`` over the interval holds for ``b`` less this bound.
+    """
+    if a is b:
+        return 0.0
+    if not (_translating(a.motion) and _translating(b.motion) and _same_body(a, b)):
+        return math.inf
+    times = [float(t_start), float(t_end)]
+    for ob in (a, b):
+        if isinstance(ob.motion, Waypoints):
+            inside = ob.motion.times[(ob.motion.times > t_start) & (ob.motion.times < t_end)]
+            times.extend(inside.tolist())
+    ts = np.array(times)
+    centres = []
+    for ob in (a, b):
+        base = ob.placement()
+        centres.append(np.broadcast_to(base.translation, (len(ts), 3)) if ob.motion is None
+                       else ob.motion.translations(base, ts))
+    gap = float(np.linalg.norm(centres[1] - centres[0], axis=1).max())
+    # the centres' rounding (a few ulps of coordinates within 1 km) is far below this
+    return gap + 1e-12 * (1.0 + gap)
 
 
 def shape_radius(shape: coal.CollisionGeometry) -> float:
