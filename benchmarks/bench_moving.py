@@ -9,16 +9,20 @@ The *static* plan is made against the obstacle frozen where it is at t = 0 (what
 executed clearance is measured against the moving obstacle at the true times.
 
 Reported: the fraction of scenes where the executed path comes closer than d0 (static, replanned), the executed
-minimum clearance distribution, replan wall time p50/p99 over every replan (target p99 <= 10 ms) and the same
-for the replan's CPU time (``time.process_time``: less sensitive to other processes on a shared machine), failures
-and stops, and the energy cost of replanning: the replanned rollout's energy over the static one's (p5/p50/p95,
-mean) and the extra joules. Figures (``results/bench_moving_*.png``): the executed minimum distance over time of
+minimum clearance distribution, replan wall time p50/p99 over every period that was not idle (target p99 <= 10 ms;
+a period whose running reference is still certified against the new prediction is "held" and costs only that
+check) and the same for the CPU time (``time.process_time``: less sensitive to other processes on a shared
+machine), the held periods, the periods that planned and their CPU time p50/max, failures and stops, and the
+energy cost of replanning: the replanned rollout's energy over the static one's (p5/p50/p95, mean) and the extra
+joules. Figures (``results/bench_moving_*.png``): the executed minimum distance over time of
 the first scenes of each robot, static vs replanned, with d0 (``_distance.png``); the distribution of the
 executed minimum clearance, static vs replanned (``_clearance.png``); the energy ratio per scene
 (``_energy.png``).
 
-Run: ``python -m benchmarks moving [--scenes N] [--curves K]`` (N per robot, default 50, i.e. 100 scenes; K scenes
-per robot drawn over time, default 4).
+Run: ``python -m benchmarks moving [--scenes N] [--curves K] [--first S] [--noise SIGMA]`` (N per robot, default
+50, i.e. 100 scenes; K scenes per robot drawn over time, default 4; seeds from S, default 0; ``--noise``: observed
+positions with Gaussian noise SIGMA [m] per axis and velocities with 5 SIGMA [m/s] per axis, seeded per scene,
+instead of exact sensing).
 """
 
 from __future__ import annotations
@@ -75,7 +79,7 @@ def scene_for(robot: cfpath.Robot, seed: int):
     return goal, truth, cfpath.Scene([frozen]), speed
 
 
-def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False) -> dict:
+def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False, noise: float = 0.0) -> dict:
     goal, truth, frozen, speed = scene_for(robot, seed)
     row: dict = {"robot": robot.name, "seed": seed, "speed": speed}
     try:
@@ -90,13 +94,16 @@ def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False) -> dict:
     static = dataclasses.replace(static, scene=truth)
     controller = cfpath.ComputedTorque(robot)
     r_static = cfpath.simulate(static, controller)
-    r_replan = cfpath.simulate(static, controller, replan=cfpath.Replanner(period=0.05))
+    sensing = cfpath.Sensing(position_noise=noise, velocity_noise=5.0 * noise, seed=seed) if noise else cfpath.Sensing()
+    r_replan = cfpath.simulate(static, controller, replan=cfpath.Replanner(period=0.05, sensing=sensing))
     report = r_replan.replan
     row.update(
         static_min=float(r_static.metrics.min_clearance), replan_min=float(r_replan.metrics.min_clearance),
-        replans=report.replans, failures=report.failures, stops=report.stops,
+        replans=report.replans, held=report.held, failures=report.failures, stops=report.stops,
         times=[e.wall_time for e in report.events if e.outcome != "idle"],
         cpu_times=[e.cpu_time for e in report.events if e.outcome != "idle"],
+        # the periods that planned (replanned, or a failed replan), without the held ones' checks
+        planned_cpu=[e.cpu_time for e in report.events if e.outcome not in ("idle", "held")],
         failure_reasons=sorted({e.detail.split(":")[0][:60] for e in report.events if e.detail}),
         energy_ratio=float(r_replan.metrics.energy / r_static.metrics.energy),
         energy_static=float(r_static.metrics.energy), energy_replan=float(r_replan.metrics.energy),
@@ -168,12 +175,14 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=50, help="scenes per robot")
     parser.add_argument("--curves", type=int, default=4, help="scenes per robot drawn over time")
+    parser.add_argument("--first", type=int, default=0, help="first seed")
+    parser.add_argument("--noise", type=float, default=0.0, help="observed position noise [m] (velocity: 5x per s)")
     args = parser.parse_args(argv)
     rows = []
     for name in ("arm6", "ur5"):
         robot = cfpath.load_robot(name)
-        for seed in range(args.scenes):
-            rows.append(run_scene(robot, seed, curves=seed < args.curves))
+        for seed in range(args.first, args.first + args.scenes):
+            rows.append(run_scene(robot, seed, curves=seed < args.first + args.curves, noise=args.noise))
             print(f"{name} {seed}: {rows[-1].get('skipped') or {k: rows[-1][k] for k in ('static_min', 'replan_min')}}",
                   file=sys.stderr)
     summary = []
@@ -183,6 +192,7 @@ def main(argv=None) -> dict:
             continue
         times = np.concatenate([r["times"] for r in done]) * 1e3
         cpu = np.concatenate([r["cpu_times"] for r in done]) * 1e3
+        planned = np.concatenate([r["planned_cpu"] for r in done]) * 1e3
         ratios = np.array([r["energy_ratio"] for r in done])
         extra = np.array([r["energy_replan"] - r["energy_static"] for r in done])
         static_min = np.array([r["static_min"] for r in done])
@@ -198,6 +208,9 @@ def main(argv=None) -> dict:
             "p50 [ms]": float(np.percentile(times, 50)), "p99 [ms]": float(np.percentile(times, 99)),
             "failures": int(sum(r["failures"] for r in done)), "stops": int(sum(r["stops"] for r in done)),
             "cpu p50 [ms]": float(np.percentile(cpu, 50)), "cpu p99 [ms]": float(np.percentile(cpu, 99)),
+            "held": int(sum(r["held"] for r in done)), "planned": len(planned),
+            "planned cpu p50 [ms]": float(np.percentile(planned, 50)) if planned.size else math.nan,
+            "planned cpu max [ms]": float(planned.max()) if planned.size else math.nan,
             "energy ratio p5": float(np.percentile(ratios, 5)), "energy ratio p50": float(np.median(ratios)),
             "energy ratio p95": float(np.percentile(ratios, 95)), "energy ratio mean": float(ratios.mean()),
             "extra energy p50 [J]": float(np.median(extra)),
@@ -205,13 +218,16 @@ def main(argv=None) -> dict:
     columns = [("robot", "s"), ("scenes", "d"), ("skipped", "d"), ("static<d0", ".2f"), ("replan<d0", ".2f"),
                ("replan<d0-1mm", ".2f"), ("replan min p5 [m]", ".4f"), ("replan min p50 [m]", ".4f"),
                ("static min p50 [m]", ".4f"), ("p50 [ms]", ".1f"), ("p99 [ms]", ".1f"), ("failures", "d"),
-               ("stops", "d"), ("cpu p50 [ms]", ".1f"), ("cpu p99 [ms]", ".1f"), ("energy ratio p5", ".3f"),
+               ("stops", "d"), ("cpu p50 [ms]", ".1f"), ("cpu p99 [ms]", ".1f"), ("held", "d"), ("planned", "d"),
+               ("planned cpu p50 [ms]", ".1f"), ("planned cpu max [ms]", ".1f"), ("energy ratio p5", ".3f"),
                ("energy ratio p50", ".3f"), ("energy ratio p95", ".3f"), ("energy ratio mean", ".3f"),
                ("extra energy p50 [J]", ".3f")]
     print(table(summary, columns))
     figures = plot(rows, RESULTS / "bench_moving")
-    payload = {"d0": D0, "duration": DURATION, "summary": summary, "figures": [p.name for p in figures],
-               "scenes": [{k: v for k, v in r.items() if k not in ("times", "cpu_times", "curves")} for r in rows]}
+    payload = {"d0": D0, "duration": DURATION, "first_seed": args.first, "noise": args.noise, "summary": summary,
+               "figures": [p.name for p in figures],
+               "scenes": [{k: v for k, v in r.items() if k not in ("times", "cpu_times", "planned_cpu", "curves")}
+                          for r in rows]}
     path = write_results("bench_moving", payload)
     print(f"wrote {path} and {', '.join(str(p) for p in figures)}")
     return payload

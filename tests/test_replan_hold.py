@@ -131,3 +131,11 @@ def test_held_periods_keep_their_reference_certified_against_their_own_predictio
     while isinstance(node, cfpath.Spliced):
         splices, node = splices + 1, node.old
     assert splices == report.replans
+
+
+def test_without_hold_every_period_replans(certified_plan):
+    """``hold=False``: a plan certified against the true motion is replanned every period all the same."""
+    held = cfpath.Replanner(period=0.5).run(certified_plan, 3.0)
+    assert [e.outcome for e in held.events][1:] == ["held"] * 5  # (the initial plan itself is never held)
+    every = cfpath.Replanner(period=0.5, hold=False).run(certified_plan, 3.0)
+    assert [e.outcome for e in every.events] == ["replanned"] * 6

@@ -247,6 +247,9 @@ class Replanner:
         tolerance: The replans' ``tolerance`` [m] (:func:`cfpath.plan`: their window minima land in
             ``[clearance, clearance + tolerance]``).
         certificate_tolerance: The replans' ``certificate_tolerance`` [m] (:func:`cfpath.plan`).
+        hold: Hold the running reference while its certificate holds against the new prediction (step 3 of the
+            module docstring); False: replan every period (each replan re-optimises the windows from the current
+            state, which can lower the energy, at a full plan's cost every period).
     """
 
     period: float = 0.05
@@ -259,6 +262,7 @@ class Replanner:
     min_window: float | None = 0.5
     tolerance: float = 1e-3
     certificate_tolerance: float = 2.5e-4
+    hold: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -305,7 +309,7 @@ class Replanner:
                 continue
             predicted = observe(truth, t_k, sensing, rng, self.horizon)  # on the clock of the replan (0 at t_k)
             piece = _running(reference, t_k)
-            if certified is not None and certified.holds(predicted, t_k, _end(piece, arrival), clearance):
+            if self.hold and certified is not None and certified.holds(predicted, t_k, _end(piece, arrival), clearance):
                 events.append(event("held"))
                 continue
             state = reference(t_k)  # type: ignore[operator]
