@@ -80,7 +80,7 @@ def test_acceleration_limit_is_checked_with_context(ur5):
     assert info.value.constraint == "acceleration_limit"
     assert 0.5 * peak - 1e-9 <= info.value.amount <= 0.5 * peak * 1.01
     assert ur5.joint_names[0] in str(info.value)
-    cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # the generic default is not checked ...
+    cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # within the generic default ...
     cfpath.plan(ur5.with_limits(acceleration=1.01 * peak), cfpath.Scene([]), start, goal, 2.0, 0.02)  # ... a given one
 
 
@@ -103,22 +103,43 @@ def test_jerk_limit_applies_to_c2_trajectories_only(arm6):
     assert info.value.constraint == "acceleration_limit"
 
 
-def test_generic_default_limits_are_reported_not_enforced(ur5):
-    """UR5 has only the generic defaults (5 rad/s², 50 rad/s³): a plan above them succeeds and warns with the
-    quintic's analytic peaks (10/√3 Δ/T² and 60 Δ/T³); given limits (with_limits, a scenario's [limits]) refuse it."""
+def test_generic_default_limits_are_enforced_like_given_ones(ur5, monkeypatch):
+    """UR5 has only the generic defaults (5 rad/s², 50 rad/s³): they are enforced like given limits, so a plan above
+    them is refused with the same context as a velocity limit (which joint, by how much, the limit), computed from
+    the quintic's analytic peaks (10/√3 Δ/T² and 60 Δ/T³). With ``ENFORCE_DEFAULTS`` off they are reported instead:
+    one MotionLimitWarning per robot and limit kind (not one per plan of a loop), the numbers as its attributes;
+    given limits (with_limits, a scenario's [limits]) are enforced either way."""
+    import cfpath.limit_check as limit_check
     from cfpath.limit_check import MotionLimitWarning, motion_limit_check
 
     start, goal = ur5.home, ur5.home + np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0])
     acc, jerk = 1.2 * 10.0 / math.sqrt(3.0), 1.2 * 60.0  # in 1 s
-    with pytest.warns(MotionLimitWarning, match=r"acceleration 6\.928 rad/s² at joint 'shoulder_pan_joint' \(1st of "
-                      r"6\) \(generic default 5 rad/s²\); jerk 72 rad/s³") as caught:
-        p = cfpath.plan(ur5, cfpath.Scene([]), start, goal, 1.0, 0.02)
-    assert all("robot.with_limits" in str(w.message) for w in caught)
-    check = motion_limit_check(ur5, p.trajectory)
+    with pytest.raises(cfpath.PlanningError, match=r"acceleration limit of joint 'shoulder_pan_joint' \(1st of 6\) "
+                       r"by up to 1\.928 rad/s² \(limit 5 rad/s², peak up to 6\.928 rad/s²\)") as info:
+        cfpath.plan(ur5, cfpath.Scene([]), start, goal, 1.0, 0.02)
+    assert info.value.constraint == "acceleration_limit" and info.value.amount == pytest.approx(acc - 5.0, rel=1e-6)
+    with pytest.raises(cfpath.PlanningError, match="jerk limit") as info:  # a given acceleration limit it keeps,
+        cfpath.plan(ur5.with_limits(acceleration=7.0), cfpath.Scene([]), start, goal, 1.0, 0.02)  # the default jerk
+    assert info.value.constraint == "jerk_limit" and info.value.amount == pytest.approx(jerk - 50.0, rel=1e-6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # within the defaults: no warning, no error
+        p = cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # 1.73 rad/s², 9 rad/s³
+    assert p.limit_check.enforced == (True, True) and not p.limit_check.exceeded()
+
+    monkeypatch.setattr(limit_check, "ENFORCE_DEFAULTS", False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")  # Python's default action: once per call site and message
+        plans = [cfpath.plan(ur5, cfpath.Scene([]), start, goal, T, 0.02) for T in (1.0, 0.95)]  # one call site
+    assert [w.category for w in caught] == [MotionLimitWarning, MotionLimitWarning]  # not four
+    first = {w.message.kind: w.message for w in caught}  # type: ignore[union-attr]
+    assert first["acceleration"].peak == pytest.approx(acc, rel=1e-6) and first["acceleration"].limit == 5.0
+    assert first["jerk"].peak == pytest.approx(jerk, rel=1e-6) and first["jerk"].joint == "shoulder_pan_joint"
+    assert all("robot.with_limits" in str(w.message) and "ur5" in str(w.message) for w in caught)
+    check = motion_limit_check(ur5, plans[0].trajectory)
     assert check.enforced == (False, False)
-    assert acc <= check.acceleration_peak[0] <= acc * 1.001 and np.all(check.acceleration_peak[1:] == 0.0)
-    assert check.jerk_peak is not None and jerk <= check.jerk_peak[0] <= jerk * 1.001
-    _, _, _, qdd, q3 = dense(p.trajectory)
+    assert acc <= check.acceleration_peak[0] <= acc * (1 + 1e-9) and np.all(check.acceleration_peak[1:] == 0.0)
+    assert check.jerk_peak is not None and jerk <= check.jerk_peak[0] <= jerk * (1 + 1e-9)
+    _, _, _, qdd, q3 = dense(plans[0].trajectory)
     assert np.all(np.abs(qdd).max(axis=0) <= check.acceleration_peak + 1e-9)
     assert np.all(np.abs(q3).max(axis=0) <= check.jerk_peak * (1 + 1e-4))
     assert [(k, j) for k, j, _, _ in check.exceeded()] == [("acceleration", 0), ("jerk", 0)]
@@ -136,7 +157,8 @@ def test_generic_default_limits_are_reported_not_enforced(ur5):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # given limits that hold, or a plan below the defaults: no warning
         cfpath.plan(ur5.with_limits(acceleration=7.0, jerk=73.0), cfpath.Scene([]), start, goal, 1.0, 0.02)
-        cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)  # 1.73 rad/s², 9 rad/s³
+        cfpath.plan(ur5, cfpath.Scene([]), start, goal, 2.0, 0.02)
+    monkeypatch.undo()
     # a cosine window: the jerk is unbounded, not reported; its acceleration jumps count as accelerations
     arm = cfpath.load_robot("arm6")
     amp = np.array([0.0, 0.4, 0.25, 0.0, 0.0, 0.0]) * (GOAL - arm.home)
@@ -397,7 +419,7 @@ def test_min_time_honours_t0_and_refuses_a_moving_start_state(arm6):
 
 def test_plan_limit_check_bounds_the_finite_difference_acceleration(ur5):
     """plan.limit_check: the reported acceleration peak is an upper bound of the trajectory's acceleration (central
-    differences of positions on a dense grid) and not vacuous; the UR5's generic defaults are reported as such."""
+    differences of positions on a dense grid) and not vacuous; the UR5's generic defaults are enforced."""
     goal = np.array([1.0, -1.2, 1.4, -1.5, -1.2, 0.6])
     p = cfpath.plan(ur5, cfpath.Scene([]), ur5.home, goal, 3.0, 0.02)
     check = p.limit_check
@@ -408,9 +430,9 @@ def test_plan_limit_check_bounds_the_finite_difference_acceleration(ur5):
     fd = np.abs(qdd).max(axis=0)
     assert np.all(check.acceleration_peak >= fd - 1e-6)
     assert np.all(check.acceleration_peak <= 1.05 * fd + 1e-6)
-    assert check.enforced == (False, False)
+    assert check.enforced == (True, True)
     from cfpath.report import plan_report
 
     limits = plan_report(p)["motion_limits"]
-    assert limits["acceleration"]["enforced"] is False
+    assert limits["acceleration"]["enforced"] is True
     assert limits["acceleration"]["peak"][ur5.joint_names[0]] == pytest.approx(check.acceleration_peak[0])

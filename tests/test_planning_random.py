@@ -90,8 +90,9 @@ def test_a_path_through_the_obstacles_centre_is_avoided():
     start = robot.lower + 0.3 * (robot.upper - robot.lower)
     goal = robot.lower + 0.7 * (robot.upper - robot.lower)
     scene = cfpath.Scene([cfpath.Sphere(robot.tool_position(0.5 * (start + goal)), 0.05)])
-    fixed = cfpath.plan(robot, scene, start, goal, 5.0, 0.02, amplitude=[-0.4, 0.8], period=2.344,
-                        self_clearance=None)
+    # (that window peaks at 5.7 rad/s², above the generic 5 rad/s² every plan keeps: a looser limit shows the geometry)
+    fixed = cfpath.plan(robot.with_limits(acceleration=10.0), scene, start, goal, 5.0, 0.02, amplitude=[-0.4, 0.8],
+                        period=2.344, self_clearance=None)
     assert fixed.min_clearance >= 0.02  # the window can be cleared
     plan = cfpath.plan(robot, scene, start, goal, 5.0, 0.02, self_clearance=None)
     dense_recheck(plan, 4001)

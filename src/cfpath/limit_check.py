@@ -23,6 +23,7 @@ jumps are part of the acceleration peak instead.
 
 from __future__ import annotations
 
+import math
 import sys
 import warnings
 from dataclasses import dataclass
@@ -31,11 +32,17 @@ from types import FrameType
 
 import numpy as np
 
+from ._motion import nominal_peaks, sampled_motion_peaks
 from .robot import Robot
-from .timing import _bounds, _grid, acceleration_jumps, derivatives
+from .timing import _bounds, acceleration_jumps
 from .trajectory import Trajectory
 
-__all__ = ["MotionLimitCheck", "MotionLimitWarning", "motion_limit_check", "warn_default_limits"]
+__all__ = ["ENFORCE_DEFAULTS", "MotionLimitCheck", "MotionLimitWarning", "enforced", "motion_limit_check",
+           "warn_default_limits"]
+
+#: Whether the generic default acceleration and jerk limits are enforced on plans of a given duration like given
+#: limits (see the module docstring).
+ENFORCE_DEFAULTS = True
 
 #: relative slack before a peak counts as above its limit (round-off)
 _SLACK = 1e-9
@@ -54,8 +61,33 @@ def _caller_level() -> int:
     return level
 
 
+def enforced(robot: Robot) -> tuple[bool, bool]:
+    """Whether ``robot``'s acceleration and jerk limits are enforced on plans of a given duration: given limits
+    always, the generic defaults where :data:`ENFORCE_DEFAULTS` says so."""
+    given_acc, given_jerk = robot.motion_limits_given
+    return given_acc or ENFORCE_DEFAULTS, given_jerk or ENFORCE_DEFAULTS
+
+
 class MotionLimitWarning(UserWarning):
-    """A plan exceeds a generic default acceleration or jerk limit, which is reported, not enforced."""
+    """A plan exceeds a generic default acceleration or jerk limit that is reported, not enforced
+    (:data:`ENFORCE_DEFAULTS` off).
+
+    The message is the same for every plan of one robot and limit kind, so that Python's warning filter shows it
+    once per call site (not once per plan of a loop); the numbers of the plan that raised it are attributes.
+
+    Attributes:
+        robot: The robot's name.
+        kind: ``"acceleration"`` or ``"jerk"``.
+        joint: The joint name with the largest ratio of peak to default.
+        peak: Its peak [rad/s² or rad/s³; m/s², m/s³ for prismatic joints].
+        limit: Its generic default.
+        joints: Every joint above its default.
+    """
+
+    def __init__(self, message: str, robot: str = "", kind: str = "", joint: str = "", peak: float = math.nan,
+                 limit: float = math.nan, joints: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.robot, self.kind, self.joint, self.peak, self.limit, self.joints = robot, kind, joint, peak, limit, joints
 
 
 @dataclass(frozen=True)
@@ -69,8 +101,8 @@ class MotionLimitCheck:
             window makes the jerk unbounded.
         acceleration_limit: The robot's acceleration limits ``(nq,)``.
         jerk_limit: The robot's jerk limits ``(nq,)``.
-        enforced: Whether the acceleration and the jerk limits are enforced on plans of a given duration (given
-            limits) or only reported (the generic defaults): :attr:`cfpath.Robot.motion_limits_given`.
+        enforced: Whether the acceleration and the jerk limits are enforced on plans of a given duration
+            (:func:`enforced`: given limits always, the generic defaults where :data:`ENFORCE_DEFAULTS` says so).
     """
 
     acceleration_peak: np.ndarray
@@ -118,21 +150,23 @@ def motion_limit_check(robot: Robot, trajectory: Trajectory, *, samples: int = 2
     Returns:
         The check.
     """
-    t = _grid(trajectory, samples)
-    h = float(np.diff(t).max())
-    _, _, qdd, q3 = derivatives(trajectory, t)
-    jerk_bound, snap_bound = _bounds(trajectory)
     smooth = not np.any(acceleration_jumps(trajectory) > 0.0)
-    acc = np.minimum(np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0, trajectory.acceleration_bound())
-    jerk = np.minimum(np.abs(q3).max(axis=0) + snap_bound * h / 2.0, jerk_bound) if smooth else None
-    return MotionLimitCheck(acc, jerk, robot.acceleration_limit, robot.jerk_limit, robot.motion_limits_given)
+    jerk_bound, _ = _bounds(trajectory)
+    if not trajectory.windows:
+        acc, jerk = nominal_peaks(trajectory)  # exact
+    else:
+        acc, jerk = sampled_motion_peaks(trajectory, samples)
+        acc = np.minimum(acc, trajectory.acceleration_bound())
+        jerk = np.minimum(jerk, jerk_bound)
+    return MotionLimitCheck(acc, jerk if smooth else None, robot.acceleration_limit, robot.jerk_limit, enforced(robot))
 
 
 def warn_default_limits(robot: Robot, trajectory: Trajectory) -> MotionLimitCheck | None:
     """Warn (:class:`MotionLimitWarning`) if ``trajectory`` exceeds a generic default limit of ``robot``.
 
-    The message names the trajectory's numbers only (not which stage of the plan checked it), so that Python's
-    default warning filter shows it once when a plan checks the same trajectory twice (its nominal, then the result).
+    One warning per limit kind exceeded, whose message names the robot and the kind only (the numbers are the
+    warning's attributes), so that Python's default warning filter shows it once per call site, not once per plan of
+    a loop; the filter is the only state, and it never changes a plan.
 
     Cheap when nothing is near a default: the analytic bounds of the whole trajectory first, the sampled peaks
     (:func:`motion_limit_check`) only when a bound exceeds a default. Returns the check when it was computed.
@@ -148,19 +182,17 @@ def warn_default_limits(robot: Robot, trajectory: Trajectory) -> MotionLimitChec
     check = motion_limit_check(robot, trajectory)
     over = [(kind, j, peak, limit) for kind, j, peak, limit in check.exceeded()
             if not (given_acc if kind == "acceleration" else given_jerk)]
-    if over:
-        worst: dict[str, tuple[int, float, float]] = {}
-        for kind, j, peak, limit in over:
-            if kind not in worst or peak / limit > worst[kind][1] / worst[kind][2]:
-                worst[kind] = (j, peak, limit)
-        parts = []
-        for kind, (j, peak, limit) in worst.items():
-            unit = robot.unit(j, 2 if kind == "acceleration" else 3)
-            parts.append(f"{kind} {peak:.4g} {unit} at {robot.joint_label(j)} (generic default {limit:.4g} {unit})")
-        joints = sorted({j for _, j, _, _ in over})
-        warnings.warn(
-            f"the trajectory reaches {'; '.join(parts)} ({len(joints)} joint(s) above a default): the defaults are reported, "
-            "not enforced, on a plan of a given duration; give the arm's limits (robot.with_limits(acceleration=..., "
+    for kind in ("acceleration", "jerk"):
+        mine = [(j, peak, limit) for k, j, peak, limit in over if k == kind]
+        if not mine:
+            continue
+        j, peak, limit = max(mine, key=lambda row: row[1] / row[2])
+        unit = robot.unit(j, 2 if kind == "acceleration" else 3)
+        warnings.warn(MotionLimitWarning(
+            f"plans of {robot.name!r} exceed its generic default {kind} limit ({limit:.4g} {unit}), which is reported, "
+            "not enforced, on a plan of a given duration (the warning's peak, joint and limit attributes and "
+            "plan.limit_check give the numbers); give the arm's limits (robot.with_limits(acceleration=..., "
             "jerk=...) or a scenario's [limits]) to enforce them, or plan with duration=\"min-time\"",
-            MotionLimitWarning, stacklevel=_caller_level())
+            robot.name, kind, robot.joint_names[j], peak, limit, tuple(robot.joint_names[i] for i, _, _ in mine)),
+            stacklevel=_caller_level())
     return check

@@ -14,23 +14,16 @@ import itertools
 
 import numpy as np
 
+from .._motion import _BASIS, nominal_peaks, sampled_motion_peaks
 from ..errors import PlanningError
-from ..limit_check import warn_default_limits
+from ..limit_check import enforced, warn_default_limits
 from ..robot import Robot
-from ..timing import _bounds, _grid, acceleration_jumps, derivatives
+from ..timing import _bounds, acceleration_jumps
 from ..trajectory import Trajectory
 
 __all__ = ["check_limits", "check_motion_limits", "limit_excess", "motion_excess",
-           "polynomial_excess", "window_limit_excess"]
+           "polynomial_excess", "window_limit_excess", "window_motion_excess"]
 
-#: coefficients (τ⁰ … τ⁵) of P(τ) and of the Hermite terms H_v0, H_a0, H_v1, H_a1 (see cfpath.trajectory.hermite)
-_BASIS = np.array([
-    [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
-    [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
-    [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
-    [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
-    [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
-])
 
 
 def limit_excess(robot: Robot, traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -103,36 +96,68 @@ def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[
     ``None`` when a cosine window makes it unbounded).
 
     First the analytic bounds of the whole trajectory (triangle inequality over segments and windows); where they
-    exceed a limit, sampled maxima (both sides of every via and window edge) plus the next derivative's bound times
-    half the sample spacing.
+    exceed a limit, the exact peaks of a trajectory without windows (:func:`~cfpath._motion.nominal_peaks`),
+    or sampled maxima with windows (both sides of every via and window edge) plus the allowance between samples
+    (:func:`~cfpath._motion.sampled_motion_peaks`).
     """
     smooth = not np.any(acceleration_jumps(traj) > 0.0)
     acc = traj.acceleration_bound() - robot.acceleration_limit
-    jerk_bound, snap_bound = _bounds(traj)
+    jerk_bound, _ = _bounds(traj)
     jerk = jerk_bound - robot.jerk_limit if smooth else None
     if acc.max() > 0.0 or (jerk is not None and jerk.max() > 0.0):
-        t = _grid(traj, samples)
-        h = float(np.diff(t).max())
-        _, _, qdd, q3 = derivatives(traj, t)
-        acc = np.minimum(acc, np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0 - robot.acceleration_limit)
+        acc_peak, jerk_peak = nominal_peaks(traj) if not traj.windows else sampled_motion_peaks(traj, samples)
+        acc = np.minimum(acc, acc_peak - robot.acceleration_limit)
         if jerk is not None:
-            jerk = np.minimum(jerk, np.abs(q3).max(axis=0) + snap_bound * h / 2.0 - robot.jerk_limit)
+            jerk = np.minimum(jerk, jerk_peak - robot.jerk_limit)
     return acc, jerk
 
+def window_motion_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """:func:`motion_excess` from the optimised windows' problems (the terms their amplitude boxes were built
+    from, :attr:`cfpath.planning.window.WindowProblem.motion`): inside each window at its amplitude, outside them
+    the nominal's exact peaks. An amplitude inside the box passes this check by construction. Valid when the windows
+    are disjoint and each has its problem (optimised mode); ``None`` otherwise."""
+    windows = traj.windows
+    if len(problems) != len(windows) or any(w1.t_end > w2.t_start + 1e-12 for w1, w2 in itertools.pairwise(windows)):
+        return None
+    acc_peak, jerk_peak = nominal_peaks(traj.nominal())
+    acc, jerk = acc_peak - robot.acceleration_limit, jerk_peak - robot.jerk_limit
+    smooth = not np.any(acceleration_jumps(traj) > 0.0)
+    for (problem, _), w in zip(problems, windows):
+        if problem.t_s != w.t_start or problem.period != w.period or problem.bump_kind != w.bump:
+            return None
+        acc_w, jerk_w = problem.motion.excess(w.amplitude, robot.acceleration_limit, robot.jerk_limit)
+        acc = np.maximum(acc, acc_w)
+        if jerk_w is not None:
+            jerk = np.maximum(jerk, jerk_w)
+        elif np.any(w.amplitude != 0.0):
+            smooth = False  # (a cosine window without amplitude adds no jerk: the nominal's peaks stand)
+    return acc, (jerk if smooth else None)
 
-def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = True) -> None:
+
+def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = True, problems=()) -> None:
     """Raise PlanningError (``constraint="acceleration_limit"`` or ``"jerk_limit"``, ``amount`` the excess) if the
-    trajectory may exceed a given acceleration or (``jerk``) jerk limit (see the module docstring). A final check
-    (``jerk``) warns where it exceeds a generic default instead (:func:`cfpath.limit_check.warn_default_limits`)."""
-    check_acc, check_jerk = robot.motion_limits_given
+    trajectory may exceed an enforced acceleration or (``jerk``) jerk limit (:func:`cfpath.limit_check.enforced`;
+    see the module docstring). A final check (``jerk``) warns where it exceeds a limit that is reported only
+    (:func:`cfpath.limit_check.warn_default_limits`). ``problems``: the optimised windows' problems, if any
+    (:func:`window_motion_excess`)."""
+    check_acc, check_jerk = enforced(robot)
     if jerk and not (check_acc and check_jerk):
         warn_default_limits(robot, traj)
     check_jerk = check_jerk and jerk
     if not (check_acc or check_jerk):
         return
     acc, jrk = motion_excess(robot, traj)
-    if (check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9):
-        acc, jrk = motion_excess(robot, traj, 8193)  # closer samples: a tighter allowance
+    failing = (check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9)
+    if failing and problems:
+        fast = window_motion_excess(robot, traj, problems)
+        if fast is not None:
+            acc = np.minimum(acc, fast[0])
+            jrk = None if jrk is None or fast[1] is None else np.minimum(jrk, fast[1])
+            failing = (check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9)
+    if failing and traj.windows:
+        acc_fine, jrk_fine = motion_excess(robot, traj, 8193)  # closer samples: a tighter allowance
+        acc = np.minimum(acc, acc_fine)
+        jrk = None if jrk is None or jrk_fine is None else np.minimum(jrk, jrk_fine)
     for kind, excess, limit, order, on in (("acceleration", acc, robot.acceleration_limit, 2, check_acc),
                                            ("jerk", jrk, robot.jerk_limit, 3, check_jerk)):
         if not on or excess is None:
@@ -144,7 +169,8 @@ def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = 
                 if kind == "acceleration" and np.any(acceleration_jumps(traj) > 0.0) else ""
             raise PlanningError(
                 f"{what} exceeds the {kind} limit of {robot.joint_label(j)} by up to {excess[j]:.4g} "
-                f"{unit} (limit {limit[j]:.4g} {unit}){jumps}: lengthen the duration or the window period",
+                f"{unit} (limit {limit[j]:.4g} {unit}, peak up to {limit[j] + excess[j]:.4g} {unit}){jumps}: "
+                "lengthen the duration or the window period",
                 constraint=f"{kind}_limit",
                 amount=float(excess[j]),
             )
@@ -186,4 +212,4 @@ def check_limits(robot: Robot, traj: Trajectory, what: str, problems=(), *, jerk
             constraint="joint_limit",
             amount=float(pos[j]),
         )
-    check_motion_limits(robot, traj, what, jerk)
+    check_motion_limits(robot, traj, what, jerk, problems)

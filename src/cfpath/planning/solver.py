@@ -27,7 +27,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
                      names: tuple[str, ...], max_iterations: int = 30,
                      start: np.ndarray | None = None) -> tuple[np.ndarray, set[int]]:
     """Smallest amplitude vector for which every served obstacle's window minimum is >= ``low`` and the binding ones
-    lie in ``[low, high]``, within the joint position and velocity limits.
+    lie in ``[low, high]``, within the joint position, velocity, acceleration and jerk limits (the box of
+    :func:`~cfpath.planning.window.amplitude_box`).
 
     Sequential quadratic programming: each iteration linearises every served obstacle's window minimum
     ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem),
@@ -171,7 +172,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         return a_closest, served
     error = PlanningError(
         f"obstacle {names[worst]!r} cannot be avoided with clearance {clearance:.4g} m by a deviation in the window "
-        f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint position and velocity limits: "
+        f"[{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s within the joint position, velocity, acceleration "
+        "and jerk limits: "
         f"best distance {distance:.4g} m, short by {clearance - distance:.3g} m",
         constraint="clearance",
         obstacle=names[worst],

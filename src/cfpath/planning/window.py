@@ -1,5 +1,5 @@
 """Stage 2a: one window's problem, the distances along it as a function of its amplitude vector, and the box of
-amplitudes the joint position and velocity limits allow."""
+amplitudes the joint position, velocity, acceleration and jerk limits allow."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from .._motion import WindowMotion
+from ..limit_check import enforced
 from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import BUMP_MAX_ACC, Bump, Trajectory, _bump_value, bump
@@ -21,6 +23,7 @@ Candidate = tuple[int, float, np.ndarray, float, bool, np.ndarray | None]
 
 LIMIT_MARGIN = 1e-3  # [rad] kept from the joint limits by the optimised deviation
 VELOCITY_MARGIN = 1e-3  # relative margin kept from the velocity limits by the optimised deviation
+MOTION_MARGIN = 1e-3  # relative margin kept from the acceleration and jerk limits by the optimised deviation
 CONSTRAINT_BAND = 5e-3  # [m] local distance minima this far above the band are constraints of the SQP too
 PAIR_BAND = 5e-3  # [m] robot geometries this close to an obstacle's closest one are constraints too
 CORRECTION_BAND = 2e-3  # [m] within this of the target the SQP switches to Gauss–Newton corrections
@@ -55,6 +58,7 @@ class WindowProblem:
         self.q_fine, self.qd_fine = nominal.positions_velocities(fine)
         self.b_fine, self.db_fine, _ = bump((fine - t_s) / period, bump_kind)
         self._box: tuple[np.ndarray, np.ndarray] | None = None
+        self._motion: WindowMotion | None = None
         self._set_times(fine[::stride], self.q_fine[::stride], self.b_fine[::stride], self.qd_fine[::stride],
                         self.db_fine[::stride])
 
@@ -64,6 +68,14 @@ class WindowProblem:
         if self._box is None:
             self._box = amplitude_box(self)
         return self._box[0].copy(), self._box[1].copy()
+
+    @property
+    def motion(self) -> WindowMotion:
+        """The window's acceleration (and, smooth bump, jerk) terms on the fine grid plus the via times inside it
+        (:class:`~cfpath._motion.WindowMotion`; computed once, like the box)."""
+        if self._motion is None:
+            self._motion = WindowMotion.of(self.nominal, self.t_s, self.period, self.bump_kind, len(self.b_fine))
+        return self._motion
 
     def _set_times(self, t: np.ndarray, q_nom: np.ndarray | None = None, b: np.ndarray | None = None,
                    qd_nom: np.ndarray | None = None, db: np.ndarray | None = None) -> None:
@@ -233,12 +245,19 @@ def box_side(value: np.ndarray, slack_up: np.ndarray, slack_down: np.ndarray, sl
     return lb, ub
 
 def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint position and velocity limits.
+    """Bounds ``lb <= a <= ub`` that keep the deviation inside the joint position, velocity, acceleration and (smooth
+    bump) jerk limits.
 
-    Both limits are linear in a: ``q_nom(t) + b(t) a`` and ``q̇_nom(t) + b'(t)/T' a``, so on the fine grid they become
-    a box per joint. Between grid samples (spacing h) a position can exceed its sampled value by ``A h² / 8`` and a
-    velocity by ``A h / 2``, with ``A = A_nom + |a| β`` the acceleration bound (β = max|b''| / T'²); keeping that
-    allowance too makes every amplitude in the box pass the final limit check (:func:`window_limit_excess`).
+    All four are linear in a: ``q_nom(t) + b(t) a``, ``q̇_nom(t) + b⁽¹⁾(t)/T' a``, ``q̈_nom(t) + b⁽²⁾(t)/T'² a`` and
+    ``q⃛_nom(t) + b⁽³⁾(t)/T'³ a``, so on the fine grid they become a box per joint. Between grid samples (spacing h)
+    a position can exceed its sampled value by ``A h² / 8`` and a velocity by ``A h / 2``, with ``A = A_nom + |a| β``
+    the acceleration bound (β = max|b⁽²⁾| / T'²); the acceleration and jerk by the next-but-one derivative's bound
+    times ``h² / 8`` (:class:`~cfpath._motion.WindowMotion`, whose grid also holds the via times inside the
+    window). Keeping those allowances too makes every amplitude in the box pass the final limit checks
+    (:func:`~cfpath.planning.limits.window_limit_excess`, :func:`~cfpath.planning.limits.window_motion_excess`).
+    The cosine bump's acceleration jumps at the window edges are the acceleration samples at the grid's ends; its
+    jerk is unbounded and no jerk limit applies (see :mod:`cfpath.planning.limits`). The acceleration and jerk
+    limits bound the box where they are enforced (:func:`cfpath.limit_check.enforced`).
     """
     robot = problem.robot
     b, q = problem.b_fine, problem.q_fine
@@ -250,4 +269,17 @@ def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     lb_p, ub_p = box_side(q, robot.upper - p_margin - q, q - robot.lower - p_margin, b[:, None], beta * h * h / 8.0)
     v_slack = robot.velocity_limit * (1.0 - VELOCITY_MARGIN) - acc * h / 2.0
     lb_v, ub_v = box_side(v, v_slack - v, v_slack + v, c[:, None], beta * h / 2.0)
-    return np.maximum(lb_p, lb_v), np.minimum(ub_p, ub_v)
+    lb, ub = np.maximum(lb_p, lb_v), np.minimum(ub_p, ub_v)
+    check_acc, check_jerk = enforced(robot)
+    motion = problem.motion if check_acc or check_jerk else None
+    if motion is not None and check_acc:
+        slack = robot.acceleration_limit * (1.0 - MOTION_MARGIN) - motion.acc_allow
+        lb_a, ub_a = box_side(motion.acc, slack - motion.acc, slack + motion.acc, motion.c2[:, None], motion.acc_gain)
+        lb, ub = np.maximum(lb, lb_a), np.minimum(ub, ub_a)
+    if motion is not None and check_jerk and motion.jerk is not None:
+        assert motion.c3 is not None and motion.jerk_allow is not None
+        slack = robot.jerk_limit * (1.0 - MOTION_MARGIN) - motion.jerk_allow
+        lb_j, ub_j = box_side(motion.jerk, slack - motion.jerk, slack + motion.jerk, motion.c3[:, None],
+                              motion.jerk_gain)
+        lb, ub = np.maximum(lb, lb_j), np.minimum(ub, ub_j)
+    return lb, ub
