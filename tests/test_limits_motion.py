@@ -21,7 +21,7 @@ from cfpath.planning.window import WindowProblem
 from cfpath.trajectory import Trajectory, Window
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from benchmarks._tasks import random_scene  # noqa: E402
+from benchmarks._tasks import random_scene
 
 H = 1e-3  # [s] finite-difference step
 
