@@ -170,9 +170,11 @@ def test_joint_figures_state_and_draw_the_limits(arm6):
     for j, ax in enumerate(fig.axes[: arm6.nq]):
         assert f"±{arm6.acceleration_limit[j]:.3g} rad/s²" in ax.get_title()
         assert all(abs(abs(level) - arm6.acceleration_limit[j]) < 1e-9 for level in _levels(ax, "#d62728"))
-    ur5 = cfpath.load_robot("ur5")  # generic default only: not a limit of the plan, not drawn
+    ur5 = cfpath.load_robot("ur5")  # the generic defaults: enforced on every plan, drawn and named as defaults
     fig = figures.joint_figure(window_plan(ur5, cfpath.Scene(), np.array(ur5.home) + 0.3), "acceleration")
-    assert not any(_levels(ax, "#d62728") for ax in fig.axes) and "no acceleration limits given" in fig.get_suptitle()
+    assert "generic default acceleration limits" in fig.get_suptitle()
+    for ax in fig.axes[: ur5.nq]:
+        assert "±5 rad/s²" in ax.get_title()
 
 
 # -- the path figure -------------------------------------------------------------------------------------------------

@@ -1,24 +1,28 @@
-"""A plan's peak acceleration and jerk against the robot's limits, enforced or not (issue 16).
+"""A plan's peak acceleration and jerk against the robot's limits (issue 16).
 
 Which acceleration and jerk limits hold on a plan of a given duration:
 
-* **Given limits are enforced.** arm6's documented ones (:data:`cfpath.dh.ARM6_ACCELERATION`,
-  :data:`cfpath.dh.ARM6_JERK`), :meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) and a scenario's
-  ``[limits]`` are checked by every plan like velocity limits: a plan that may exceed one raises
-  :class:`cfpath.PlanningError` (``constraint="acceleration_limit"`` / ``"jerk_limit"``, see
-  :mod:`cfpath.planning.limits`).
-* **The generic defaults are reported, not enforced.** A robot without given limits carries 5 rad/s² and 50 rad/s³
-  (:data:`cfpath.model.limits.DEFAULT_ACCELERATION`, :data:`~cfpath.model.limits.DEFAULT_JERK`): numbers that
-  describe no real arm, so refusing plans with them would refuse what the paper's method and the benchmark accept
-  (random scenes at 8 s reach 7–19 rad/s² with short cosine windows). A plan that exceeds one says so with a
-  :class:`MotionLimitWarning` (joint, peak, default, how to enforce a limit), and :func:`motion_limit_check` gives
-  the peaks against the limits of any trajectory (``report.json`` material). ``duration="min-time"`` and
-  ``"min-energy"`` and :meth:`cfpath.Plan.retimed` time the path within the defaults too (they need some limit).
+* **Every plan keeps them, like velocity limits.** arm6's documented ones (:data:`cfpath.dh.ARM6_ACCELERATION`,
+  :data:`cfpath.dh.ARM6_JERK`), :meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``), a scenario's
+  ``[limits]``, and the generic defaults of a robot without given ones (5 rad/s² and 50 rad/s³,
+  :data:`cfpath.model.limits.DEFAULT_ACCELERATION`, :data:`~cfpath.model.limits.DEFAULT_JERK`). The window solver
+  only returns amplitudes within them (:func:`cfpath.planning.window.amplitude_box`), and a plan that may exceed one
+  raises :class:`cfpath.PlanningError` (``constraint="acceleration_limit"`` / ``"jerk_limit"``, the joint, its peak
+  and the limit; see :mod:`cfpath.planning.limits`).
+* **Why the defaults too.** Measured on the benchmark's random scenes (8 s, seeds 0–59 and 1000–1059 of arm6, UR5
+  and Panda, cosine windows): the code before this check returned 25 of 119 UR5 plans and 13 of 120 Panda plans above
+  the defaults (up to 6× on short windows); with the limits in the amplitude box none of the 360 scenes is refused
+  and every plan keeps them (the box sends the amplitude to other joints, or the longer layouts take over).
+  :data:`ENFORCE_DEFAULTS` ``= False`` restores reporting only: a plan above a default then warns
+  (:class:`MotionLimitWarning`, once per robot and limit kind). ``duration="min-time"`` and ``"min-energy"`` and
+  :meth:`cfpath.Plan.retimed` time the path within the same limits.
 
-The peaks are rigorous upper bounds (sampled maxima on both sides of every via and window edge, plus the next
-derivative's bound times half the sample spacing, as in :func:`cfpath.timing.limit_report`). The jerk is reported for
-C² trajectories only: the paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those
-jumps are part of the acceleration peak instead.
+:func:`motion_limit_check` gives the peaks against the limits of any trajectory (``plan.limit_check``, report.json
+``motion_limits``): exact for polynomial segments without windows (:func:`cfpath._motion.nominal_peaks`), else
+rigorous upper bounds (sampled maxima on both sides of every via and window edge, plus the next-but-one derivative's
+bound times ``h² / 8``, :func:`cfpath._motion.sampled_motion_peaks`). The jerk is reported for C² trajectories only:
+the paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are part of the
+acceleration peak instead.
 """
 
 from __future__ import annotations

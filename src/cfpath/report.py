@@ -103,7 +103,7 @@ def plan_report(plan: Plan) -> dict[str, Any]:
                 for w in plan.windows
             ],
             "along_motion": moving_report(plan),
-            # peak acceleration/jerk per joint against the limits; "enforced": false for the generic defaults
+            # peak acceleration/jerk per joint against the limits, and whether they are enforced (limit_check)
             "motion_limits": plan.limit_check.as_dict(plan.robot.joint_names),
         }
     )

@@ -27,8 +27,8 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # seed = 0                   # seed of that route's search (same file, same plan)
 
     [limits]                     # optional, per joint: one number or a list (rad or m based units); without it
-    #                            # the generic 5 rad/s², 50 rad/s³ are reported (a warning), not enforced
-    # acceleration = 5.0         # rad/s²: once given, checked by every plan (arm6 has documented ones)
+    #                            # the generic 5 rad/s², 50 rad/s³ (every plan keeps them too)
+    # acceleration = 5.0         # rad/s²: checked by every plan (arm6 has documented ones)
     # jerk = 50.0                # rad/s³: checked on C² trajectories (smooth bump, no cosine window)
 
     [[obstacles]]

@@ -9,6 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..limit_check import enforced
 from .common import (
     _QUANTITY_TITLE,
     LIMIT_STYLE,
@@ -46,7 +47,7 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     One subplot per joint: the nominal quintic (grey dashed, the paper's "desired"), the collision-free trajectory
     (blue) and, if given, the rollout's simulated joints (orange); avoidance windows shaded, the time of the closest
     approach dotted. The joint limits (positions: ``robot.lower``/``upper``; velocities: ``±robot.velocity_limit``;
-    accelerations: ``±robot.acceleration_limit`` where given, see ``Robot.motion_limits_given``) are in each
+    accelerations: ``±robot.acceleration_limit`` where enforced, see ``cfpath.limit_check.enforced``) are in each
     subplot's title, and red dashed lines where they are within reach of the curves. Each axis spans at least 1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint
     that does not move is drawn flat.
 
@@ -98,7 +99,7 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
             quantity, "acceleration limit"), **LIMIT_STYLE))
     handles += _window_handles(plan)
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
-    note = ("\n(no acceleration limits given: the generic default bounds only min-time/min-energy)"
+    note = ("\n(the generic default acceleration limits: give the arm's own with robot.with_limits)"
             if quantity == "acceleration" and not plan.robot.motion_limits_given[0] else "")
     fig.suptitle(f"{_QUANTITY_TITLE[quantity]} during obstacle avoidance — {_mode_label(plan)}{note}")
     return fig
@@ -113,10 +114,10 @@ def _joint_limits(plan: Plan, quantity: str) -> tuple[np.ndarray, np.ndarray]:
         v = np.asarray(robot.velocity_limit, dtype=float)
         v = np.where(np.isfinite(v) & (v > 0.0), v, np.inf)
         return -v, v
-    if robot.motion_limits_given[0]:  # given acceleration limits are checked by every plan: draw them
+    if enforced(robot)[0]:  # enforced acceleration limits are kept by every plan: draw them
         a = np.asarray(robot.acceleration_limit, dtype=float)
         return -a, a
-    return np.full(robot.nq, -np.inf), np.full(robot.nq, np.inf)  # only the generic default: not a plan's limit
+    return np.full(robot.nq, -np.inf), np.full(robot.nq, np.inf)  # defaults reported only: not a plan's limit
 
 
 def _percent(ratio: float) -> str:

@@ -190,8 +190,8 @@ class JointSpace:
     def motion_limits_given(self) -> tuple[bool, bool]:
         """Whether the acceleration and the jerk limits were given (True) or are the generic defaults (False).
 
-        :func:`cfpath.plan` checks the given ones on every plan; the defaults only bound ``duration="min-time"``
-        and ``"min-energy"`` (see :mod:`cfpath.model.limits` for why)."""
+        :func:`cfpath.plan` keeps both on every plan (the defaults unless
+        :data:`cfpath.limit_check.ENFORCE_DEFAULTS` is off; see :mod:`cfpath.limit_check` for why)."""
         return self._motion.given
 
     @property

@@ -7,14 +7,11 @@ and no real actuator has a zero limit). Such a limit is taken from the override 
 
 Acceleration and jerk limits (URDFs have none): arm6 carries documented values derived from its effort limits and
 inertia (:data:`cfpath.dh.ARM6_ACCELERATION`, :data:`cfpath.dh.ARM6_JERK`); any robot can be given others with
-:meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) or a scenario's ``[limits]`` table. Given limits are
-checked by every plan, like velocity limits. A robot without given ones gets the generic :data:`DEFAULT_ACCELERATION`
-and :data:`DEFAULT_JERK` (5 rad/s², 50 rad/s³; m/s², m/s³ for prismatic joints), which bound the durations that
-``duration="min-time"`` and ``"min-energy"`` find but are *reported, not enforced* on a plan of a given duration
-(a :class:`cfpath.limit_check.MotionLimitWarning` when a plan exceeds one; ``plan.limit_check`` gives the peaks): on the
-benchmark's random scenes (8 s, cosine windows) plans reach 7.4 rad/s² (UR5) and 19 rad/s² (Panda) with short
-windows, so a default check would refuse plans that the paper's method and the benchmark accept; a user who knows
-the arm's limits gives them, and then they hold.
+:meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) or a scenario's ``[limits]`` table. A robot without
+given ones gets the generic :data:`DEFAULT_ACCELERATION` and :data:`DEFAULT_JERK` (5 rad/s², 50 rad/s³; m/s², m/s³
+for prismatic joints). Every plan keeps them like velocity limits, the defaults included (see
+:mod:`cfpath.limit_check` for the measurement behind that, and its ``ENFORCE_DEFAULTS`` switch); a user who knows the
+arm's limits gives them.
 """
 
 from __future__ import annotations

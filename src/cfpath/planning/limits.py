@@ -1,11 +1,12 @@
 """Joint position, velocity, acceleration and jerk limit checks with rigorous allowances between samples.
 
-Acceleration and jerk limits are checked where the robot has them given (:attr:`cfpath.Robot.motion_limits_given`:
-arm6's documented ones, :meth:`~cfpath.Robot.with_limits`, a scenario's ``[limits]``). The jerk is checked on C²
-trajectories only (quintic segments, smooth bumps, non-stop vias): the paper's cosine bump jumps in acceleration at
-its window edges (unbounded jerk), and those jumps are checked against the acceleration limit instead (the
-acceleration is sampled on both sides of every window edge).
-Where a robot has only the generic defaults, a plan that exceeds one warns instead (:mod:`cfpath.limit_check`).
+Acceleration and jerk limits are checked where they are enforced (:func:`cfpath.limit_check.enforced`: given ones,
+and the generic defaults unless :data:`cfpath.limit_check.ENFORCE_DEFAULTS` is off, when a plan that exceeds one
+warns instead). The jerk is checked on C² trajectories only (quintic segments, smooth bumps, non-stop vias): the
+paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are checked against
+the acceleration limit instead (the acceleration is taken on both sides of every window edge). The optimised windows'
+own terms (:func:`window_motion_excess`) make the check of an amplitude from the box exact in the sense that it
+passes by construction (see :mod:`cfpath._motion`).
 """
 
 from __future__ import annotations
