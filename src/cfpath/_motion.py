@@ -58,10 +58,16 @@ def segment_coefficients(traj: Trajectory) -> np.ndarray:
 
 
 def _derivative(coef: np.ndarray, durations: np.ndarray, seg: np.ndarray, tau: np.ndarray, order: int) -> np.ndarray:
-    """The ``order``-th time derivative of the segments ``seg`` ``(n,)`` at ``tau`` ``(n,)`` → ``(n, nq)``."""
-    powers = tau[:, None] ** np.maximum(np.arange(6) - order, 0)[None, :]  # (n, 6)
-    weights = powers * _FALLING[order][None, :]
-    return np.einsum("ni,nij->nj", weights, coef[seg]) / durations[seg][:, None] ** order
+    """The ``order``-th time derivative (``order`` <= 5) of the segments ``seg`` ``(n,)`` at ``tau`` ``(n,)`` →
+    ``(n, nq)`` (Horner's scheme; one segment without a copy per sample)."""
+    one = bool(np.all(seg == seg[0]))
+    c = coef[seg[:1]] if one else coef[seg]  # (1 or n, 6, nq)
+    T = durations[seg[:1]] if one else durations[seg]
+    x = tau[:, None]
+    out = c[:, 5] * _FALLING[order, 5] + 0.0 * x
+    for i in range(4, order - 1, -1):
+        out = out * x + c[:, i] * _FALLING[order, i]
+    return out / T[:, None] ** order
 
 
 def fifth_bound(traj: Trajectory) -> np.ndarray:
@@ -161,12 +167,12 @@ class WindowMotion:
         h = float(np.diff(t).max())
         coef = segment_coefficients(nominal)
         first, last = int(seg[0]), int(seg[-1])
-        # the nominal's snap (linear in τ: its extremes at the segments' ends) and fifth derivative, exact per segment
+        # the nominal's snap (24 c4 + 120 c5 τ over T⁴: its extremes at the segments' ends) and fifth derivative
+        # (120 c5 / T⁵), exact per segment
         used = slice(first, last + 1)
-        ends = [_derivative(coef, durations, np.arange(first, last + 1), np.full(last - first + 1, x), 4)
-                for x in (0.0, 1.0)]
-        snap = np.maximum(np.abs(ends[0]), np.abs(ends[1])).max(axis=0)
-        fifth = (np.abs(coef[used, 5, :]) * 120.0 / durations[used, None] ** 5).max(axis=0)
+        c4, c5, T = coef[used, 4, :], coef[used, 5, :], durations[used, None]
+        snap = (np.maximum(np.abs(24.0 * c4), np.abs(24.0 * c4 + 120.0 * c5)) / T**4).max(axis=0)
+        fifth = (np.abs(c5) * 120.0 / T**5).max(axis=0)
         s = np.clip((t - t_s) / period, 0.0, 1.0)
         derivative_max = BUMP_DERIVATIVE_MAX[bump_kind]
         if bump_kind == "cosine":

@@ -7,10 +7,11 @@ import math
 
 import numpy as np
 
-from .._motion import WindowMotion
+from .._motion import BUMP_DERIVATIVE_MAX, WindowMotion
 from ..limit_check import enforced
 from ..robot import Robot
 from ..scene import Scene
+from ..timing import _bounds
 from ..trajectory import BUMP_MAX_ACC, Bump, Trajectory, _bump_value, bump
 from .encounters import lower_bounds_at
 
@@ -271,6 +272,13 @@ def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     lb_v, ub_v = box_side(v, v_slack - v, v_slack + v, c[:, None], beta * h / 2.0)
     lb, ub = np.maximum(lb_p, lb_v), np.minimum(ub_p, ub_v)
     check_acc, check_jerk = enforced(robot)
+    # where the triangle inequality over the whole position/velocity box already keeps a limit, it cannot bind
+    reach = np.maximum(np.abs(lb), np.abs(ub))
+    check_acc = check_acc and bool(np.any(
+        acc + reach * beta > robot.acceleration_limit * (1.0 - MOTION_MARGIN)))
+    check_jerk = check_jerk and problem.bump_kind == "smooth" and bool(np.any(
+        _bounds(problem.nominal)[0] + reach * BUMP_DERIVATIVE_MAX["smooth"][3] / problem.period**3
+        > robot.jerk_limit * (1.0 - MOTION_MARGIN)))
     motion = problem.motion if check_acc or check_jerk else None
     if motion is not None and check_acc:
         slack = robot.acceleration_limit * (1.0 - MOTION_MARGIN) - motion.acc_allow
