@@ -176,3 +176,26 @@ def test_smooth_bump_plans_keep_the_jerk_limit(ur5):
     assert np.abs(fd_jerk(p.trajectory)).max() <= 50.0 * (1 + 1e-3)
     assert np.abs(fd_acceleration(p.trajectory)).max() <= 5.0 * (1 + 1e-3)
     assert p.limit_check.jerk_peak is not None and np.all(p.limit_check.jerk_peak <= 50.0 * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("stop", [True, False])
+def test_a_global_route_is_timed_within_the_acceleration_and_jerk_limits(ur5, stop):
+    """route_duration (the fallback's duration through a route's vias) keeps the enforced acceleration and jerk
+    limits too, not only the velocity limits: at that duration a short-segment route's trajectory exceeds none
+    (dense finite differences), reaches one (closed forms), and plans through it (before, such routes were timed
+    for the velocity limits only, up to 1.3× the default acceleration on the benchmark's UR5 walls)."""
+    from cfpath.planning import global_route as gr
+
+    wp = ur5.home + np.array([[0, 0, 0, 0, 0, 0], [0.5, -0.2, 0.3, 0, 0, 0], [0.6, -0.25, 0.35, 0.05, 0, 0],
+                              [1.2, -0.5, 0.7, 0.1, 0, 0]])
+    T = gr.route_duration(ur5, wp, stop=stop)
+    traj = Trajectory.through(wp, T, stop=stop)
+    acc = np.abs(fd_acceleration(traj, 2e-4)).max()
+    jerk = np.abs(fd_jerk(traj, 1e-3)).max()
+    speed = (np.abs(traj(np.linspace(0.0, T, 20001))[1]) / ur5.velocity_limit).max()
+    assert acc <= 5.0 * (1 + 1e-3) and jerk <= 50.0 * (1 + 1e-3) and speed <= 1.0 + 1e-9
+    reached_acc, reached_jerk = analytic_peaks(traj)  # (both sides of the vias, where the jerk jumps)
+    assert max(reached_acc.max() / 5.0, reached_jerk.max() / 50.0, speed) >= 0.999  # one of them binds
+    assert speed < 0.99  # (this short-segment route is limited by acceleration or jerk, not speed)
+    p = gr.plan_through(ur5, cfpath.Scene([]), wp, T * (1 + 1e-6), 0.02, stop=stop)
+    assert not p.limit_check.exceeded()

@@ -43,8 +43,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._motion import nominal_peaks
 from .._validate import positive
 from ..errors import InvalidArgument, PlanningError
+from ..limit_check import enforced
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
@@ -292,7 +294,8 @@ def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, s
 
 def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
     """Shortest duration [s] for which the segments through ``waypoints`` (``Trajectory.through``, which times each
-    segment in proportion to its largest joint displacement) stay within the velocity limits.
+    segment in proportion to its largest joint displacement) stay within the velocity limits, and the enforced
+    acceleration and jerk limits (:func:`_motion_duration`; plans keep them too, see :mod:`cfpath.limit_check`).
 
     Rest-to-rest (``stop=True``): a quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with
     ``T_i = T span_i / Σ span`` every segment then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
@@ -304,14 +307,31 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
     if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
     vmax = np.asarray(robot.velocity_limit, dtype=float)
+    motion = _motion_duration(robot, wp, stop)
     if not stop and len(wp) > 2:
         _, excess = polynomial_excess(robot, Trajectory.through(wp, 1.0, stop=False))
-        return float(((excess + vmax) / vmax).max())
+        return max(float(((excess + vmax) / vmax).max()), motion)
     dq = np.abs(np.diff(wp, axis=0))
     span = dq.max(axis=1)
     span = np.maximum(span, 1e-3 * max(float(span.max()), 1e-9))  # as Trajectory.through
     ratio = dq / span[:, None] / vmax[None, :]
-    return float(_QUINTIC_PEAK_VELOCITY * span.sum() * ratio.max())
+    return max(float(_QUINTIC_PEAK_VELOCITY * span.sum() * ratio.max()), motion)
+
+
+def _motion_duration(robot: Robot, wp: np.ndarray, stop: bool) -> float:
+    """Shortest duration [s] for the enforced acceleration and jerk limits (:func:`cfpath.limit_check.enforced`) of
+    the segments through ``wp``: at duration T they are the ones at 1 s run 1/T as fast (accelerations / T², jerks
+    / T³), whose exact peaks come from their polynomial segments (:func:`cfpath._motion.nominal_peaks`)."""
+    check_acc, check_jerk = enforced(robot)
+    if not (check_acc or check_jerk):
+        return 0.0
+    acc, jerk = nominal_peaks(Trajectory.through(wp, 1.0, stop=stop))
+    T = 0.0
+    if check_acc:
+        T = max(T, math.sqrt(float((acc / robot.acceleration_limit).max())))
+    if check_jerk:
+        T = max(T, float((jerk / robot.jerk_limit).max()) ** (1.0 / 3.0))
+    return T
 
 
 def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearance: float, *,
@@ -333,7 +353,7 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
         robot: The robot.
         scene: The obstacles.
         waypoints: Start, vias and goal ``(k, nq)`` [rad].
-        duration: Total duration [s]; at least :func:`route_duration` for the velocity limits.
+        duration: Total duration [s]; at least :func:`route_duration` for the velocity, acceleration and jerk limits.
         clearance: d0 [m].
         stop: Rest at every via (True), keep moving (False), or keep moving where that succeeds (None).
         **plan_kwargs: Passed to :func:`cfpath.plan` (``bump_kind``, ``tolerance``...).

@@ -406,7 +406,7 @@ def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, cle
         needed = min(route_duration(robot, route, stop=stop) for stop in (False, True))
         raise PlanningError(
             f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
-            f"for the velocity limits (duration {duration:.4g} s)",
+            f"for the velocity, acceleration and jerk limits (duration {duration:.4g} s)",
             constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
         )
     result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
