@@ -12,7 +12,10 @@ Which acceleration and jerk limits hold on a plan of a given duration:
 * **Why the defaults too.** Measured on the benchmark's random scenes (8 s, seeds 0–59 and 1000–1059 of arm6, UR5
   and Panda, cosine windows): the code before this check returned 25 of 119 UR5 plans and 13 of 120 Panda plans above
   the defaults (up to 6× on short windows); with the limits in the amplitude box none of the 360 scenes is refused
-  and every plan keeps them (the box sends the amplitude to other joints, or the longer layouts take over).
+  and every plan keeps them (the box sends the amplitude to other joints, or the longer layouts take over); with
+  the smooth bump (jerk limit too, seeds 0–59) 20 of 60 UR5 and 12 of 60 Panda plans were above them, none is
+  refused now. The price is paid by the scenes that were above: distance queries +19–32 % (UR5), +3–9 % (Panda),
+  ±0 (arm6) over all their random scenes (cosine; +25 % with the smooth bump on UR5 and Panda).
   :data:`ENFORCE_DEFAULTS` ``= False`` restores reporting only: a plan above a default then warns
   (:class:`MotionLimitWarning`, once per robot and limit kind). ``duration="min-time"`` and ``"min-energy"`` and
   :meth:`cfpath.Plan.retimed` time the path within the same limits.
