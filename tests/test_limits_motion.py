@@ -199,3 +199,19 @@ def test_a_global_route_is_timed_within_the_acceleration_and_jerk_limits(ur5, st
     assert speed < 0.99  # (this short-segment route is limited by acceleration or jerk, not speed)
     p = gr.plan_through(ur5, cfpath.Scene([]), wp, T * (1 + 1e-6), 0.02, stop=stop)
     assert not p.limit_check.exceeded()
+
+
+def test_a_nominal_inside_the_margin_keeps_its_own_motion(ur5):
+    """A nominal that peaks at 4.999 rad/s² (within the 5 rad/s² default, inside the box's 0.1 % margin) where a
+    cosine window's term vanishes (s = 1/4): no amplitude of that joint keeps the margin there, and the box gives
+    the joint the nominal's own motion (a = 0) instead of an empty interval (lb > ub: the solver's clipping then
+    sent the amplitude to the far side); the plan through it keeps the limit itself."""
+    import math
+
+    delta = 4.999 / (10.0 / math.sqrt(3.0))
+    nominal = Trajectory.quintic(ur5.home, ur5.home + np.array([delta, 0, 0, 0, 0, 0]), 1.0)
+    peak_time = 0.5 - math.sqrt(3.0) / 6.0
+    scene = cfpath.Scene([cfpath.Sphere([3.0, 3.0, 3.0], 0.1)])
+    lb, ub = WindowProblem(ur5, scene, nominal, peak_time - 0.1, 0.4, "cosine", 33).amplitude_box()
+    assert lb[0] == ub[0] == 0.0 and np.all(lb[1:] < 0.0) and np.all(ub[1:] > 0.0)
+    assert np.abs(fd_acceleration(nominal, 1e-4)).max() <= 5.0

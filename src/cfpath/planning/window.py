@@ -271,6 +271,7 @@ def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     v_slack = robot.velocity_limit * (1.0 - VELOCITY_MARGIN) - acc * h / 2.0
     lb_v, ub_v = box_side(v, v_slack - v, v_slack + v, c[:, None], beta * h / 2.0)
     lb, ub = np.maximum(lb_p, lb_v), np.minimum(ub_p, ub_v)
+    lb_pv, ub_pv = lb.copy(), ub.copy()
     check_acc, check_jerk = enforced(robot)
     # where the triangle inequality over the whole position/velocity box already keeps a limit, it cannot bind
     reach = np.maximum(np.abs(lb), np.abs(ub))
@@ -290,4 +291,9 @@ def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
         lb_j, ub_j = box_side(motion.jerk, slack - motion.jerk, slack + motion.jerk, motion.c3[:, None],
                               motion.jerk_gain)
         lb, ub = np.maximum(lb, lb_j), np.minimum(ub, ub_j)
+    empty = (lb > ub) & (lb_pv <= ub_pv)
+    if np.any(empty):
+        # a nominal within a limit but inside its margin where the bump's term vanishes: no amplitude keeps the
+        # margin there; the joint keeps the nominal's own motion (the final check holds it to the limit itself)
+        lb[empty] = ub[empty] = np.clip(0.0, lb_pv[empty], ub_pv[empty])
     return lb, ub
