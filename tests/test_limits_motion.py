@@ -205,7 +205,7 @@ def test_a_nominal_inside_the_margin_keeps_its_own_motion(ur5):
     """A nominal that peaks at 4.999 rad/s² (within the 5 rad/s² default, inside the box's 0.1 % margin) where a
     cosine window's term vanishes (s = 1/4): no amplitude of that joint keeps the margin there, and the box gives
     the joint the nominal's own motion (a = 0) instead of an empty interval (lb > ub: the solver's clipping then
-    sent the amplitude to the far side); the plan through it keeps the limit itself."""
+    sent the amplitude to the far side); the other joints keep their intervals."""
     import math
 
     delta = 4.999 / (10.0 / math.sqrt(3.0))
