@@ -1,30 +1,29 @@
-"""Stage 5: :func:`plan`, the algorithm end to end (nominal, scan, encounters, layouts, certificate), and
-:class:`Plan`, its result."""
+"""Stage 5: :func:`plan`, the algorithm end to end (nominal, scan, encounters, layouts, certificate); its result
+:class:`~cfpath.planning.result.Plan`, its argument checks (:mod:`~cfpath.planning.arguments`) and its global and
+timed branches (:mod:`~cfpath.planning.branches`) have modules of their own."""
 
 from __future__ import annotations
 
-import dataclasses
-import itertools
 import time
-from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
-from .._validate import MIN_STEP, finite_time, positive
-from ..certify import Certificate, certify, sample_distances
-from ..errors import ArgumentTypeError, InvalidArgument, PlanningError
-from ..ik import goal_configuration
-from ..limit_check import MotionLimitCheck, motion_limit_check
+from .._validate import finite_time, positive
+from ..certify import certify, sample_distances
+from ..errors import InvalidArgument, PlanningError
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
-from ..trajectory import Bump, Trajectory, Window
+from ..trajectory import Bump, Trajectory
+from .arguments import check_clear, check_types, checked_arguments, end_points
+from .arguments import start_state as moving_start
+from .branches import global_plan, searched_duration
 from .certificate import Certifier
-from .duration import EnergyCurve, RetimedPlan, retimed_plan, timed_plan
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
+from .result import Plan
 from .self_collision import check_self_clear, end_distances, named_link, planning_scene, scan_seed
 from .strategy import DEFAULT_STRATEGY, Strategy
 
@@ -32,119 +31,6 @@ __all__ = ["Plan", "plan"]
 
 #: samples of the nominal's first scan
 SCAN_SAMPLES = 65
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A planned, certified trajectory.
-
-    Attributes:
-        robot: The robot planned for.
-        scene: The obstacles planned around.
-        trajectory: The collision-free trajectory (callable: ``q, qd, qdd = plan.trajectory(t)``).
-        nominal: The same segments without avoidance windows (the paper's "desired" path, for comparison).
-        clearance: The requested minimum distance d0 [m].
-        mode: ``"optimised"`` (amplitudes tuned so the minimum distance is d0) or ``"fixed"`` (user amplitude/period).
-        min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m]
-            (obstacles only).
-        min_clearance_time: Time at which the sampled minimum robot–obstacle distance occurs [s].
-        obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
-        planning_time: Wall time spent in :func:`plan`, certificate included [s].
-        certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds; obstacles only).
-        self_clearance: The requested minimum distance between self-collision pairs [m] (None: not planned).
-        min_self_clearance: Certified lower bound over the whole continuous trajectory of the distance between every
-            pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs).
-        self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the minimum sampled distance [m].
-        route: ``"local"`` (the nominal deformed by avoidance windows, the paper's method) or ``"global"`` (the
-            local method failed and ``fallback="ompl"`` found a route: the trajectory runs through its via points).
-        route_waypoints: The global route's configurations ``(k, nq)`` [rad], start and goal included (``None`` for a
-            local plan).
-        limiting: With ``duration="min-time"`` or ``"min-energy"``: ``(limit, joint name)`` that set the duration
-            (``limit`` one of ``"velocity"``, ``"acceleration"``, ``"jerk"``, ``"effort"``; or ``("energy", None)``
-            when the least-energy duration is longer than the shortest one, ``("deadline", None)`` at
-            ``max_duration``); ``None`` for a given duration.
-        energy_curve: With ``duration="min-energy"``: energy, peak power and peak torque against the duration.
-        reference_duration: With ``duration="min-time"``/``"min-energy"``: the duration planned at before the
-            uniform scaling [s] (see :mod:`cfpath.planning.duration`).
-    """
-
-    robot: Robot
-    scene: Scene
-    trajectory: Trajectory
-    nominal: Trajectory
-    clearance: float
-    mode: Literal["optimised", "fixed"]
-    min_clearance: float
-    min_clearance_time: float
-    obstacle_clearance: dict[str, float] = field(default_factory=dict)
-    planning_time: float = 0.0
-    certificate: Certificate | None = None
-    route: Literal["local", "global"] = "local"
-    route_waypoints: np.ndarray | None = None
-    limiting: tuple[str, str | None] | None = None
-    energy_curve: EnergyCurve | None = None
-    reference_duration: float | None = None
-    self_clearance: float | None = None
-    min_self_clearance: float = float("inf")
-    self_pair_clearance: dict[str, float] = field(default_factory=dict)
-
-    def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
-                effort_margin: float = 0.0) -> RetimedPlan:
-        """The same path re-timed time-optimally by TOPP-RA within the velocity, acceleration and (``effort``)
-        effort limits (:func:`cfpath.retime.retime`): the configurations are those of this plan, so its clearance
-        certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`."""
-        return retimed_plan(self, method, gridpoints, effort, effort_margin)
-
-    @property
-    def duration(self) -> float:
-        """Trajectory duration [s]."""
-        return self.trajectory.duration
-
-    @property
-    def limit_check(self) -> MotionLimitCheck:
-        """The trajectory's peak acceleration and jerk per joint against the robot's limits, and which of them are
-        enforced (given limits) or only reported (the generic defaults); see :mod:`cfpath.limit_check`."""
-        return motion_limit_check(self.robot, self.trajectory)
-
-    @property
-    def windows(self) -> tuple[Window, ...]:
-        """The avoidance windows (obstacles served, t_s, T', amplitude vector)."""
-        return self.trajectory.windows
-
-    @property
-    def start(self) -> np.ndarray:
-        """Initial configuration [rad]."""
-        return self.trajectory.start
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Final configuration [rad]."""
-        return self.trajectory.goal
-
-    def __repr__(self) -> str:
-        return (f"Plan({self.mode} on {self.robot.name!r}, {self.duration:.4g} s, {len(self.windows)} window(s), "
-                f"certified >= {self.min_clearance:.4g} m (d0 {self.clearance:.4g} m), {self.route} route, "
-                f"planned in {1e3 * self.planning_time:.3g} ms)")
-
-    def summary(self) -> str:
-        """A readable table: the plan's numbers with their units, one row per avoidance window, one per obstacle."""
-        lines = [
-            (f"{self.mode} plan on {self.robot.name!r} ({self.route} route): {self.duration:.4g} s, "
-             f"{len(self.trajectory.times) - 2} via(s), planned in {1e3 * self.planning_time:.3g} ms"),
-            (f"certified clearance >= {self.min_clearance:.5g} m over the continuous motion "
-             f"(d0 = {self.clearance:.4g} m); sampled minimum at t = {self.min_clearance_time:.3f} s"),
-        ]
-        if self.windows:
-            header = ("window", "t_s [s]", "T' [s]", "|a| [rad]", "bump")
-            lines.append("{:>6}  {:>8}  {:>11}  {:>9}  {:<6}  obstacles".format(*header))
-            for k, w in enumerate(self.windows):
-                lines.append(f"{k:>6}  {w.t_start:>8.3f}  {w.period:>11.3f}  {float(np.linalg.norm(w.amplitude)):>9.4f}  "
-                             f"{w.bump:<6}  {', '.join(w.obstacles) or '-'}")
-        if self.obstacle_clearance:
-            width = max(len("obstacle"), *(len(name) for name in self.obstacle_clearance))
-            lines.append(f"{'obstacle':<{width}}  sampled minimum [m]")
-            lines.extend(f"{name:<{width}}  {d:.5g}" for name, d in self.obstacle_clearance.items())
-        return "\n".join(lines)
 
 
 def plan(
@@ -266,11 +152,7 @@ def plan(
         ValueError: Malformed arguments (shapes, non-finite numbers, non-positive duration...).
     """
     t_begin = time.perf_counter()
-    if not isinstance(robot, Robot):
-        raise ArgumentTypeError(f"robot must be a cfpath.Robot (cfpath.load_robot), got {type(robot).__name__}")
-    if not isinstance(scene, Scene):
-        raise ArgumentTypeError(f"scene must be a cfpath.Scene (cfpath.Scene([obstacles...])), got "
-                                f"{type(scene).__name__}")
+    check_types(robot, scene)
     if isinstance(duration, str):
         if start_state is not None:
             raise InvalidArgument(f"duration={duration!r} scales a trajectory that starts and ends at rest; from a "
@@ -278,19 +160,20 @@ def plan(
         t0 = finite_time(t0, "t0")
         if t0 != 0.0:
             scene = scene.shifted(t0)  # the candidate plans and the re-certification see the obstacles from t0 on
-        return _timed(robot, scene, start, goal, duration, clearance, max_duration, effort_margin, t_begin,
-                      {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
-                       "tolerance": tolerance, "certificate_tolerance": certificate_tolerance,
-                       "window_scale": window_scale, "ik_seed": ik_seed, "strategy": strategy,
-                       "fallback": fallback, "seed": seed, "self_clearance": self_clearance})
+        return searched_duration(
+            plan, robot, scene, start, goal, duration, clearance, max_duration, effort_margin, t_begin,
+            {"via": via, "stop": stop, "amplitude": amplitude, "period": period, "bump_kind": bump_kind,
+             "tolerance": tolerance, "certificate_tolerance": certificate_tolerance, "window_scale": window_scale,
+             "ik_seed": ik_seed, "strategy": strategy, "fallback": fallback, "seed": seed,
+             "self_clearance": self_clearance})
     if max_duration is not None or effort_margin:
         raise InvalidArgument("max_duration and effort_margin apply to duration=\"min-time\" or \"min-energy\" only, "
                          f"not to a given duration of {duration!r} s")
-    duration, clearance, tolerance, certificate_tolerance, window_scale, period = _checked_arguments(
+    duration, clearance, tolerance, certificate_tolerance, window_scale, period = checked_arguments(
         duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude, bump_kind)
     if start_state is not None:
-        start, velocity, acceleration = _start_state(robot, start, start_state, via)
-    q_start, vias, q_goal = _end_points(robot, start, goal, via, ik_seed)
+        start, velocity, acceleration = moving_start(robot, start, start_state, via)
+    q_start, vias, q_goal = end_points(robot, start, goal, via, ik_seed)
     points = np.array([q_start, *vias, q_goal])
     if start_state is not None:
         rest = np.zeros_like(q_start)
@@ -315,7 +198,7 @@ def plan(
     ends = end_distances(checker, points, nominal.times)
     if self_clearance is not None:
         check_self_clear(robot, zip(labels, points), self_clearance, stages, ends)
-    _check_clear(checker, scene.names, zip(labels, points), clearance, ends)
+    check_clear(checker, scene.names, zip(labels, points), clearance, ends)
     mode: Literal["optimised", "fixed"] = "fixed" if amplitude is not None else "optimised"
     if checker.n_obstacles == 0:
         cert = certify(checker, nominal)
@@ -374,135 +257,6 @@ def plan(
         failure = stages.translated(failure, self_clearance)
     if fallback is None or mode == "fixed":
         raise failure
-    return _global(robot, user_scene, points, duration, clearance, seed, failure, t_begin, fallback,
+    return global_plan(robot, user_scene, points, duration, clearance, seed, failure, t_begin, fallback,
                    bump_kind=bump_kind, tolerance=tolerance, certificate_tolerance=certificate_tolerance,
                    window_scale=window_scale, strategy=strategy, self_clearance=self_clearance)
-
-
-def _global(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float, seed: int,
-            failure: PlanningError, t_begin: float, fallback: str, **plan_kwargs) -> Plan:
-    """The fallback of :func:`plan`: a global route through ``points`` (start, vias, goal) that keeps the obstacles
-    and the self-collision pairs the plan keeps, then the certified trajectory through it. Raises the local
-    ``failure`` (with the route's reason) if no route is found."""
-    if fallback != "ompl":
-        raise InvalidArgument(f"fallback must be 'ompl' or None, got {fallback!r}")
-    # OMPL is imported on first use
-    from .global_route import find_route, plan_through, route_duration
-
-    pieces: list[np.ndarray] = []
-    try:
-        for a, b in itertools.pairwise(points):
-            # the iteration budget decides (deterministic); the time limit is only a safety net on a loaded host
-            waypoints = find_route(robot, scene, a, b, clearance, seed=seed, time_limit=120.0,
-                                   self_clearance=plan_kwargs.get("self_clearance")).waypoints
-            pieces.append(waypoints if not pieces else waypoints[1:])
-    except PlanningError as exc:
-        raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
-                            obstacle=failure.obstacle, amount=failure.amount) from exc
-    route = np.concatenate(pieces)
-    # resting at the vias if that fits the velocity limits (less energy), else moving through them (plan_through)
-    fits = {stop: route_duration(robot, route, stop=stop) <= duration for stop in (False, True)}
-    if not any(fits.values()):
-        needed = min(route_duration(robot, route, stop=stop) for stop in (False, True))
-        raise PlanningError(
-            f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
-            f"for the velocity limits (duration {duration:.4g} s)",
-            constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
-        )
-    result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
-    route.setflags(write=False)
-    return dataclasses.replace(result, route="global", route_waypoints=route,
-                               planning_time=time.perf_counter() - t_begin)
-
-
-def _timed(robot, scene, start, goal, mode, clearance, max_duration, effort_margin, t_begin, kwargs) -> Plan:
-    """:func:`plan` with ``duration="min-time"`` or ``"min-energy"`` (see :mod:`cfpath.planning.duration`)."""
-    if mode not in ("min-time", "min-energy"):
-        raise InvalidArgument(f'duration must be a number of seconds, "min-time" or "min-energy", got {mode!r}')
-    if max_duration is not None:
-        max_duration = positive(max_duration, "max_duration", "s")
-    elif mode == "min-energy":
-        raise InvalidArgument('duration="min-energy" needs max_duration= (the deadline [s])')
-    if not 0.0 <= float(effort_margin) < 1.0:
-        raise InvalidArgument(f"effort_margin must be in [0, 1), got {effort_margin!r}")
-    if kwargs["period"] is not None:
-        raise InvalidArgument(f"period is in seconds of a given duration: with duration={mode!r} leave it to the planner")
-    q_start, vias, q_goal = _end_points(robot, start, goal, kwargs["via"], kwargs["ik_seed"])
-    nominal = Trajectory.through(np.array([q_start, *vias, q_goal]), 1.0, stop=bool(kwargs["stop"]))
-    if kwargs["via"] is not None:
-        kwargs = {**kwargs, "via": np.array(vias)}
-    found = timed_plan(lambda T: plan(robot, scene, q_start, q_goal, T, clearance, **kwargs), robot, mode,
-                       max_duration, float(effort_margin), nominal, kwargs["certificate_tolerance"],
-                       kwargs["tolerance"])
-    return replace(found, planning_time=time.perf_counter() - t_begin)
-
-
-def _checked_arguments(duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude,
-                       bump_kind) -> tuple[float, float, float, float, float, float | None]:
-    """The numbers of :func:`plan`, checked (ValueError naming the argument otherwise)."""
-    duration = positive(duration, "duration", "s")
-    clearance = positive(clearance, "clearance", "m", allow_zero=True)
-    tolerance = positive(tolerance, "tolerance", "m")
-    certificate_tolerance = positive(certificate_tolerance, "certificate_tolerance", "m")
-    if certificate_tolerance >= 0.5 * tolerance:
-        raise InvalidArgument(
-            f"tolerance must exceed twice certificate_tolerance: got tolerance = {tolerance} m and "
-            f"certificate_tolerance = {certificate_tolerance} m (lower the latter, default 2.5e-4 m)"
-        )
-    window_scale = positive(window_scale, "window_scale")
-    if period is not None:
-        period = positive(period, "period", "s", minimum=MIN_STEP)
-        if period > duration:
-            raise InvalidArgument(f"period T' = {period} s is longer than the duration {duration} s")
-    if amplitude is not None:
-        amp = np.asarray(amplitude, dtype=float)
-        if amp.ndim > 1 or not np.isfinite(amp).all():
-            raise InvalidArgument(f"amplitude must be a finite scalar A or a vector of finite numbers [rad], got {amplitude!r}")
-    if bump_kind not in ("cosine", "smooth"):
-        raise InvalidArgument(f"bump_kind must be 'cosine' or 'smooth', got {bump_kind!r}")
-    return duration, clearance, tolerance, certificate_tolerance, window_scale, period
-
-
-def _end_points(robot: Robot, start, goal, via, ik_seed: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
-    """Start, vias and goal configurations [rad], checked (a 4×4 pose goal solved by inverse kinematics)."""
-    q_start = robot.check_configuration(start, "start")
-    q_goal = goal_configuration(robot, goal, q_start, seed=ik_seed)  # a configuration, 4×4 pose or ToolGoal
-    vias = [] if via is None else [robot.check_configuration(v, f"via[{k}]") for k, v in enumerate(np.atleast_2d(via))]
-    return q_start, vias, q_goal
-
-
-def _start_state(robot: Robot, start, start_state, via) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The start configuration, velocity and acceleration of ``start_state``, checked."""
-    try:
-        q, qd, qdd = start_state
-    except (TypeError, ValueError):
-        raise ValueError("start_state must be a tuple (q, qd, qdd) of three (nq,) arrays") from None
-    if via is not None:
-        raise ValueError("via is not supported with start_state (the nominal is one segment from the state)")
-    q = robot.check_configuration(q, "start_state[0]")
-    arrays = []
-    for k, (value, unit) in enumerate(((qd, "rad/s"), (qdd, "rad/s²")), start=1):
-        arr = np.asarray(value, dtype=float)
-        if arr.shape != q.shape or not np.isfinite(arr).all():
-            raise ValueError(f"start_state[{k}] must be {q.size} finite numbers [{unit}], got {value!r}")
-        arrays.append(arr)
-    if start is not None and not np.array_equal(np.asarray(start, dtype=float), q):
-        raise ValueError("start differs from start_state[0]: give one of them (start=None with start_state)")
-    return q, arrays[0], arrays[1]
-
-
-def _check_clear(checker, names: tuple[str, ...], labelled, clearance: float, distances: np.ndarray) -> None:
-    """Raise PlanningError if a labelled configuration is closer than the clearance to an obstacle (``distances``:
-    each configuration's row of :func:`end_distances`)."""
-    for (label, q), d in zip(labelled, distances):
-        if d.size and d.min() < clearance:
-            o = int(np.argmin(d))
-            link = checker.column_closest(q, o, gradient=False).link
-            raise PlanningError(
-                f"{label} is {d[o]:.4g} m from obstacle {names[o]!r} (link {link!r}), closer than the clearance "
-                f"{clearance:.4g} m by {clearance - d[o]:.3g} m",
-                constraint="clearance",
-                obstacle=names[o],
-                amount=float(clearance - d[o]),
-                link=link,
-            )

@@ -1,0 +1,130 @@
+""":class:`Plan`, the result of :func:`cfpath.plan`: the certified trajectory and what was planned around."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from ..certify import Certificate
+from ..limit_check import MotionLimitCheck, motion_limit_check
+from ..robot import Robot
+from ..scene import Scene
+from ..trajectory import Trajectory, Window
+from .duration import EnergyCurve, RetimedPlan, retimed_plan
+
+__all__ = ["Plan"]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned, certified trajectory.
+
+    Attributes:
+        robot: The robot planned for.
+        scene: The obstacles planned around.
+        trajectory: The collision-free trajectory (callable: ``q, qd, qdd = plan.trajectory(t)``).
+        nominal: The same segments without avoidance windows (the paper's "desired" path, for comparison).
+        clearance: The requested minimum distance d0 [m].
+        mode: ``"optimised"`` (amplitudes tuned so the minimum distance is d0) or ``"fixed"`` (user amplitude/period).
+        min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m]
+            (obstacles only).
+        min_clearance_time: Time at which the sampled minimum robot–obstacle distance occurs [s].
+        obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
+        planning_time: Wall time spent in :func:`cfpath.plan`, certificate included [s].
+        certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds; obstacles only).
+        self_clearance: The requested minimum distance between self-collision pairs [m] (None: not planned).
+        min_self_clearance: Certified lower bound over the whole continuous trajectory of the distance between every
+            pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs).
+        self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the minimum sampled distance [m].
+        route: ``"local"`` (the nominal deformed by avoidance windows, the paper's method) or ``"global"`` (the
+            local method failed and ``fallback="ompl"`` found a route: the trajectory runs through its via points).
+        route_waypoints: The global route's configurations ``(k, nq)`` [rad], start and goal included (``None`` for a
+            local plan).
+        limiting: With ``duration="min-time"`` or ``"min-energy"``: ``(limit, joint name)`` that set the duration
+            (``limit`` one of ``"velocity"``, ``"acceleration"``, ``"jerk"``, ``"effort"``; or ``("energy", None)``
+            when the least-energy duration is longer than the shortest one, ``("deadline", None)`` at
+            ``max_duration``); ``None`` for a given duration.
+        energy_curve: With ``duration="min-energy"``: energy, peak power and peak torque against the duration.
+        reference_duration: With ``duration="min-time"``/``"min-energy"``: the duration planned at before the
+            uniform scaling [s] (see :mod:`cfpath.planning.duration`).
+    """
+
+    robot: Robot
+    scene: Scene
+    trajectory: Trajectory
+    nominal: Trajectory
+    clearance: float
+    mode: Literal["optimised", "fixed"]
+    min_clearance: float
+    min_clearance_time: float
+    obstacle_clearance: dict[str, float] = field(default_factory=dict)
+    planning_time: float = 0.0
+    certificate: Certificate | None = None
+    route: Literal["local", "global"] = "local"
+    route_waypoints: np.ndarray | None = None
+    limiting: tuple[str, str | None] | None = None
+    energy_curve: EnergyCurve | None = None
+    reference_duration: float | None = None
+    self_clearance: float | None = None
+    min_self_clearance: float = float("inf")
+    self_pair_clearance: dict[str, float] = field(default_factory=dict)
+
+    def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
+                effort_margin: float = 0.0) -> RetimedPlan:
+        """The same path re-timed time-optimally by TOPP-RA within the velocity, acceleration and (``effort``)
+        effort limits (:func:`cfpath.retime.retime`): the configurations are those of this plan, so its clearance
+        certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`."""
+        return retimed_plan(self, method, gridpoints, effort, effort_margin)
+
+    @property
+    def duration(self) -> float:
+        """Trajectory duration [s]."""
+        return self.trajectory.duration
+
+    @property
+    def limit_check(self) -> MotionLimitCheck:
+        """The trajectory's peak acceleration and jerk per joint against the robot's limits, and which of them are
+        enforced (given limits) or only reported (the generic defaults); see :mod:`cfpath.limit_check`."""
+        return motion_limit_check(self.robot, self.trajectory)
+
+    @property
+    def windows(self) -> tuple[Window, ...]:
+        """The avoidance windows (obstacles served, t_s, T', amplitude vector)."""
+        return self.trajectory.windows
+
+    @property
+    def start(self) -> np.ndarray:
+        """Initial configuration [rad]."""
+        return self.trajectory.start
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Final configuration [rad]."""
+        return self.trajectory.goal
+
+    def __repr__(self) -> str:
+        return (f"Plan({self.mode} on {self.robot.name!r}, {self.duration:.4g} s, {len(self.windows)} window(s), "
+                f"certified >= {self.min_clearance:.4g} m (d0 {self.clearance:.4g} m), {self.route} route, "
+                f"planned in {1e3 * self.planning_time:.3g} ms)")
+
+    def summary(self) -> str:
+        """A readable table: the plan's numbers with their units, one row per avoidance window, one per obstacle."""
+        lines = [
+            (f"{self.mode} plan on {self.robot.name!r} ({self.route} route): {self.duration:.4g} s, "
+             f"{len(self.trajectory.times) - 2} via(s), planned in {1e3 * self.planning_time:.3g} ms"),
+            (f"certified clearance >= {self.min_clearance:.5g} m over the continuous motion "
+             f"(d0 = {self.clearance:.4g} m); sampled minimum at t = {self.min_clearance_time:.3f} s"),
+        ]
+        if self.windows:
+            header = ("window", "t_s [s]", "T' [s]", "|a| [rad]", "bump")
+            lines.append("{:>6}  {:>8}  {:>11}  {:>9}  {:<6}  obstacles".format(*header))
+            for k, w in enumerate(self.windows):
+                lines.append(f"{k:>6}  {w.t_start:>8.3f}  {w.period:>11.3f}  {float(np.linalg.norm(w.amplitude)):>9.4f}  "
+                             f"{w.bump:<6}  {', '.join(w.obstacles) or '-'}")
+        if self.obstacle_clearance:
+            width = max(len("obstacle"), *(len(name) for name in self.obstacle_clearance))
+            lines.append(f"{'obstacle':<{width}}  sampled minimum [m]")
+            lines.extend(f"{name:<{width}}  {d:.5g}" for name, d in self.obstacle_clearance.items())
+        return "\n".join(lines)
