@@ -188,13 +188,18 @@ class _QueryCounter:
 
 
 class _LayerRecorder:
-    """A :class:`cfpath.planning.Strategy` (cfpath's defaults) that records the layers a plan goes through."""
+    """A :class:`cfpath.planning.Strategy` (cfpath's defaults) that records the layers a plan goes through, with the
+    time and the distance queries (of ``counter``, if given) at each."""
 
-    def __init__(self) -> None:
+    def __init__(self, counter: _QueryCounter | None = None) -> None:
         from cfpath.planning import Strategy
 
-        self.events: list[str] = []
-        self.strategy = Strategy(observe=self.events.append)
+        self.events: list[tuple[str, float, int]] = []
+        self.counter = counter
+        self.strategy = Strategy(observe=self._note)
+
+    def _note(self, event: str) -> None:
+        self.events.append((event, time.perf_counter(), self.counter.count if self.counter is not None else 0))
 
     def clear(self) -> None:
         self.events.clear()
@@ -204,18 +209,35 @@ class _LayerRecorder:
         gave the plan, ``"rescue pass"`` if the second pass did, ``"rescue"`` if a window was rescued by sampling,
         ``"re-optimise"`` if a certificate dip was re-optimised (the last two in that layout), ``"failed"`` if no
         layout gave a plan."""
-        ev = self.events
+        ev = [e for e, _, _ in self.events]
         if "solved" not in ev:
             return ["failed"]
         k = max(i for i, e in enumerate(ev) if e.startswith("layout "))
         out = [ev[k]] + (["rescue pass"] if "rescue pass" in ev else [])
         return out + [extra for extra in ("rescue", "re-optimise") if extra in ev[k:]]
 
+    def costs(self, t_end: float, q_end: int) -> dict[str, tuple[float, int]]:
+        """Per layer of the last plan, the time [ms] and the distance queries spent in it: a layout from its event
+        to the next one (its windows' SQP and its first certificate), ``"re-optimise"`` its rounds, ``"rescue
+        pass"`` the whole second pass (``t_end``, ``q_end``: the plan's end; the scan before the first layout is in
+        none)."""
+        out: dict[str, tuple[float, int]] = {}
+        marks = [e for e in self.events if e[0] != "rescue"]
+        second = False
+        for (event, t, q), (_, t_next, q_next) in zip(marks, [*marks[1:], ("end", t_end, q_end)]):
+            second = second or event == "rescue pass"
+            if event == "solved":
+                continue
+            label = "rescue pass" if second else event
+            ms, n = out.get(label, (0.0, 0))
+            out[label] = (ms + 1e3 * (t_next - t), n + q_next - q)
+        return out
 
-def _layer_recorder() -> _LayerRecorder | None:
+
+def _layer_recorder(counter: _QueryCounter | None = None) -> _LayerRecorder | None:
     """A recorder of the heuristic layers, if this cfpath has injectable strategies (cfpath.planning)."""
     try:
-        return _LayerRecorder()
+        return _LayerRecorder(counter)
     except ImportError:
         return None
 
@@ -269,19 +291,23 @@ def random_scenes(seeds, ompl: bool = True) -> dict:
                 row["ompl_ms"] = 1e3 * (res.phases.get("plan", 0.0) + res.phases.get("simplify", 0.0))
             rows.append(row)
         # untimed second pass: queries per plan and the layers used (wrapping costs time, so not in the timed pass)
-        recorder = _layer_recorder()
+        counter = _QueryCounter()
+        recorder = _layer_recorder(counter)
         for task, scene, row in zip(tasks, scenes, rows):
             kwargs = {} if recorder is None else {"strategy": recorder.strategy}
             if recorder is not None:
                 recorder.clear()
-            with _QueryCounter() as counter:
+            counter.count = 0
+            with counter:
                 try:
                     cfpath.plan(robot, scene, task.start, task.goal, task.duration, task.clearance, **kwargs)
                 except cfpath.PlanningError:
                     pass
+                t_end = time.perf_counter()
             row["queries"] = counter.count
             if recorder is not None:
                 row["layers"] = recorder.summary()
+                row["layer_costs"] = recorder.costs(t_end, counter.count)
         out["robots"][name] = {"summary": _summary(rows, have_ompl), "scenes": rows}
     return out
 
@@ -313,7 +339,37 @@ def _summary(rows: list[dict], have_ompl: bool) -> dict:
         for layer in r.get("layers", ()):
             layers[layer] = layers.get(layer, 0) + 1
     s["layers"] = layers  # scenes whose plan ended in each layer (see _layer_recorder)
+    s["layer_table"] = layer_table(rows)
     return s
+
+
+#: the heuristic layers of the local method, in the order a plan reaches them
+LAYERS = ("layout 0", "re-optimise", "layout 1", "layout 2", "rescue pass")
+
+
+def layer_table(rows: list[dict]) -> list[dict]:
+    """What each heuristic layer buys (issue 13 item 5): per layer, the scenes it solved that the earlier layers did
+    not (``layout 0``: solved by the encounters' windows and their first certificate; ``re-optimise``: solved after
+    a re-optimisation round of the layout that gave the plan; ``layout 1``/``2``: by the merged / whole-trajectory
+    window in the first pass; ``rescue pass``: by the second pass with sampling rescue), the scenes that reached it,
+    and the time [ms] and distance queries spent in it over all scenes (from the untimed counting pass)."""
+    out = []
+    for layer in LAYERS:
+        solved = 0
+        for r in rows:
+            used = r.get("layers", [])
+            if "failed" in used or not used:
+                continue
+            if layer == "rescue pass":
+                solved += "rescue pass" in used
+            elif layer == "re-optimise":
+                solved += "re-optimise" in used and "rescue pass" not in used
+            else:
+                solved += used[0] == layer and "re-optimise" not in used and "rescue pass" not in used
+        costs = [r["layer_costs"][layer] for r in rows if layer in r.get("layer_costs", {})]
+        out.append({"layer": layer, "solved": solved, "reached": len(costs),
+                    "ms": float(sum(c[0] for c in costs)), "queries": int(sum(c[1] for c in costs))})
+    return out
 
 
 def plot(curves: dict[str, list[dict]], path) -> None:
@@ -376,8 +432,11 @@ def main(argv: list[str] | None = None) -> dict:
         cols += [("ompl_solved", "d"), ("ompl_median_ms", ".2f"), ("ratio_of_medians", ".2f"), ("median_ratio", ".2f")]
     print(table(random_rows, cols))
     for row in random_rows:
-        if row["layers"]:
-            print(f"{row['robot']}: scenes per layer used: {row['layers']}")
+        if row["layer_table"]:
+            print(f"\n{row['robot']}: what each heuristic layer buys (solved: scenes it solved that the earlier "
+                  "layers did not; ms, queries: spent in it over all scenes, untimed counting pass)")
+            print(table(row["layer_table"], [("layer", ""), ("solved", "d"), ("reached", "d"), ("ms", ".0f"),
+                                             ("queries", "d")]))
     if args.random_only:
         return random_result
 
