@@ -15,6 +15,7 @@ from .encounters import Encounter, window_spans
 from .window import GRID, MAX_GRID, WindowProblem
 
 if TYPE_CHECKING:
+    from .solver import SolverBudget
     from .strategy import Strategy
 
 __all__ = ["Span", "build_windows", "grid_size", "shortfall", "window_layouts"]
@@ -57,7 +58,8 @@ def grid_size(period: float, spacing: float | None) -> int:
 
 def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: str, amplitude, bump_kind: Bump,
                    clearance: float, low: float, high: float, scan, spacing: float | None, tried: dict,
-                   strategy: Strategy, rescue: bool = False) -> tuple[list[Window], list[tuple[WindowProblem, set[int]]]]:
+                   strategy: Strategy, rescue: bool = False, budget: SolverBudget | None = None
+                   ) -> tuple[list[Window], list[tuple[WindowProblem, set[int]]]]:
     """One window per span: the user's amplitude (fixed mode) or the optimised one (on a grid of ``GRID`` samples,
     or as many as ``spacing`` [s] asks, up to ``MAX_GRID``).
 
@@ -66,7 +68,8 @@ def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: 
     :func:`plan`) a recorded window is not optimised again (its amplitude is reused, or :func:`rescue_window` is
     tried once for it), and a new one whose SQP fails is rescued at once. Without it every window is optimised
     afresh: Coal's distance queries keep warm-start guesses, so a recorded result need not be what a new run gives,
-    and the plans the SQP finds must not depend on the layouts tried before.
+    and the plans the SQP finds must not depend on the layouts tried before. ``budget``: passed to the solver (only
+    when given, so that a solver without that keyword still works without one).
     """
     names = scene.names
     windows: list[Window] = []
@@ -89,7 +92,10 @@ def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: 
                 problem = WindowProblem(robot, scene, nominal, t0, T, bump_kind, key[3], scan)
                 rescued, error = False, None
                 try:
-                    a, served = strategy.solver(problem, served, clearance, low, high, names)
+                    if budget is None:
+                        a, served = strategy.solver(problem, served, clearance, low, high, names)
+                    else:
+                        a, served = strategy.solver(problem, served, clearance, low, high, names, budget=budget)
                 except PlanningError as exc:
                     a, error = None, (exc, exc.__traceback__)
             if a is None and rescue and not rescued and strategy.rescue is not None:

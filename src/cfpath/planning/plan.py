@@ -25,12 +25,15 @@ from .layouts import build_windows, shortfall
 from .limits import check_limits
 from .result import Plan
 from .self_collision import check_self_clear, end_distances, named_link, planning_scene, scan_seed
+from .solver import SolverBudget
 from .strategy import DEFAULT_STRATEGY, Strategy
 
 __all__ = ["Plan", "plan"]
 
 #: samples of the nominal's first scan
 SCAN_SAMPLES = 65
+#: with a fallback: the window solver's budget over the local pass [grid queries] (see :class:`SolverBudget`)
+LOCAL_BUDGET = 10**12
 
 
 def plan(
@@ -219,10 +222,12 @@ def plan(
     # the layouts in turn (a layout fails if a window cannot be optimised or its certificate cannot be brought to
     # the clearance); if every one fails, once more with each window whose solver fails rescued
     layouts = list(strategy.layouts(encounters, duration, period, window_scale, mode))
-    # (with a fallback the local method gets one pass: where no layout clears without rescue, the global route
-    # is cheaper than the sampling rescue; a budget of passes, not of time, so the plan stays a function of its inputs)
-    early_exit = fallback is not None and not getattr(checker, "timed", False)
+    # (with a fallback the local method gets one pass, and its window solver a budget of LOCAL_BUDGET grid queries:
+    # where no layout clears within them, the global route is the cheaper way on; a budget of work, not of time,
+    # so the plan stays a function of its inputs)
+    early_exit = fallback is not None and not getattr(checker, "timed", False) and mode == "optimised"
     passes = (False,) if mode == "fixed" or strategy.rescue is None or early_exit else (False, True)
+    budget = SolverBudget(LOCAL_BUDGET) if early_exit else None
     failure: PlanningError | None = None
     tried: dict = {}
     for rescue in passes:
@@ -231,8 +236,8 @@ def plan(
         for k, (spans, spacing) in enumerate(layouts):
             strategy.note(f"layout {k}")
             try:
-                windows, problems = build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind,
-                                                  clearance, low, high, scan, spacing, tried, strategy, rescue)
+                windows, problems = build_windows(robot, scene, nominal, spans, mode, amplitude, bump_kind, clearance,
+                                                  low, high, scan, spacing, tried, strategy, rescue, budget)
                 traj, cert = certifier.certified(windows, problems, rescue)
             except PlanningError as exc:
                 if exc.constraint != "clearance":

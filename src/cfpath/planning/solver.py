@@ -4,6 +4,7 @@ scales a feasible amplitude into the band."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,12 +21,41 @@ from .window import (
     candidate_pairs,
 )
 
-__all__ = ["band_search", "optimise_window"]
+__all__ = ["SolverBudget", "band_search", "optimise_window"]
+
+#: an SQP iterate within this fraction of its norm of the one two or three steps before ends the iterations
+CYCLE = 0.02
+
+
+@dataclass
+class SolverBudget:
+    """A deterministic budget of the window solver's work over one plan request (made by :func:`cfpath.plan` for
+    each call, never shared between calls): the distance-grid entries its window evaluations compute (the queries
+    of each :meth:`WindowProblem.minima`), not wall time, so that a plan stays a function of its inputs.
+
+    Attributes:
+        queries: The entries allowed.
+        spent: The entries computed so far.
+    """
+
+    queries: int
+    spent: int = 0
+
+    def charge(self, problem: WindowProblem) -> None:
+        """Add the entries of ``problem``'s last evaluation."""
+        last = getattr(problem, "last", None)
+        if last is not None:
+            self.spent += int(last[3].sum())
+
+    @property
+    def exhausted(self) -> bool:
+        """Whether the budget is spent."""
+        return self.spent >= self.queries
 
 
 def optimise_window(problem: WindowProblem, served: set[int], clearance: float, low: float, high: float,
                      names: tuple[str, ...], max_iterations: int = 30,
-                     start: np.ndarray | None = None) -> tuple[np.ndarray, set[int]]:
+                     start: np.ndarray | None = None, budget: SolverBudget | None = None) -> tuple[np.ndarray, set[int]]:
     """Smallest amplitude vector for which every served obstacle's window minimum is >= ``low`` and the binding ones
     lie in ``[low, high]``, within the joint position and velocity limits.
 
@@ -38,7 +68,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     back towards the last iterate short of the band. If the iterations run out with none in the band but one that
     clears every obstacle above it, the amplitude is searched on the segment from no deviation to that iterate
     (:func:`band_search`): a feasible answer is never one farther than the band. ``start``: the first iterate
-    (default zero).
+    (default zero). ``budget``: the plan's solver budget (:class:`SolverBudget`), charged per window evaluation;
+    once it is spent the iterations stop as if they had run out (a PlanningError unless an iterate is feasible).
     """
     nq = problem.robot.nq
     lb, ub = problem.amplitude_box()
@@ -67,13 +98,18 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         served.update(below)
         return not below
 
+    history: list[np.ndarray] = []  # the last iterates the steps led to (see _cycling)
     for _ in range(max_iterations):
+        if budget is not None and budget.exhausted:
+            break
         skip = sorted(lazy - served)
         if skip:
             mins, candidates = problem.minima(a, high + CONSTRAINT_BAND, skip)
             mins[skip] = np.inf  # not computed: only their bounds, which are checked at the end
         else:
             mins, candidates = problem.minima(a, high + CONSTRAINT_BAND)
+        if budget is not None:
+            budget.charge(problem)
         served |= set((mins < low).nonzero()[0].tolist())
         active = sorted(served)
         worst = min(active, key=lambda o: mins[o]) if active else int(np.argmin(mins))
@@ -157,6 +193,9 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if norm > MAX_STEP:  # a poor linearisation must not throw the arm across the workspace
             step *= MAX_STEP / norm
         a = np.minimum(np.maximum(a + step, lb), ub)
+        if _cycling(a, history):
+            break  # the iterates came back to where they were: more of the same steps cannot change the result
+        history = [*history[-2:], a.copy()]
     if best is not None:
         # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
         # in a and below the band at a = 0, so somewhere between the two it lies in the band
@@ -164,7 +203,11 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if a_band is None:
             clear_of_lazy(best[1])  # (a self column below the band joins the served ones for a re-optimisation)
         return (best[1] if a_band is None else a_band), served
-    assert closest is not None
+    if closest is None:  # the budget was spent before the first evaluation
+        raise PlanningError(
+            f"the local method's budget of {budget.queries if budget else 0} window queries was spent before the "
+            f"window [{problem.t_s:.3f}, {problem.t_s + problem.period:.3f}] s could be optimised",
+            constraint="clearance")
     distance, a_closest, worst = closest
     if distance >= clearance:
         # clear of the clearance at the samples, short of the margin the certificate wants: let it decide
@@ -183,6 +226,14 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         k = int(np.argmin(np.where(need[:, worst], D[:, worst], np.inf)))
         error.where = (worst, problem.q_nom[k] + problem.b[k] * a_last)  # type: ignore[attr-defined]
     raise error
+
+def _cycling(a: np.ndarray, history: list[np.ndarray]) -> bool:
+    """Whether the iterate ``a`` is back within ``CYCLE`` (relative) of the one two or three steps before: the SQP's
+    linearisations alternate between a few iterates (a 2- or 3-cycle, each step undoing the last), so the remaining
+    iterations would only repeat them; the solver then ends as if they had run out (the band search from the best
+    feasible iterate, or the failure of the closest one)."""
+    scale = max(math.sqrt(float(a @ a)), 1e-3)
+    return any(float(np.abs(a - h).max()) <= CYCLE * scale for h in history[-3:-1])
 
 def band_search(problem: WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                  short: tuple[float, np.ndarray] | None, low: float, high: float,

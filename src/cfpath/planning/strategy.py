@@ -15,7 +15,7 @@ import numpy as np
 from .encounters import Encounter
 from .fallbacks import rescue_window
 from .layouts import Span, window_layouts
-from .solver import optimise_window
+from .solver import SolverBudget, optimise_window
 from .window import WindowProblem
 
 __all__ = ["DEFAULT_STRATEGY", "LayoutGenerator", "Strategy", "WindowRescue", "WindowSolver"]
@@ -25,9 +25,12 @@ class WindowSolver(Protocol):
     """Finds a window's amplitude vector (see :func:`~cfpath.planning.solver.optimise_window`)."""
 
     def __call__(self, problem: WindowProblem, served: set[int], clearance: float, low: float, high: float,
-                 names: tuple[str, ...], *, start: np.ndarray | None = None) -> tuple[np.ndarray, set[int]]:
+                 names: tuple[str, ...], *, start: np.ndarray | None = None,
+                 budget: SolverBudget | None = None) -> tuple[np.ndarray, set[int]]:
         """The amplitude [rad] whose window minima are in ``[low, high]`` [m] and the obstacles served; raises
-        :class:`~cfpath.PlanningError` (constraint ``"clearance"``) if it finds none. ``start``: warm start."""
+        :class:`~cfpath.PlanningError` (constraint ``"clearance"``) if it finds none. ``start``: warm start.
+        ``budget``: the plan's work budget (:class:`~cfpath.planning.solver.SolverBudget`), passed only with a
+        fallback (a solver without this keyword works without one)."""
         ...
 
 
