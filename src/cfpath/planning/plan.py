@@ -32,8 +32,12 @@ __all__ = ["Plan", "plan"]
 
 #: samples of the nominal's first scan
 SCAN_SAMPLES = 65
-#: with a fallback: the window solver's budget over the local pass [grid queries] (see :class:`SolverBudget`)
-LOCAL_BUDGET = 10**12
+#: with a fallback: the window solver's budget over the local pass [grid queries] (see :class:`SolverBudget`).
+#: Measured (issue 18): the local solves of the random scenes (seeds 0-199 and 1000-1199, 3 robots, 1190 with a
+#: fallback) spent at most 22,921 (p99 ~9,000); the bench_global clutter/shelf scenes whose local pass fails
+#: (arm6 and UR5, seeds 0-7: 25 of 64) spent 6,000-37,600, so the budget cuts 10 % of their time, and sends 2 local
+#: solves there (28,800 and 27,500) to the global route
+LOCAL_BUDGET = 25_000
 
 
 def plan(
@@ -129,7 +133,8 @@ def plan(
             route's via points at the same ``duration`` (resting at each, or moving through them where only that
             fits the velocity limits; a route too long for both raises ``velocity_limit`` saying the duration it
             needs). The local method then gets one pass over its layouts, without the
-            sampling rescue pass. ``None`` (default): the rescue pass, then raise. Not with moving obstacles (the
+            sampling rescue pass, and its window solver a budget of ``LOCAL_BUDGET`` grid queries (counted, not
+            timed: see :class:`~cfpath.planning.solver.SolverBudget`). ``None`` (default): the rescue pass, then raise. Not with moving obstacles (the
             route is searched in a still scene): the local failure is raised.
         seed: Seed of the global route's search (same inputs and seed, same plan).
         self_clearance: Minimum distance kept between every pair of ``robot.self_collision_pairs`` [m], certified
