@@ -56,6 +56,7 @@ except ImportError:  # run as a script
 
 import cfpath
 from cfpath.planning import global_route as gr
+from cfpath.planning import route_checks
 
 CLEARANCE = _tasks.CLEARANCE
 #: The self clearance cfpath keeps (its default) [m]; the peers' outputs are re-checked against it.
@@ -200,7 +201,7 @@ def _self_min(robot, traj, samples: int = 401) -> float:
     return float(min(np.min(robot.self_distances(x)) for x in q)) if robot.self_collision_pairs else math.inf
 
 
-def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
+def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer, candidates: int = 1) -> dict:
     start, goal, D = QUERIES[robot_name]
     try:
         obstacles = make_scene(robot_name, robot, kind, seed)
@@ -219,7 +220,8 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
     t0 = time.perf_counter()
     glob = None
     try:
-        route = gr.find_route(robot, scene, start, goal, CLEARANCE, seed=seed, time_limit=ROUTE_TIME_LIMIT)
+        route = gr.find_route(robot, scene, start, goal, CLEARANCE, seed=seed, time_limit=ROUTE_TIME_LIMIT,
+                              candidates=candidates)
         t1 = time.perf_counter()
         T = max(D, 1.05 * gr.route_duration(robot, route.waypoints))
         glob = gr.plan_through(robot, scene, route.waypoints, T, CLEARANCE)
@@ -229,6 +231,8 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
                          "route_length": route.length, "raw_length": route.raw_length, "duration": T,
                          "windows": len(glob.windows), "certified": glob.min_clearance,
                          "iterations": route.iterations, "evaluations": route.evaluations,
+                         "search_time": route.search_time, "shortcut_time": route.shortcut_time,
+                         "gravity_work": route.gravity_work, "chosen_seed": route.chosen_seed,
                          "waypoints": np.asarray(route.waypoints).tolist()}
     except cfpath.PlanningError as exc:
         rec["global"] = {"ok": False, "time": time.perf_counter() - t0, "error": str(exc)[:200]}
@@ -244,6 +248,8 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer) -> dict:
     res = ompl.plan(start, goal, seed + 1)
     rec["ompl"] = {"ok": res.trajectory is not None, "time": res.time, "phases": res.phases,
                    "waypoints": None if res.waypoints is None else len(res.waypoints), "error": res.error}
+    if res.waypoints is not None:  # the quasi-static work of OMPL's simplified path, as the route's [J]
+        rec["ompl"]["gravity_work"] = route_checks.gravity_work(robot, np.asarray(res.waypoints))
     ompl_traj = res.resample(1e-3) if res.resample is not None and res.trajectory is not None else res.trajectory
     rp_traj = None
     if timer is not None:  # roboplan RRT-Connect + shortcut + TOPP-RA, its scene built outside the timing
@@ -298,6 +304,10 @@ def summarise(records: list[dict]) -> list[dict]:
             "t_fb_ms": 1e3 * _med(fb_times), "t_glob_ms": 1e3 * _med([r["global"]["time"] for r in recs if r["global"]["ok"]]),
             "t_ompl_ms": 1e3 * _med(om_times),
             "x_ompl": _med(fb_times) / _med(om_times) if om_times else float("nan"),
+            # the route alone (search, shortcut, certified trajectory) over OMPL + simplify + timing, per scene
+            "x_glob": _med([r["global"]["time"] / r["ompl"]["time"] for r in recs if r["global"]["ok"] and r["ompl"]["ok"]]),
+            "W_glob": _med([r["global"].get("gravity_work") for r in both]),
+            "W_ompl": _med([r["ompl"].get("gravity_work") for r in both]),
             "vias": _med([r["global"]["vias"] for r in recs if r["global"]["ok"]]),
             "len_glob": _med([r["global"]["metrics"]["path_length"] for r in both]),
             "len_ompl": _med([r["ompl"]["metrics_at_global"]["path_length"] for r in both]),
@@ -318,8 +328,8 @@ def summarise(records: list[dict]) -> list[dict]:
 
 
 COLUMNS = [("robot", "s"), ("scenes", "s"), ("local", "s"), ("local+fb", "s"), ("global", "s"), ("ompl", "s"),
-           ("t_fb_ms", ".0f"), ("t_glob_ms", ".0f"), ("t_ompl_ms", ".0f"), ("x_ompl", ".2f"), ("vias", ".0f"),
-           ("len_glob", ".2f"), ("len_ompl", ".2f"), ("E_glob", ".2f"), ("E_ompl", ".2f"), ("jerk_glob", ".1f"),
+           ("t_fb_ms", ".0f"), ("t_glob_ms", ".0f"), ("t_ompl_ms", ".0f"), ("x_ompl", ".2f"), ("x_glob", ".2f"), ("vias", ".0f"),
+           ("len_glob", ".2f"), ("len_ompl", ".2f"), ("E_glob", ".2f"), ("E_ompl", ".2f"), ("W_glob", ".1f"), ("W_ompl", ".1f"), ("jerk_glob", ".1f"),
            ("jerk_ompl", ".1f"), ("rp", "s"), ("E_rp", ".2f"), ("jerk_rp", ".1f"), ("nonstop", "s"),
            ("certified", "s"), ("ompl_self", "s")]
 
@@ -330,6 +340,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed0", type=int, default=0)
     parser.add_argument("--robots", nargs="+", default=list(QUERIES), choices=list(QUERIES))
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=list(KINDS))
+    parser.add_argument("--candidates", type=int, default=1,
+                        help="routes compared by find_route in the global row (default 1, find_route's default)")
     args = parser.parse_args(argv)
     sim, why = _try_simulation()
     if sim is None:
@@ -351,7 +363,7 @@ def main(argv: list[str] | None = None) -> dict:
         ompl_timing[robot_name] = "roboplan TOPP-RA (Hermite)" if timer is not None else "rest-to-rest quintics"
         for kind in args.kinds:
             for seed in range(args.seed0, args.seed0 + args.seeds):
-                rec = run_scene(robot_name, robot, kind, seed, sim, timer)
+                rec = run_scene(robot_name, robot, kind, seed, sim, timer, args.candidates)
                 records.append(rec)
                 if "skipped" in rec:
                     print(f"{robot_name:6s} {kind:10s} seed {seed:2d}: skipped ({rec['skipped']})", flush=True)
@@ -363,6 +375,7 @@ def main(argv: list[str] | None = None) -> dict:
     print()
     print(table(rows, COLUMNS))
     payload = {"clearance": CLEARANCE, "padding": gr.DEFAULT_PADDING, "seeds": args.seeds,
+               "candidates": args.candidates, "robots": args.robots,
                "queries": {k: {"start": v[0].tolist(), "goal": v[1].tolist(), "duration": v[2]}
                            for k, v in QUERIES.items()},
                "ompl_timing": ompl_timing,

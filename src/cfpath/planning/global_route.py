@@ -51,7 +51,7 @@ from ..scene import Scene
 from ..trajectory import Trajectory
 from .limits import polynomial_excess
 from .plan import Plan, plan
-from .route_checks import Validity, path_length, shortcut
+from .route_checks import Validity, gravity_work, path_length, shortcut
 from .self_collision import planning_scene
 from .strategy import DEFAULT_STRATEGY
 
@@ -86,6 +86,8 @@ class Route:
         evaluations: Robot–obstacle distance evaluations (one obstacle at one configuration) in all.
         iterations: RRT-Connect tree extensions.
         self_padding: The extra margin every waypoint keeps between the self-collision pairs [m].
+        gravity_work: Quasi-static work of the route [J] (:func:`cfpath.planning.route_checks.gravity_work`).
+        chosen_seed: The seed of the search whose route this is (``seed + k`` for the k-th of ``candidates``).
     """
 
     waypoints: np.ndarray
@@ -98,6 +100,8 @@ class Route:
     evaluations: int
     iterations: int
     self_padding: float = 0.0
+    gravity_work: float = math.nan
+    chosen_seed: int = 0
 
     @property
     def length(self) -> float:
@@ -195,6 +199,7 @@ def find_route(
     step: float | None = DEFAULT_STEP,
     self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
     self_padding: float = DEFAULT_SELF_PADDING,
+    candidates: int = 1,
 ) -> Route:
     """Search a collision-free joint-space route with OMPL's RRT-Connect, then shortcut it deterministically.
 
@@ -219,6 +224,10 @@ def find_route(
         step: RRT-Connect's range, the longest tree extension [rad] (Euclidean); None: OMPL's default, a fifth of
             the joint-limit box's diagonal (2.2 rad for arm6, 6 rad for the UR5's ±2π joints: its routes then wander
             and come out twice as long).
+        candidates: How many searches (seeds ``seed``, ``seed + 1``, ...) to shortcut and compare: the route of
+            least quasi-static work (:func:`cfpath.planning.route_checks.gravity_work`, a proxy of the energy of a
+            slow motion; ties: the first) is returned. Each search has the full budget; a search cut by the time
+            limit ends the comparison. Deterministic for a fixed seed.
 
     Returns:
         The route.
@@ -258,29 +267,48 @@ def find_route(
     validity = Validity(model, clearance, np.where(np.arange(len(names)) < n_scene, padding, self_padding))
 
     t0 = time.perf_counter()
-    raw: np.ndarray | None
+    if int(candidates) < 1:
+        raise InvalidArgument(f"candidates must be a positive integer, got {candidates!r}")
+    search_time = shortcut_time = 0.0
+    iterations = 0
+    best: tuple[float, np.ndarray, np.ndarray, int] | None = None  # (work, waypoints, raw, seed)
     if validity.motion(q_start, q_goal):
-        raw, iterations = np.array([q_start, q_goal]), 0
+        raw = np.array([q_start, q_goal])
+        best = (gravity_work(robot, raw), raw.copy(), raw, int(seed))
+        search_time = time.perf_counter() - t0
     else:
-        raw, iterations = _search(robot, validity, q_start, q_goal, int(seed), time_limit, int(max_iterations),
-                                    None if step is None else positive(step, "step", "rad"))
-    t1 = time.perf_counter()
-    if raw is None:
-        cut = "the time limit" if iterations <= max_iterations else "the iteration budget"
+        for k in range(int(candidates)):
+            t1 = time.perf_counter()
+            found, n_ext = _search(robot, validity, q_start, q_goal, int(seed) + k, time_limit, int(max_iterations),
+                                   None if step is None else positive(step, "step", "rad"))
+            t2 = time.perf_counter()
+            search_time += t2 - t1
+            iterations += n_ext
+            if found is None:
+                if n_ext <= max_iterations:  # cut by the time limit: the next searches would be too
+                    break
+                continue
+            found[0], found[-1] = q_start, q_goal  # exactly the caller's configurations
+            waypoints = shortcut(found, validity.motion, shortcut_rounds)
+            work = gravity_work(robot, waypoints)
+            shortcut_time += time.perf_counter() - t2
+            if best is None or work < best[0]:
+                best = (work, waypoints, found, int(seed) + k)
+    if best is None:
+        elapsed = time.perf_counter() - t0
+        cut = "the time limit" if iterations <= max_iterations * int(candidates) else "the iteration budget"
         raise PlanningError(
             f"RRT-Connect found no route from start to goal keeping {clearance + padding:.4g} m (clearance "
             f"{clearance:.4g} m + padding {padding:.4g} m) from every obstacle within {cut} ({iterations} tree "
-            f"extensions, {t1 - t0:.3g} s; time_limit = {time_limit:g} s, max_iterations = {max_iterations}); "
+            f"extensions, {elapsed:.3g} s; time_limit = {time_limit:g} s, max_iterations = {max_iterations}); "
             f"try another seed, a larger budget or a smaller padding",
             constraint="clearance",
         )
-    raw[0], raw[-1] = q_start, q_goal  # exactly the caller's configurations
-    waypoints = shortcut(raw, validity.motion, shortcut_rounds)
-    t2 = time.perf_counter()
+    work, waypoints, raw, chosen = best
     waypoints.setflags(write=False)
     raw.setflags(write=False)
-    return Route(waypoints, raw, clearance, padding, int(seed), t1 - t0, t2 - t1, validity.evaluations, iterations,
-                 self_padding if n_scene < len(names) else 0.0)
+    return Route(waypoints, raw, clearance, padding, int(seed), search_time, shortcut_time, validity.evaluations,
+                 iterations, self_padding if n_scene < len(names) else 0.0, work, chosen)
 
 
 def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, seed: int = 0,

@@ -23,11 +23,15 @@ cfpath's distance model, and the deterministic shortcutter (:mod:`cfpath.plannin
 from __future__ import annotations
 
 import heapq
+import itertools
 from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["Validity", "path_length", "shortcut"]
+__all__ = ["Validity", "gravity_work", "path_length", "shortcut"]
+
+#: Where an evaluation of a motion check is placed past the start of its gap, in radii of the last evaluation.
+_LEAP = 0.8
 
 
 class Validity:
@@ -36,8 +40,9 @@ class Validity:
     Per-call state only (a cache of the distances of the configurations already evaluated in full, counters).
     """
 
-    def __init__(self, model, clearance: float, padding: float | np.ndarray) -> None:
+    def __init__(self, model, clearance: float, padding: float | np.ndarray, two_sided: bool = True) -> None:
         self.model = model
+        self.two_sided = two_sided
         self.clearance = clearance
         self.n_obstacles = int(model.n_obstacles)
         # per column, the distance every evaluation must keep [m]: clearance + that column's padding
@@ -84,11 +89,36 @@ class Validity:
             covered = np.where(rates > 0.0, (d_a - c) / rates, np.inf).tolist()  # column o keeps c on [0, covered]
             tail = np.where(rates > 0.0, 1.0 - (d_b - c) / rates, -np.inf).tolist()  # ... and on [tail, 1]
         lipschitz = rates.tolist()
-        # the open obstacles, least covered first (ties by index: deterministic)
-        heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
-        heapq.heapify(heap)
         column = self.model.distance_column
         threshold = self.thresholds.tolist()
+        if not self.two_sided:
+            return self._advance(a, delta, covered, tail, lipschitz, column, threshold)
+        # the open gaps (start, end, column, the radius guess), lowest start first (ties by column: deterministic)
+        heap = [(s, tail[o], o, s) for o, s in enumerate(covered) if s < tail[o]]
+        heapq.heapify(heap)
+        while heap:
+            lo, hi, o, guess = heapq.heappop(heap)
+            # one evaluation keeps column o at least c away on [x - r, x + r] (r = (d - c) / L): placed a guessed
+            # radius past the gap's start (the last radius of this column), it covers up to twice what a step of
+            # one-sided advancement covers
+            x = lo + min(_LEAP * guess, 0.5 * (hi - lo))
+            d = float(column((a + x * delta)[None, :], o)[0])
+            self.evaluations += 1
+            if d < threshold[o]:
+                return False
+            r = (d - c) / lipschitz[o]
+            if x - r > lo:
+                heapq.heappush(heap, (lo, x - r, o, r))
+            if x + r < hi:
+                heapq.heappush(heap, (x + r, hi, o, r))
+        return True
+
+    def _advance(self, a, delta, covered, tail, lipschitz, column, threshold) -> bool:
+        """One-sided conservative advancement (each evaluation steps past the last covered point; the A/B
+        reference of the two-sided placement, ``two_sided=False``)."""
+        c = self.clearance
+        heap = [(s, o) for o, s in enumerate(covered) if s < tail[o]]
+        heapq.heapify(heap)
         while heap:
             s, o = heap[0]
             d = float(column((a + s * delta)[None, :], o)[0])
@@ -104,7 +134,31 @@ class Validity:
 
 
 def path_length(p: np.ndarray) -> float:
+    """Euclidean joint-space length of the polyline ``p`` ``(k, nq)`` [rad]."""
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def gravity_work(robot, p: np.ndarray, samples: int = 16) -> float:
+    """Quasi-static work of the polyline ``p`` ``(k, nq)`` [J]: ``Σ_j ∫ |g_j(q)| |dq_j|`` along it (g: the
+    generalised gravity, midpoint rule with ``samples`` points per segment).
+
+    The energy the benchmarks measure (``∫ Σ_j |τ_j q̇_j| dt``, drives that do not regenerate) tends to it when the
+    motion is slow, whatever its timing (a rest-to-rest segment's joint velocities keep their sign): lifting a link
+    and lowering it again both cost. On the arm6 routes of ``bench_global`` it is within 0–10 % of the tracked energy
+    at their 10 s duration, except where the trajectory keeps moving through its vias.
+    """
+    import pinocchio as pin
+
+    model = robot.model
+    data = model.createData()
+    s = (np.arange(samples) + 0.5) / samples
+    work = 0.0
+    for a, b in itertools.pairwise(p):
+        delta = b - a
+        for x in s:
+            g = pin.computeGeneralizedGravity(model, data, a + x * delta)
+            work += float(np.abs(g * delta).sum()) / samples
+    return work
 
 
 def shortcut(points: np.ndarray, valid: Callable[[np.ndarray, np.ndarray], bool], rounds: int = 3,
