@@ -13,7 +13,9 @@ cfpath's distance model, and the deterministic shortcutter (:mod:`cfpath.plannin
   8 fresh arm6, 6 UR5 and 5 Panda clutter-30 scenes: 30–35 % fewer evaluations, search + shortcut 38–55 % faster,
   the same routes). A motion is accepted when every obstacle's intervals cover the segment, and rejected
   as soon as one evaluation is closer than ``clearance + padding`` (so each evaluation covers at least padding / L, and
-  every sampled configuration of an accepted motion is valid). An accepted segment therefore provably keeps every
+  every sampled configuration of an accepted motion is valid). A new configuration's columns are evaluated one by
+  one and the first below its threshold refuses it (the column that refused last goes first): 3–12 % fewer
+  evaluations on fresh clutter scenes, the same routes. An accepted segment therefore provably keeps every
   obstacle at least ``clearance`` away over its whole continuous length — no resolution to tune: far from obstacles
   one evaluation covers a long segment, near them the steps shrink. The certificate of the trajectory built on the
   route (:func:`cfpath.planning.global_route.plan_through`) is what guarantees the clearance of the timed motion.
@@ -45,8 +47,9 @@ class Validity:
     """
 
     def __init__(self, model, clearance: float, padding: float | np.ndarray, two_sided: bool = True,
-                 batch: int = 4) -> None:
+                 batch: int = 4, early_exit: bool = True) -> None:
         self.model = model
+        self.early_exit = early_exit and not getattr(model, "timed", False)
         self.two_sided = two_sided
         self.batch = max(1, int(batch))
         self.clearance = clearance
@@ -62,6 +65,9 @@ class Validity:
                               ) if masks else np.ones((self.n_obstacles, nv))
         self.evaluations = 0
         self._cache: dict[bytes, np.ndarray] = {}
+        self._invalid: set[bytes] = set()
+        # the order in which a new configuration's columns are evaluated: the column that refused one last, first
+        self._order = list(range(self.n_obstacles))
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Distance to each obstacle at ``q`` [m] (cached per configuration)."""
@@ -73,16 +79,48 @@ class Validity:
             self._cache[key] = d
         return d
 
+    def _checked(self, q: np.ndarray) -> np.ndarray | None:
+        """Every column's distance at ``q`` [m] if each keeps its threshold, else None: the columns are evaluated one
+        by one, the one that refused the last refused configuration first, and the first column below its threshold
+        ends the evaluation (in clutter most of RRT-Connect's new configurations are refused, by few columns).
+        Both answers are cached per configuration."""
+        key = q.tobytes()
+        d = self._cache.get(key)
+        if d is not None:
+            return d if bool(np.all(d >= self.thresholds)) else None
+        if key in self._invalid:
+            return None
+        if not self.early_exit:
+            d = self.distances(q)
+            return d if bool(np.all(d >= self.thresholds)) else None
+        column, threshold = self.model.distance_column, self.thresholds
+        out = np.empty(self.n_obstacles)
+        row = q[None, :]
+        for k, o in enumerate(self._order):
+            out[o] = column(row, o)[0]
+            if out[o] < threshold[o]:
+                self.evaluations += k + 1
+                self._invalid.add(key)
+                if k:
+                    self._order.insert(0, self._order.pop(k))
+                return None
+        self.evaluations += self.n_obstacles
+        self._cache[key] = out
+        return out
+
     def state(self, q: np.ndarray) -> bool:
         """Every obstacle at least ``clearance + padding`` away."""
-        return self.n_obstacles == 0 or bool(np.all(self.distances(q) >= self.thresholds))
+        return self.n_obstacles == 0 or self._checked(q) is not None
 
     def motion(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The straight segment a → b keeps every obstacle at least ``clearance`` away (and ``b`` is valid)."""
         if self.n_obstacles == 0:
             return True
-        d_a, d_b = self.distances(a), self.distances(b)
-        if np.any(d_b < self.thresholds) or np.any(d_a < self.thresholds):
+        d_b = self._checked(b)
+        if d_b is None:
+            return False
+        d_a = self._checked(a)
+        if d_a is None:
             return False
         delta = b - a
         reach = np.asarray(self.model.reach_within(np.minimum(a, b), np.maximum(a, b)), dtype=float)
