@@ -30,9 +30,11 @@ Metrics: solved counts, plan time (certificate included for cfpath), path length
 tracking at 1 kHz on the exact model, ``cfpath.simulate``) and peak jerk [rad/s³] of ``global`` and of OMPL and
 roboplan slowed uniformly to the same duration, how many ``global`` trajectories keep moving through their vias
 (``nonstop``), the certified clearance of every cfpath output, and how many OMPL outputs keep the robot's
-self-collision pairs 5 mm apart (``ompl_self``, sampled: the peers plan against the obstacles only).
+self-collision pairs 5 mm apart (``ompl_self``, sampled), the quasi-static gravity work of the route and of OMPL's
+simplified path (``W``, ``route_checks.gravity_work``), and the route alone over OMPL per scene (``x_glob``).
 
-Run: ``python -m benchmarks global [--seeds N] [--robots arm6 ur5 panda] [--kinds clutter-10 wall ...]``.
+Run: ``python -m benchmarks global [--seeds N] [--robots arm6 ur5 panda] [--kinds clutter-10 wall ...]
+[--candidates K]`` (K seeded routes compared by ``find_route``, the least gravity work kept; default 1).
 """
 
 from __future__ import annotations
