@@ -81,6 +81,8 @@ def plan_report(plan: Plan) -> dict[str, Any]:
             "planning_time_s": plan.planning_time,
             "min_clearance_certified_m": plan.min_clearance,
             "min_clearance_time_s": plan.min_clearance_time,
+            # per obstacle: the certified lower bound and the smallest sampled distance (the true minimum lies between)
+            "obstacle_min_certified_m": plan.obstacle_lower_bound,
             "obstacle_min_sampled_m": plan.obstacle_clearance,
             "certificate_samples": None if cert is None else cert.samples,
             # what set the duration (duration = "min-time"/"min-energy"): {"limit", "joint"}; None for a given one

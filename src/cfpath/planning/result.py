@@ -31,13 +31,17 @@ class Plan:
         min_clearance: Certified lower bound of the robot–obstacle distance over the whole continuous trajectory [m]
             (obstacles only).
         min_clearance_time: Time at which the sampled minimum robot–obstacle distance occurs [s].
-        obstacle_clearance: Per obstacle name, the minimum sampled distance over the trajectory [m].
+        obstacle_clearance: Per obstacle name, the smallest exact distance at the certificate's samples [m]: an
+            *upper* bound on that obstacle's true minimum. Samples are dense only where a distance comes near the
+            clearance, so for a far obstacle this can be well above its true minimum; the certified lower bound is
+            :attr:`obstacle_lower_bound`, and the true minimum lies between the two.
         planning_time: Wall time spent in :func:`cfpath.plan`, certificate included [s].
         certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds; obstacles only).
         self_clearance: The requested minimum distance between self-collision pairs [m] (None: not planned).
         min_self_clearance: Certified lower bound over the whole continuous trajectory of the distance between every
             pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs).
-        self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the minimum sampled distance [m].
+        self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the smallest exact distance at the samples
+            [m] (like :attr:`obstacle_clearance`, an upper bound on the pair's true minimum).
         route: ``"local"`` (the nominal deformed by avoidance windows, the paper's method) or ``"global"`` (the
             local method failed and ``fallback="ompl"`` found a route: the trajectory runs through its via points).
         route_waypoints: The global route's configurations ``(k, nq)`` [rad], start and goal included (``None`` for a
@@ -90,6 +94,16 @@ class Plan:
         return motion_limit_check(self.robot, self.trajectory)
 
     @property
+    def obstacle_lower_bound(self) -> dict[str, float]:
+        """Per obstacle name, the certified lower bound of its distance over the whole continuous trajectory [m]
+        (``{}`` without a certificate). ``obstacle_lower_bound[n] <= true minimum <= obstacle_clearance[n]``."""
+        cert = self.certificate
+        names = tuple(self.scene.names)
+        if cert is None or np.shape(cert.obstacle_lower_bound) != (len(names),):
+            return {}
+        return {name: float(b) for name, b in zip(names, cert.obstacle_lower_bound, strict=True)}
+
+    @property
     def windows(self) -> tuple[Window, ...]:
         """The avoidance windows (obstacles served, t_s, T', amplitude vector)."""
         return self.trajectory.windows
@@ -125,6 +139,8 @@ class Plan:
                              f"{w.bump:<6}  {', '.join(w.obstacles) or '-'}")
         if self.obstacle_clearance:
             width = max(len("obstacle"), *(len(name) for name in self.obstacle_clearance))
-            lines.append(f"{'obstacle':<{width}}  sampled minimum [m]")
-            lines.extend(f"{name:<{width}}  {d:.5g}" for name, d in self.obstacle_clearance.items())
+            lower = self.obstacle_lower_bound
+            lines.append(f"{'obstacle':<{width}}  certified >= [m]  sampled minimum [m]")
+            lines.extend(f"{name:<{width}}  {lower.get(name, float('nan')):>16.5g}  {d:.5g}"
+                         for name, d in self.obstacle_clearance.items())
         return "\n".join(lines)
