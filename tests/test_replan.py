@@ -40,6 +40,9 @@ def test_replanning_clears_a_crossing_sphere_the_static_plan_hits(arm6, crossing
     assert report.replans >= 1 and report.replans + report.held >= 80 and report.failures == 0
     assert 0.0 < report.replan_time(50) <= report.replan_time(99)
     assert 0.0 < report.replan_time(50, cpu=True) <= report.replan_time(99, cpu=True)  # CPU time recorded too
+    planned = [e.wall_time for e in report.events if e.outcome not in ("idle", "held")]
+    assert len(planned) == report.replans + report.failures
+    assert report.replan_time(100, planned=True) == max(planned)  # a held majority does not hide the plans
     # executed clearance >= d0 − what the tracking error can move the robot's surface by
     slack = float(crossing.scene.checker(arm6).reach @ rollout.metrics.joint_error_max)
     assert rollout.metrics.min_clearance >= D0 - slack - 1e-6

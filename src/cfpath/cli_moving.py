@@ -41,8 +41,10 @@ def moving_rows(demo) -> list[dict]:
             "held": report.held if report is not None else None,
             "failures": report.failures if report is not None else None,
             "stops": report.stops if report is not None else None,
-            "replan p50 [ms]": 1e3 * report.replan_time(50) if report is not None else None,
-            "replan p99 [ms]": 1e3 * report.replan_time(99) if report is not None else None,
+            # every period's time (a held one is a cheap check), and the slowest period that ran a plan
+            "period p50 [ms]": 1e3 * report.replan_time(50) if report is not None else None,
+            "period p99 [ms]": 1e3 * report.replan_time(99) if report is not None else None,
+            "plan max [ms]": 1e3 * report.replan_time(100, planned=True) if report is not None else None,
             "energy [J]": m.energy,
             "max error [rad]": m.tracking_error_max,
         })

@@ -176,10 +176,12 @@ class ReplanReport:
         """Failed replans whose running reference still held the clearance."""
         return sum(e.outcome == "kept" for e in self.events)
 
-    def replan_time(self, percentile: float, *, cpu: bool = False) -> float:
+    def replan_time(self, percentile: float, *, cpu: bool = False, planned: bool = False) -> float:
         """A percentile of the wall times [s] of the periods that were not idle (held ones included: the time the
-        period's check took; CPU times with ``cpu``; NaN if none ran)."""
-        times = [e.cpu_time if cpu else e.wall_time for e in self.events if e.outcome != "idle"]
+        period's check took; CPU times with ``cpu``; NaN if none ran). ``planned``: only the periods that ran a
+        plan (replanned, kept or stopped: not held), whose time a held majority hides from the percentiles."""
+        skip = ("idle", "held") if planned else ("idle",)
+        times = [e.cpu_time if cpu else e.wall_time for e in self.events if e.outcome not in skip]
         return float(np.percentile(times, percentile)) if times else math.nan
 
 
