@@ -179,23 +179,13 @@ def plan(
                          f"not to a given duration of {duration!r} s")
     duration, clearance, tolerance, certificate_tolerance, window_scale, period = checked_arguments(
         duration, clearance, tolerance, certificate_tolerance, window_scale, period, amplitude, bump_kind)
-    if start_state is not None:
-        start, velocity, acceleration = moving_start(robot, start, start_state, via)
-    q_start, vias, q_goal = end_points(robot, start, goal, via, ik_seed)
-    points = np.array([q_start, *vias, q_goal])
-    if start_state is not None:
-        rest = np.zeros_like(q_start)
-        nominal = Trajectory(points, np.array([0.0, duration]), (), np.array([velocity, rest]),
-                             np.array([acceleration, rest]))
-    else:
-        nominal = Trajectory.quintic(q_start, q_goal, duration) if not vias else Trajectory.through(
-            points, duration, stop=bool(stop))
+    points, nominal = _nominal(robot, start, goal, duration, via, stop, start_state, ik_seed)
     check_limits(robot, nominal, "the nominal trajectory", jerk=len(scene) == 0)  # windows may make it unbounded
     t0 = finite_time(t0, "t0")
     if t0 != 0.0:
         scene = scene.shifted(t0)
     user_scene = scene
-    labels = ["start", *[f"via[{k}]" for k in range(len(vias))], "goal"]
+    labels = ["start", *[f"via[{k}]" for k in range(len(points) - 2)], "goal"]
     if self_clearance is not None:
         self_clearance = positive(self_clearance, "self_clearance", "m", allow_zero=True)
     stages = planning_scene(robot, scene, clearance, self_clearance)
@@ -252,13 +242,8 @@ def plan(
                 continue
             strategy.note("solved")
             check_limits(robot, traj, f"the {mode} trajectory", problems)
-            min_self, per_pair = float("inf"), dict[str, float]()
-            if stages is not None:
-                cert, min_self, per_pair = stages.results(cert, certifier.last.get("samples"))
-            per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(user_scene.names)}
-            return Plan(robot, user_scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
-                        time.perf_counter() - t_begin, cert, self_clearance=self_clearance,
-                        min_self_clearance=min_self, self_pair_clearance=per_pair)
+            return _result(robot, user_scene, traj, nominal, clearance, mode, cert, stages,
+                           certifier.last.get("samples"), self_clearance, t_begin)
     assert failure is not None
     failure = named_link(failure, checker, scene.names)
     if getattr(checker, "timed", False):
@@ -270,3 +255,33 @@ def plan(
     return global_plan(robot, user_scene, points, duration, clearance, seed, failure, t_begin, fallback,
                    bump_kind=bump_kind, tolerance=tolerance, certificate_tolerance=certificate_tolerance,
                    window_scale=window_scale, strategy=strategy, self_clearance=self_clearance)
+
+
+def _nominal(robot: Robot, start, goal, duration: float, via, stop: bool, start_state,
+             ik_seed: int) -> tuple[np.ndarray, Trajectory]:
+    """The points (start, vias, goal) ``(k, nq)`` [rad] and the nominal trajectory through them (paper Eq. 2–10):
+    one quintic, or segments through the vias; from a moving ``start_state`` its velocity and acceleration."""
+    if start_state is not None:
+        start, velocity, acceleration = moving_start(robot, start, start_state, via)
+    q_start, vias, q_goal = end_points(robot, start, goal, via, ik_seed)
+    points = np.array([q_start, *vias, q_goal])
+    if start_state is not None:
+        rest = np.zeros_like(q_start)
+        return points, Trajectory(points, np.array([0.0, duration]), (), np.array([velocity, rest]),
+                                  np.array([acceleration, rest]))
+    if vias:
+        return points, Trajectory.through(points, duration, stop=bool(stop))
+    return points, Trajectory.quintic(q_start, q_goal, duration)
+
+
+def _result(robot: Robot, scene: Scene, traj: Trajectory, nominal: Trajectory, clearance: float, mode, cert,
+            stages, samples, self_clearance: float | None, t_begin: float) -> Plan:
+    """The :class:`Plan` of a certified trajectory: obstacle numbers per name of the user's ``scene``, the self
+    pairs' (with the stages' self columns) split off the certificate."""
+    min_self, per_pair = float("inf"), dict[str, float]()
+    if stages is not None:
+        cert, min_self, per_pair = stages.results(cert, samples)
+    per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(scene.names)}
+    return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
+                time.perf_counter() - t_begin, cert, self_clearance=self_clearance, min_self_clearance=min_self,
+                self_pair_clearance=per_pair)
