@@ -39,7 +39,9 @@ class Plan:
         certificate: The distance certificate of the trajectory (samples used, per-obstacle bounds; obstacles only).
         self_clearance: The requested minimum distance between self-collision pairs [m] (None: not planned).
         min_self_clearance: Certified lower bound over the whole continuous trajectory of the distance between every
-            pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs).
+            pair of ``robot.self_collision_pairs`` [m] (``inf`` when not planned or without pairs). It is refined only
+            until it proves ``self_clearance``, so it can lie far below the true minimum (an independent audit:
+            median 39 mm below); :attr:`self_pair_clearance` gives the sampled minima, an upper bound.
         self_pair_clearance: Per self-collision pair ``"link_a/link_b"``, the smallest exact distance at the samples
             [m] (like :attr:`obstacle_clearance`, an upper bound on the pair's true minimum).
         route: ``"local"`` (the nominal deformed by avoidance windows, the paper's method) or ``"global"`` (the
