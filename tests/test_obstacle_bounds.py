@@ -14,7 +14,7 @@ import numpy as np
 import cfpath
 from benchmarks import _tasks
 
-from .independent import obstacle_objects
+from .test_moving import dense_moving
 
 
 def _scene(robot: cfpath.Robot, seed: int) -> tuple[_tasks.Task, cfpath.Scene]:
@@ -32,48 +32,21 @@ def _scene(robot: cfpath.Robot, seed: int) -> tuple[_tasks.Task, cfpath.Scene]:
     return task, cfpath.Scene([moved, *obstacles[1:], extra])
 
 
-def _dense_minimum(robot: cfpath.Robot, scene: cfpath.Scene, plan: cfpath.Plan, name: str) -> float:
-    """The obstacle's smallest distance over a 2 ms grid, posed at each time, by plain Pinocchio + Coal calls."""
-    import coal
-    import pinocchio as pin
-
-    o = list(scene.names).index(name)
-    obstacle = scene.obstacles[o]
-    shape, rest = obstacle_objects(scene)[o]
-    velocity, spin = np.zeros(3), np.zeros(3)
-    if obstacle.motion is not None:  # constant velocity, constant spin about the centre (base frame)
-        velocity, spin = np.asarray(obstacle.motion.velocity), np.asarray(obstacle.motion.angular_velocity)
-    t = np.linspace(0.0, plan.duration, int(plan.duration / 0.002) + 1)
-    q = plan.trajectory(t)[0]
-    model, data = robot.model, robot.model.createData()
-    gmodel = robot.collision_model
-    gdata = gmodel.createData()
-    request = coal.DistanceRequest()
-    best = np.inf
-    for k in range(len(t)):
-        placement = coal.Transform3s(pin.exp3(spin * t[k]) @ rest.getRotation(), rest.getTranslation() + velocity * t[k])
-        pin.updateGeometryPlacements(model, data, gmodel, gdata, q[k])
-        for g, go in enumerate(gmodel.geometryObjects):
-            M = gdata.oMg[g]
-            d = coal.distance(go.geometry, coal.Transform3s(M.rotation, M.translation), shape, placement, request,
-                              coal.DistanceResult())
-            best = min(best, d)
-    return float(best)
-
-
 def test_per_obstacle_bounds_bracket_the_true_minimum(arm6):
     task, scene = _scene(arm6, 7105)
     plan = cfpath.plan(arm6, scene, task.start, task.goal, task.duration, task.clearance)
     lower, sampled = plan.obstacle_lower_bound, plan.obstacle_clearance
     assert set(lower) == set(sampled) == set(scene.names)
+    # each obstacle's smallest distance over a 2 ms grid, posed at each time (plain Pinocchio + Coal)
+    t = np.linspace(0.0, plan.duration, int(plan.duration / 0.002) + 1)
+    dense = dict(zip(scene.names, dense_moving(arm6, scene, plan.trajectory, t).min(axis=0), strict=True))
     for name in scene.names:
-        true = _dense_minimum(arm6, scene, plan, name)
+        true = dense[name]
         assert lower[name] <= true + 1e-9, name
         assert lower[name] <= sampled[name]
         assert lower[name] >= plan.min_clearance - 1e-12
     # the sparse case: the sampled minimum of the far still sphere is well above its true minimum, and the
     # summary prints the certified bound beside it
-    true_extra = _dense_minimum(arm6, scene, plan, "still_extra")
-    assert sampled["still_extra"] > true_extra + 0.01 > lower["still_extra"]
+    assert sampled["still_extra"] > dense["still_extra"] + 0.01 > lower["still_extra"]
     row = next(line for line in plan.summary().splitlines() if line.startswith("still_extra"))
     assert f"{lower['still_extra']:.5g}" in row and f"{sampled['still_extra']:.5g}" in row
