@@ -38,6 +38,8 @@ __all__ = ["Validity", "gravity_work", "path_length", "shortcut"]
 
 #: Where an evaluation of a motion check is placed past the start of its gap, in radii of the last evaluation.
 _LEAP = 0.8
+#: Evaluations of one gap placed in one distance query (two-sided checks).
+_BATCH = 4
 
 
 class Validity:
@@ -46,12 +48,11 @@ class Validity:
     Per-call state only (a cache of the distances of the configurations already evaluated in full, counters).
     """
 
-    def __init__(self, model, clearance: float, padding: float | np.ndarray, two_sided: bool = True,
-                 batch: int = 4, early_exit: bool = True) -> None:
+    def __init__(self, model, clearance: float, padding: float | np.ndarray, two_sided: bool = True) -> None:
         self.model = model
-        self.early_exit = early_exit and not getattr(model, "timed", False)
+        # a new configuration is refused at its first column below threshold (not for a timed model)
+        self.early_exit = not getattr(model, "timed", False)
         self.two_sided = two_sided
-        self.batch = max(1, int(batch))
         self.clearance = clearance
         self.n_obstacles = int(model.n_obstacles)
         # per column, the distance every evaluation must keep [m]: clearance + that column's padding
@@ -140,7 +141,7 @@ class Validity:
         # the open gaps (start, end, column, the radius guess), lowest start first (ties by column: deterministic)
         heap = [(s, tail[o], o, s) for o, s in enumerate(covered) if s < tail[o]]
         heapq.heapify(heap)
-        batch = self.batch
+        batch = _BATCH
         while heap:
             lo, hi, o, guess = heapq.heappop(heap)
             # one evaluation keeps column o at least c away on [x - r, x + r] (r = (d - c) / L): placed a guessed
@@ -198,16 +199,12 @@ def gravity_work(robot, p: np.ndarray, samples: int = 16) -> float:
     and lowering it again both cost. On the arm6 routes of ``bench_global`` it is within 0–10 % of the tracked energy
     at their 10 s duration, except where the trajectory keeps moving through its vias.
     """
-    import pinocchio as pin
-
-    model = robot.model
-    data = model.createData()
     s = (np.arange(samples) + 0.5) / samples
     work = 0.0
     for a, b in itertools.pairwise(p):
         delta = b - a
         for x in s:
-            g = pin.computeGeneralizedGravity(model, data, a + x * delta)
+            g = robot.gravity(a + x * delta)
             work += float(np.abs(g * delta).sum()) / samples
     return work
 
