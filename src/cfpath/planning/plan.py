@@ -246,12 +246,11 @@ def plan(
                            certifier.last.get("samples"), self_clearance, t_begin)
     assert failure is not None
     failure = named_link(failure, checker, scene.names)
-    if getattr(checker, "timed", False):
-        fallback = None  # the global route is searched in a still scene: not for moving obstacles (yet)
     if stages is not None and self_clearance is not None:
         failure = stages.translated(failure, self_clearance)
-    if fallback is None or mode == "fixed":
+    if not early_exit:  # no fallback, fixed mode, or moving obstacles (the route is searched in a still scene)
         raise failure
+    assert fallback is not None  # (early_exit)
     return global_plan(robot, user_scene, points, duration, clearance, seed, failure, t_begin, fallback,
                    bump_kind=bump_kind, tolerance=tolerance, certificate_tolerance=certificate_tolerance,
                    window_scale=window_scale, strategy=strategy, self_clearance=self_clearance)
