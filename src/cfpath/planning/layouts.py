@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -92,10 +92,8 @@ def build_windows(robot: Robot, scene: Scene, nominal: Trajectory, spans, mode: 
                 problem = WindowProblem(robot, scene, nominal, t0, T, bump_kind, key[3], scan)
                 rescued, error = False, None
                 try:
-                    if budget is None:
-                        a, served = strategy.solver(problem, served, clearance, low, high, names)
-                    else:
-                        a, served = strategy.solver(problem, served, clearance, low, high, names, budget=budget)
+                    extra: dict[str, Any] = {} if budget is None else {"budget": budget}  # a solver may not take it
+                    a, served = strategy.solver(problem, served, clearance, low, high, names, **extra)
                 except PlanningError as exc:
                     a, error = None, (exc, exc.__traceback__)
             if a is None and rescue and not rescued and strategy.rescue is not None:
