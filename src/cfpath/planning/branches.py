@@ -44,9 +44,10 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                             obstacle=failure.obstacle, amount=failure.amount) from exc
     route = np.concatenate(pieces)
     # resting at the vias if that fits the velocity limits (less energy), else moving through them (plan_through)
-    fits = {stop: route_duration(robot, route, stop=stop) <= duration for stop in (False, True)}
+    needs = {stop: route_duration(robot, route, stop=stop) for stop in (False, True)}
+    fits = {stop: need <= duration for stop, need in needs.items()}
     if not any(fits.values()):
-        needed = min(route_duration(robot, route, stop=stop) for stop in (False, True))
+        needed = min(needs.values())
         raise PlanningError(
             f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
             f"for the velocity, acceleration and jerk limits (duration {duration:.4g} s)",

@@ -337,9 +337,10 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
     if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
     vmax = np.asarray(robot.velocity_limit, dtype=float)
-    motion = _motion_duration(robot, wp, stop)
+    at_one_second = Trajectory.through(wp, 1.0, stop=stop)
+    motion = _motion_duration(robot, at_one_second)
     if not stop and len(wp) > 2:
-        _, excess = polynomial_excess(robot, Trajectory.through(wp, 1.0, stop=False))
+        _, excess = polynomial_excess(robot, at_one_second)
         return max(float(((excess + vmax) / vmax).max()), motion)
     dq = np.abs(np.diff(wp, axis=0))
     span = dq.max(axis=1)
@@ -348,14 +349,14 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
     return max(float(_QUINTIC_PEAK_VELOCITY * span.sum() * ratio.max()), motion)
 
 
-def _motion_duration(robot: Robot, wp: np.ndarray, stop: bool) -> float:
+def _motion_duration(robot: Robot, at_one_second: Trajectory) -> float:
     """Shortest duration [s] for the enforced acceleration and jerk limits (:func:`cfpath.limit_check.enforced`) of
-    the segments through ``wp``: at duration T they are the ones at 1 s run 1/T as fast (accelerations / T², jerks
-    / T³), whose exact peaks come from their polynomial segments (:func:`cfpath._motion.nominal_peaks`)."""
+    a trajectory timed at 1 s: at duration T it runs 1/T as fast (accelerations / T², jerks / T³); its exact peaks
+    come from its polynomial segments (:func:`cfpath._motion.nominal_peaks`)."""
     check_acc, check_jerk = enforced(robot)
     if not (check_acc or check_jerk):
         return 0.0
-    acc, jerk = nominal_peaks(Trajectory.through(wp, 1.0, stop=stop))
+    acc, jerk = nominal_peaks(at_one_second)
     T = 0.0
     if check_acc:
         T = max(T, math.sqrt(float((acc / robot.acceleration_limit).max())))
