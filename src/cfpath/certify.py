@@ -82,6 +82,12 @@ class DistanceSamples(NamedTuple):
     exact: np.ndarray
     column_speed: np.ndarray | None = None
 
+    @property
+    def rates(self) -> np.ndarray:
+        """Each column's speed bound on each interval ``(n − 1, n_obstacles)`` [m/s] (``column_speed``, or
+        ``speed_bound`` broadcast to every column)."""
+        return self.speed_bound[:, None] if self.column_speed is None else self.column_speed
+
 
 class Certificate(NamedTuple):
     """A certified lower bound on the distance over ``[t_start, t_end]``.
@@ -332,8 +338,7 @@ def certificate_from(samples: DistanceSamples) -> Certificate:
     if d.shape[1] == 0:
         return Certificate(np.inf, np.inf, 0.0, np.zeros(0), np.zeros(0), 0)
     h = t[1:] - t[:-1]
-    speed = samples.speed_bound[:, None] if samples.column_speed is None else samples.column_speed
-    lower = 0.5 * (d[:-1] + d[1:] - speed * h[:, None])
+    lower = 0.5 * (d[:-1] + d[1:] - samples.rates * h[:, None])
     per_obstacle_lower = np.minimum(lower.min(axis=0), d.min(axis=0))
     d_exact = np.where(samples.exact, d, np.inf)
     dmin = d_exact.min(axis=1)

@@ -54,11 +54,8 @@ def lower_bounds_at(samples, t: np.ndarray) -> np.ndarray:
     """Guaranteed lower bound of each obstacle's distance along the scanned trajectory at times ``t`` ``(n,)`` →
     ``(n, n_obstacles)`` [m]: from both ends of the scan interval holding each time, with its speed bound."""
     ts, d = samples.t, samples.distances
-    # each column's own speed bound where the samples have one (cfpath.certify), else the one of every column
-    column = getattr(samples, "column_speed", None)
-    speed = samples.speed_bound[:, None] if column is None else column
     k = np.minimum(np.maximum(np.searchsorted(ts, t, side="right"), 1), len(ts) - 1)  # t in [ts[k − 1], ts[k]]
-    lipschitz = speed[k - 1]
+    lipschitz = samples.rates[k - 1]  # each column's own speed bound (cfpath.certify.DistanceSamples.rates)
     from_a = d[k - 1] - lipschitz * np.maximum(t - ts[k - 1], 0.0)[:, None]
     from_b = d[k] - lipschitz * np.maximum(ts[k] - t, 0.0)[:, None]
     bound = np.maximum(from_a, from_b)
