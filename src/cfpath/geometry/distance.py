@@ -178,7 +178,7 @@ class DistanceModel:
             self._block_offset = self._offset[self.block_columns]
         self._moving = [c for c in self.columns if is_timed(c)]
         self.timed = bool(self._moving)
-        self.obstacle_speed = max((float(getattr(c, "speed", 0.0)) for c in self.columns), default=0.0)
+        self.obstacle_speed = float(self.column_speed.max(initial=0.0))
 
     def affine(self, scale: np.ndarray, offset: np.ndarray) -> DistanceModel:
         """A view of this model whose column ``o`` reports ``scale[o] · d_o + offset[o]`` (distances, witness
