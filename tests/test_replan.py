@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.replan import SafeStop, _running, _still_clear, observe
+from cfpath.replan import SafeStop, _clear_certificate, _running, observe
 
 from .test_moving import dense_moving
 
@@ -133,8 +133,8 @@ def test_safe_stop_matches_finite_differences(crossing):
 def test_the_running_reference_is_kept_only_while_it_clears_the_prediction(arm6, crossing):
     piece = _running(crossing.trajectory, 1.0)
     far = cfpath.Scene([cfpath.Sphere([2.0, 2.0, 2.0], 0.05, motion=cfpath.Linear(velocity=[0.0, 0.0, 0.01]))])
-    assert _still_clear(arm6, far, piece, 1.0, T, D0)
-    assert not _still_clear(arm6, observe(crossing.scene, 1.0, cfpath.Sensing(), None), piece, 1.0, T, D0)
+    assert _clear_certificate(arm6, far, piece, 1.0, T, D0) is not None
+    assert _clear_certificate(arm6, observe(crossing.scene, 1.0, cfpath.Sensing(), None), piece, 1.0, T, D0) is None
 
 
 def test_widened_layouts_last_at_least_the_minimum_window():

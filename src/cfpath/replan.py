@@ -399,10 +399,3 @@ def _clear_certificate(robot, predicted: Scene, piece: tuple[object, float], t_k
                            np.full(len(predicted), math.inf), 0)
     cert = certify(checker, traj, t_start=start, t_end=end)  # type: ignore[arg-type]
     return cert if cert.lower_bound >= clearance else None
-
-
-def _still_clear(robot, predicted: Scene, piece: tuple[object, float], t_k: float, t_end: float,
-                 clearance: float) -> bool:
-    """Whether the running piece of the reference stays at least ``clearance`` from the predicted obstacles
-    (``predicted``'s clock starts at ``t_k``) from ``t_k`` to ``t_end`` [s] (certified, :func:`cfpath.certify`)."""
-    return _clear_certificate(robot, predicted, piece, t_k, t_end, clearance) is not None
