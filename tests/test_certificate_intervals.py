@@ -33,8 +33,8 @@ def test_every_interval_bound_holds_at_dense_samples(arm6, bump):
     bounds = _Accelerations(traj, reach)
     acc = bounds.per_interval(t)
     assert acc.shape == (len(t) - 1, arm6.nq)
-    # the certificate's per-interval sum Σ_j reach_j A_j is that of these bounds
-    np.testing.assert_allclose(bounds.reach_sum(t), acc @ reach, rtol=1e-12)
+    # the certificate's per-interval sum Σ_j reach_j A_j (column_sums, one row: the reach) is that of these bounds
+    np.testing.assert_allclose(bounds.column_sums(t, reach[None, :])[:, 0], acc @ reach, rtol=1e-12)
     worst = np.zeros(len(t) - 1)
     for k in range(len(t) - 1):
         dense = np.linspace(t[k], t[k + 1], 201)

@@ -93,7 +93,6 @@ class _Accelerations:
         self.segments = np.maximum(self.global_bound - self.bumps.sum(axis=0), 0.0) + rounding
         self.starts = np.array([w.t_start for w in windows])
         self.ends = np.array([w.t_end for w in windows])
-        self._segments_reach = float(self.segments @ reach)
 
     def _ranges(self, t: np.ndarray):
         """Per window, the intervals ``k`` of ``t`` it overlaps (closed: an interval touching a window's end counts
@@ -109,16 +108,6 @@ class _Accelerations:
             return np.broadcast_to(self.global_bound, (len(t) - 1, len(self.global_bound))).copy()
         out = np.tile(self.segments, (len(t) - 1, 1))
         for (first, stop), bump in zip(self._ranges(t), self.bumps):
-            out[first:stop] += bump
-        return out
-
-    def reach_sum(self, t: np.ndarray) -> np.ndarray | None:
-        """``Σ_j reach_j A_j`` on each interval of ``t`` (the ``reach`` given on construction), or None when the
-        global bound serves every interval."""
-        if not self.windows:
-            return None
-        out = np.full(len(t) - 1, self._segments_reach)
-        for (first, stop), bump in zip(self._ranges(t), self._bumps_reach.tolist()):
             out[first:stop] += bump
         return out
 
