@@ -24,17 +24,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .timing import _bounds, _grid, derivatives
+from ._curves import BUMP_MAX_ACC
+from .timing import _BUMP_MAX_JERK, _BUMP_MAX_SNAP, _bounds, _grid, derivatives
 from .trajectory import Bump, Trajectory
 
 __all__ = ["BUMP_DERIVATIVE_MAX", "WindowMotion", "fifth_bound", "nominal_peaks", "sampled_motion_peaks",
            "segment_coefficients"]
 
 #: max over s ∈ [0, 1] of |b⁽ⁿ⁾(s)|, n = 2 … 5, per bump (cosine: (2π)ⁿ; smooth b = 128 s³(1 − s)³: 48 at s = 1/2,
-#: then 768, 9216 and 46080 at the edges).
+#: then 768, 9216 and 46080 at the edges): n = 2 … 4 are the tables the trajectory's and timing's bounds use.
 BUMP_DERIVATIVE_MAX = {
-    "cosine": {n: (2.0 * math.pi) ** n for n in (2, 3, 4, 5)},
-    "smooth": {2: 48.0, 3: 768.0, 4: 9216.0, 5: 46080.0},
+    kind: {2: BUMP_MAX_ACC[kind], 3: _BUMP_MAX_JERK[kind], 4: _BUMP_MAX_SNAP[kind], 5: fifth}
+    for kind, fifth in (("cosine", (2.0 * math.pi) ** 5), ("smooth", 46080.0))
 }
 #: coefficients (τ⁰ … τ⁵) of P(τ) and of the Hermite terms H_v0, H_a0, H_v1, H_a1 (see cfpath.trajectory.hermite)
 _BASIS = np.array([
