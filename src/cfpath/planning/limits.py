@@ -101,16 +101,26 @@ def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[
     or sampled maxima with windows (both sides of every via and window edge) plus the allowance between samples
     (:func:`~cfpath._motion.sampled_motion_peaks`).
     """
-    smooth = not np.any(acceleration_jumps(traj) > 0.0)
-    acc = traj.acceleration_bound() - robot.acceleration_limit
-    jerk_bound, _ = _bounds(traj)
-    jerk = jerk_bound - robot.jerk_limit if smooth else None
+    acc, jerk = _bound_excess(robot, traj)
     if acc.max() > 0.0 or (jerk is not None and jerk.max() > 0.0):
-        acc_peak, jerk_peak = nominal_peaks(traj) if not traj.windows else sampled_motion_peaks(traj, samples)
-        acc = np.minimum(acc, acc_peak - robot.acceleration_limit)
-        if jerk is not None:
-            jerk = np.minimum(jerk, jerk_peak - robot.jerk_limit)
+        acc, jerk = _peak_excess(robot, traj, acc, jerk, samples)
     return acc, jerk
+
+
+def _bound_excess(robot: Robot, traj: Trajectory) -> tuple[np.ndarray, np.ndarray | None]:
+    """The excess by the analytic bounds of the whole trajectory (see :func:`motion_excess`)."""
+    smooth = not np.any(acceleration_jumps(traj) > 0.0)
+    jerk_bound, _ = _bounds(traj)
+    return (traj.acceleration_bound() - robot.acceleration_limit,
+            jerk_bound - robot.jerk_limit if smooth else None)
+
+
+def _peak_excess(robot: Robot, traj: Trajectory, acc: np.ndarray, jerk: np.ndarray | None,
+                 samples: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """``acc``, ``jerk`` lowered to the exact (no windows) or sampled peaks' excess (see :func:`motion_excess`)."""
+    acc_peak, jerk_peak = nominal_peaks(traj) if not traj.windows else sampled_motion_peaks(traj, samples)
+    acc = np.minimum(acc, acc_peak - robot.acceleration_limit)
+    return acc, None if jerk is None else np.minimum(jerk, jerk_peak - robot.jerk_limit)
 
 def window_motion_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.ndarray, np.ndarray | None] | None:
     """:func:`motion_excess` from the optimised windows' problems (the terms their amplitude boxes were built
@@ -147,15 +157,20 @@ def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = 
     check_jerk = check_jerk and jerk
     if not (check_acc or check_jerk):
         return
-    acc, jrk = motion_excess(robot, traj)
-    failing = (check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9)
-    if failing and problems:
+    def failing() -> bool:
+        return bool((check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9))
+
+    # the analytic bounds, then the windows' own terms (no trajectory evaluation), then sampled or exact peaks: each
+    # only where the ones before fail (the excess is the least of those computed, whatever their order)
+    acc, jrk = _bound_excess(robot, traj)
+    if failing() and problems:
         fast = window_motion_excess(robot, traj, problems)
         if fast is not None:
             acc = np.minimum(acc, fast[0])
             jrk = None if jrk is None or fast[1] is None else np.minimum(jrk, fast[1])
-            failing = (check_acc and acc.max() > 1e-9) or (check_jerk and jrk is not None and jrk.max() > 1e-9)
-    if failing and traj.windows:
+    if failing():
+        acc, jrk = _peak_excess(robot, traj, acc, jrk, 2001)
+    if failing() and traj.windows:
         acc_fine, jrk_fine = motion_excess(robot, traj, 8193)  # closer samples: a tighter allowance
         acc = np.minimum(acc, acc_fine)
         jrk = None if jrk is None or jrk_fine is None else np.minimum(jrk, jrk_fine)
