@@ -48,6 +48,7 @@ class ColumnRates:
         speed = getattr(checker, "column_speed", None)
         self.speed = np.full(m, float(getattr(checker, "obstacle_speed", 0.0))) if speed is None else speed
         self.moving = bool(self.speed.any())
+        self._sums: tuple | None = None  # the weights' acceleration terms (constant for a certify call)
 
     def interval_bounds(self, t: np.ndarray, d: np.ndarray, speed: np.ndarray, accelerations: _Accelerations
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -56,7 +57,9 @@ class ColumnRates:
         bounds) ``d`` ``(n, n_obstacles)`` and joint speeds ``speed`` ``(n, nv)`` at the times ``t`` ``(n,)``."""
         h = t[1:] - t[:-1]
         lipschitz = (0.5 * (speed[:-1] + speed[1:])) @ self.weights.T
-        lipschitz += (0.5 * h)[:, None] * accelerations.column_sums(t, self.weights)
+        if self._sums is None or self._sums[0] is not accelerations:
+            self._sums = (accelerations, accelerations.weighted(self.weights))
+        lipschitz += (0.5 * h)[:, None] * accelerations.column_sums(t, self.weights, self._sums[1])
         if self.moving:
             lipschitz += self.speed
         lower = 0.5 * (d[:-1] + d[1:] - lipschitz * h[:, None])
@@ -111,13 +114,24 @@ class _Accelerations:
             out[first:stop] += bump
         return out
 
-    def column_sums(self, t: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """``Σ_j W_cj A_kj`` for each interval k of ``t`` and each row c of ``weights`` ``(m, nq)`` →
-        ``(n − 1, m)`` (a broadcast row when the global bound serves every interval)."""
+    def weighted(self, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """What :meth:`column_sums` needs of ``weights`` ``(m, nq)``, independent of the sample times: the
+        segments' (or, without windows, the global) term ``(m,)`` and each window's ``(n_windows, m)`` (None)."""
         if not self.windows:
-            return (weights @ self.global_bound)[None, :]
-        out = np.tile(weights @ self.segments, (len(t) - 1, 1))
-        for (first, stop), bump in zip(self._ranges(t), self.bumps @ weights.T):
+            return weights @ self.global_bound, None
+        return weights @ self.segments, self.bumps @ weights.T
+
+    def column_sums(self, t: np.ndarray, weights: np.ndarray,
+                    weighted: tuple[np.ndarray, np.ndarray | None] | None = None) -> np.ndarray:
+        """``Σ_j W_cj A_kj`` for each interval k of ``t`` and each row c of ``weights`` ``(m, nq)`` →
+        ``(n − 1, m)`` (a broadcast row when the global bound serves every interval); ``weighted``:
+        :meth:`weighted` of ``weights`` if already computed (the same values)."""
+        base, bumps = self.weighted(weights) if weighted is None else weighted
+        if not self.windows:
+            return base[None, :]
+        assert bumps is not None, "windows have their terms"
+        out = np.tile(base, (len(t) - 1, 1))
+        for (first, stop), bump in zip(self._ranges(t), bumps):
             out[first:stop] += bump
         return out
 
