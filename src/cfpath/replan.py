@@ -44,6 +44,7 @@ from .certify import Certificate, certify
 from .errors import PlanningError
 from .geometry.moving import Linear, Waypoints, drift, placement_at, shifted
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
+from .replan_model import ReplanModels
 from .scene import Scene
 from .splice import SafeStop, Spliced, splice
 
@@ -146,10 +147,16 @@ class ReplanReport:
     Attributes:
         events: Every period's :class:`ReplanEvent`.
         trajectory: The spliced reference the rollout tracked.
+        setup_time: Wall time of the set-up before the first period [s]: the distance models of the robot among
+            the obstacles (:class:`~cfpath.replan_model.ReplanModels`), which every period's replan re-poses
+            instead of building; not in any period's time.
+        setup_cpu: CPU time of that set-up [s].
     """
 
     events: tuple[ReplanEvent, ...]
     trajectory: object = field(repr=False)
+    setup_time: float = 0.0
+    setup_cpu: float = 0.0
 
     @property
     def replans(self) -> int:
@@ -293,6 +300,7 @@ class Replanner:
         if self.min_window is not None:
             strategy = dataclasses.replace(strategy, layouts=WidenedLayouts(strategy.layouts, self.min_window))
         reference: object = plan.trajectory
+        models = ReplanModels(robot, truth)  # set-up, before the first period (the report's setup_time)
         # what the running piece is certified against (None: the initial plan, whose scene may not be the one its
         # certificate was computed on, and safe stops)
         certified: _Certified | None = None
@@ -309,7 +317,8 @@ class Replanner:
             if remaining < self.min_duration:
                 events.append(ReplanEvent(t_k, "idle", 0.0))
                 continue
-            predicted = observe(truth, t_k, sensing, rng, self.horizon)  # on the clock of the replan (0 at t_k)
+            # on the clock of the replan (0 at t_k), with the set-up's distance models
+            predicted = models.scene(observe(truth, t_k, sensing, rng, self.horizon))
             piece = _running(reference, t_k)
             if self.hold and certified is not None and certified.holds(predicted, t_k, _end(piece, arrival), clearance):
                 events.append(event("held"))
@@ -338,7 +347,7 @@ class Replanner:
             certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound) \
                 if new.certificate is not None else None
             events.append(event("replanned"))
-        return ReplanReport(tuple(events), reference)
+        return ReplanReport(tuple(events), reference, models.setup_time, models.setup_cpu)
 
 
 @dataclass(frozen=True)

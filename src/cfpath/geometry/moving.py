@@ -27,7 +27,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .columns import PairColumn
+from .columns import PairColumn, _copy_requests
 
 __all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "drift", "motion_from_table", "placement_at", "shifted"]
 
@@ -274,6 +274,8 @@ class MovingColumn(PairColumn):
 
     Its distances need the times: :meth:`distances_at`. Without a time (:meth:`compute`, :meth:`distances`) the
     obstacle stands where the last timed query (or :meth:`at`) put it; :meth:`reset` puts it back at t = 0.
+    :meth:`repose` gives it another pose and motion of the same body (a replanner's next prediction) without
+    building it again.
 
     Attributes:
         speed: A bound on the speed of every point of the obstacle [m/s] (added to the robot's by the certificate).
@@ -292,13 +294,22 @@ class MovingColumn(PairColumn):
                                                                 self._motion.placement(self._base, 0.0), shape))
         self._object = gmodel.geometryObjects[self._oid]
         super().__init__(name, "obstacle", gmodel, [(k, self._oid) for k in range(n_robot)], model, data, rate=1.0)
+        self._obstacle = obstacle
+        # what construction did before it saved the fresh state (see :meth:`repose`): a Pinocchio data never
+        # queried has the requests and functors a new one starts from, and PairColumn queried every pair once at the
+        # neutral configuration if some pairs are fixed to the base
+        pristine = gmodel.createData()
+        self._pristine = (_copy_requests(pristine.distanceRequests),
+                          type(pristine.distance_functors)(pristine.distance_functors))
+        self._neutral_query = self.fixed_pair is not None
         # robot geometries fixed to the base are not fixed relative to a moving obstacle: keep their pairs active
         if self.fixed_pair is not None:
             for p, (a, b) in enumerate(self._joints):
                 if a == 0 and b == 0:
                     self.gdata.activateCollisionPair(p)
             self.fixed_pair, self.fixed_distance = None, math.inf
-        self.speed = self._motion.speed_bound(shape_radius(shape))
+        self._r_max = shape_radius(shape)
+        self.speed = self._motion.speed_bound(self._r_max)
         self._time: float | None = 0.0
         # the hot path moves the obstacle by writing its centre into the geometry model's placement in place
         # (Pinocchio hands out its translation as a writable view): checked here, else it builds poses
@@ -307,6 +318,44 @@ class MovingColumn(PairColumn):
         view[:] = before + 1.0
         self._in_place = bool(np.array_equal(self._object.placement.translation, before + 1.0))
         self._object.placement = self._motion.placement(self._base, 0.0)
+
+    def same_body(self, obstacle) -> bool:
+        """Whether ``obstacle`` is this column's body (kind, name and every field but the centre, the orientation
+        and the motion equal, bitwise) with a motion: then :meth:`repose` can take it."""
+        if getattr(obstacle, "motion", None) is None or type(obstacle) is not type(self._obstacle):
+            return False
+        for f in dataclasses.fields(obstacle):
+            if f.name in ("center", "motion", "rpy") or not f.compare:
+                continue
+            x, y = getattr(obstacle, f.name), getattr(self._obstacle, f.name)
+            if not (np.array_equal(x, y) if isinstance(x, np.ndarray) or isinstance(y, np.ndarray) else x == y):
+                return False
+        return True
+
+    def repose(self, obstacle, model: pin.Model, data: pin.Data) -> None:
+        """Take ``obstacle``'s pose and motion (the same body, :meth:`same_body`): the column is then in the state a
+        column built for ``obstacle`` would be in (its speed bound, the obstacle at t = 0, and the fresh
+        warm-start state :meth:`reset` restores, made as construction makes it), so its queries after a
+        :meth:`reset` give bitwise the answers of a new column. ``model``, ``data``: the robot's (as built).
+
+        Raises:
+            ValueError: ``obstacle`` is another body or has no motion.
+        """
+        if not self.same_body(obstacle):
+            raise ValueError(f"column {self.name!r}: cannot repose onto {obstacle!r}: another body (kind, name, "
+                             "shape) or no motion")
+        self._obstacle = obstacle
+        self._base = obstacle.placement()
+        self._motion = obstacle.motion
+        self.speed = self._motion.speed_bound(self._r_max)
+        self._object.placement = self._motion.placement(self._base, 0.0)
+        self._time = 0.0
+        gdata = self.gdata
+        gdata.distanceRequests, gdata.distance_functors = self._pristine  # assigned by value: they stay pristine
+        if self._neutral_query:
+            pin.computeDistances(model, data, self.gmodel, gdata, pin.neutral(model))
+        self._fresh_requests = _copy_requests(gdata.distanceRequests)
+        self._fresh_functors = type(gdata.distance_functors)(gdata.distance_functors)
 
     def at(self, t: float) -> None:
         """Put the obstacle where it is at time ``t`` [s] (for the untimed queries that follow)."""
