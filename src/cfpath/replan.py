@@ -45,6 +45,7 @@ from .errors import PlanningError
 from .geometry.moving import Linear, Waypoints, drift, placement_at, shifted
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .replan_model import ReplanModels
+from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
 from .scene import Scene
 from .splice import SafeStop, Spliced, splice
 
@@ -193,50 +194,6 @@ class ReplanReport:
 
 
 @dataclass(frozen=True)
-class WidenedLayouts:
-    """A layout generator (:class:`~cfpath.planning.strategy.LayoutGenerator`) whose windows last at least
-    ``min_period`` [s]: each shorter window of ``inner``'s layouts is widened about its middle (kept inside the
-    trajectory), overlapping windows are merged, and a layout equal to an earlier one is skipped.
-
-    Why: a replan from a moving state can meet a brief dip below the clearance (a few ms), and its window, a few ms
-    long, has a huge acceleration bound (``48 |a| / T'²``) that makes the whole trajectory's certificate sample
-    densely: on bench_moving's slowest replans such a layout cost ~0.5 s before the next layout succeeded.
-    A window of at least ``min_period`` deviates the path a little longer but is smooth and cheap to certify.
-    Deterministic: the layouts are a function of the encounters.
-    """
-
-    inner: object
-    min_period: float
-
-    def __call__(self, encounters, duration: float, period: float | None, scale: float, mode: str):
-        seen: list = []
-        for spans, spacing in self.inner(encounters, duration, period, scale, mode):  # type: ignore[operator]
-            if period is None and mode == "optimised":
-                spans = _widened(spans, self.min_period, duration)
-            if spans in seen:
-                continue
-            seen.append(spans)
-            yield spans, spacing
-
-
-def _widened(spans, min_period: float, duration: float) -> list:
-    """``spans`` ``(t_start, period, obstacles, t_closest)`` with every period at least ``min_period`` [s]."""
-    out: list[list] = []
-    for t0, T, obstacles, t_closest in sorted(spans, key=lambda s: s[0]):
-        if T < min_period:
-            width = min(min_period, duration)
-            t0 = min(max(t0 + 0.5 * T - 0.5 * width, 0.0), duration - width)
-            T = width
-        if out and t0 < out[-1][0] + out[-1][1] - 1e-12:  # overlaps the previous window: one window for both
-            prev = out[-1]
-            start, end = prev[0], max(prev[0] + prev[1], t0 + T)
-            out[-1] = [start, end - start, prev[2] | obstacles, 0.5 * (start + end)]
-        else:
-            out.append([t0, T, obstacles, t_closest])
-    return [(float(a), float(b), frozenset(c), float(d)) for a, b, c, d in out]
-
-
-@dataclass(frozen=True)
 class Replanner:
     """Replan every ``period`` against observed, predicted obstacles (see the module docstring).
 
@@ -259,6 +216,9 @@ class Replanner:
         hold: Hold the running reference while its certificate holds against the new prediction (step 3 of the
             module docstring); False: replan every period (each replan re-optimises the windows from the current
             state, which can lower the energy, at a full plan's cost every period).
+        warm_start: Start each replan's window solver from the last replan's amplitude of the window it overlaps
+            most (:class:`~cfpath.replan_strategy.WarmStart`; the replans stay a function of the observations);
+            False: from zero.
     """
 
     period: float = 0.05
@@ -272,6 +232,8 @@ class Replanner:
     tolerance: float = 1e-3
     certificate_tolerance: float = 2.5e-4
     hold: bool = True
+    warm_start: bool = True
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -281,6 +243,7 @@ class Replanner:
             object.__setattr__(self, "clearance", positive(self.clearance, "Replanner.clearance", "m", allow_zero=True))
         object.__setattr__(self, "min_duration", positive(self.min_duration, "Replanner.min_duration", "s"))
         object.__setattr__(self, "stop_time", positive(self.stop_time, "Replanner.stop_time", "s"))
+        object.__setattr__(self, "margin", positive(self.margin, "Replanner.margin", "m", allow_zero=True))
         if self.min_window is not None:
             object.__setattr__(self, "min_window", positive(self.min_window, "Replanner.min_window", "s"))
         if not isinstance(self.sensing, Sensing):
@@ -304,6 +267,7 @@ class Replanner:
         # what the running piece is certified against (None: the initial plan, whose scene may not be the one its
         # certificate was computed on, and safe stops)
         certified: _Certified | None = None
+        warm: tuple = ()  # the last replan's windows on the plan's clock (WarmStart)
         events = []
         n = math.floor(until / self.period + 1e-9)
         for k in range(1, n + 1):
@@ -324,10 +288,9 @@ class Replanner:
                 events.append(event("held"))
                 continue
             state = reference(t_k)  # type: ignore[operator]
+            solver = dataclasses.replace(strategy, solver=WarmStart(strategy.solver, warm, t_k)) if warm else strategy
             try:
-                new = make_plan(robot, predicted, None, goal, remaining, clearance, start_state=state,
-                                bump_kind="smooth", strategy=strategy, tolerance=self.tolerance,
-                                certificate_tolerance=self.certificate_tolerance)
+                new = self._replan(make_plan, robot, predicted, goal, remaining, clearance, state, solver)
             except PlanningError as exc:
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on
                     events.append(event("stopping", str(exc)))
@@ -338,16 +301,32 @@ class Replanner:
                     events.append(event("kept", str(exc)))
                 else:
                     reference = Spliced(reference, SafeStop(reference, t_k, self.stop_time), t_k)
-                    certified = None
+                    certified, warm = None, ()
                     # the arrival moves back by the stop: later replans start from the (nearly) stopped arm
                     arrival = t_k + self.stop_time + max(remaining, self.min_duration)
                     events.append(event("stopped", str(exc)))
                 continue
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
+            if self.warm_start:
+                warm = tuple((t_k + w.t_start, t_k + w.t_start + w.period, w.amplitude) for w in new.trajectory.windows)
             certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound) \
                 if new.certificate is not None else None
             events.append(event("replanned"))
         return ReplanReport(tuple(events), reference, models.setup_time, models.setup_cpu)
+
+
+    def _replan(self, make_plan, robot, predicted: Scene, goal, remaining: float, clearance: float, state, strategy):
+        """The replan from ``state``: at ``clearance + margin``, and if that fails (with a margin), at
+        ``clearance``."""
+        options = {"start_state": state, "bump_kind": "smooth", "strategy": strategy, "tolerance": self.tolerance,
+                   "certificate_tolerance": self.certificate_tolerance}
+        if self.margin > 0.0:
+            try:
+                return make_plan(robot, predicted, None, goal, remaining, clearance + self.margin, **options)
+            except PlanningError as exc:
+                if exc.constraint != "clearance":
+                    raise
+        return make_plan(robot, predicted, None, goal, remaining, clearance, **options)
 
 
 @dataclass(frozen=True)
