@@ -14,7 +14,9 @@ a period whose running reference is still certified against the new prediction i
 check) and the same for the CPU time (``time.process_time``: less sensitive to other processes on a shared
 machine), the held periods, the periods that planned and their CPU time p50/max, failures and stops, and the
 energy cost of replanning: the replanned rollout's energy over the static one's (p5/p50/p95, mean) and the extra
-joules. Figures (``results/bench_moving_*.png``): the executed minimum distance over time of
+joules. Not in any period's time: the replanner's set-up before its first period (the distance models of the
+robot among the obstacles, built once per run and re-posed onto every prediction: ``ReplanReport.setup_time``),
+reported apart as "setup" (p50, max). Figures (``results/bench_moving_*.png``): the executed minimum distance over time of
 the first scenes of each robot, static vs replanned, with d0 (``_distance.png``); the distribution of the
 executed minimum clearance, static vs replanned (``_clearance.png``); the energy ratio per scene
 (``_energy.png``).
@@ -22,7 +24,7 @@ executed minimum clearance, static vs replanned (``_clearance.png``); the energy
 Run: ``python -m benchmarks moving [--scenes N] [--curves K] [--first S] [--noise SIGMA]`` (N per robot, default
 50, i.e. 100 scenes; K scenes per robot drawn over time, default 4; seeds from S, default 0; ``--noise``: observed
 positions with Gaussian noise SIGMA [m] per axis and velocities with 5 SIGMA [m/s] per axis, seeded per scene,
-instead of exact sensing).
+instead of exact sensing; ``--margin M``: ``Replanner(margin=M)``, replans at d0 + M [m], held at d0).
 """
 
 from __future__ import annotations
@@ -79,7 +81,7 @@ def scene_for(robot: cfpath.Robot, seed: int):
     return goal, truth, cfpath.Scene([frozen]), speed
 
 
-def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False, noise: float = 0.0) -> dict:
+def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False, noise: float = 0.0, margin: float = 0.0) -> dict:
     goal, truth, frozen, speed = scene_for(robot, seed)
     row: dict = {"robot": robot.name, "seed": seed, "speed": speed}
     try:
@@ -95,7 +97,8 @@ def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False, noise: float
     controller = cfpath.ComputedTorque(robot)
     r_static = cfpath.simulate(static, controller)
     sensing = cfpath.Sensing(position_noise=noise, velocity_noise=5.0 * noise, seed=seed) if noise else cfpath.Sensing()
-    r_replan = cfpath.simulate(static, controller, replan=cfpath.Replanner(period=0.05, sensing=sensing))
+    r_replan = cfpath.simulate(static, controller, replan=cfpath.Replanner(period=0.05, sensing=sensing,
+                                                                           margin=margin))
     report = r_replan.replan
     row.update(
         static_min=float(r_static.metrics.min_clearance), replan_min=float(r_replan.metrics.min_clearance),
@@ -104,6 +107,7 @@ def run_scene(robot: cfpath.Robot, seed: int, curves: bool = False, noise: float
         cpu_times=[e.cpu_time for e in report.events if e.outcome != "idle"],
         # the periods that planned (replanned, or a failed replan), without the held ones' checks
         planned_cpu=[e.cpu_time for e in report.events if e.outcome not in ("idle", "held")],
+        setup_ms=1e3 * report.setup_time,
         failure_reasons=sorted({e.detail.split(":")[0][:60] for e in report.events if e.detail}),
         energy_ratio=float(r_replan.metrics.energy / r_static.metrics.energy),
         energy_static=float(r_static.metrics.energy), energy_replan=float(r_replan.metrics.energy),
@@ -177,12 +181,14 @@ def main(argv=None) -> dict:
     parser.add_argument("--curves", type=int, default=4, help="scenes per robot drawn over time")
     parser.add_argument("--first", type=int, default=0, help="first seed")
     parser.add_argument("--noise", type=float, default=0.0, help="observed position noise [m] (velocity: 5x per s)")
+    parser.add_argument("--margin", type=float, default=0.0, help="Replanner(margin=...) [m]")
     args = parser.parse_args(argv)
     rows = []
     for name in ("arm6", "ur5"):
         robot = cfpath.load_robot(name)
         for seed in range(args.first, args.first + args.scenes):
-            rows.append(run_scene(robot, seed, curves=seed < args.first + args.curves, noise=args.noise))
+            rows.append(run_scene(robot, seed, curves=seed < args.first + args.curves, noise=args.noise,
+                                  margin=args.margin))
             print(f"{name} {seed}: {rows[-1].get('skipped') or {k: rows[-1][k] for k in ('static_min', 'replan_min')}}",
                   file=sys.stderr)
     summary = []
@@ -214,6 +220,8 @@ def main(argv=None) -> dict:
             "energy ratio p5": float(np.percentile(ratios, 5)), "energy ratio p50": float(np.median(ratios)),
             "energy ratio p95": float(np.percentile(ratios, 95)), "energy ratio mean": float(ratios.mean()),
             "extra energy p50 [J]": float(np.median(extra)),
+            "setup p50 [ms]": float(np.median([r["setup_ms"] for r in done])),
+            "setup max [ms]": float(max(r["setup_ms"] for r in done)),
         })
     columns = [("robot", "s"), ("scenes", "d"), ("skipped", "d"), ("static<d0", ".2f"), ("replan<d0", ".2f"),
                ("replan<d0-1mm", ".2f"), ("replan min p5 [m]", ".4f"), ("replan min p50 [m]", ".4f"),
@@ -221,10 +229,13 @@ def main(argv=None) -> dict:
                ("stops", "d"), ("cpu p50 [ms]", ".1f"), ("cpu p99 [ms]", ".1f"), ("held", "d"), ("planned", "d"),
                ("planned cpu p50 [ms]", ".1f"), ("planned cpu max [ms]", ".1f"), ("energy ratio p5", ".3f"),
                ("energy ratio p50", ".3f"), ("energy ratio p95", ".3f"), ("energy ratio mean", ".3f"),
-               ("extra energy p50 [J]", ".3f")]
+               ("extra energy p50 [J]", ".3f"), ("setup p50 [ms]", ".1f"), ("setup max [ms]", ".1f")]
     print(table(summary, columns))
+    print("p50/p99 [ms]: wall time of every period that was not idle (held ones: the hold check); not in them: the "
+          "set-up before the first period (distance models built once per run; 'setup' columns)")
     figures = plot(rows, RESULTS / "bench_moving")
-    payload = {"d0": D0, "duration": DURATION, "first_seed": args.first, "noise": args.noise, "summary": summary,
+    payload = {"d0": D0, "duration": DURATION, "first_seed": args.first, "noise": args.noise, "margin": args.margin,
+               "summary": summary,
                "figures": [p.name for p in figures],
                "scenes": [{k: v for k, v in r.items() if k not in ("times", "cpu_times", "planned_cpu", "curves")}
                           for r in rows]}
