@@ -65,7 +65,7 @@ def test_plans_on_the_shared_models_are_the_plans_on_new_scenes(arm6):
     def replan(scene: cfpath.Scene) -> cfpath.Plan:
         return cfpath.plan(arm6, scene, None, GOAL, T - 0.5, D0, start_state=state, bump_kind="smooth")
 
-    shared = [replan(models.scene(s)) for s in (first, second, first)]
+    shared = [replan(models.scene(s.obstacles)) for s in (first, second, first)]
     alone = [replan(cfpath.Scene(s.obstacles)) for s in (first, second)]
     assert _same(shared[0], alone[0]) and _same(shared[1], alone[1]) and _same(shared[2], alone[0])
     assert not _same(alone[0], alone[1])
@@ -77,9 +77,9 @@ def test_a_scene_of_other_bodies_gets_models_of_its_own(arm6):
     and its distances are those of a new scene."""
     ball = cfpath.Sphere([0.5, 0.0, 0.5], 0.05, name="ball", motion=cfpath.Linear(velocity=[0.0, 0.2, 0.0]))
     models = ReplanModels(arm6, cfpath.Scene([ball]))
-    bigger = models.scene(cfpath.Scene([dataclasses.replace(ball, radius=0.08)]))
+    bigger = models.scene([dataclasses.replace(ball, radius=0.08)])
     q = arm6.home + 0.3
     assert models.model(bigger, arm6, False) is None
     assert np.array_equal(bigger.distances(arm6, q, 1.0), cfpath.Scene(bigger.obstacles).distances(arm6, q, 1.0))
-    same = models.scene(cfpath.Scene([ball.moved([0.01, 0.0, 0.0])]))
+    same = models.scene([ball.moved([0.01, 0.0, 0.0])])
     assert models.model(same, arm6, False) is same.distance_model(arm6)

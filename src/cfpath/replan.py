@@ -42,7 +42,7 @@ import pinocchio as pin
 from ._validate import positive
 from .certify import Certificate, certify
 from .errors import PlanningError
-from .geometry.moving import Linear, Waypoints, drift, placement_at, shifted
+from .geometry.moving import Linear, Waypoints, drift, shifted
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .replan_model import ReplanModels
 from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
@@ -86,6 +86,12 @@ def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator |
     Each moving obstacle's pose and velocities at ``t − latency`` (central differences of its true motion), with
     noise, extrapolated at constant velocity (for ``horizon`` [s] after the observation, then held, if given).
     """
+    return Scene(_observed(scene, t, sensing, rng, horizon), allowed=scene.allowed)
+
+
+def _observed(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator | None,
+              horizon: float | None) -> list:
+    """The obstacles of :func:`observe`'s scene."""
     seen = t - sensing.latency
     obstacles = []
     for ob in scene.obstacles:
@@ -93,7 +99,8 @@ def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator |
             obstacles.append(ob)
             continue
         h = _DIFFERENCE_STEP
-        before, now, after = (placement_at(ob, seen + s) for s in (-h, 0.0, h))
+        base, true_motion = ob.placement(), ob.motion  # (placement_at, the obstacle's pose built once)
+        before, now, after = (true_motion.placement(base, float(seen + s)) for s in (-h, 0.0, h))
         v = (after.translation - before.translation) / (2.0 * h)
         w = pin.log3(after.rotation @ before.rotation.T) / (2.0 * h)
         centre = np.array(now.translation)
@@ -113,7 +120,7 @@ def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator |
         if "rpy" in ob.__dict__:
             changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
         obstacles.append(dataclasses.replace(ob, **changes))
-    return Scene(obstacles, allowed=scene.allowed)
+    return obstacles
 
 
 @dataclass(frozen=True)
@@ -282,7 +289,7 @@ class Replanner:
                 events.append(ReplanEvent(t_k, "idle", 0.0))
                 continue
             # on the clock of the replan (0 at t_k), with the set-up's distance models
-            predicted = models.scene(observe(truth, t_k, sensing, rng, self.horizon))
+            predicted = models.scene(_observed(truth, t_k, sensing, rng, self.horizon), truth.allowed)
             piece = _running(reference, t_k)
             if self.hold and certified is not None and certified.holds(predicted, t_k, _end(piece, arrival), clearance):
                 events.append(event("held"))

@@ -52,9 +52,10 @@ class ReplanModels:
         self.setup_time = time.perf_counter() - begin
         self.setup_cpu = time.process_time() - begin_cpu
 
-    def scene(self, predicted: Scene) -> Scene:
-        """``predicted`` as a scene whose distance models are these (see the module docstring)."""
-        return _Predicted(predicted.obstacles, predicted.allowed, self)
+    def scene(self, obstacles, allowed=()) -> Scene:
+        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.scene.Scene` takes them) whose
+        distance models are these (see the module docstring)."""
+        return _Predicted(obstacles, allowed, self)
 
     def model(self, scene: Scene, robot: Robot, self_collision: bool) -> DistanceModel | None:
         """The model for ``scene`` (posed onto its obstacles), or None if these models cannot serve it."""
