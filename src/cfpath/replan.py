@@ -95,11 +95,12 @@ def _observed(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator
     seen = t - sensing.latency
     obstacles = []
     for ob in scene.obstacles:
-        if getattr(ob, "motion", None) is None:
+        true_motion = getattr(ob, "motion", None)
+        if true_motion is None:
             obstacles.append(ob)
             continue
         h = _DIFFERENCE_STEP
-        base, true_motion = ob.placement(), ob.motion  # (placement_at, the obstacle's pose built once)
+        base = ob.placement()  # (as placement_at, the obstacle's pose built once)
         before, now, after = (true_motion.placement(base, float(seen + s)) for s in (-h, 0.0, h))
         v = (after.translation - before.translation) / (2.0 * h)
         w = pin.log3(after.rotation @ before.rotation.T) / (2.0 * h)
