@@ -139,3 +139,39 @@ def test_without_hold_every_period_replans(certified_plan):
     assert [e.outcome for e in held.events][1:] == ["held"] * 5  # (the initial plan itself is never held)
     every = cfpath.Replanner(period=0.5, hold=False).run(certified_plan, 3.0)
     assert [e.outcome for e in every.events] == ["replanned"] * 6
+
+
+def test_the_per_interval_hold_rule_is_sound_and_holds_more(arm6, certified_plan):
+    """The certificate's samples kept on the plan give a bound per interval: each is below a dense independent
+    distance inside its interval; with them the hold rule (each interval's bound less the centre gap there) holds
+    seeded velocity perturbations that the whole-piece rule refuses, and a dense Coal check agrees with every hold."""
+    from cfpath.replan import _intervals
+
+    plan = certified_plan
+    times, lower = _intervals(plan, 0.0)
+    assert times[0] == 0.0 and times[-1] == pytest.approx(T) and lower.shape == (len(times) - 1, 1)
+    t = np.linspace(0.0, T, 4001)
+    dense = dense_moving(arm6, plan.scene, plan.trajectory, t)[:, 0]
+    inside = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(lower) - 1)
+    assert np.all(lower[inside, 0] <= dense + 1e-9)
+    assert lower.min() == pytest.approx(plan.certificate.obstacle_lower_bound[0], abs=1e-9)
+    scalar = _Certified(plan.scene, 0.0, plan.certificate.obstacle_lower_bound)
+    timed = _Certified(plan.scene, 0.0, plan.certificate.obstacle_lower_bound, (times, lower))
+    margin = float(plan.certificate.obstacle_lower_bound[0]) - D0
+    t_k = 0.5
+    ball = shifted(plan.scene.obstacles[0], t_k)
+    rest = np.linspace(0.0, T - t_k, 601)
+    rng = np.random.default_rng(71)
+    more = 0
+    for k in range(12):
+        size = [0.5, 2.0, 8.0][k % 3] * max(margin, 1e-4)  # the velocity error times the rest of the motion
+        seen = dataclasses.replace(ball, motion=cfpath.Linear(
+            velocity=np.asarray(ball.motion.velocity) + size / (T - t_k) * rng.normal(size=3)))
+        predicted = cfpath.Scene([seen])
+        if timed.holds(predicted, t_k, T, D0):
+            more += not scalar.holds(predicted, t_k, T, D0)
+            d = dense_moving(arm6, predicted, lambda s: plan.trajectory(s + t_k), rest).min()
+            assert d >= D0 - 1e-6, (k, size, d)
+        else:
+            assert not scalar.holds(predicted, t_k, T, D0)  # (the per-interval rule is never stricter)
+    assert more >= 2

@@ -42,8 +42,9 @@ import pinocchio as pin
 from ._validate import positive
 from .certify import Certificate, certify
 from .errors import PlanningError
-from .geometry.moving import Linear, Waypoints, drift, shifted
+from .geometry.moving import Linear, Waypoints
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
+from .replan_hold import _Certified, _intervals
 from .replan_model import ReplanModels
 from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
 from .scene import Scene
@@ -317,7 +318,7 @@ class Replanner:
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
             if self.warm_start:
                 warm = tuple((t_k + w.t_start, t_k + w.t_start + w.period, w.amplitude) for w in new.trajectory.windows)
-            certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound) \
+            certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound, _intervals(new, t_k)) \
                 if new.certificate is not None else None
             events.append(event("replanned"))
         return ReplanReport(tuple(events), reference, models.setup_time, models.setup_cpu)
@@ -335,29 +336,6 @@ class Replanner:
                 if exc.constraint != "clearance":
                     raise
         return make_plan(robot, predicted, None, goal, remaining, clearance, **options)
-
-
-@dataclass(frozen=True)
-class _Certified:
-    """What the running piece of the reference is certified against: the prediction ``scene`` (whose clock starts
-    at ``clock`` on the plan's clock [s]) and, per obstacle of it, a certified lower bound of the distance [m] over
-    the rest of the piece."""
-
-    scene: Scene
-    clock: float
-    bounds: np.ndarray
-
-    def holds(self, predicted: Scene, t_k: float, t_end: float, clearance: float) -> bool:
-        """Whether the piece is certified at least ``clearance`` [m] from ``predicted`` (clock starting at ``t_k``)
-        from ``t_k`` to ``t_end`` [s]: every obstacle's bound less how far the new prediction puts any of its
-        points from where the certified one did (:func:`~cfpath.geometry.moving.drift`), without a distance
-        query."""
-        old, new = self.scene.obstacles, predicted.obstacles
-        if len(old) != len(new) or self.scene.allowed != predicted.allowed:
-            return False
-        lag, span = t_k - self.clock, max(t_end - t_k, 0.0)
-        return all(bound - drift(shifted(a, lag), b, 0.0, span) >= clearance
-                   for a, b, bound in zip(old, new, self.bounds.tolist()))
 
 
 def _end(piece: tuple[object, float], arrival: float) -> float:

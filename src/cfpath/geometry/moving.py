@@ -29,7 +29,8 @@ import pinocchio as pin
 
 from .columns import PairColumn, _copy_requests
 
-__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "drift", "motion_from_table", "placement_at", "shifted"]
+__all__ = ["Linear", "Motion", "MovingColumn", "Waypoints", "centre_gaps", "drift", "motion_from_table", "placement_at",
+           "shifted"]
 
 
 def _zeros3() -> np.ndarray:
@@ -261,6 +262,25 @@ def drift(a, b, t_start: float, t_end: float) -> float:
     gap = float(np.linalg.norm(centres[1] - centres[0], axis=1).max())
     # the centres' rounding (a few ulps of coordinates within 1 km) is far below this
     return gap + 1e-12 * (1.0 + gap)
+
+
+def centre_gaps(a, b, ts: np.ndarray) -> np.ndarray | None:
+    """How far the centre of obstacle ``b`` is from that of ``a`` at each time of ``ts`` ``(n,)`` [s] (both on the
+    same clock) → ``(n,)`` [m], plus a rounding allowance, when both are the same body (as :func:`drift`) and each
+    stands still or moves at constant velocity without turning: then the gap is the norm of an affine function of
+    time, convex, so on any interval between two of the times it is at most the larger of its two ends. None
+    otherwise (another body, a turning motion, or waypoints, whose kinks between the times the gaps would miss)."""
+    if not all(ob.motion is None or (isinstance(ob.motion, Linear) and not ob.motion.angular_velocity.any())
+               for ob in (a, b)) or not _same_body(a, b):
+        return None
+    ts = np.asarray(ts, dtype=float)
+    centres = []
+    for ob in (a, b):
+        base = ob.placement()
+        centres.append(np.broadcast_to(base.translation, (len(ts), 3)) if ob.motion is None
+                       else ob.motion.translations(base, ts))
+    gap = np.linalg.norm(centres[1] - centres[0], axis=1)
+    return gap + 1e-12 * (1.0 + gap)  # (as in drift)
 
 
 def shape_radius(shape: coal.CollisionGeometry) -> float:

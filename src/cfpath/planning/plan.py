@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 
 from .._validate import finite_time, positive
-from ..certify import certify, sample_distances
+from ..certify import DistanceSamples, certify, sample_distances
 from ..errors import InvalidArgument, PlanningError
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
@@ -281,6 +281,10 @@ def _result(robot: Robot, scene: Scene, traj: Trajectory, nominal: Trajectory, c
     if stages is not None:
         cert, min_self, per_pair = stages.results(cert, samples)
     per_obstacle = {name: float(cert.obstacle_sampled_min[o]) for o, name in enumerate(scene.names)}
+    n = len(scene)  # (the obstacle columns come first)
+    kept = None if samples is None else DistanceSamples(
+        samples.t, samples.distances[:, :n], samples.speed_bound, samples.exact[:, :n],
+        None if samples.column_speed is None else samples.column_speed[:, :n])
     return Plan(robot, scene, traj, nominal, clearance, mode, cert.lower_bound, cert.t_min, per_obstacle,
                 time.perf_counter() - t_begin, cert, self_clearance=self_clearance, min_self_clearance=min_self,
-                self_pair_clearance=per_pair)
+                self_pair_clearance=per_pair, certificate_samples=kept)

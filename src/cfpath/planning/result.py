@@ -7,7 +7,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..certify import Certificate
+from ..certify import Certificate, DistanceSamples
 from ..limit_check import MotionLimitCheck, motion_limit_check
 from ..robot import Robot
 from ..scene import Scene
@@ -55,6 +55,9 @@ class Plan:
         energy_curve: With ``duration="min-energy"``: energy, peak power and peak torque against the duration.
         reference_duration: With ``duration="min-time"``/``"min-energy"``: the duration planned at before the
             uniform scaling [s] (see :mod:`cfpath.planning.duration`).
+        certificate_samples: The obstacle columns' samples behind ``certificate`` (times [s], distances or their
+            lower bounds [m], per-interval rate bounds [m/s]: :class:`~cfpath.certify.DistanceSamples`), from which
+            each interval's certified bound follows (a replanner's hold rule uses them); None when not kept.
     """
 
     robot: Robot
@@ -76,6 +79,7 @@ class Plan:
     self_clearance: float | None = None
     min_self_clearance: float = float("inf")
     self_pair_clearance: dict[str, float] = field(default_factory=dict)
+    certificate_samples: DistanceSamples | None = field(default=None, repr=False, compare=False)
 
     def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
                 effort_margin: float = 0.0) -> RetimedPlan:
