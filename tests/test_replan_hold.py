@@ -175,3 +175,14 @@ def test_the_per_interval_hold_rule_is_sound_and_holds_more(arm6, certified_plan
         else:
             assert not scalar.holds(predicted, t_k, T, D0)  # (the per-interval rule is never stricter)
     assert more >= 2
+
+
+def test_a_rescaled_plan_does_not_keep_the_samples_of_its_reference(arm6):
+    """duration="min-time" scales a reference plan in time: its samples are of the reference's clock, so the plan
+    keeps none (a hold rule on them would read other times); a plan at a given duration keeps its own."""
+    mid = arm6.tool_position(cfpath.Trajectory.quintic(arm6.home, GOAL, T)(0.5 * T)[0])
+    scene = cfpath.Scene([cfpath.Sphere(mid + [0.0, 0.08, 0.0], 0.05, name="ball")])
+    fixed = cfpath.plan(arm6, scene, arm6.home, GOAL, T, D0)
+    assert fixed.certificate_samples is not None and fixed.certificate_samples.t[-1] == fixed.duration
+    timed = cfpath.plan(arm6, scene, arm6.home, GOAL, "min-time", D0)
+    assert timed.duration != fixed.duration and timed.certificate_samples is None

@@ -68,8 +68,8 @@ def _intervals(plan, clock: float) -> tuple[np.ndarray, np.ndarray] | None:
     :func:`cfpath.certify.certificate_from` bounds them), with the certificate's times moved to the plan's clock
     (``plan`` starts at ``clock`` [s]); None if the plan did not keep its samples."""
     samples = getattr(plan, "certificate_samples", None)
-    if samples is None or len(samples.t) < 2:
-        return None
+    if samples is None or len(samples.t) < 2 or samples.t[0] != 0.0 or samples.t[-1] != plan.duration:
+        return None  # (samples of another trajectory than the plan's, or none)
     d, h = samples.distances, np.diff(samples.t)
     lower = 0.5 * (d[:-1] + d[1:] - samples.rates * h[:, None])
     lower = np.minimum(np.minimum(lower, d[:-1]), d[1:]) - DISTANCE_ACCURACY

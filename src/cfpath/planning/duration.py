@@ -317,7 +317,8 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
         found_clearance, found_time = reference.min_clearance, reference.min_clearance_time * c
     return replace(reference, trajectory=traj, nominal=scaled(reference.nominal, T), min_clearance=found_clearance,
                    min_clearance_time=found_time, obstacle_clearance=per_obstacle, certificate=cert,
-                   limiting=limiting, energy_curve=curve, reference_duration=reference.duration)
+                   limiting=limiting, energy_curve=curve, reference_duration=reference.duration,
+                   certificate_samples=None)  # (the reference's samples are of another time scale)
 
 
 @dataclass(frozen=True)
