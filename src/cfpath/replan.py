@@ -11,7 +11,8 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
 3. **Hold** the running reference if it is still certified against the new prediction: the certificate it was
    planned with (per obstacle, over the rest of it) less how far the new prediction moves any obstacle point from
    where the certified one put it (:func:`cfpath.geometry.moving.drift`, no distance query) is still at least the
-   clearance. The initial plan is never held this way (its certificate may be of another scene than
+   clearance, over the whole rest or on every interval of the certificate (its bound there less the drift there:
+   :mod:`cfpath.replan_hold`). The initial plan is never held this way (its certificate may be of another scene than
    ``plan.scene``, e.g. the obstacle frozen where it is at t = 0).
 4. Otherwise **replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the
    plan's goal, arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction
