@@ -11,7 +11,8 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
 3. **Hold** the running reference if it is still certified against the new prediction: the certificate it was
    planned with (per obstacle, over the rest of it) less how far the new prediction moves any obstacle point from
    where the certified one put it (:func:`cfpath.geometry.moving.drift`, no distance query) is still at least the
-   clearance. The initial plan is never held this way (its certificate may be of another scene than
+   clearance, over the whole rest or on every interval of the certificate (its bound there less the drift there:
+   :mod:`cfpath.replan_hold`). The initial plan is never held this way (its certificate may be of another scene than
    ``plan.scene``, e.g. the obstacle frozen where it is at t = 0).
 4. Otherwise **replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the
    plan's goal, arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction
@@ -42,8 +43,11 @@ import pinocchio as pin
 from ._validate import positive
 from .certify import Certificate, certify
 from .errors import PlanningError
-from .geometry.moving import Linear, Waypoints, drift, placement_at, shifted
+from .geometry.moving import Linear, Waypoints
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
+from .replan_hold import _Certified, _intervals
+from .replan_model import ReplanModels
+from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
 from .scene import Scene
 from .splice import SafeStop, Spliced, splice
 
@@ -84,14 +88,22 @@ def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator |
     Each moving obstacle's pose and velocities at ``t − latency`` (central differences of its true motion), with
     noise, extrapolated at constant velocity (for ``horizon`` [s] after the observation, then held, if given).
     """
+    return Scene(_observed(scene, t, sensing, rng, horizon), allowed=scene.allowed)
+
+
+def _observed(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator | None,
+              horizon: float | None) -> list:
+    """The obstacles of :func:`observe`'s scene."""
     seen = t - sensing.latency
     obstacles = []
     for ob in scene.obstacles:
-        if getattr(ob, "motion", None) is None:
+        true_motion = getattr(ob, "motion", None)
+        if true_motion is None:
             obstacles.append(ob)
             continue
         h = _DIFFERENCE_STEP
-        before, now, after = (placement_at(ob, seen + s) for s in (-h, 0.0, h))
+        base = ob.placement()  # (as placement_at, the obstacle's pose built once)
+        before, now, after = (true_motion.placement(base, float(seen + s)) for s in (-h, 0.0, h))
         v = (after.translation - before.translation) / (2.0 * h)
         w = pin.log3(after.rotation @ before.rotation.T) / (2.0 * h)
         centre = np.array(now.translation)
@@ -111,7 +123,7 @@ def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator |
         if "rpy" in ob.__dict__:
             changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
         obstacles.append(dataclasses.replace(ob, **changes))
-    return Scene(obstacles, allowed=scene.allowed)
+    return obstacles
 
 
 @dataclass(frozen=True)
@@ -146,10 +158,16 @@ class ReplanReport:
     Attributes:
         events: Every period's :class:`ReplanEvent`.
         trajectory: The spliced reference the rollout tracked.
+        setup_time: Wall time of the set-up before the first period [s]: the distance models of the robot among
+            the obstacles (:class:`~cfpath.replan_model.ReplanModels`), which every period's replan re-poses
+            instead of building; not in any period's time.
+        setup_cpu: CPU time of that set-up [s].
     """
 
     events: tuple[ReplanEvent, ...]
     trajectory: object = field(repr=False)
+    setup_time: float = 0.0
+    setup_cpu: float = 0.0
 
     @property
     def replans(self) -> int:
@@ -186,50 +204,6 @@ class ReplanReport:
 
 
 @dataclass(frozen=True)
-class WidenedLayouts:
-    """A layout generator (:class:`~cfpath.planning.strategy.LayoutGenerator`) whose windows last at least
-    ``min_period`` [s]: each shorter window of ``inner``'s layouts is widened about its middle (kept inside the
-    trajectory), overlapping windows are merged, and a layout equal to an earlier one is skipped.
-
-    Why: a replan from a moving state can meet a brief dip below the clearance (a few ms), and its window, a few ms
-    long, has a huge acceleration bound (``48 |a| / T'²``) that makes the whole trajectory's certificate sample
-    densely: on bench_moving's slowest replans such a layout cost ~0.5 s before the next layout succeeded.
-    A window of at least ``min_period`` deviates the path a little longer but is smooth and cheap to certify.
-    Deterministic: the layouts are a function of the encounters.
-    """
-
-    inner: object
-    min_period: float
-
-    def __call__(self, encounters, duration: float, period: float | None, scale: float, mode: str):
-        seen: list = []
-        for spans, spacing in self.inner(encounters, duration, period, scale, mode):  # type: ignore[operator]
-            if period is None and mode == "optimised":
-                spans = _widened(spans, self.min_period, duration)
-            if spans in seen:
-                continue
-            seen.append(spans)
-            yield spans, spacing
-
-
-def _widened(spans, min_period: float, duration: float) -> list:
-    """``spans`` ``(t_start, period, obstacles, t_closest)`` with every period at least ``min_period`` [s]."""
-    out: list[list] = []
-    for t0, T, obstacles, t_closest in sorted(spans, key=lambda s: s[0]):
-        if T < min_period:
-            width = min(min_period, duration)
-            t0 = min(max(t0 + 0.5 * T - 0.5 * width, 0.0), duration - width)
-            T = width
-        if out and t0 < out[-1][0] + out[-1][1] - 1e-12:  # overlaps the previous window: one window for both
-            prev = out[-1]
-            start, end = prev[0], max(prev[0] + prev[1], t0 + T)
-            out[-1] = [start, end - start, prev[2] | obstacles, 0.5 * (start + end)]
-        else:
-            out.append([t0, T, obstacles, t_closest])
-    return [(float(a), float(b), frozenset(c), float(d)) for a, b, c, d in out]
-
-
-@dataclass(frozen=True)
 class Replanner:
     """Replan every ``period`` against observed, predicted obstacles (see the module docstring).
 
@@ -252,6 +226,9 @@ class Replanner:
         hold: Hold the running reference while its certificate holds against the new prediction (step 3 of the
             module docstring); False: replan every period (each replan re-optimises the windows from the current
             state, which can lower the energy, at a full plan's cost every period).
+        warm_start: Start each replan's window solver from the last replan's amplitude of the window it overlaps
+            most (:class:`~cfpath.replan_strategy.WarmStart`; the replans stay a function of the observations);
+            False: from zero.
     """
 
     period: float = 0.05
@@ -265,6 +242,8 @@ class Replanner:
     tolerance: float = 1e-3
     certificate_tolerance: float = 2.5e-4
     hold: bool = True
+    warm_start: bool = True
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -274,6 +253,7 @@ class Replanner:
             object.__setattr__(self, "clearance", positive(self.clearance, "Replanner.clearance", "m", allow_zero=True))
         object.__setattr__(self, "min_duration", positive(self.min_duration, "Replanner.min_duration", "s"))
         object.__setattr__(self, "stop_time", positive(self.stop_time, "Replanner.stop_time", "s"))
+        object.__setattr__(self, "margin", positive(self.margin, "Replanner.margin", "m", allow_zero=True))
         if self.min_window is not None:
             object.__setattr__(self, "min_window", positive(self.min_window, "Replanner.min_window", "s"))
         if not isinstance(self.sensing, Sensing):
@@ -293,9 +273,11 @@ class Replanner:
         if self.min_window is not None:
             strategy = dataclasses.replace(strategy, layouts=WidenedLayouts(strategy.layouts, self.min_window))
         reference: object = plan.trajectory
+        models = ReplanModels(robot, truth)  # set-up, before the first period (the report's setup_time)
         # what the running piece is certified against (None: the initial plan, whose scene may not be the one its
         # certificate was computed on, and safe stops)
         certified: _Certified | None = None
+        warm: tuple = ()  # the last replan's windows on the plan's clock (WarmStart)
         events = []
         n = math.floor(until / self.period + 1e-9)
         for k in range(1, n + 1):
@@ -309,16 +291,16 @@ class Replanner:
             if remaining < self.min_duration:
                 events.append(ReplanEvent(t_k, "idle", 0.0))
                 continue
-            predicted = observe(truth, t_k, sensing, rng, self.horizon)  # on the clock of the replan (0 at t_k)
+            # on the clock of the replan (0 at t_k), with the set-up's distance models
+            predicted = models.scene(_observed(truth, t_k, sensing, rng, self.horizon), truth.allowed)
             piece = _running(reference, t_k)
             if self.hold and certified is not None and certified.holds(predicted, t_k, _end(piece, arrival), clearance):
                 events.append(event("held"))
                 continue
             state = reference(t_k)  # type: ignore[operator]
+            solver = dataclasses.replace(strategy, solver=WarmStart(strategy.solver, warm, t_k)) if warm else strategy
             try:
-                new = make_plan(robot, predicted, None, goal, remaining, clearance, start_state=state,
-                                bump_kind="smooth", strategy=strategy, tolerance=self.tolerance,
-                                certificate_tolerance=self.certificate_tolerance)
+                new = self._replan(make_plan, robot, predicted, goal, remaining, clearance, state, solver)
             except PlanningError as exc:
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on
                     events.append(event("stopping", str(exc)))
@@ -329,39 +311,32 @@ class Replanner:
                     events.append(event("kept", str(exc)))
                 else:
                     reference = Spliced(reference, SafeStop(reference, t_k, self.stop_time), t_k)
-                    certified = None
+                    certified, warm = None, ()
                     # the arrival moves back by the stop: later replans start from the (nearly) stopped arm
                     arrival = t_k + self.stop_time + max(remaining, self.min_duration)
                     events.append(event("stopped", str(exc)))
                 continue
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
-            certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound) \
+            if self.warm_start:
+                warm = tuple((t_k + w.t_start, t_k + w.t_start + w.period, w.amplitude) for w in new.trajectory.windows)
+            certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound, _intervals(new, t_k)) \
                 if new.certificate is not None else None
             events.append(event("replanned"))
-        return ReplanReport(tuple(events), reference)
+        return ReplanReport(tuple(events), reference, models.setup_time, models.setup_cpu)
 
 
-@dataclass(frozen=True)
-class _Certified:
-    """What the running piece of the reference is certified against: the prediction ``scene`` (whose clock starts
-    at ``clock`` on the plan's clock [s]) and, per obstacle of it, a certified lower bound of the distance [m] over
-    the rest of the piece."""
-
-    scene: Scene
-    clock: float
-    bounds: np.ndarray
-
-    def holds(self, predicted: Scene, t_k: float, t_end: float, clearance: float) -> bool:
-        """Whether the piece is certified at least ``clearance`` [m] from ``predicted`` (clock starting at ``t_k``)
-        from ``t_k`` to ``t_end`` [s]: every obstacle's bound less how far the new prediction puts any of its
-        points from where the certified one did (:func:`~cfpath.geometry.moving.drift`), without a distance
-        query."""
-        old, new = self.scene.obstacles, predicted.obstacles
-        if len(old) != len(new) or self.scene.allowed != predicted.allowed:
-            return False
-        lag, span = t_k - self.clock, max(t_end - t_k, 0.0)
-        return all(bound - drift(shifted(a, lag), b, 0.0, span) >= clearance
-                   for a, b, bound in zip(old, new, self.bounds.tolist()))
+    def _replan(self, make_plan, robot, predicted: Scene, goal, remaining: float, clearance: float, state, strategy):
+        """The replan from ``state``: at ``clearance + margin``, and if that fails (with a margin), at
+        ``clearance``."""
+        options = {"start_state": state, "bump_kind": "smooth", "strategy": strategy, "tolerance": self.tolerance,
+                   "certificate_tolerance": self.certificate_tolerance}
+        if self.margin > 0.0:
+            try:
+                return make_plan(robot, predicted, None, goal, remaining, clearance + self.margin, **options)
+            except PlanningError as exc:
+                if exc.constraint != "clearance":
+                    raise
+        return make_plan(robot, predicted, None, goal, remaining, clearance, **options)
 
 
 def _end(piece: tuple[object, float], arrival: float) -> float:
