@@ -47,6 +47,7 @@ class WindowProblem:
     def __init__(self, robot: Robot, scene: Scene, nominal: Trajectory, t_s: float, period: float, bump_kind: Bump,
                  n_grid: int, scan=None) -> None:
         self.robot, self.scene, self.checker = robot, scene, scene.checker(robot)
+        self._masked = np.array(self.checker.masked, dtype=int)  # the self columns (see _shift)
         # the scan of the nominal bounds its distances at any time; the deviation b(t) a moves any robot point by
         # at most b(t) Σ_j R_j |a_j|, so grid entries far from every threshold need no query
         self.scan = scan
@@ -112,23 +113,27 @@ class WindowProblem:
         b = _bump_value((t - self.t_s) / self.period, self.bump_kind)
         return self.nominal.position(t) + b * a, b
 
+    def _shift(self, x: np.ndarray) -> np.ndarray:
+        """Per column, how far a deviation of amplitude magnitudes ``x`` ``(nq,)`` [rad] at the bump's peak can move
+        its distance [m]: ``Σ_j R_j x_j`` with the robot's reach, the reach of the joints between its links for a
+        self column (``(n_obstacles,)``)."""
+        checker = self.checker
+        shift = np.full(checker.n_obstacles, float(checker.reach @ x))
+        if len(self._masked):
+            shift[self._masked] = checker.masked_reach @ x
+        return shift
+
     def _bounds(self, a: np.ndarray) -> np.ndarray:
         """Guaranteed lower bounds of every column's distance on the grid at amplitude ``a`` ``(n, n_obstacles)`` [m]:
         from the scan of the nominal and from the last call's entries (the deviation b(t) a moves the distances by at
         most b(t) Σ_j R_j |a_j|, the reach of the joints between its links for a self column)."""
-        reach = self.checker.reach
-        D = self.nominal_lower - (self.b * float(reach @ np.abs(a)))[:, None]
-        masked = self.checker.masked  # columns moved by some joints only (self pairs): tighter bounds
-        if masked:
-            D[:, masked] = self.nominal_lower[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a))
+        b = self.b[:, None]
+        D = self.nominal_lower - b * self._shift(np.abs(a))
         if self._previous is not None:
             # the configurations moved by b(t) (a − a_prev) since the last call: the distances by at most
             # b(t) Σ_j R_j |a_j − a_prev_j|, so entries that stay well above the threshold need no query
             a_prev, D_prev = self._previous
-            bound = D_prev - (self.b * float(reach @ np.abs(a - a_prev)))[:, None]
-            if masked:
-                bound[:, masked] = D_prev[:, masked] - self.b[:, None] * (self.checker.masked_reach @ np.abs(a - a_prev))
-            np.maximum(D, bound, out=D)
+            np.maximum(D, D_prev - b * self._shift(np.abs(a - a_prev)), out=D)
         return D
 
     def lowest(self, a: np.ndarray, columns: list[int], level: float) -> np.ndarray:
