@@ -23,8 +23,10 @@ from .window import (
 
 __all__ = ["SolverBudget", "band_search", "optimise_window"]
 
-#: an SQP iterate within this fraction of its norm of the one two or three steps before ends the iterations
+#: an SQP iterate within this fraction of its norm of one up to ``LONGEST_CYCLE`` steps before (but the last) ends
+#: the iterations
 CYCLE = 0.02
+LONGEST_CYCLE = 4
 #: once an iterate clears every served obstacle, this many iterations without the smallest such iterate shrinking
 #: by ``SHRINK`` (relative) end the iterations: the band search from it (see :func:`optimise_window`)
 STAGNATION = 6
@@ -208,7 +210,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         a = np.minimum(np.maximum(a + step, lb), ub)
         if _cycling(a, history):
             break  # the iterates came back to where they were: more of the same steps cannot change the result
-        history = [*history[-2:], a.copy()]
+        history = [*history[-(LONGEST_CYCLE - 1):], a.copy()]
     if best is not None:
         # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
         # in a and below the band at a = 0, so somewhere between the two it lies in the band
@@ -242,12 +244,13 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     raise error
 
 def _cycling(a: np.ndarray, history: list[np.ndarray]) -> bool:
-    """Whether the iterate ``a`` is back within ``CYCLE`` (relative) of the one two or three steps before: the SQP's
-    linearisations alternate between a few iterates (a 2- or 3-cycle, each step undoing the last), so the remaining
+    """Whether the iterate ``a`` is back within ``CYCLE`` (relative) of the one two to ``LONGEST_CYCLE`` steps before:
+    the SQP's linearisations alternate between a few iterates (a 2-, 3- or 4-cycle, each step undoing the last; 4-cycles
+    were seen in UR5 windows that cannot be solved), so the remaining
     iterations would only repeat them; the solver then ends as if they had run out (the band search from the best
     feasible iterate, or the failure of the closest one)."""
     scale = max(math.sqrt(float(a @ a)), 1e-3)
-    return any(float(np.abs(a - h).max()) <= CYCLE * scale for h in history[-3:-1])
+    return any(float(np.abs(a - h).max()) <= CYCLE * scale for h in history[-LONGEST_CYCLE:-1])
 
 def band_search(problem: WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                  short: tuple[float, np.ndarray] | None, low: float, high: float,
