@@ -27,10 +27,6 @@ __all__ = ["SolverBudget", "band_search", "optimise_window"]
 #: the iterations
 CYCLE = 0.02
 LONGEST_CYCLE = 4
-#: once an iterate clears every served obstacle, this many iterations without the smallest such iterate shrinking
-#: by ``SHRINK`` (relative) end the iterations: the band search from it (see :func:`optimise_window`)
-STAGNATION = 6
-SHRINK = 0.01
 
 
 @dataclass
@@ -106,14 +102,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         return not below
 
     history: list[np.ndarray] = []  # the last iterates the steps led to (see _cycling)
-    best_at = 0  # the iteration at which ``best`` last shrank by SHRINK
-    for iteration in range(max_iterations):
+    for _ in range(max_iterations):
         if budget is not None and budget.exhausted:
-            break
-        if best is not None and iteration - best_at >= STAGNATION:
-            # feasible iterates that keep missing the band without getting smaller: the iterates wander between
-            # linearisations (several served obstacles whose minima cannot all be brought into the band at once);
-            # more of them rarely beat the band search from the smallest one
             break
         skip = sorted(lazy - served)
         if skip:
@@ -134,8 +124,6 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
             excess = max((mins[o] - high for o in active), default=0.0)
             norm_a = math.sqrt(float(a @ a))
             if best is None or norm_a < best[0] - 1e-12 or (excess <= 0.0):
-                if best is None or norm_a < (1.0 - SHRINK) * best[0]:
-                    best_at = iteration
                 best = (norm_a, a.copy())
             if excess <= 0.0:
                 if clear_of_lazy(a):
