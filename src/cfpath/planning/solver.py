@@ -70,7 +70,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
     back towards the last iterate short of the band. If the iterations run out with none in the band but one that
     clears every obstacle above it, the amplitude is searched on the segment from no deviation to that iterate
-    (:func:`band_search`): a feasible answer is never one farther than the band. ``start``: the first iterate
+    (:func:`band_search`); only where that search fails too (its regula falsi steps run out, or the segment does
+    not bracket the band) is the smallest feasible iterate returned, farther than the band. ``start``: the first iterate
     (default zero). ``budget``: the plan's solver budget (:class:`SolverBudget`), charged per window evaluation;
     once it is spent the iterations stop as if they had run out (a PlanningError unless an iterate is feasible).
     """
