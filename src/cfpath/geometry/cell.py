@@ -39,12 +39,13 @@ def link_names(model: pin.Model, geometry: pin.GeometryModel) -> list[str]:
 
 def skipped_geometries(model: pin.Model, geometry: pin.GeometryModel, obstacles: Sequence[Obstacle],
                        names: Sequence[str], allowed: Sequence[tuple[str, str]] = ()) -> list[frozenset[int]]:
-    """Per obstacle, the robot geometries its column leaves out (fixed to the world, or an allowed link).
+    """Per obstacle, the robot geometries its column leaves out: an allowed link's, and for a still obstacle those
+    fixed to the world that touch it (the contact cannot change; never for a moving obstacle).
 
     Args:
         model: The robot's kinematic model.
         geometry: Its collision geometries (no pairs needed).
-        obstacles: The static obstacles.
+        obstacles: The obstacles (still or moving).
         names: Their names.
         allowed: ``(link, obstacle)`` pairs allowed to touch (obstacle names already checked by the scene).
 
@@ -64,7 +65,7 @@ def skipped_geometries(model: pin.Model, geometry: pin.GeometryModel, obstacles:
     out = []
     for ob, name in zip(obstacles, names):
         skip = {k for k, link in enumerate(links) if (link, name) in allowed}
-        if fixed:
+        if fixed and getattr(ob, "motion", None) is None:  # a moving obstacle's contact with the base changes
             M = ob.placement()
             shape, tf = ob.shape(), coal.Transform3s(M.rotation, M.translation)
             for k in fixed:

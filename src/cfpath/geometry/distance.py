@@ -129,7 +129,7 @@ class DistanceModel:
         skips = [frozenset()] * len(names) if skip is None else list(skip)
         built: list[Column] = [
             PairColumn.robot_obstacle(name, base, ob.placement(), ob.shape(), self.model, self.data, sk)
-            if getattr(ob, "motion", None) is None else MovingColumn(name, base, ob, self.model, self.data)
+            if getattr(ob, "motion", None) is None else MovingColumn(name, base, ob, self.model, self.data, sk)
             for name, ob, sk in zip(names, obstacles, skips)
         ]
         self.columns: tuple[Column, ...] = (*built, *columns)

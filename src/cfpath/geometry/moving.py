@@ -290,7 +290,8 @@ def shape_radius(shape: coal.CollisionGeometry) -> float:
 
 
 class MovingColumn(PairColumn):
-    """Every robot geometry against one obstacle that moves along a known :class:`Motion`.
+    """Every robot geometry (but the allowed links', ``skip``) against one obstacle that moves along a known
+    :class:`Motion`.
 
     Its distances need the times: :meth:`distances_at`. Without a time (:meth:`compute`, :meth:`distances`) the
     obstacle stands where the last timed query (or :meth:`at`) put it; :meth:`reset` puts it back at t = 0.
@@ -304,7 +305,7 @@ class MovingColumn(PairColumn):
     timed = True
 
     def __init__(self, name: str, robot_geometry: pin.GeometryModel, obstacle, model: pin.Model,
-                 data: pin.Data) -> None:
+                 data: pin.Data, skip: frozenset[int] = frozenset()) -> None:
         gmodel = robot_geometry.copy()
         n_robot = len(gmodel.geometryObjects)
         shape = obstacle.shape()
@@ -313,7 +314,9 @@ class MovingColumn(PairColumn):
         self._oid = gmodel.addGeometryObject(pin.GeometryObject(f"obstacle/{name}", 0, 0,
                                                                 self._motion.placement(self._base, 0.0), shape))
         self._object = gmodel.geometryObjects[self._oid]
-        super().__init__(name, "obstacle", gmodel, [(k, self._oid) for k in range(n_robot)], model, data, rate=1.0)
+        # the allowed links' geometries are left out, as in a still obstacle's column (all of them, if every one is)
+        pairs = [(k, self._oid) for k in range(n_robot) if k not in skip] or [(k, self._oid) for k in range(n_robot)]
+        super().__init__(name, "obstacle", gmodel, pairs, model, data, rate=1.0)
         self._obstacle = obstacle
         # what construction did before it saved the fresh state (see :meth:`repose`): a Pinocchio data never
         # queried has the requests and functors a new one starts from, and PairColumn queried every pair once at the
