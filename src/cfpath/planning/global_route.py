@@ -4,7 +4,8 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
 * **Validity.** A configuration is valid when its distance to every obstacle (cfpath's distance model, the one the
   planner and the certificate use) is at least ``clearance + padding``; the search stays inside the joint limits (the
   state space's bounds; straight segments between configurations inside the box stay inside it).
-* **Motions** and the **shortcutter**: see :mod:`cfpath.planning.route_checks`.
+* **Motions** and the **shortcutter**: see :mod:`cfpath.planning.route_checks`; by default every check is one Coal
+  collision query per configuration over all pairs (:mod:`cfpath.planning.route_validity`).
 * **Self-collision pairs** (the planner's, with ``self_clearance``) are columns like the obstacles, each advancing
   at the rate of the joints between its two links. They cost the search little per tree extension (0.77 against
   0.69 ms on the test wall) but forbid the postures the obstacle-only routes lean on (arm6 routes through
@@ -14,7 +15,7 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
   (``self_padding``): on four seeds of the test wall and four arm6 30-sphere scenes, with a budget of 8000
   extensions, 3 of the 8 searches succeed with 10 mm, 5 with 2.5 mm, 7 with 1 mm (the 30-sphere scene of seed 1:
   6071, then 1333 extensions). A shorter range or (L)BKPIECE does not help.
-* **Through the route** (:func:`plan_through`): rest-to-rest at every via by default (the segments follow the
+* **Through the route** (:func:`plan_through`, in :mod:`cfpath.planning.route_trajectory`): rest-to-rest at every via by default (the segments follow the
   route's proved straight segments: no window is needed; and less energy than moving through the vias, see
   :func:`plan_through`), or one C² trajectory through them (``stop=False``/``None``), which cuts the corners by less
   than the padding on the benchmark scenes and fails where its spline overshoots a joint limit near a via.
@@ -35,7 +36,6 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
@@ -43,19 +43,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._motion import nominal_peaks
 from .._validate import positive
 from ..errors import InvalidArgument, PlanningError
-from ..limit_check import enforced
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot
 from ..scene import Scene
-from ..trajectory import Trajectory
-from .limits import polynomial_excess
-from .plan import Plan, plan
 from .route_checks import Validity, gravity_work, path_length, shortcut
+from .route_trajectory import plan_through, route_duration
+from .route_validity import MergedValidity, merged_validity
 from .self_collision import planning_scene
-from .strategy import DEFAULT_STRATEGY
 
 __all__ = ["Route", "find_route", "global_route", "plan_through", "route_duration"]
 
@@ -67,8 +63,6 @@ DEFAULT_PADDING = 0.01
 DEFAULT_SELF_PADDING = 0.001
 #: Default longest RRT-Connect extension [rad].
 DEFAULT_STEP = 2.0
-#: Peak |q̇| of the rest-to-rest quintic over Δq / T (15/8).
-_QUINTIC_PEAK_VELOCITY = 1.875
 
 
 @dataclass(frozen=True)
@@ -85,11 +79,14 @@ class Route:
         seed: The seed of the search.
         search_time: Wall time of RRT-Connect [s].
         shortcut_time: Wall time of the shortcutter [s].
-        evaluations: Robot–obstacle distance evaluations (one obstacle at one configuration) in all.
+        evaluations: The checker's queries in all: robot–obstacle distance evaluations (one column at one
+            configuration) for ``checker == "columns"``, collision queries (one configuration at one margin level,
+            every pair) for ``"merged"``.
         iterations: RRT-Connect tree extensions.
         self_padding: The extra margin every waypoint keeps between the self-collision pairs [m].
         gravity_work: Quasi-static work of the route [J] (:func:`cfpath.planning.route_checks.gravity_work`).
         chosen_seed: The seed of the search whose route this is (``seed + k`` for the k-th of ``candidates``).
+        checker: The checker that proved the route (``"merged"`` or ``"columns"``, see :func:`find_route`).
     """
 
     waypoints: np.ndarray
@@ -104,6 +101,7 @@ class Route:
     self_padding: float = 0.0
     gravity_work: float = math.nan
     chosen_seed: int = 0
+    checker: str = "columns"
 
     @property
     def length(self) -> float:
@@ -129,7 +127,7 @@ def _ompl_seed(seed: int) -> int:
     return 1 + int(seed) % (2**31 - 2)
 
 
-def _search(robot: Robot, validity: Validity, start: np.ndarray, goal: np.ndarray, seed: int, time_limit: float,
+def _search(robot: Robot, validity: Validity | MergedValidity, start: np.ndarray, goal: np.ndarray, seed: int, time_limit: float,
             max_iterations: int, step: float | None) -> tuple[np.ndarray | None, int]:
     """RRT-Connect from start to goal: the raw path ``(m, nq)`` or None, and the number of tree extensions."""
     from ompl import base as ob  # type: ignore[import-untyped]
@@ -202,6 +200,7 @@ def find_route(
     self_clearance: float | None = DEFAULT_SELF_CLEARANCE,
     self_padding: float = DEFAULT_SELF_PADDING,
     candidates: int = 1,
+    checker: str = "merged",
 ) -> Route:
     """Search a collision-free joint-space route with OMPL's RRT-Connect, then shortcut it deterministically.
 
@@ -232,6 +231,10 @@ def find_route(
             least quasi-static work (:func:`cfpath.planning.route_checks.gravity_work`, a proxy of the energy of a
             slow motion; ties: the first) is returned. Each search has the full budget; a search cut by the time
             limit ends the comparison. Deterministic for a fixed seed.
+        checker: ``"merged"`` (default): every check is one Coal collision query per configuration over every pair
+            (:mod:`cfpath.planning.route_validity`; falls back to the per-column checker where a column is not a
+            static pair column, e.g. a moving obstacle); ``"columns"``: one distance query per column and
+            configuration (:class:`cfpath.planning.route_checks.Validity`). Both prove the same clearance.
 
     Returns:
         The route.
@@ -268,7 +271,15 @@ def find_route(
     # the obstacles' padding, and the self pairs' (a self column's margin is over the self clearance)
     padding = min(padding, 0.9 * float(margins[:n_scene].min(initial=math.inf)))
     self_padding = min(positive(self_padding, "self_padding", "m"), 0.9 * float(margins[n_scene:].min(initial=math.inf)))
-    validity = Validity(model, clearance, np.where(np.arange(len(names)) < n_scene, padding, self_padding))
+    paddings = np.where(np.arange(len(names)) < n_scene, padding, self_padding)
+    validity: Validity | MergedValidity | None = None
+    if checker == "merged":
+        validity = merged_validity(model, clearance, paddings, getattr(route_scene, "scale", None),
+                                   getattr(route_scene, "offset", None))
+    elif checker != "columns":
+        raise InvalidArgument(f"checker must be 'merged' or 'columns', got {checker!r}")
+    if validity is None:  # per column (a moving obstacle or another column kind), or asked for
+        validity = Validity(model, clearance, paddings)
 
     t0 = time.perf_counter()
     if int(candidates) < 1:
@@ -312,7 +323,8 @@ def find_route(
     waypoints.setflags(write=False)
     raw.setflags(write=False)
     return Route(waypoints, raw, clearance, padding, int(seed), search_time, shortcut_time, validity.evaluations,
-                 iterations, self_padding if n_scene < len(names) else 0.0, work, chosen)
+                 iterations, self_padding if n_scene < len(names) else 0.0, work, chosen,
+                 "merged" if isinstance(validity, MergedValidity) else "columns")
 
 
 def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, seed: int = 0,
@@ -320,90 +332,3 @@ def global_route(robot: Robot, scene: Scene, start, goal, clearance: float, *, s
     """The via waypoints of :func:`find_route`, start and goal included ``(k, nq)`` [rad] (same arguments)."""
     return find_route(robot, scene, start, goal, clearance, seed=seed, padding=padding, time_limit=time_limit,
                       max_iterations=max_iterations).waypoints
-
-
-def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
-    """Shortest duration [s] for which the segments through ``waypoints`` (``Trajectory.through``, which times each
-    segment in proportion to its largest joint displacement) stay within the velocity limits, and the enforced
-    acceleration and jerk limits (:func:`_motion_duration`; plans keep them too, see :mod:`cfpath.limit_check`).
-
-    Rest-to-rest (``stop=True``): a quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with
-    ``T_i = T span_i / Σ span`` every segment then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
-    Non-stop (``stop=False``): the C² trajectory at duration T is the one at duration 1 slowed uniformly (its via
-    velocities are those of a spline on times proportional to T), so its peak speed is that of duration 1 over T;
-    the peak at duration 1 is found exactly (the real roots of each quintic segment's acceleration).
-    """
-    wp = np.asarray(waypoints, dtype=float)
-    if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
-        raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
-    vmax = np.asarray(robot.velocity_limit, dtype=float)
-    at_one_second = Trajectory.through(wp, 1.0, stop=stop)
-    motion = _motion_duration(robot, at_one_second)
-    if not stop and len(wp) > 2:
-        _, excess = polynomial_excess(robot, at_one_second)
-        return max(float(((excess + vmax) / vmax).max()), motion)
-    dq = np.abs(np.diff(wp, axis=0))
-    span = dq.max(axis=1)
-    span = np.maximum(span, 1e-3 * max(float(span.max()), 1e-9))  # as Trajectory.through
-    ratio = dq / span[:, None] / vmax[None, :]
-    return max(float(_QUINTIC_PEAK_VELOCITY * span.sum() * ratio.max()), motion)
-
-
-def _motion_duration(robot: Robot, at_one_second: Trajectory) -> float:
-    """Shortest duration [s] for the enforced acceleration and jerk limits (:func:`cfpath.limit_check.enforced`) of
-    a trajectory timed at 1 s: at duration T it runs 1/T as fast (accelerations / T², jerks / T³); its exact peaks
-    come from its polynomial segments (:func:`cfpath._motion.nominal_peaks`)."""
-    check_acc, check_jerk = enforced(robot)
-    if not (check_acc or check_jerk):
-        return 0.0
-    acc, jerk = nominal_peaks(at_one_second)
-    T = 0.0
-    if check_acc:
-        T = max(T, math.sqrt(float((acc / robot.acceleration_limit).max())))
-    if check_jerk:
-        T = max(T, float((jerk / robot.jerk_limit).max()) ** (1.0 / 3.0))
-    return T
-
-
-def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearance: float, *,
-                 stop: bool | None = True, **plan_kwargs) -> Plan:
-    """cfpath's certified trajectory through a route's waypoints: :func:`cfpath.plan` with the interior waypoints as
-    ``via``, certified like any plan; where the trajectory still comes too close, the planner adds companion-curve
-    windows.
-
-    ``stop=True`` (default): the arm rests at every via (rest-to-rest segments follow the route's straight segments
-    exactly, so a route from :func:`find_route` with the same clearance needs no window). ``stop=False``: one C²
-    trajectory that keeps moving through the vias (it cuts the route's corners, by less than the padding on the
-    benchmark scenes). ``stop=None``: the non-stop plan if it succeeds within the limits and the clearance (one
-    pass over the layouts), else rest-to-rest (deterministic). Rest-to-rest is the default because it spends less
-    energy: at the benchmark's durations the energy is mostly gravity work, and the spline overshoots between the
-    vias (on 13 routes of arm6 and UR5 scenes, resting used less energy on 9; the non-stop peak jerk is lower, but
-    both are far below TOPP-RA's).
-
-    Args:
-        robot: The robot.
-        scene: The obstacles.
-        waypoints: Start, vias and goal ``(k, nq)`` [rad].
-        duration: Total duration [s]; at least :func:`route_duration` for the velocity, acceleration and jerk limits.
-        clearance: d0 [m].
-        stop: Rest at every via (True), keep moving (False), or keep moving where that succeeds (None).
-        **plan_kwargs: Passed to :func:`cfpath.plan` (``bump_kind``, ``tolerance``...).
-
-    Raises:
-        PlanningError: As :func:`cfpath.plan` (e.g. ``velocity_limit`` when ``duration`` is too short); with
-            ``stop=None``, the rest-to-rest plan's error.
-    """
-    wp = np.asarray(waypoints, dtype=float)
-    if wp.ndim != 2 or wp.shape[0] < 2:
-        raise InvalidArgument(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
-    via = wp[1:-1] if len(wp) > 2 else None
-    if via is not None and stop is None:
-        # one pass over the layouts (no rescue pass): where that does not clear, resting at the vias will
-        strategy = plan_kwargs.get("strategy", DEFAULT_STRATEGY)
-        try:
-            return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=False,
-                        **{**plan_kwargs, "strategy": dataclasses.replace(strategy, rescue=None)})
-        except PlanningError:
-            pass  # the corners cut too close or the C² trajectory leaves a limit: rest at the vias
-    return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=True if stop is None else stop,
-                **plan_kwargs)
