@@ -34,7 +34,8 @@ self-collision pairs 5 mm apart (``ompl_self``, sampled), the quasi-static gravi
 simplified path (``W``, ``route_checks.gravity_work``), and the route alone over OMPL per scene (``x_glob``).
 
 Run: ``python -m benchmarks global [--seeds N] [--robots arm6 ur5 panda] [--kinds clutter-10 wall ...]
-[--candidates K]`` (K seeded routes compared by ``find_route``, the least gravity work kept; default 1).
+[--candidates K] [--checker merged|columns]`` (K seeded routes compared by ``find_route``, the least gravity work
+kept; default 1; ``find_route``'s checker in the ``global`` row, default its own, ``merged``).
 """
 
 from __future__ import annotations
@@ -203,7 +204,8 @@ def _self_min(robot, traj, samples: int = 401) -> float:
     return float(min(np.min(robot.self_distances(x)) for x in q)) if robot.self_collision_pairs else math.inf
 
 
-def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer, candidates: int = 1) -> dict:
+def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer, candidates: int = 1,
+              checker: str = "merged") -> dict:
     start, goal, D = QUERIES[robot_name]
     try:
         obstacles = make_scene(robot_name, robot, kind, seed)
@@ -223,7 +225,7 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer, candidat
     glob = None
     try:
         route = gr.find_route(robot, scene, start, goal, CLEARANCE, seed=seed, time_limit=ROUTE_TIME_LIMIT,
-                              candidates=candidates)
+                              candidates=candidates, checker=checker)
         t1 = time.perf_counter()
         T = max(D, 1.05 * gr.route_duration(robot, route.waypoints))
         glob = gr.plan_through(robot, scene, route.waypoints, T, CLEARANCE)
@@ -235,6 +237,7 @@ def run_scene(robot_name: str, robot, kind: str, seed: int, sim, timer, candidat
                          "iterations": route.iterations, "evaluations": route.evaluations,
                          "search_time": route.search_time, "shortcut_time": route.shortcut_time,
                          "gravity_work": route.gravity_work, "chosen_seed": route.chosen_seed,
+                         "checker": route.checker,
                          "waypoints": np.asarray(route.waypoints).tolist()}
     except cfpath.PlanningError as exc:
         rec["global"] = {"ok": False, "time": time.perf_counter() - t0, "error": str(exc)[:200]}
@@ -344,6 +347,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=list(KINDS))
     parser.add_argument("--candidates", type=int, default=1,
                         help="routes compared by find_route in the global row (default 1, find_route's default)")
+    parser.add_argument("--checker", choices=("merged", "columns"), default="merged",
+                        help="find_route's checker in the global row (default merged, its default)")
     args = parser.parse_args(argv)
     sim, why = _try_simulation()
     if sim is None:
@@ -365,7 +370,7 @@ def main(argv: list[str] | None = None) -> dict:
         ompl_timing[robot_name] = "roboplan TOPP-RA (Hermite)" if timer is not None else "rest-to-rest quintics"
         for kind in args.kinds:
             for seed in range(args.seed0, args.seed0 + args.seeds):
-                rec = run_scene(robot_name, robot, kind, seed, sim, timer, args.candidates)
+                rec = run_scene(robot_name, robot, kind, seed, sim, timer, args.candidates, args.checker)
                 records.append(rec)
                 if "skipped" in rec:
                     print(f"{robot_name:6s} {kind:10s} seed {seed:2d}: skipped ({rec['skipped']})", flush=True)
@@ -377,7 +382,7 @@ def main(argv: list[str] | None = None) -> dict:
     print()
     print(table(rows, COLUMNS))
     payload = {"clearance": CLEARANCE, "padding": gr.DEFAULT_PADDING, "seeds": args.seeds,
-               "candidates": args.candidates, "robots": args.robots,
+               "candidates": args.candidates, "checker": args.checker, "robots": args.robots,
                "queries": {k: {"start": v[0].tolist(), "goal": v[1].tolist(), "duration": v[2]}
                            for k, v in QUERIES.items()},
                "ompl_timing": ompl_timing,

@@ -53,7 +53,18 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
             f"for the velocity, acceleration and jerk limits (duration {duration:.4g} s)",
             constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
         )
-    result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
+    try:
+        result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
+    except PlanningError as exc:
+        if fits[True]:
+            raise
+        # only the non-stop trajectory fits the duration, and it failed (often: its spline overshoots a joint limit
+        # near a via): say so, and what resting at the vias would need
+        raise PlanningError(
+            f"{failure}; a global route exists but the trajectory moving through its vias failed ({exc}) and resting "
+            f"at them needs a duration of at least {needs[True]:.4g} s (duration {duration:.4g} s)",
+            constraint=exc.constraint, obstacle=exc.obstacle, amount=exc.amount, link=exc.link,
+        ) from exc
     route.setflags(write=False)
     return dataclasses.replace(result, route="global", route_waypoints=route,
                                planning_time=time.perf_counter() - t_begin)

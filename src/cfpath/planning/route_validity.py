@@ -141,16 +141,24 @@ class MergedValidity:
         self._kin = model.model
         self._data = model.model.createData()
         self._gmodel = gmodel
-        self._checks = []
-        for k in range(self.levels):
-            gdata = gmodel.createData()
-            for request, (_, _, o) in zip(gdata.collisionRequests, pairs):
-                request.security_margin = float(raw[o, k])
-            manager = pin.BroadPhaseManager_NaiveCollisionManager(self._kin, gmodel, gdata) if broadphase else None
-            self._checks.append((gdata, manager))
+        self._pairs = pairs
+        self._raw = raw
+        self._broadphase = broadphase
+        # each level's data and broad-phase manager, built on its first query (a data costs ~5 ms for 500 pairs)
+        self._checks: list[tuple[pin.GeometryData, object] | None] = [None] * self.levels
         self.n_pairs = len(pairs)
         self.evaluations = 0
         self._known: dict[bytes, list[int]] = {}  # per configuration: [highest level passed, lowest level failed]
+
+    def _level(self, k: int) -> tuple[pin.GeometryData, object]:
+        """Level ``k``'s geometry data (every pair's margin set) and its broad-phase manager (None without)."""
+        gdata = self._gmodel.createData()
+        margins = self._raw[:, k].tolist()
+        for request, (_, _, o) in zip(gdata.collisionRequests, self._pairs):
+            request.security_margin = margins[o]
+        manager = pin.BroadPhaseManager_NaiveCollisionManager(self._kin, self._gmodel, gdata) if self._broadphase \
+            else None
+        return gdata, manager
 
     def _passes(self, q: np.ndarray, k: int) -> bool:
         """Whether ``q`` passes level ``k`` (every pair at least its level-k margin apart); cached per
@@ -163,7 +171,10 @@ class MergedValidity:
             return True
         if k >= known[1]:
             return False
-        gdata, manager = self._checks[k]
+        check = self._checks[k]
+        if check is None:
+            check = self._checks[k] = self._level(k)
+        gdata, manager = check
         self.evaluations += 1
         if manager is not None:
             hit = pin.computeCollisions(self._kin, self._data, manager, q, True)
