@@ -26,7 +26,8 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                 failure: PlanningError, t_begin: float, fallback: str, **plan_kwargs) -> Plan:
     """The fallback of :func:`cfpath.plan`: a global route through ``points`` (start, vias, goal) that keeps the obstacles
     and the self-collision pairs the plan keeps, then the certified trajectory through it. Raises the local
-    ``failure`` (with the route's reason) if no route is found."""
+    ``failure`` (with the route's reason) if no route is found; where the route needs a longer duration (it is never
+    lengthened: the duration is the caller's), the local method's rescue pass is tried first (:func:`_local_rescue`)."""
     if fallback != "ompl":
         raise InvalidArgument(f"fallback must be 'ompl' or None, got {fallback!r}")
     # OMPL is imported on first use
@@ -48,6 +49,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
     fits = {stop: need <= duration for stop, need in needs.items()}
     if not any(fits.values()):
         needed = min(needs.values())
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is not None:
+            return rescued
         raise PlanningError(
             f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
             f"for the velocity, acceleration and jerk limits (duration {duration:.4g} s)",
@@ -58,6 +62,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
     except PlanningError as exc:
         if fits[True]:
             raise
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is not None:
+            return rescued
         # only the non-stop trajectory fits the duration, and it failed (often: its spline overshoots a joint limit
         # near a via): say so, and what resting at the vias would need
         raise PlanningError(
@@ -68,6 +75,24 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
     route.setflags(write=False)
     return dataclasses.replace(result, route="global", route_waypoints=route,
                                planning_time=time.perf_counter() - t_begin)
+
+
+def _local_rescue(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float,
+                  t_begin: float, plan_kwargs: dict) -> Plan | None:
+    """Where a global route exists but cannot be timed within ``duration``: the local method's full passes (the
+    rescue pass included, no budget: what ``fallback=None`` runs) for a query without vias, or None if it fails too
+    (or the query has vias: their ``stop`` is not known here). ``fallback="ompl"`` then refuses no such query that
+    ``fallback=None`` solves (``bench_global`` Panda clutter-10 seed 1: one pass fails, the route needs 12 s of the
+    5 s asked, the rescue pass solves it)."""
+    if len(points) != 2:
+        return None
+    from .plan import plan  # (plan imports this module)
+
+    try:
+        found = plan(robot, scene, points[0], points[-1], duration, clearance, **plan_kwargs)
+    except PlanningError:
+        return None
+    return dataclasses.replace(found, planning_time=time.perf_counter() - t_begin)
 
 
 def searched_duration(plan: Callable[..., Plan], robot, scene, start, goal, mode, clearance, max_duration,

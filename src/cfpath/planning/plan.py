@@ -132,10 +132,11 @@ def plan(
             deterministic, padded by 1 cm) through every via, then plan and certify the trajectory through the
             route's via points at the same ``duration`` (resting at each, or moving through them where only that
             fits the velocity limits; a route too long for both raises ``velocity_limit`` saying the duration it
-            needs). The local method then gets one pass over its layouts, without the
+            needs, after the local rescue pass for a query without vias). The local method then gets one pass over its layouts, without the
             sampling rescue pass, and its window solver a budget of ``LOCAL_BUDGET`` grid queries (counted, not
             timed: see :class:`~cfpath.planning.solver.SolverBudget`). ``None`` (default): the rescue pass, then raise. Not with moving obstacles (the
-            route is searched in a still scene): the local failure is raised.
+            route is searched in a still scene) nor from a moving ``start_state`` (the route's trajectory starts at
+            rest): the local failure is raised.
         seed: Seed of the global route's search (same inputs and seed, same plan).
         self_clearance: Minimum distance kept between every pair of ``robot.self_collision_pairs`` [m], certified
             like the obstacle clearance (``plan.min_self_clearance``); default 5 mm (the pairs closer than that at
@@ -220,7 +221,9 @@ def plan(
     # (with a fallback the local method gets one pass, and its window solver a budget of LOCAL_BUDGET grid queries:
     # where no layout clears within them, the global route is the cheaper way on; a budget of work, not of time,
     # so the plan stays a function of its inputs)
-    early_exit = fallback is not None and not getattr(checker, "timed", False) and mode == "optimised"
+    # (not from a moving start_state: the route's trajectory starts at rest)
+    early_exit = (fallback is not None and not getattr(checker, "timed", False) and mode == "optimised"
+                  and start_state is None)
     passes = (False,) if mode == "fixed" or strategy.rescue is None or early_exit else (False, True)
     budget = SolverBudget(LOCAL_BUDGET) if early_exit else None
     failure: PlanningError | None = None
