@@ -26,8 +26,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                 failure: PlanningError, t_begin: float, fallback: str, **plan_kwargs) -> Plan:
     """The fallback of :func:`cfpath.plan`: a global route through ``points`` (start, vias, goal) that keeps the obstacles
     and the self-collision pairs the plan keeps, then the certified trajectory through it. Raises the local
-    ``failure`` (with the route's reason) if no route is found; where the route needs a longer duration (it is never
-    lengthened: the duration is the caller's), the local method's rescue pass is tried first (:func:`_local_rescue`)."""
+    ``failure`` (with the route's reason) if no route is found; where no route is found or it needs a longer duration
+    (never lengthened: the duration is the caller's), the local method's rescue pass is tried first
+    (:func:`_local_rescue`)."""
     if fallback != "ompl":
         raise InvalidArgument(f"fallback must be 'ompl' or None, got {fallback!r}")
     # OMPL is imported on first use
@@ -41,6 +42,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                                    self_clearance=plan_kwargs.get("self_clearance")).waypoints
             pieces.append(waypoints if not pieces else waypoints[1:])
     except PlanningError as exc:
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is not None:
+            return rescued
         raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
                             obstacle=failure.obstacle, amount=failure.amount) from exc
     route = np.concatenate(pieces)
@@ -79,11 +83,12 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
 
 def _local_rescue(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float,
                   t_begin: float, plan_kwargs: dict) -> Plan | None:
-    """Where a global route exists but cannot be timed within ``duration``: the local method's full passes (the
-    rescue pass included, no budget: what ``fallback=None`` runs) for a query without vias, or None if it fails too
-    (or the query has vias: their ``stop`` is not known here). ``fallback="ompl"`` then refuses no such query that
-    ``fallback=None`` solves (``bench_global`` Panda clutter-10 seed 1: one pass fails, the route needs 12 s of the
-    5 s asked, the rescue pass solves it)."""
+    """Where the global route is not found or cannot be timed within ``duration``: the local method's full passes
+    (the rescue pass included, no budget: what ``fallback=None`` runs) for a query without vias, or None if it fails
+    too (or the query has vias: their ``stop`` is not known here). ``fallback="ompl"`` then refuses no query without
+    vias that ``fallback=None`` solves (``bench_global`` Panda clutter-10 seed 1: one pass fails, the route needs
+    12 s of the 5 s asked, the rescue pass solves it); a refusal costs the rescue pass more (UR5 refusals: ~1 s on
+    12–22 s)."""
     if len(points) != 2:
         return None
     from .plan import plan  # (plan imports this module)
