@@ -26,7 +26,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                 failure: PlanningError, t_begin: float, fallback: str, **plan_kwargs) -> Plan:
     """The fallback of :func:`cfpath.plan`: a global route through ``points`` (start, vias, goal) that keeps the obstacles
     and the self-collision pairs the plan keeps, then the certified trajectory through it. Raises the local
-    ``failure`` (with the route's reason) if no route is found."""
+    ``failure`` (with the route's reason) if no route is found; where no route is found or it needs a longer duration
+    (never lengthened: the duration is the caller's), the local method's rescue pass is tried first
+    (:func:`_local_rescue`)."""
     if fallback != "ompl":
         raise InvalidArgument(f"fallback must be 'ompl' or None, got {fallback!r}")
     # OMPL is imported on first use
@@ -40,6 +42,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                                    self_clearance=plan_kwargs.get("self_clearance")).waypoints
             pieces.append(waypoints if not pieces else waypoints[1:])
     except PlanningError as exc:
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is not None:
+            return rescued
         raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
                             obstacle=failure.obstacle, amount=failure.amount) from exc
     route = np.concatenate(pieces)
@@ -48,15 +53,51 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
     fits = {stop: need <= duration for stop, need in needs.items()}
     if not any(fits.values()):
         needed = min(needs.values())
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is not None:
+            return rescued
         raise PlanningError(
             f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
             f"for the velocity, acceleration and jerk limits (duration {duration:.4g} s)",
             constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
         )
-    result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
+    try:
+        result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
+    except PlanningError as exc:
+        if fits[True]:
+            raise
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is not None:
+            return rescued
+        # only the non-stop trajectory fits the duration, and it failed (often: its spline overshoots a joint limit
+        # near a via): say so, and what resting at the vias would need
+        raise PlanningError(
+            f"{failure}; a global route exists but the trajectory moving through its vias failed ({exc}) and resting "
+            f"at them needs a duration of at least {needs[True]:.4g} s (duration {duration:.4g} s)",
+            constraint=exc.constraint, obstacle=exc.obstacle, amount=exc.amount, link=exc.link,
+        ) from exc
     route.setflags(write=False)
     return dataclasses.replace(result, route="global", route_waypoints=route,
                                planning_time=time.perf_counter() - t_begin)
+
+
+def _local_rescue(robot: Robot, scene: Scene, points: np.ndarray, duration: float, clearance: float,
+                  t_begin: float, plan_kwargs: dict) -> Plan | None:
+    """Where the global route is not found or cannot be timed within ``duration``: the local method's full passes
+    (the rescue pass included, no budget: what ``fallback=None`` runs) for a query without vias, or None if it fails
+    too (or the query has vias: their ``stop`` is not known here). ``fallback="ompl"`` then refuses no query without
+    vias that ``fallback=None`` solves (``bench_global`` Panda clutter-10 seed 1: one pass fails, the route needs
+    12 s of the 5 s asked, the rescue pass solves it); a refusal costs the rescue pass more (UR5 refusals: ~1 s on
+    12–22 s)."""
+    if len(points) != 2:
+        return None
+    from .plan import plan  # (plan imports this module)
+
+    try:
+        found = plan(robot, scene, points[0], points[-1], duration, clearance, **plan_kwargs)
+    except PlanningError:
+        return None
+    return dataclasses.replace(found, planning_time=time.perf_counter() - t_begin)
 
 
 def searched_duration(plan: Callable[..., Plan], robot, scene, start, goal, mode, clearance, max_duration,
