@@ -47,27 +47,65 @@ def sampled_excess(robot: Robot, q: np.ndarray, qd: np.ndarray, h: float, acc: n
 def polynomial_excess(robot: Robot, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """The exact position- and velocity-limit excess of a trajectory without windows [rad, rad/s]: each segment
     is a quintic polynomial per joint (boundary states included), whose extrema lie at its ends or at real roots
-    of its derivative (found with ``np.roots``)."""
-    pos = np.full(robot.nq, -np.inf)
-    vel = np.full(robot.nq, -np.inf)
+    in (0, 1) of its derivative (:func:`_unit_roots`: eigenvalues of companion matrices, all segments and joints
+    of one degree in one batch)."""
     deltas = traj.waypoints[1:] - traj.waypoints[:-1]
     durations = traj.times[1:] - traj.times[:-1]
     boundary = traj.boundary_terms
-    for k, T in enumerate(durations.tolist()):
-        for j in range(robot.nq):
-            c = deltas[k, j] * _BASIS[0] + boundary[k, :, j] @ _BASIS[1:]  # q(τ) − q_k, τ⁰ … τ⁵
-            p = np.polynomial.Polynomial(c)
-            dp, ddp = p.deriv(), p.deriv(2)
-            for poly, roots_of, out, scale, upper_limit, lower_limit in (
-                    (p, dp, pos, 1.0, robot.upper[j] - traj.waypoints[k, j], robot.lower[j] - traj.waypoints[k, j]),
-                    (dp, ddp, vel, 1.0 / T, robot.velocity_limit[j] * T, -robot.velocity_limit[j] * T)):
-                roots = roots_of.roots()
-                tau = np.concatenate([[0.0, 1.0], roots.real[(np.abs(roots.imag) < 1e-9) & (roots.real > 0.0)
-                                                               & (roots.real < 1.0)]])
-                values = poly(tau)
-                out[j] = max(out[j], float(values.max() - upper_limit) * scale,
-                             float(lower_limit - values.min()) * scale)
+    m, nq = deltas.shape
+    coef = np.empty((m, nq, 6))  # q(τ) − q_k in τ⁰ … τ⁵, per segment and joint
+    for k in range(m):
+        for j in range(nq):
+            coef[k, j] = deltas[k, j] * _BASIS[0] + boundary[k, :, j] @ _BASIS[1:]
+    dcoef = coef[:, :, 1:] * np.arange(1.0, 6.0)  # dq/dτ (as np.polynomial's deriv: i·c_i)
+    ddcoef = dcoef[:, :, 1:] * np.arange(1.0, 5.0)  # d²q/dτ²
+    T = durations[:, None]
+    start = traj.waypoints[:-1]
+    pos = _poly_extreme_excess(coef, dcoef, robot.upper - start, robot.lower - start, 1.0)
+    vel = _poly_extreme_excess(dcoef, ddcoef, robot.velocity_limit * T, -robot.velocity_limit * T, 1.0 / T)
     return pos, vel
+
+
+def _poly_extreme_excess(coef: np.ndarray, dcoef: np.ndarray, upper: np.ndarray, lower: np.ndarray,
+                         scale) -> np.ndarray:
+    """Per joint ``(nq,)`` the greatest of ``(max p − upper) · scale`` and ``(lower − min p) · scale`` over the
+    segments, with p the polynomials ``coef`` ``(m, nq, n)`` on τ ∈ [0, 1] (extrema at 0, 1 and the real roots
+    in (0, 1) of their derivatives ``dcoef``)."""
+    tau = np.concatenate([np.zeros(coef.shape[:2] + (1,)), np.ones(coef.shape[:2] + (1,)), _unit_roots(dcoef)],
+                         axis=2)
+    values = coef[:, :, -1:] + tau * 0  # Horner's scheme, as np.polynomial.polynomial.polyval
+    for i in range(2, coef.shape[2] + 1):
+        values = coef[:, :, -i, None] + values * tau
+    excess = np.maximum((values.max(axis=2) - upper) * scale, (lower - values.min(axis=2)) * scale)
+    return np.max(excess, axis=0, initial=-np.inf)
+
+
+def _unit_roots(coef: np.ndarray) -> np.ndarray:
+    """The real roots in (0, 1) of the polynomials ``coef`` ``(m, nq, n)`` (τ⁰ … τⁿ⁻¹) → ``(m, nq, n − 1)``, 0 in
+    the unused places. As ``np.polynomial.polynomial.polyroots`` (the same numbers): zero leading coefficients
+    dropped (a polynomial of lower degree), then ``−c₀/c₁`` for degree 1, companion matrices' eigenvalues above,
+    one ``np.linalg.eigvals`` call per degree; real if the imaginary part is below 1e-9."""
+    n = coef.shape[2]
+    flat = coef.reshape(-1, n)
+    nonzero = flat != 0.0
+    degree = np.where(nonzero.any(axis=1), n - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0)
+    roots = np.zeros((len(flat), n - 1))
+    for d in range(1, n):
+        rows = np.flatnonzero(degree == d)
+        if len(rows) == 0:
+            continue
+        c = flat[rows, :d + 1]
+        if d == 1:
+            r = -c[:, :1] / c[:, 1:]
+        else:
+            mat = np.zeros((len(rows), d, d))
+            mat[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+            mat[:, :, -1] -= c[:, :-1] / c[:, -1:]
+            r = np.linalg.eigvals(mat)
+        real = (np.abs(r.imag) < 1e-9) & (r.real > 0.0) & (r.real < 1.0)
+        roots[rows, :d] = np.where(real, r.real, 0.0)
+    return roots.reshape(coef.shape[:2] + (n - 1,))
+
 
 def window_limit_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`limit_excess` inside the windows only, from their problems' fine grids (no trajectory evaluation).
