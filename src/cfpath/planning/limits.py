@@ -90,15 +90,16 @@ def _unit_roots(coef: np.ndarray) -> np.ndarray:
     nonzero = flat != 0.0
     degree = np.where(nonzero.any(axis=1), n - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0)
     roots = np.zeros((len(flat), n - 1))
-    for d in range(1, n):
-        rows = np.flatnonzero(degree == d)
-        if len(rows) == 0:
+    degrees = np.unique(degree).tolist()
+    for d in degrees:
+        if d == 0:
             continue
+        rows = slice(None) if len(degrees) == 1 else np.flatnonzero(degree == d)
         c = flat[rows, :d + 1]
         if d == 1:
             r = -c[:, :1] / c[:, 1:]
         else:
-            mat = np.zeros((len(rows), d, d))
+            mat = np.zeros((len(c), d, d))
             mat[:, np.arange(1, d), np.arange(d - 1)] = 1.0
             mat[:, :, -1] -= c[:, :-1] / c[:, -1:]
             r = np.linalg.eigvals(mat)
