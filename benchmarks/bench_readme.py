@@ -16,7 +16,7 @@ import numpy as np
 
 import cfpath
 from cfpath.demo import demo_scenarios
-from cfpath.pipeline import run
+from cfpath.io.pipeline import run
 
 try:  # run as `python -m benchmarks readme` or as a script
     from ._common import write_results

@@ -11,8 +11,8 @@ import pytest
 
 import cfpath
 from cfpath import cli
+from cfpath.io.scenario import parse_scenario
 from cfpath.robot import robot_names
-from cfpath.scenario import parse_scenario
 
 from .test_urdf_validation import ARM, BASE, INERTIAL, urdf
 

@@ -16,8 +16,8 @@ from cfpath.demo import MOVING_SCENARIO, frozen
 from cfpath.figures.common import _closest_approach
 from cfpath.figures.path import _path_data
 from cfpath.figures.workspace import split_obstacles, workspace
-from cfpath.report import trajectory_table
-from cfpath.scenario import parse_scenario
+from cfpath.io.report import trajectory_table
+from cfpath.io.scenario import parse_scenario
 
 CENTRE = np.array([0.3945, -0.2301, 0.5154])
 VELOCITY = np.array([0.0, 0.2, 0.0])
@@ -139,7 +139,7 @@ def test_an_obstacle_that_moves_into_the_workspace_is_drawn(arm6, crossing):
 
 
 def test_report_gives_the_closest_approach_along_the_motion(crossing, arm6):
-    from cfpath.report import plan_report
+    from cfpath.io.report import plan_report
 
     plan, centre = crossing
     moving = plan_report(plan)["along_motion"]
@@ -160,7 +160,7 @@ def test_report_of_a_moving_plan_does_not_import_the_plotting_stack():
 
     code = (
         "import sys, cfpath\n"
-        "from cfpath.report import plan_report\n"
+        "from cfpath.io.report import plan_report\n"
         "r = cfpath.load_robot('arm6')\n"
         "s = cfpath.Scene([cfpath.Sphere([0.3, 0.2, 0.9], 0.04, motion=cfpath.Linear(velocity=[0.02, 0.0, 0.0]))])\n"
         "p = cfpath.plan(r, s, r.home, [1.2, 0.4, 1.9, 0.0, 0.5, 0.0], 8.0, 0.02)\n"

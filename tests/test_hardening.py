@@ -107,12 +107,12 @@ def test_the_documented_bounds(tmp_path):
 def test_only_our_errors_exit_2_and_a_bug_exits_1_with_its_traceback(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     scenario = _write(tmp_path, "s.toml", BASE)
-    import cfpath.pipeline
+    import cfpath.io.pipeline
 
     def bug(*args, **kwargs):
         raise ValueError("operands could not be broadcast together")  # what a bug of ours looks like
 
-    monkeypatch.setattr(cfpath.pipeline, "run", bug)
+    monkeypatch.setattr(cfpath.io.pipeline, "run", bug)
     code, err, _ = run_cli(capsys, "plan", str(scenario), "--out", "o", "--quiet")
     assert code == 1
     assert "Traceback" in err[0] and any("operands could not be broadcast" in line for line in err)
@@ -122,16 +122,16 @@ def test_only_our_errors_exit_2_and_a_bug_exits_1_with_its_traceback(tmp_path, m
     def planning_failure(*args, **kwargs):
         raise cfpath.PlanningError("goal pose unreachable", constraint="ik")
 
-    monkeypatch.setattr(cfpath.pipeline, "run", planning_failure)
+    monkeypatch.setattr(cfpath.io.pipeline, "run", planning_failure)
     code, err, _ = run_cli(capsys, "plan", str(scenario), "--out", "o", "--quiet")
     assert code == 2 and err == [f"cfpath: error: {scenario}: goal pose unreachable"]
 
 
 def test_a_csv_rate_above_the_control_rate_is_refused_before_planning(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    import cfpath.pipeline
+    import cfpath.io.pipeline
 
-    monkeypatch.setattr(cfpath.pipeline, "run", lambda *a, **k: pytest.fail("planned with a refused --csv-rate"))
+    monkeypatch.setattr(cfpath.io.pipeline, "run", lambda *a, **k: pytest.fail("planned with a refused --csv-rate"))
     code, err, _ = run_cli(capsys, "plan", str(EXAMPLES / "paper_optimised.toml"), "--out", "o", "--csv-rate", "5000")
     assert code == 2 and err == [("cfpath: error: --csv-rate 5000 Hz is above the control rate 1000 Hz (dt = 0.001 s); "
                                  "use 0 for every control step")]

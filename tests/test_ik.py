@@ -15,8 +15,8 @@ import pytest
 
 import cfpath
 from cfpath.ik import ToolGoal, goal_configuration, reach, solve_ik
-from cfpath.pipeline import run
-from cfpath.scenario import parse_scenario
+from cfpath.io.pipeline import run
+from cfpath.io.scenario import parse_scenario
 
 FAR = np.array([2.0, 0.0, 0.5])  # beyond the UR5's reach
 

@@ -17,8 +17,9 @@ from pathlib import Path
 import pytest
 
 import cfpath
-import cfpath.pipeline
-from cfpath import _output, cli
+import cfpath.io.pipeline
+from cfpath import cli
+from cfpath.io import _output
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 BASE = (EXAMPLES / "paper_optimised.toml").read_text()
@@ -103,7 +104,7 @@ def first_lock(folder: Path) -> str:
 
 
 def test_sighup_and_sigint_inside_a_run_remove_everything(scenario, tmp_path, monkeypatch, capsys):
-    real_run = cfpath.pipeline.run
+    real_run = cfpath.io.pipeline.run
     for sig in (signal.SIGHUP, signal.SIGINT):
 
         def interrupted(*args, _sig=sig, **kwargs):
@@ -111,7 +112,7 @@ def test_sighup_and_sigint_inside_a_run_remove_everything(scenario, tmp_path, mo
             time.sleep(5)
             return real_run(*args, **kwargs)
 
-        monkeypatch.setattr(cfpath.pipeline, "run", interrupted)
+        monkeypatch.setattr(cfpath.io.pipeline, "run", interrupted)
         before = signal.getsignal(sig)
         assert cli.main(["plan", str(scenario), "--out", "run", *FAST]) == 128 + sig
         assert capsys.readouterr().err.strip().splitlines() == [
@@ -123,7 +124,7 @@ def test_a_refused_out_is_refused_before_planning_and_keeps_the_users_files(scen
     def never(*args, **kwargs):
         raise AssertionError("planned although --out is refused")
 
-    monkeypatch.setattr(cfpath.pipeline, "run", never)
+    monkeypatch.setattr(cfpath.io.pipeline, "run", never)
     (tmp_path / "precious").mkdir()
     (tmp_path / "precious" / "notes.txt").write_text("keep me")
     cases = {"precious": "not written by cfpath", ".": "current folder", str(tmp_path): "current folder",

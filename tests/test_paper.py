@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import cfpath
-from cfpath.scenario import load_scenario
+from cfpath.io.scenario import load_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

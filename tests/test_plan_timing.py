@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 import cfpath
-from cfpath.scenario import parse_scenario
+from cfpath.io.scenario import parse_scenario
 from cfpath.timing import scaled
 
 from .independent import dense_distances
@@ -431,7 +431,7 @@ def test_plan_limit_check_bounds_the_finite_difference_acceleration(ur5):
     assert np.all(check.acceleration_peak >= fd - 1e-6)
     assert np.all(check.acceleration_peak <= 1.05 * fd + 1e-6)
     assert check.enforced == (True, True)
-    from cfpath.report import plan_report
+    from cfpath.io.report import plan_report
 
     limits = plan_report(p)["motion_limits"]
     assert limits["acceleration"]["enforced"] is True

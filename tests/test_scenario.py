@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.scenario import load_scenario
+from cfpath.io.scenario import load_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -142,7 +142,7 @@ def test_fallback_and_seed_fields():
         import tomllib
     else:  # pragma: no cover
         import tomli as tomllib
-    from cfpath.scenario import parse_scenario as parse_dict
+    from cfpath.io.scenario import parse_scenario as parse_dict
 
     def parse_scenario(text):
         return parse_dict(tomllib.loads(text))

@@ -201,7 +201,7 @@ def test_a_failed_certificate_names_the_link(ur5):
 
 def test_scenario_fields_self_clearance_and_allowed(ur5):
     from cfpath.errors import ScenarioError
-    from cfpath.scenario import parse_scenario
+    from cfpath.io.scenario import parse_scenario
 
     base = {"robot": "ur5", "start": "home", "goal": [0.5, -1.2, 1.0, -1.0, -1.5, 0.3], "duration": 3.0, "clearance": 0.02,
             "obstacles": [{"type": "box", "center": [0, 0, -0.05], "size": [2, 2, 0.1], "name": "table"}]}

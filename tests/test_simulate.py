@@ -11,8 +11,8 @@ import pytest
 
 import cfpath
 from cfpath import control
-from cfpath.compare import COLUMNS, Comparison, compare
 from cfpath.control import ComputedTorque, Controller, PDGravity
+from cfpath.io.compare import COLUMNS, Comparison, compare
 from cfpath.simulate import Rollout, SimulationDiverged, simulate
 
 MOVE = np.array([1.0, 0.5, -0.5, 1.0, 0.8, 1.0])  # [rad], inside arm6's limits from home

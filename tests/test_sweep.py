@@ -20,7 +20,7 @@ import pytest
 
 import cfpath
 from cfpath import cli
-from cfpath.pipeline import run
+from cfpath.io.pipeline import run
 from cfpath.study import (
     STATUSES,
     TIMING_COLUMNS,
@@ -129,7 +129,7 @@ def test_draws_are_seeded_by_index_and_shared_by_grid_points(files):
 
 
 def test_a_variant_row_is_the_pipeline_run_of_its_scenario(files, serial):
-    """Independent path: apply the draw to the scenario by hand and run cfpath.pipeline.run on it."""
+    """Independent path: apply the draw to the scenario by hand and run cfpath.io.pipeline.run on it."""
     study = load_study(files / "study.toml")
     p = variant_parameters(study)[8]  # grid point 1 (d0 = 0.05), draw 1
     base = study.scenario

@@ -4,7 +4,6 @@ Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README
 """
 
 from .certify import Certificate, certify
-from .compare import Comparison, compare
 from .control import ComputedTorque, Controller, PDGravity
 from .errors import (
     ArgumentTypeError,
@@ -19,11 +18,12 @@ from .errors import (
 )
 from .geometry.moving import Linear, Waypoints
 from .ik import ToolGoal, solve_ik
+from .io.compare import Comparison, compare
+from .io.save import save
+from .io.scenario import Scenario, load_scenario
 from .planner import Plan, plan
 from .replan import Replanner, ReplanReport, Sensing
 from .robot import ROBOT_NAMES, Robot, load_robot
-from .save import save
-from .scenario import Scenario, load_scenario
 from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
 from .simulate import Rollout, RolloutMetrics, simulate
 from .splice import Spliced, splice

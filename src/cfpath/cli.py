@@ -5,7 +5,7 @@ Exit codes: 0 success; 2 invalid input, no admissible plan, or an output folder 
 (the traceback, and a line asking to report it); 128 + the signal number when interrupted (130 Ctrl-C, 143 SIGTERM,
 129 SIGHUP), after removing the unfinished output.
 
-Output folders are crash-safe (see :mod:`cfpath._output`): a run writes into one temporary folder that becomes
+Output folders are crash-safe (see :mod:`cfpath.io._output`): a run writes into one temporary folder that becomes
 ``--out`` only on success, and is removed on error, Ctrl-C, SIGTERM and SIGHUP (and by the next run after SIGKILL).
 """
 
@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._output import Interrupted, OutputFolder, handle_signals
 from ._stderr import captured_stderr
 from .errors import CfpathError, ScenarioError
+from .io._output import Interrupted, OutputFolder, handle_signals
 
 _QUIET = False
 
@@ -53,7 +53,7 @@ def _warn_about(label: str, run) -> None:
 
 def _load(path: str):
     """The scenario and its robot; every ScenarioError names the file first."""
-    from .scenario import load_scenario
+    from .io.scenario import load_scenario
 
     try:
         scenario = load_scenario(path)
@@ -132,7 +132,7 @@ def _written(args: argparse.Namespace) -> str:
 
 
 def _save(run, out: Path, args: argparse.Namespace, title: str) -> None:
-    from .save import save
+    from .io.save import save
 
     save(run.plan, run.rollout, out, figures=not args.no_figures, html=not args.no_html,
          csv_rate=None if args.csv_rate == 0 else args.csv_rate, title=title)
@@ -155,8 +155,8 @@ def _demo(args: argparse.Namespace) -> int:
 
         return cli_moving.run(args)
     from .demo import DEMO_SCENARIOS, demo_scenarios
-    from .pipeline import run
-    from .report import write_json
+    from .io.pipeline import run
+    from .io.report import write_json
 
     _load_planner_dependencies()
     scenarios = demo_scenarios()
@@ -197,7 +197,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from .pipeline import run
+    from .io.pipeline import run
 
     _load_planner_dependencies()
     scenario, robot = _load(args.scenario)

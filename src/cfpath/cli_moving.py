@@ -1,7 +1,7 @@
 """``cfpath demo --moving``: a sphere crossing the arm's path at 0.2 m/s, the static plan vs the replanned rollout.
 
 Writes into ``--out`` (default ``./cfpath-demo-moving``), through the same crash-safe output folder as every command
-(:mod:`cfpath._output`): ``static/`` and ``replanned/`` (each ``trajectory.csv``, ``rollout.csv``, ``report.json``,
+(:mod:`cfpath.io._output`): ``static/`` and ``replanned/`` (each ``trajectory.csv``, ``rollout.csv``, ``report.json``,
 figures and ``scene.html``, whose replay animates the sphere), ``distance.png`` (executed distance over time, both runs,
 d0), ``report.json`` (the table, the replanner's counts and times, the scenario) and ``summary.txt``. In
 ``replanned/``, ``trajectory.csv`` is the initial (static) plan; the reference the arm tracked, spliced from every
@@ -14,7 +14,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
-from ._output import OutputFolder
+from .io._output import OutputFolder
 
 if TYPE_CHECKING:
     from .replan import ReplanReport
@@ -56,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
     from .cli import _check_csv_rate, _format_rows, _load_planner_dependencies, _progress, _save, _written
     from .demo import MOVING_SCENARIO, moving_demo
     from .figures.moving import save_distance_over_time
-    from .report import write_json
-    from .scenario import parse_scenario
+    from .io.report import write_json
+    from .io.scenario import parse_scenario
 
     _load_planner_dependencies()
     scenario = parse_scenario(MOVING_SCENARIO)

@@ -82,8 +82,8 @@ def _report(summary: dict[str, Any]) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cfpath sweep``; see the module docstring for the exit codes."""
-    from ._output import OutputFolder
     from .cli import _progress
+    from .io._output import OutputFolder
     from .study import execute, load_study, summarize, variant_parameters, write_sweep
 
     if args.retries is not None and args.retries < 0:

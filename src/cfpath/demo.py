@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from .scenario import Scenario, parse_scenario
+from .io.scenario import Scenario, parse_scenario
 
 if TYPE_CHECKING:
     from .control import Controller
@@ -125,7 +125,7 @@ def moving_demo(scenario: Scenario | None = None, robot: Robot | None = None,
     Raises:
         PlanningError: The static plan has no admissible trajectory.
     """
-    from .pipeline import build_controller
+    from .io.pipeline import build_controller
     from .planner import plan
     from .replan import Replanner
     from .simulate import simulate

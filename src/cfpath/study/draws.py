@@ -12,7 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import ScenarioError
-from ..scenario import Scenario
+from ..io.scenario import Scenario
 
 __all__ = ["PARAMETERS", "Distribution", "Perturbation", "check_value", "distribution", "perturbation"]
 

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CfpathError, ScenarioError
-from ..scenario import Scenario, load_scenario
+from ..io.scenario import Scenario, load_scenario
 from .draws import (
     PARAMETERS,
     Distribution,

@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import PlanningError, ScenarioError, SimulationDiverged
-from ..pipeline import build_controller
+from ..io.pipeline import build_controller
+from ..io.scenario import Scenario
 from ..planner import plan
-from ..scenario import Scenario
 from ..simulate import simulate
 from .spec import Perturbation, Study, check_value
 

@@ -1,5 +1,5 @@
 """The timing fields of a scenario file: ``duration`` (seconds, ``"min-time"`` or ``"min-energy"``),
-``max_duration``, ``effort_margin``, ``stop`` and the ``[limits]`` table (see :mod:`cfpath.scenario`)."""
+``max_duration``, ``effort_margin``, ``stop`` and the ``[limits]`` table (see :mod:`cfpath.io.scenario`)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import _number, _show, _table, _vector
-from .errors import ScenarioError
+from ..errors import ScenarioError
+from ._scenario_fields import _number, _show, _table, _vector
 
 __all__ = ["timing_fields"]
 

@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import positive
-from .errors import ArgumentTypeError, InvalidArgument
+from .._validate import positive
+from ..errors import ArgumentTypeError, InvalidArgument
+from ..simulate import MAX_STEPS, Rollout
 from .report import (
     geometry_columns,
     plan_report,
@@ -30,7 +31,6 @@ from .report import (
     write_csv,
     write_json,
 )
-from .simulate import MAX_STEPS, Rollout
 
 __all__ = ["DEFAULT_CSV_RATE", "save"]
 
@@ -51,8 +51,8 @@ def save(
     """Write a plan and its rollout to ``out_dir``.
 
     Files: ``trajectory.csv`` (the planned ``t, q_*, qd_*, qdd_*``), ``rollout.csv`` (``t, q, qd, qdd, tau, q_des,
-    qd_des, power`` per joint; only with a rollout), ``report.json`` (:func:`cfpath.report.plan_report` and
-    :func:`cfpath.report.rollout_report`), with ``figures`` the PNG set of :func:`cfpath.figures.save_figures`, and
+    qd_des, power`` per joint; only with a rollout), ``report.json`` (:func:`cfpath.io.report.plan_report` and
+    :func:`cfpath.io.report.rollout_report`), with ``figures`` the PNG set of :func:`cfpath.figures.save_figures`, and
     with ``html`` the self-contained 3-D replay ``scene.html`` (:func:`cfpath.viz.write_scene_html`).
 
     Args:
@@ -108,11 +108,11 @@ def save(
         report["rollout"] = rollout_report(rollout)
     written["report.json"] = write_json(out / "report.json", report)
     if figures:
-        from .figures import save_figures
+        from ..figures import save_figures
 
         written.update(save_figures(plan, rollout, out))
     if html:
-        from .viz import write_scene_html
+        from ..viz import write_scene_html
 
         kwargs: dict[str, Any] = {"title": title} if title else {}
         if rollout is not None:

@@ -1,6 +1,6 @@
 """The tables of a scenario file: ``[[obstacles]]`` (with ``[obstacles.motion]``), ``[controller]``, ``[plant]``,
-and the self-collision fields ``self_clearance`` and ``allowed`` (see :mod:`cfpath.scenario` for the schema; the
-one-line field checks are in :mod:`cfpath._fields`)."""
+and the self-collision fields ``self_clearance`` and ``allowed`` (see :mod:`cfpath.io.scenario` for the schema; the
+one-line field checks are in :mod:`cfpath.io._scenario_fields`)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import _LENGTH, _check_keys, _number, _resolve, _show, _table, _vector
-from ._stderr import captured_stderr
-from ._validate import MAX_COORDINATE
-from .errors import ScenarioError
-from .geometry.moving import motion_from_table
-from .model.collision import DEFAULT_SELF_CLEARANCE
-from .scene import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
+from .._stderr import captured_stderr
+from .._validate import MAX_COORDINATE
+from ..errors import ScenarioError
+from ..geometry.moving import motion_from_table
+from ..model.collision import DEFAULT_SELF_CLEARANCE
+from ..scene import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
+from ._scenario_fields import _LENGTH, _check_keys, _number, _resolve, _show, _table, _vector
 
 __all__ = ["controller_table", "obstacles_table", "plant_table", "self_collision_fields"]
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .control import ComputedTorque, Controller, PDGravity
-from .errors import InvalidArgument
-from .planner import Plan, plan
-from .robot import Robot
+from ..control import ComputedTorque, Controller, PDGravity
+from ..errors import InvalidArgument
+from ..planner import Plan, plan
+from ..robot import Robot
+from ..simulate import Rollout, simulate
 from .scenario import Scenario
-from .simulate import Rollout, simulate
 
 __all__ = ["Run", "build_controller", "run"]
 
@@ -35,7 +35,7 @@ class Run:
 
 
 def build_controller(robot: Robot, spec: dict[str, Any]) -> Controller:
-    """The controller a scenario's ``[controller]`` table describes (see :mod:`cfpath.scenario`)."""
+    """The controller a scenario's ``[controller]`` table describes (see :mod:`cfpath.io.scenario`)."""
     kind = spec.get("type", "ctc")
     kp, kv, omega = spec.get("kp"), spec.get("kv"), spec.get("omega")
     if kind == "ctc":

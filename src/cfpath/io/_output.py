@@ -33,7 +33,7 @@ import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from .errors import OutputError
+from ..errors import OutputError
 
 __all__ = ["MARKER", "Interrupted", "OutputFolder", "handle_signals"]
 

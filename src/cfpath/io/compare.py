@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .control import Controller
-from .errors import InvalidArgument
-from .robot import Robot
-from .simulate import Rollout, simulate
+from ..control import Controller
+from ..errors import InvalidArgument
+from ..robot import Robot
+from ..simulate import Rollout, simulate
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .planner import Plan
+    from ..planner import Plan
 
 __all__ = ["COLUMNS", "Column", "Comparison", "compare"]
 

@@ -75,18 +75,18 @@ from typing import Any
 
 import numpy as np
 
-from ._fields import _check_keys, _goal, _number, _resolve, _show, _unprefixed, _vector
+from .._stderr import captured_stderr
+from .._validate import MIN_STEP
+from ..errors import CfpathError, ScenarioError
+from ..ik import ToolGoal, goal_configuration
+from ..model.collision import DEFAULT_SELF_CLEARANCE
+from ..robot import Robot, load_robot
+from ..scene import Obstacle, Scene
+from ..simulate import MAX_STEPS
+from ..trajectory import paper_amplitude
+from ._scenario_fields import _check_keys, _goal, _number, _resolve, _show, _unprefixed, _vector
 from ._scenario_tables import controller_table, obstacles_table, plant_table, self_collision_fields
 from ._scenario_timing import timing_fields
-from ._stderr import captured_stderr
-from ._validate import MIN_STEP
-from .errors import CfpathError, ScenarioError
-from .ik import ToolGoal, goal_configuration
-from .model.collision import DEFAULT_SELF_CLEARANCE
-from .robot import Robot, load_robot
-from .scene import Obstacle, Scene
-from .simulate import MAX_STEPS
-from .trajectory import paper_amplitude
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from .planner import Plan
-from .robot import Robot
-from .scene import Scene
-from .simulate import Rollout
+from ..planner import Plan
+from ..robot import Robot
+from ..scene import Scene
+from ..simulate import Rollout
 
 __all__ = [
     "geometry_columns", "moving_report", "plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json",
@@ -45,7 +45,7 @@ def moving_report(plan: Plan) -> dict[str, Any] | None:
     certificate (a plan made against another prediction of the motion, such as the moving demo's static plan);
     None if nothing moves. The plan's own ``min_clearance_certified_m`` and ``min_clearance_time_s`` are against the
     obstacles it was planned for."""
-    from .approach import closest_approach_along, contradicts, has_motion
+    from ..approach import closest_approach_along, contradicts, has_motion
 
     if len(plan.scene) == 0 or not has_motion(plan):
         return None
