@@ -24,7 +24,7 @@ except ImportError:  # run as a script
 
 import cfpath
 from cfpath.control import ComputedTorque
-from cfpath.simulate import simulate
+from cfpath.control.simulate import simulate
 
 ROBOTS = ("arm6", "ur5", "panda")
 TARGET_RATIO = 1.5

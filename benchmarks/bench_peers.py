@@ -51,7 +51,7 @@ def _try_simulation():
     """(ComputedTorque, simulate), or ``None`` with the reason if cfpath's control modules are not importable."""
     try:
         from cfpath.control import ComputedTorque
-        from cfpath.simulate import simulate
+        from cfpath.control.simulate import simulate
     except Exception as exc:  # noqa: BLE001 - not finished yet
         return None, f"{type(exc).__name__}: {exc}"
     return (ComputedTorque, simulate), None

@@ -6,7 +6,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cfpath import control
 from cfpath.control import (
     DEFAULT_NATURAL_FREQUENCY,
     ComputedTorque,
@@ -14,6 +13,7 @@ from cfpath.control import (
     PDGravity,
     critically_damped_gains,
 )
+from cfpath.control import law as control_law
 
 from .conftest import random_configurations
 
@@ -90,7 +90,7 @@ def uses_table(controller, q_des, qd_des, qdd_des) -> bool:
 @pytest.mark.parametrize("make", CONTROLLERS.values(), ids=CONTROLLERS.keys())
 def test_bound_law_equals_checked_torque_and_the_explicit_form(any_robot, make, table, monkeypatch):
     if not table:
-        monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", 0)
+        monkeypatch.setattr(control_law, "FEEDBACK_TABLE_BUDGET", 0)
     controller = make(any_robot)
     q, qd, q_des, qd_des, qdd_des = random_states(any_robot, 25, seed=4)
     assert uses_table(controller, q_des, qd_des, qdd_des) == table
@@ -109,10 +109,10 @@ def test_table_and_stacked_gain_laws_agree_at_the_budget_edge(panda, make, monke
     q, qd, *ref = random_states(panda, 40, seed=6)
     nq = panda.nq
     table_bytes = len(q) * (8 * nq * (2 * nq + 1) + 200)  # the documented size of the table
-    monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", table_bytes)
+    monkeypatch.setattr(control_law, "FEEDBACK_TABLE_BUDGET", table_bytes)
     assert uses_table(controller, *ref)
     fast = controller.bind(*ref)
-    monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", table_bytes - 1)
+    monkeypatch.setattr(control_law, "FEEDBACK_TABLE_BUDGET", table_bytes - 1)
     assert not uses_table(controller, *ref)
     slow = controller.bind(*ref)
     for k in range(len(q)):

@@ -20,7 +20,7 @@ ARM6_GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
 
 
 class FakeRollout(NamedTuple):
-    """Stands in for cfpath.simulate.Rollout: the attributes the figures read."""
+    """Stands in for cfpath.Rollout: the attributes the figures read."""
 
     t: np.ndarray
     q: np.ndarray

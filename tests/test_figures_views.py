@@ -22,7 +22,7 @@ PLANNED_COLOR = "#1f77b4"
 
 
 class ClearanceRollout(NamedTuple):
-    """The attributes the figures read from a rollout, with clearance samples (like cfpath.simulate.Rollout)."""
+    """The attributes the figures read from a rollout, with clearance samples (like cfpath.Rollout)."""
 
     t: np.ndarray
     q: np.ndarray

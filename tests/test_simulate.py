@@ -10,10 +10,10 @@ import pinocchio as pin
 import pytest
 
 import cfpath
-from cfpath import control
 from cfpath.control import ComputedTorque, Controller, PDGravity
+from cfpath.control import law as control_law
+from cfpath.control.simulate import Rollout, SimulationDiverged, simulate
 from cfpath.io.compare import COLUMNS, Comparison, compare
-from cfpath.simulate import Rollout, SimulationDiverged, simulate
 
 MOVE = np.array([1.0, 0.5, -0.5, 1.0, 0.8, 1.0])  # [rad], inside arm6's limits from home
 
@@ -283,7 +283,7 @@ def test_the_law_gets_the_homogeneous_measured_state(arm6, move, kwargs):
 def test_rollout_is_the_same_with_the_feedback_table_or_the_stacked_gains(arm6, move, hold, monkeypatch):
     for controller in (ComputedTorque(arm6), PDGravity.from_natural_frequency(arm6, 10.0)):
         table = simulate(move, controller, arm6.with_payload(0.3), hold=hold, duration=0.5)
-        monkeypatch.setattr(control, "FEEDBACK_TABLE_BUDGET", 0)
+        monkeypatch.setattr(control_law, "FEEDBACK_TABLE_BUDGET", 0)
         stacked = simulate(move, controller, arm6.with_payload(0.3), hold=hold, duration=0.5)
         monkeypatch.undo()
         np.testing.assert_allclose(table.tau_command, stacked.tau_command, rtol=1e-10, atol=1e-9)

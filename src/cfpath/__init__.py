@@ -4,7 +4,8 @@ Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README
 """
 
 from .certify import Certificate, certify
-from .control import ComputedTorque, Controller, PDGravity
+from .control.law import ComputedTorque, Controller, PDGravity
+from .control.simulate import Rollout, RolloutMetrics, simulate
 from .errors import (
     ArgumentTypeError,
     CfpathError,
@@ -25,7 +26,6 @@ from .planner import Plan, plan
 from .replan import Replanner, ReplanReport, Sensing
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
-from .simulate import Rollout, RolloutMetrics, simulate
 from .splice import Spliced, splice
 from .study import Study, load_study, sweep
 from .target import Rendezvous, TargetMotion, rendezvous

@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING, Any
 from .io.scenario import Scenario, parse_scenario
 
 if TYPE_CHECKING:
-    from .control import Controller
+    from .control.law import Controller
+    from .control.simulate import Rollout
     from .planner import Plan
     from .replan import Replanner
     from .robot import Robot
     from .scene import Scene
-    from .simulate import Rollout
 
 __all__ = ["DEMO_SCENARIOS", "MOVING_SCENARIO", "MovingDemo", "demo_scenarios", "frozen", "moving_demo"]
 
@@ -125,10 +125,10 @@ def moving_demo(scenario: Scenario | None = None, robot: Robot | None = None,
     Raises:
         PlanningError: The static plan has no admissible trajectory.
     """
+    from .control.simulate import simulate
     from .io.pipeline import build_controller
     from .planner import plan
     from .replan import Replanner
-    from .simulate import simulate
 
     scenario = parse_scenario(MOVING_SCENARIO) if scenario is None else scenario
     robot = scenario.load_robot() if robot is None else robot

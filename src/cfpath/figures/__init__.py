@@ -13,7 +13,7 @@
 * :func:`save_figures` / :func:`save_comparison` — write the standard sets as PNG files.
 
 A *rollout* is any object with the attributes ``t (n,)`` [s] and ``q, qd, qdd, tau, q_des, qd_des (n, nq)``
-[rad, rad/s, rad/s², N·m, rad, rad/s] (e.g. a ``cfpath.simulate.Rollout``); this module only reads them. Where a
+[rad, rad/s, rad/s², N·m, rad, rad/s] (e.g. a :class:`cfpath.Rollout`); this module only reads them. Where a
 figure takes an optional rollout and none is given, torques and power are those of the ideal controller, i.e. the
 inverse dynamics τ = D(q) q̈ + C(q, q̇) q̇ + G(q) along the planned trajectory.
 

@@ -46,7 +46,7 @@ def executed_clearance(plan: Plan, rollout: Any) -> tuple[np.ndarray, np.ndarray
     """The rollout's own clearance samples ``(t (m,), d (m, n_obstacles))`` in the plan's obstacle order, or None.
 
     Read from ``rollout.clearance_t``, ``rollout.clearance`` and ``rollout.obstacle_names`` (a
-    ``cfpath.simulate.Rollout`` has them); None if the rollout lacks them or names other obstacles.
+    :class:`cfpath.Rollout` has them); None if the rollout lacks them or names other obstacles.
     """
     t = getattr(rollout, "clearance_t", None)
     d = getattr(rollout, "clearance", None)

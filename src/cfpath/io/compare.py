@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from ..control import Controller
+from ..control.law import Controller
+from ..control.simulate import Rollout, simulate
 from ..errors import InvalidArgument
 from ..robot import Robot
-from ..simulate import Rollout, simulate
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..planner import Plan
@@ -93,7 +93,7 @@ class Comparison:
     """Rollouts of several plans through one controller, with their metrics side by side.
 
     Attributes:
-        rollouts: Label → :class:`~cfpath.simulate.Rollout` (full time series; ``.metrics`` has every number).
+        rollouts: Label → :class:`~cfpath.Rollout` (full time series; ``.metrics`` has every number).
         table: Label → column key → value (see :data:`COLUMNS` for keys, units and meaning); ``None`` where a
             value does not exist (no scene, no planned clearance).
     """

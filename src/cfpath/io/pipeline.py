@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ..control import ComputedTorque, Controller, PDGravity
+from ..control.law import ComputedTorque, Controller, PDGravity
+from ..control.simulate import Rollout, simulate
 from ..errors import InvalidArgument
 from ..planner import Plan, plan
 from ..robot import Robot
-from ..simulate import Rollout, simulate
 from .scenario import Scenario
 
 __all__ = ["Run", "build_controller", "run"]

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from ..control.simulate import Rollout
 from ..planner import Plan
 from ..robot import Robot
 from ..scene import Scene
-from ..simulate import Rollout
 
 __all__ = [
     "geometry_columns", "moving_report", "plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json",

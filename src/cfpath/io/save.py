@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from .._validate import positive
+from ..control.simulate import MAX_STEPS, Rollout
 from ..errors import ArgumentTypeError, InvalidArgument
-from ..simulate import MAX_STEPS, Rollout
 from .report import (
     geometry_columns,
     plan_report,

@@ -61,8 +61,8 @@ close the tool gets.
 Every field is validated; a bad value raises :class:`~cfpath.errors.ScenarioError` naming the field, the value and
 why. Unknown fields are errors too (a typo must not be silently ignored). Physical ranges: positions and lengths
 within ±:data:`~cfpath._validate.MAX_COORDINATE` (1 km), ``dt`` and ``period`` at least
-:data:`~cfpath._validate.MIN_STEP` (1 µs), at most :data:`~cfpath.simulate.MAX_STEPS` steps. A file must be UTF-8
-TOML of at most :data:`MAX_FILE_BYTES`, nested at most a few hundred levels.
+:data:`~cfpath._validate.MIN_STEP` (1 µs), at most :data:`~cfpath.control.simulate.MAX_STEPS` steps. A file must
+be UTF-8 TOML of at most :data:`MAX_FILE_BYTES`, nested at most a few hundred levels.
 """
 
 from __future__ import annotations
@@ -77,12 +77,12 @@ import numpy as np
 
 from .._stderr import captured_stderr
 from .._validate import MIN_STEP
+from ..control.simulate import MAX_STEPS
 from ..errors import CfpathError, ScenarioError
 from ..ik import ToolGoal, goal_configuration
 from ..model.collision import DEFAULT_SELF_CLEARANCE
 from ..robot import Robot, load_robot
 from ..scene import Obstacle, Scene
-from ..simulate import MAX_STEPS
 from ..trajectory import paper_amplitude
 from ._scenario_fields import _check_keys, _goal, _number, _resolve, _show, _unprefixed, _vector
 from ._scenario_tables import controller_table, obstacles_table, plant_table, self_collision_fields
@@ -306,7 +306,7 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."), source: Path | 
         raise ScenarioError("dt", f"{dt} s is too coarse for a {duration} s trajectory (at most duration / 10)")
     if horizon is not None and horizon / dt > MAX_STEPS:
         raise ScenarioError("dt", f"duration / dt = {horizon:g} s / {dt:g} s is more than the {MAX_STEPS} steps a "
-                                  "rollout may take (cfpath.simulate.MAX_STEPS)")
+                                  "rollout may take (cfpath.control.simulate.MAX_STEPS)")
     fallback = data.get("fallback")
     if fallback is not None and fallback != "ompl":
         raise ScenarioError("fallback", f'must be "ompl" (a global route where the local method fails), got {_show(fallback)}')

@@ -1,14 +1,14 @@
 """The closed loop of :func:`cfpath.simulate`: fixed-step RK4 (Runge–Kutta–Nyström form) or semi-implicit Euler on
 the plant's rigid-body dynamics (Pinocchio's ABA), under a control law with zero-order hold or continuous control.
-See :mod:`cfpath.simulate` for the conventions (time grid, hold, saturation, noise)."""
+See :mod:`cfpath.control.simulate` for the conventions (time grid, hold, saturation, noise)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidArgument, SimulationDiverged
-from .robot import Robot
+from ..errors import InvalidArgument, SimulationDiverged
+from ..robot import Robot
 from .rollout import Integrator
 
 __all__ = ["CHECK_EVERY", "integrate", "stage_matrices"]
@@ -54,7 +54,7 @@ def integrate(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Run the closed loop. Returns records ``(n+1, 4, nq)`` of (q, qd, 1, qdd), applied and commanded torques.
 
-    The law gets the homogeneous measured state ``x = [q; qd; 1]`` (:data:`~cfpath.control.ControlLaw`), a view of
+    The law gets the homogeneous measured state ``x = [q; qd; 1]`` (:data:`~cfpath.control.law.ControlLaw`), a view of
     the work array. ``noise`` ``(n+1, 2 nq + 1)`` is added to it (its last column is 0). With ``continuous`` the
     law's reference index is ``2k`` at ``t_k`` and ``2k + 1`` at ``t_k + dt/2``.
     """

@@ -1,10 +1,10 @@
 """Closed-loop simulation: a controller tracking a planned trajectory on the nonlinear plant, and what it costs.
 
 :func:`simulate` integrates the *plant's* rigid-body dynamics ``θ̈ = ABA(θ, θ̇, τ)`` (Pinocchio) under a
-:class:`~cfpath.control.Controller` whose own robot is its *model*, so model mismatch is one argument
+:class:`~cfpath.control.law.Controller` whose own robot is its *model*, so model mismatch is one argument
 (``plant=robot.with_payload(1.0)`` or ``plant=robot.with_mass_scale(1.2)``). This module checks the inputs and
-assembles the :class:`Rollout`; the closed loop is :mod:`cfpath.integrate`, the measurements :mod:`cfpath.measure`,
-the replanning :mod:`cfpath.replan`.
+assembles the :class:`Rollout`; the closed loop is :mod:`cfpath.control.integrate`, the measurements
+:mod:`cfpath.control.measure`, the replanning :mod:`cfpath.replan`.
 
 Time grid and control
     ``t_k = k·dt`` for ``k = 0 … N`` with ``N = ⌈duration / dt⌉`` (the trajectory holds its goal at rest past its
@@ -62,19 +62,19 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from ._validate import MIN_STEP, per_joint, positive
-from .control import Controller
-from .errors import ArgumentTypeError, InvalidArgument, SimulationDiverged
+from .._validate import MIN_STEP, per_joint, positive
+from ..errors import ArgumentTypeError, InvalidArgument, SimulationDiverged
+from ..robot import Robot
+from ..scene import Scene
+from ..trajectory import Trajectory
 from .integrate import integrate
+from .law import Controller
 from .measure import base_wrenches, clearances
 from .measure import metrics as measure_metrics
-from .robot import Robot
 from .rollout import Hold, Integrator, Rollout, RolloutMetrics, _frozen
-from .scene import Scene
-from .trajectory import Trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .planner import Plan
+    from ..planner import Plan
 
 __all__ = [
     "DEFAULT_CLEARANCE_DT",

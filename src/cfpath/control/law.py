@@ -55,9 +55,9 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from ._validate import per_joint, positive, real_array
-from .errors import ArgumentTypeError, InvalidArgument
-from .robot import Robot
+from .._validate import per_joint, positive, real_array
+from ..errors import ArgumentTypeError, InvalidArgument
+from ..robot import Robot
 
 __all__ = [
     "DEFAULT_NATURAL_FREQUENCY",

@@ -1,6 +1,6 @@
 """The record of a closed-loop simulation (:class:`Rollout`) and what it achieved and cost (:class:`RolloutMetrics`).
 
-Both are made by :func:`cfpath.simulate`; see :mod:`cfpath.simulate` for the conventions. Both have a short
+Both are made by :func:`cfpath.simulate`; see :mod:`cfpath.control.simulate` for the conventions. Both have a short
 ``repr`` and a :meth:`~RolloutMetrics.summary` table for reading at a prompt.
 """
 
@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .control import Controller
-    from .robot import Robot
+    from ..robot import Robot
+    from .law import Controller
 
 __all__ = ["Hold", "Integrator", "Rollout", "RolloutMetrics"]
 

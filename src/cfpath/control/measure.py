@@ -1,6 +1,6 @@
 """What :func:`cfpath.simulate` measures on a finished rollout: the base wrench, the executed clearance (against the
-obstacles at the rollout's times) and the :class:`~cfpath.rollout.RolloutMetrics`. See :mod:`cfpath.simulate` for the
-definitions."""
+obstacles at the rollout's times) and the :class:`~cfpath.control.rollout.RolloutMetrics`. See
+:mod:`cfpath.control.simulate` for the definitions."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .robot import Robot
+from ..robot import Robot
+from ..scene import Scene
 from .rollout import RolloutMetrics, _frozen
-from .scene import Scene
 
 __all__ = ["base_wrenches", "clearances", "metrics"]
 
