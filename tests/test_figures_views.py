@@ -165,7 +165,7 @@ def test_joint_figures_state_and_draw_the_limits(arm6):
     fig = figures.joint_figure(plan, "velocity")
     for j, ax in enumerate(fig.axes[: arm6.nq]):
         assert f"±{arm6.velocity_limit[j]:.3g} rad/s" in ax.get_title()
-    fig = figures.joint_figure(plan, "acceleration")  # arm6's acceleration limits are given (cfpath.dh)
+    fig = figures.joint_figure(plan, "acceleration")  # arm6's acceleration limits are given (cfpath.model.dh)
     assert arm6.motion_limits_given[0]
     for j, ax in enumerate(fig.axes[: arm6.nq]):
         assert f"±{arm6.acceleration_limit[j]:.3g} rad/s²" in ax.get_title()

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 import cfpath
-from cfpath.dh import ARM6_URDF_PATH
+from cfpath.model.dh import ARM6_URDF_PATH
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -48,7 +48,7 @@ def energy_of(robot, traj, n: int = 801) -> float:
 
 
 def test_arm6_has_documented_motion_limits_and_others_the_defaults(arm6, ur5):
-    from cfpath.dh import ARM6_ACCELERATION, ARM6_JERK
+    from cfpath.model.dh import ARM6_ACCELERATION, ARM6_JERK
 
     np.testing.assert_array_equal(arm6.acceleration_limit, ARM6_ACCELERATION)
     np.testing.assert_array_equal(arm6.jerk_limit, ARM6_JERK)
@@ -63,7 +63,8 @@ def test_arm6_has_documented_motion_limits_and_others_the_defaults(arm6, ur5):
     np.testing.assert_array_equal(r.jerk_limit, 30.0)
     with pytest.raises(ValueError, match="acceleration"):
         ur5.with_limits(acceleration=-1.0)
-    # the derivation of cfpath.dh: half the effort left after gravity over the largest diagonal inertia, capped at 50
+    # the derivation of cfpath.model.dh: half the effort left after gravity over the largest diagonal inertia, capped
+    # at 50
     rng = np.random.default_rng(3)
     qs = rng.uniform(arm6.lower, arm6.upper, size=(2000, 6))
     d = np.array([np.diag(arm6.mass_matrix(q)) for q in qs]).max(axis=0)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.dh import ARM6_URDF_PATH, arm6_urdf_string
 from cfpath.errors import InvalidArgument
+from cfpath.model.dh import ARM6_URDF_PATH, arm6_urdf_string
 
 from .conftest import random_configurations
 
@@ -206,7 +206,7 @@ def test_joint_labels_use_names_and_1_based_ordinals():
 
 def test_arm6_collision_shapes_enclose_its_tubes(arm6):
     """Every point of the DH skeleton (computed here) lies inside the collision geometry, a tube radius deep."""
-    from cfpath.dh import ARM6_DH
+    from cfpath.model.dh import ARM6_DH
 
     probe = 1e-3
     for q in random_configurations(arm6, 4, seed=13):

@@ -59,7 +59,7 @@ def test_save_of_a_plan_alone_and_its_refusals(run, tmp_path):
 
 def test_csv_tables_carry_the_tool_position_and_each_obstacles_distance(arm6, run, tmp_path):
     """Checked independently: the tool position from the DH product of Table 1, the distance by plain Coal queries."""
-    from cfpath.dh import dh_forward
+    from cfpath.model.dh import dh_forward
 
     from .independent import dense_distances
 

@@ -52,7 +52,7 @@ def test_goal_table_is_a_pose_and_paths_are_relative(tmp_path):
     scenario = load_scenario(write(tmp_path, text))
     assert scenario.goal.shape == (4, 4)
     np.testing.assert_allclose(scenario.goal[:3, 3], [0.3, 0.2, 0.5])
-    (tmp_path / "arm.urdf").write_text(cfpath.dh.arm6_urdf_string())
+    (tmp_path / "arm.urdf").write_text(cfpath.model.dh.arm6_urdf_string())
     scenario = load_scenario(write(tmp_path, BASE.replace('robot = "arm6"', 'robot = "arm.urdf"')))
     assert Path(scenario.robot) == tmp_path / "arm.urdf"
     assert scenario.load_robot().nq == 6

@@ -216,7 +216,7 @@ def _plan(args: argparse.Namespace) -> int:
             print("cosine windows: their acceleration jumps are checked against the acceleration limit; "
                   "no jerk limit applies (unbounded jerk at the window edges)", flush=True)
         if result.plan.energy_curve is not None and not getattr(args, "no_figures", False):
-            from .timing_figure import save_energy_figure
+            from .figures.timing import save_energy_figure
 
             save_energy_figure(result.plan.energy_curve, tmp / "energy_vs_duration.png")
         _progress(f"writing {_written(args)}")

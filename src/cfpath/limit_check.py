@@ -2,8 +2,8 @@
 
 Which acceleration and jerk limits hold on a plan of a given duration:
 
-* **Every plan keeps them, like velocity limits.** arm6's documented ones (:data:`cfpath.dh.ARM6_ACCELERATION`,
-  :data:`cfpath.dh.ARM6_JERK`), :meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``), a scenario's
+* **Every plan keeps them, like velocity limits.** arm6's documented ones (:data:`cfpath.model.dh.ARM6_ACCELERATION`,
+  :data:`cfpath.model.dh.ARM6_JERK`), :meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``), a scenario's
   ``[limits]``, and the generic defaults of a robot without given ones (5 rad/s² and 50 rad/s³,
   :data:`cfpath.model.limits.DEFAULT_ACCELERATION`, :data:`~cfpath.model.limits.DEFAULT_JERK`). The window solver
   only returns amplitudes within them (:func:`cfpath.planning.window.amplitude_box`), and a plan that may exceed one

@@ -175,7 +175,7 @@ class JointSpace:
 
     @property
     def acceleration_limit(self) -> np.ndarray:
-        """Acceleration limits ``(nq,)`` [rad/s² or m/s²]: the given ones (arm6: documented in :mod:`cfpath.dh`;
+        """Acceleration limits ``(nq,)`` [rad/s² or m/s²]: the given ones (arm6: documented in :mod:`cfpath.model.dh`;
         :meth:`with_limits`, a scenario's ``[limits]``), else the generic default
         :data:`~cfpath.model.limits.DEFAULT_ACCELERATION` (see :attr:`motion_limits_given`)."""
         return self._motion.acceleration

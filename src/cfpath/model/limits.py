@@ -6,10 +6,10 @@ and no real actuator has a zero limit). Such a limit is taken from the override 
 ``inf`` — unlimited — and a warning names the joints. It is never a hard zero.
 
 Acceleration and jerk limits (URDFs have none): arm6 carries documented values derived from its effort limits and
-inertia (:data:`cfpath.dh.ARM6_ACCELERATION`, :data:`cfpath.dh.ARM6_JERK`); any robot can be given others with
-:meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) or a scenario's ``[limits]`` table. A robot without
-given ones gets the generic :data:`DEFAULT_ACCELERATION` and :data:`DEFAULT_JERK` (5 rad/s², 50 rad/s³; m/s², m/s³
-for prismatic joints). Every plan keeps them like velocity limits, the defaults included (see
+inertia (:data:`cfpath.model.dh.ARM6_ACCELERATION`, :data:`cfpath.model.dh.ARM6_JERK`); any robot can be given
+others with :meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) or a scenario's ``[limits]`` table. A
+robot without given ones gets the generic :data:`DEFAULT_ACCELERATION` and :data:`DEFAULT_JERK` (5 rad/s², 50 rad/s³;
+m/s², m/s³ for prismatic joints). Every plan keeps them like velocity limits, the defaults included (see
 :mod:`cfpath.limit_check` for the measurement behind that, and its ``ENFORCE_DEFAULTS`` switch); a user who knows the
 arm's limits gives them.
 """

@@ -162,7 +162,7 @@ def load_robot(
             degenerate mesh), a free mimic joint, a bad ``lock``.
         FrameNotFound: Unknown tool frame (the message lists the model's frames).
     """
-    from ..dh import ARM6_ACCELERATION, ARM6_HOME, ARM6_JERK, ARM6_URDF_PATH
+    from .dh import ARM6_ACCELERATION, ARM6_HOME, ARM6_JERK, ARM6_URDF_PATH
 
     name, preset, names = str(spec), None, robot_names()
     dirs = [str(d) for d in package_dirs]

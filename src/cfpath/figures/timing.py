@@ -12,7 +12,7 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .planning.duration import EnergyCurve
+from ..planning.duration import EnergyCurve
 
 __all__ = ["energy_figure", "save_energy_figure"]
 
