@@ -15,7 +15,7 @@ do not bind and the windows are those of the obstacles alone. The planned path i
 * ``"min-energy"``: to the duration in ``[min-time, max_duration]`` that minimises the energy
   ``∫ Σ |τ_j q̇_j| dt`` of the computed-torque reference (the paper's Fig. 10–11 measure): a grid of
   :data:`ENERGY_GRID` durations then a golden-section refinement, each duration a vector sum over one dynamics
-  pass (:class:`EnergyCurve` holds the grid, with the peak power and torque, for :mod:`cfpath.timing_figure`).
+  pass (:class:`EnergyCurve` holds the grid, with the peak power and torque, for :mod:`cfpath.figures.timing`).
 
 The limits of the scaled trajectory follow from the reference's: its velocity, acceleration and jerk bounds are the
 reference's rigorous peaks times ``k``, ``k²``, ``k³`` (``k = T_ref / T``; checked against the limits without a new
