@@ -20,6 +20,7 @@ import pytest
 import cfpath
 from cfpath.planning import global_route as gr
 from cfpath.planning import route_checks
+from cfpath.planning.nonstop import nonstop_through
 
 from .independent import dense_distances
 
@@ -97,15 +98,28 @@ def test_fallback_trajectory_is_certified_and_clear_on_a_dense_independent_check
     np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-12)
     assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
     assert np.all(np.abs(qd) <= arm6.velocity_limit * (1.0 + 1e-9))
-    # it passes through the route's vias, resting at them; moving through them, the C² trajectory would leave
-    # joint_2's limit near the via the route puts there (stop=None then rests)
+    # it passes through the route's vias, resting at them
     np.testing.assert_allclose(plan.trajectory(plan.trajectory.times)[0], route.waypoints, atol=1e-12)
     assert plan.trajectory.stops
-    with pytest.raises(cfpath.PlanningError) as info:
-        gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, stop=False, self_clearance=None)
-    assert info.value.constraint == "joint_limit"
-    assert gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, stop=None,
-                           self_clearance=None).trajectory.stops
+
+
+def test_moving_through_the_vias_stays_within_the_joint_limits(arm6, scene, route):
+    # the C² spline through the route's vias leaves joint_2's limit near the via the route puts there; the non-stop
+    # plan blends that joint's via states towards shape-preserving ones (planning/nonstop.py) and stays within it,
+    # clear of the wall (dense independent re-checks)
+    duration = max(10.0, 1.05 * gr.route_duration(arm6, route.waypoints, stop=False))
+    t = np.linspace(0.0, duration, 4001)
+    spline = cfpath.Trajectory.through(route.waypoints, duration, stop=False)(t)[0]
+    assert (spline - arm6.upper).max() > 0.05 or (arm6.lower - spline).max() > 0.05
+    for stop in (False, None):
+        plan = gr.plan_through(arm6, scene, route.waypoints, duration, CLEARANCE, stop=stop, self_clearance=None)
+        assert not plan.trajectory.stops
+        assert plan.min_clearance >= CLEARANCE
+        q, qd, _ = plan.trajectory(t)
+        assert np.all(q >= arm6.lower - 1e-9) and np.all(q <= arm6.upper + 1e-9)
+        assert np.all(np.abs(qd) <= arm6.velocity_limit * (1.0 + 1e-9))
+        assert dense_distances(arm6, scene, q).min() >= CLEARANCE - 1e-6
+        np.testing.assert_allclose(plan.trajectory(plan.trajectory.times)[0], route.waypoints, atol=1e-12)
 
 
 def test_plan_through_keeps_moving_through_the_vias_where_that_plan_succeeds(arm6):
@@ -132,9 +146,10 @@ def test_route_duration_is_the_velocity_limit_of_rest_to_rest_vias(arm6, route):
     with pytest.raises(cfpath.PlanningError) as info:
         gr.plan_through(arm6, cfpath.Scene([]), wp, 0.9 * T, CLEARANCE, stop=True)
     assert info.value.constraint == "velocity_limit"
-    # moving through the vias: the C² trajectory at T_free is the one at 1 s slowed uniformly; its peak is the limit
+    # moving through the vias: the C² trajectory at T_free (the one the plan builds, blended within the joint limits)
+    # is the one at 1 s slowed uniformly; its peak is the limit
     T_free = gr.route_duration(arm6, wp, stop=False)
-    free = cfpath.Trajectory.through(wp, T_free, stop=False)
+    free = nonstop_through(arm6, wp, T_free)
     ratio = (np.abs(free(np.linspace(0.0, T_free, 20001))[1]) / arm6.velocity_limit).max()
     assert 0.999 <= ratio <= 1.0 + 1e-9
 
@@ -153,6 +168,7 @@ import numpy as np
 import cfpath
 from cfpath.planning import global_route as gr
 from cfpath.planning import route_checks
+from cfpath.planning.nonstop import nonstop_through
 sys.path.insert(0, {root!r})
 from tests.test_global_route import wall, GOAL, CLEARANCE
 robot = cfpath.load_robot("arm6")

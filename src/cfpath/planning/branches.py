@@ -17,6 +17,7 @@ from ..scene import Scene
 from ..trajectory import Trajectory
 from .arguments import end_points
 from .duration import timed_plan
+from .nonstop import nonstop_through
 from .result import Plan
 
 __all__ = ["global_plan", "searched_duration"]
@@ -69,8 +70,9 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
         rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
         if rescued is not None:
             return rescued
-        # only the non-stop trajectory fits the duration, and it failed (often: its spline overshoots a joint limit
-        # near a via): say so, and what resting at the vias would need
+        # only the non-stop trajectory fits the duration, and it failed (it stays within the position limits,
+        # planning/nonstop.py; e.g. its corners or a window's deviation come too close, or another limit): say so,
+        # and what resting at the vias would need
         raise PlanningError(
             f"{failure}; a global route exists but the trajectory moving through its vias failed ({exc}) and resting "
             f"at them needs a duration of at least {needs[True]:.4g} s (duration {duration:.4g} s)",
@@ -115,7 +117,8 @@ def searched_duration(plan: Callable[..., Plan], robot, scene, start, goal, mode
     if kwargs["period"] is not None:
         raise InvalidArgument(f"period is in seconds of a given duration: with duration={mode!r} leave it to the planner")
     q_start, vias, q_goal = end_points(robot, start, goal, kwargs["via"], kwargs["ik_seed"])
-    nominal = Trajectory.through(np.array([q_start, *vias, q_goal]), 1.0, stop=bool(kwargs["stop"]))
+    points = np.array([q_start, *vias, q_goal])
+    nominal = nonstop_through(robot, points, 1.0) if vias and not kwargs["stop"] else Trajectory.through(points, 1.0)
     if kwargs["via"] is not None:
         kwargs = {**kwargs, "via": np.array(vias)}
     found = timed_plan(lambda T: plan(robot, scene, q_start, q_goal, T, clearance, **kwargs), robot, mode,

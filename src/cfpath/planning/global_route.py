@@ -18,7 +18,8 @@ distance model, a deterministic shortcutter, then cfpath's certified trajectory 
 * **Through the route** (:func:`plan_through`, in :mod:`cfpath.planning.route_trajectory`): rest-to-rest at every via by default (the segments follow the
   route's proved straight segments: no window is needed; and less energy than moving through the vias, see
   :func:`plan_through`), or one C² trajectory through them (``stop=False``/``None``), which cuts the corners by less
-  than the padding on the benchmark scenes and fails where its spline overshoots a joint limit near a via.
+  than the padding on the benchmark scenes; where the spline through the vias would leave a joint's position limit,
+  that joint's via states are blended towards shape-preserving ones (:mod:`cfpath.planning.nonstop`).
 * **Reproducibility.** The ompl 2.0.1 Python bindings let a Python class derive from ``StateSampler`` but offer no way
   to install one for RRT-Connect (``StateSpace.setStateSamplerAllocator`` is not bound and
   ``RealVectorStateSpace.allocDefaultStateSampler`` cannot be overridden from Python), so the samples come from

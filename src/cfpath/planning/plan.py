@@ -23,6 +23,7 @@ from .certificate import Certifier
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
+from .nonstop import nonstop_through
 from .result import Plan
 from .self_collision import check_self_clear, end_distances, named_link, planning_scene, scan_seed
 from .solver import SolverBudget
@@ -113,7 +114,9 @@ def plan(
         via: Optional via configurations ``(m, nq)`` [rad].
         stop: With ``via``: rest at every via (rest-to-rest segments, the paper's form; the default, so plans
             through vias are unchanged), or ``False``: one C² trajectory that keeps moving through the vias
-            (:meth:`Trajectory.through` with ``stop=False``); windows may lie on any segment.
+            (:meth:`Trajectory.through` with ``stop=False``; a joint whose spline would leave its position limits
+            gets via states blended towards shape-preserving ones, :mod:`cfpath.planning.nonstop`); windows may lie
+            on any segment.
         max_duration: The deadline of ``duration="min-energy"`` [s] (required there); with ``"min-time"`` a
             PlanningError if the shortest duration is longer.
         effort_margin: Fraction of the effort limits kept free by ``"min-time"``/``"min-energy"``, in [0, 1).
@@ -272,7 +275,9 @@ def _nominal(robot: Robot, start, goal, duration: float, via, stop: bool, start_
         return points, Trajectory(points, np.array([0.0, duration]), (), np.array([velocity, rest]),
                                   np.array([acceleration, rest]))
     if vias:
-        return points, Trajectory.through(points, duration, stop=bool(stop))
+        if not stop:  # the spline's via states, blended where a joint would leave its limits
+            return points, nonstop_through(robot, points, duration)
+        return points, Trajectory.through(points, duration)
     return points, Trajectory.quintic(q_start, q_goal, duration)
 
 

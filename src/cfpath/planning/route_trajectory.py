@@ -16,6 +16,7 @@ from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Trajectory
 from .limits import polynomial_excess
+from .nonstop import nonstop_through
 from .plan import Plan, plan
 from .strategy import DEFAULT_STRATEGY
 
@@ -32,15 +33,17 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
 
     Rest-to-rest (``stop=True``): a quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with
     ``T_i = T span_i / Σ span`` every segment then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
-    Non-stop (``stop=False``): the C² trajectory at duration T is the one at duration 1 slowed uniformly (its via
-    velocities are those of a spline on times proportional to T), so its peak speed is that of duration 1 over T;
-    the peak at duration 1 is found exactly (the real roots of each quintic segment's acceleration).
+    Non-stop (``stop=False``, the trajectory the plan builds: :func:`cfpath.planning.nonstop.nonstop_through`): the
+    C² trajectory at duration T is the one at duration 1 slowed uniformly (its via velocities are those of a spline
+    on times proportional to T, blended where a joint would leave its limits), so its peak speed is that of
+    duration 1 over T; the peak at duration 1 is found exactly (the real roots of each quintic segment's
+    acceleration).
     """
     wp = np.asarray(waypoints, dtype=float)
     if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
     vmax = np.asarray(robot.velocity_limit, dtype=float)
-    at_one_second = Trajectory.through(wp, 1.0, stop=stop)
+    at_one_second = Trajectory.through(wp, 1.0) if stop else nonstop_through(robot, wp, 1.0)
     motion = _motion_duration(robot, at_one_second)
     if not stop and len(wp) > 2:
         _, excess = polynomial_excess(robot, at_one_second)
