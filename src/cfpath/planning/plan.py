@@ -210,8 +210,9 @@ def plan(
     # where the nominal comes too close: the encounters, and the band the optimised window minima must land in
     scan = sample_distances(checker, nominal, tolerance=certificate_tolerance, level=clearance,
                             min_step=duration / 4000.0, initial_samples=SCAN_SAMPLES,
-                            seed=None if stages is None else scan_seed(checker, nominal, SCAN_SAMPLES, clearance,
-                                                                       (ends[0], ends[-1])))
+                            seed=None if stages is None and not strategy.lazy_scan else scan_seed(
+                                checker, nominal, SCAN_SAMPLES, clearance, (ends[0], ends[-1]),
+                                lazy_obstacles=strategy.lazy_scan))
     encounters = find_encounters(scan, clearance)
     low = clearance + certificate_tolerance + 0.1 * tolerance
     high = clearance + 0.9 * tolerance

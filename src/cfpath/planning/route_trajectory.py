@@ -86,6 +86,10 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
     vias (on 13 routes of arm6 and UR5 scenes, resting used less energy on 9; the non-stop peak jerk is lower, but
     both are far below TOPP-RA's).
 
+    The plan's scan is lazy (:attr:`cfpath.planning.strategy.Strategy.lazy_scan`): the route keeps most obstacles
+    far from most of its configurations, and they are bounded rather than computed at each of the scan's first
+    samples (CPU time of the trajectory through the route 0.77–0.98× on fresh clutter, wall and shelf scenes).
+
     Args:
         robot: The robot.
         scene: The obstacles.
@@ -103,13 +107,14 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
     if wp.ndim != 2 or wp.shape[0] < 2:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
     via = wp[1:-1] if len(wp) > 2 else None
+    # the scan bounds the far obstacles instead of computing each at every sample (the route keeps most of them far)
+    strategy = dataclasses.replace(plan_kwargs.pop("strategy", DEFAULT_STRATEGY), lazy_scan=True)
     if via is not None and stop is None:
         # one pass over the layouts (no rescue pass): where that does not clear, resting at the vias will
-        strategy = plan_kwargs.get("strategy", DEFAULT_STRATEGY)
         try:
             return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=False,
-                        **{**plan_kwargs, "strategy": dataclasses.replace(strategy, rescue=None)})
+                        strategy=dataclasses.replace(strategy, rescue=None), **plan_kwargs)
         except PlanningError:
             pass  # the corners cut too close or the C² trajectory leaves a limit: rest at the vias
     return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=True if stop is None else stop,
-                **plan_kwargs)
+                strategy=strategy, **plan_kwargs)

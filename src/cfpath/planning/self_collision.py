@@ -155,10 +155,13 @@ def named_link(error: PlanningError, checker: DistanceModel, names: tuple[str, .
 
 #: [m] a self column bounded this far above the scan's level is not queried at the first grid's samples
 SCAN_MARGIN = 5e-3
+#: with ``lazy_obstacles``: every this many samples of the scan's first grid each still obstacle is computed
+LAZY_STRIDE = 4
 
 
 def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
-              ends: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              ends: tuple[np.ndarray, np.ndarray] | None = None, *, lazy_obstacles: bool = False
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.certify.sample_distances` makes it) with
     every obstacle column computed and the self columns (``checker.masked``) computed only where needed, by
     conservative advancement in configuration space; elsewhere a guaranteed lower bound stands in (``exact``
@@ -174,13 +177,17 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
     ends is not ``SCAN_MARGIN`` [m] above ``level`` (plus what that column's certificate interval bound takes off
     on either side). Self pairs far from contact cost a few queries per plan, not one per sample and column.
     ``ends``: every column's distance at the nominal's start and end (known already:
-    :func:`end_distances`), not queried again."""
+    :func:`end_distances`), not queried again. ``lazy_obstacles``: the still robot–obstacle columns are bounded
+    the same way, each column on its own (:func:`_lazy_columns`: one query per column and computed sample), instead
+    of computed at every sample (see :attr:`cfpath.planning.strategy.Strategy.lazy_scan`)."""
     t = np.linspace(0.0, nominal.duration, max(2, int(samples)))
     q, qd = nominal.positions_velocities(t)
     n, m = len(t), checker.n_obstacles
     masked = list(checker.masked)
+    lazy = [o for o in range(m) if o not in set(masked) and checker.column_speed[o] == 0.0] if lazy_obstacles else []
     need = np.ones((n, m), dtype=bool)
     need[:, masked] = False
+    need[:, lazy] = False
     d = np.full((n, m), -np.inf)
     if ends is not None:
         d[0], d[-1] = ends
@@ -188,6 +195,8 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
     checker.fill(q, d, need, t)  # the obstacle columns (the times: moving obstacles need them)
     if ends is not None:
         need[[0, -1]] = True
+    if lazy:
+        _lazy_columns(checker, nominal, t, q, qd, d, need, np.array(lazy), level, ends is not None)
     if not masked:
         return t, d, need
     cols = np.array(masked)
@@ -242,3 +251,46 @@ def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
     d[:, cols] = np.where(known[:, None], sub, bound)
     need[:, cols] = known[:, None]
     return t, d, need
+
+
+def _lazy_columns(checker: DistanceModel, nominal, t: np.ndarray, q: np.ndarray, qd: np.ndarray, d: np.ndarray,
+                  need: np.ndarray, cols: np.ndarray, level: float, ends_known: bool) -> None:
+    """:func:`scan_seed`'s bound for the columns ``cols`` (still robot–obstacle columns), each on its own: a column's
+    distance changes by at most ``Σ_j R_j w_j |Δq_j|`` along a straight segment of the nominal's configuration box
+    (R: the box reach, w: the column's weights), so ``d(q_k) >= d(q_i) − |S_k − S_i|`` along the polygon through
+    the samples. Each column is computed at every :data:`LAZY_STRIDE`-th sample (and the ends), then at every
+    sample whose bound from its two computed neighbours is below the floor (the level, :data:`SCAN_MARGIN` and what
+    the certificate's interval bound takes off on either side, as for the self columns): two queries per column,
+    each over its samples in time order (Coal's warm start follows the path). Writes ``d[:, cols]`` (distances
+    where computed, bounds elsewhere) and ``need[:, cols]`` (computed) in place."""
+    n, m = d.shape
+    reach = checker.reach_within(*nominal.position_range())
+    weights = reach[None, :] * checker.column_weights[cols]  # (c, nv)
+    path = np.zeros((n, len(cols)))
+    np.cumsum(np.abs(np.diff(q, axis=0)) @ weights.T, axis=0, out=path[1:])
+    h = t[1:] - t[:-1]
+    rates = checker.reach[None, :] * checker.column_weights[cols]
+    taken = (0.5 * h)[:, None] * (((0.5 * (np.abs(qd[:-1]) + np.abs(qd[1:])))
+                                   + nominal.acceleration_bound()[None, :] * h[:, None]) @ rates.T)
+    zero = np.zeros((1, len(cols)))
+    floor = level + SCAN_MARGIN + np.maximum(np.vstack([taken, zero]), np.vstack([zero, taken]))  # (n, c)
+    coarse = np.zeros(n, dtype=bool)
+    coarse[::LAZY_STRIDE] = True
+    coarse[-1] = True
+    ask = np.zeros((n, m), dtype=bool)
+    ask[np.ix_(coarse, cols)] = True
+    if ends_known:
+        ask[[0, -1]] = False
+    checker.fill(q, d, ask, t)
+    index = np.arange(n)
+    left = np.maximum.accumulate(np.where(coarse, index, 0))
+    right = np.minimum.accumulate(np.where(coarse, index, n - 1)[::-1])[::-1]
+    sub = d[:, cols]
+    bound = np.maximum(sub[left] - (path - path[left]), sub[right] - (path[right] - path))
+    fine = ~coarse[:, None] & (bound < floor)
+    ask[:] = False
+    ask[:, cols] = fine
+    checker.fill(q, d, ask, t)
+    known = coarse[:, None] | fine
+    d[:, cols] = np.where(known, d[:, cols], bound)
+    need[:, cols] = known

@@ -62,12 +62,21 @@ class Strategy:
         layouts: The layouts tried in turn.
         observe: Called with a short event name at each layer a plan goes through (``"layout 0"``, ``"layout 1"``
             …, ``"rescue pass"``, ``"rescue"``, ``"re-optimise"``, ``"solved"``); for measurements. ``None``: silent.
+        lazy_scan: The scan's first grid bounds each still obstacle's distance in configuration space from the
+            samples where it is computed, and computes it only where that bound comes within a margin of the
+            clearance (as it always does for the self pairs; :func:`~cfpath.planning.self_collision.scan_seed`),
+            instead of computing every obstacle at every sample. For nominals that keep their distance by
+            construction, through a global route's vias (:func:`~cfpath.planning.global_route.plan_through` sets
+            it): there most obstacles are far from most samples. Every bound is below the distance, so the
+            encounters and the certificate stay sound; the window problems see looser bounds of the nominal, so
+            a plan with windows may differ (default False: cfpath's local plans are unchanged).
     """
 
     solver: WindowSolver = optimise_window
     rescue: WindowRescue | None = rescue_window
     layouts: LayoutGenerator = window_layouts
     observe: Callable[[str], None] | None = None
+    lazy_scan: bool = False
 
     def note(self, event: str) -> None:
         """Tell :attr:`observe` (if any) that the plan went through ``event``."""
