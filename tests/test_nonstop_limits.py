@@ -36,7 +36,7 @@ def test_shape_preserving_via_states_keep_every_joint_between_its_segment_ends()
             q = traj(t)[0]
             lo, hi = np.minimum(wp[k], wp[k + 1]), np.maximum(wp[k], wp[k + 1])
             assert np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)
-        # the spline's via states overshoot the same waypoints somewhere (what the blend is for)
+    # the spline's via states overshoot the same waypoints somewhere (what the blend is for)
     spline = _dense(cfpath.Trajectory.through(wp, 5.0, stop=False))
     assert (spline.max(axis=0) > wp.max(axis=0) + 1e-3).any()
 
@@ -95,3 +95,9 @@ def test_the_panda_route_that_overshot_its_limit_is_solved_moving_through_its_vi
     assert np.all(q >= panda.lower - 1e-9) and np.all(q <= panda.upper + 1e-9)
     assert np.all(np.abs(qd) <= panda.velocity_limit * (1.0 + 1e-9))
     assert dense_distances(panda, scene, q).min() >= bg.CLEARANCE - 1e-6
+    again = cfpath.plan(panda, scene, start, goal, duration, bg.CLEARANCE, fallback="ompl", seed=12)
+    for a, b in ((again.trajectory.velocities, found.trajectory.velocities),
+                 (again.trajectory.accelerations, found.trajectory.accelerations),
+                 (again.trajectory(t)[0], q)):
+        assert a.tobytes() == b.tobytes()  # bitwise the same plan, blend included
+    assert again.min_clearance == found.min_clearance
