@@ -16,6 +16,7 @@ from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Trajectory
 from .limits import polynomial_excess
+from .nonstop import nonstop_through
 from .plan import Plan, plan
 from .strategy import DEFAULT_STRATEGY
 
@@ -32,15 +33,17 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
 
     Rest-to-rest (``stop=True``): a quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with
     ``T_i = T span_i / Σ span`` every segment then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
-    Non-stop (``stop=False``): the C² trajectory at duration T is the one at duration 1 slowed uniformly (its via
-    velocities are those of a spline on times proportional to T), so its peak speed is that of duration 1 over T;
-    the peak at duration 1 is found exactly (the real roots of each quintic segment's acceleration).
+    Non-stop (``stop=False``, the trajectory the plan builds: :func:`cfpath.planning.nonstop.nonstop_through`): the
+    C² trajectory at duration T is the one at duration 1 slowed uniformly (its via velocities are those of a spline
+    on times proportional to T, blended where a joint would leave its limits), so its peak speed is that of
+    duration 1 over T; the peak at duration 1 is found exactly (the real roots of each quintic segment's
+    acceleration).
     """
     wp = np.asarray(waypoints, dtype=float)
     if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != robot.nq:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, {robot.nq}), got {wp.shape}")
     vmax = np.asarray(robot.velocity_limit, dtype=float)
-    at_one_second = Trajectory.through(wp, 1.0, stop=stop)
+    at_one_second = Trajectory.through(wp, 1.0) if stop else nonstop_through(robot, wp, 1.0)
     motion = _motion_duration(robot, at_one_second)
     if not stop and len(wp) > 2:
         _, excess = polynomial_excess(robot, at_one_second)
@@ -83,6 +86,10 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
     vias (on 13 routes of arm6 and UR5 scenes, resting used less energy on 9; the non-stop peak jerk is lower, but
     both are far below TOPP-RA's).
 
+    The plan's scan is lazy (:attr:`cfpath.planning.strategy.Strategy.lazy_scan`): the route keeps most obstacles
+    far from most of its configurations, and they are bounded rather than computed at each of the scan's first
+    samples (CPU time of the trajectory through the route 0.77–0.98× on fresh clutter, wall and shelf scenes).
+
     Args:
         robot: The robot.
         scene: The obstacles.
@@ -100,13 +107,14 @@ def plan_through(robot: Robot, scene: Scene, waypoints, duration: float, clearan
     if wp.ndim != 2 or wp.shape[0] < 2:
         raise InvalidArgument(f"waypoints must be shaped (k >= 2, nq), got {wp.shape}")
     via = wp[1:-1] if len(wp) > 2 else None
+    # the scan bounds the far obstacles instead of computing each at every sample (the route keeps most of them far)
+    strategy = dataclasses.replace(plan_kwargs.pop("strategy", DEFAULT_STRATEGY), lazy_scan=True)
     if via is not None and stop is None:
         # one pass over the layouts (no rescue pass): where that does not clear, resting at the vias will
-        strategy = plan_kwargs.get("strategy", DEFAULT_STRATEGY)
         try:
             return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=False,
-                        **{**plan_kwargs, "strategy": dataclasses.replace(strategy, rescue=None)})
+                        strategy=dataclasses.replace(strategy, rescue=None), **plan_kwargs)
         except PlanningError:
             pass  # the corners cut too close or the C² trajectory leaves a limit: rest at the vias
     return plan(robot, scene, wp[0], wp[-1], duration, clearance, via=via, stop=True if stop is None else stop,
-                **plan_kwargs)
+                strategy=strategy, **plan_kwargs)
