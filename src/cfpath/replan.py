@@ -20,8 +20,10 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
    **splice** it on (:func:`cfpath.splice`: no jump in q, q̇, q̈).
 5. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
-   the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero in ``stop_time``
-   [s], so velocities only shrink and the positions stay on the path, inside the joint limits it kept).
+   the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero, so velocities only
+   shrink and the positions stay on the path, inside the joint limits it kept; the stop takes the shortest
+   duration from ``stop_time`` [s] on that keeps the acceleration limits, and the jerk limits on a C² reference:
+   :func:`cfpath.splice.safe_stop`).
 
 The desired state never depends on the plant's measured state, so the replanner runs ahead of the integration,
 causally (replan k uses only observations up to t_k): the rollout then tracks the spliced reference. Counted and
@@ -49,7 +51,9 @@ from .replan_hold import _Certified, _intervals
 from .replan_model import ReplanModels
 from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
 from .scene import Scene
-from .splice import SafeStop, Spliced, splice
+from .splice import SafeStop, Spliced, safe_stop, splice
+from .timing import acceleration_jumps
+from .trajectory import Trajectory
 
 __all__ = ["ReplanEvent", "ReplanReport", "Replanner", "SafeStop", "Sensing", "WidenedLayouts", "observe"]
 
@@ -214,7 +218,9 @@ class Replanner:
         sensing: How the obstacles are observed.
         clearance: d0 of the replans [m]; default the plan's.
         min_duration: Shortest replan [s]; with less time left before the arrival, the reference is kept.
-        stop_time: Duration of a safe stop [s].
+        stop_time: Shortest safe stop [s]: a stop takes the shortest of ``stop_time`` ×
+            :data:`cfpath.splice.STOP_LADDER` that keeps the robot's acceleration limits (and jerk limits on a C²
+            reference), :func:`cfpath.splice.safe_stop`; the event's detail says how long it took.
         strategy: The planner's strategy for replans (default cfpath's; ``Strategy(rescue=None)`` skips the rescue
             pass, which can take ~10× longer, but then more replans fail: measured on bench_moving, one of 100
             scenes then stopped the arm in the obstacle's way, which a safe stop cannot prevent).
@@ -310,11 +316,15 @@ class Replanner:
                     certified = _Certified(predicted, t_k, cert.obstacle_lower_bound)
                     events.append(event("kept", str(exc)))
                 else:
-                    reference = Spliced(reference, SafeStop(reference, t_k, self.stop_time), t_k)
+                    stop, excess = _stop(robot, reference, piece, t_k, self.stop_time)
+                    reference = Spliced(reference, stop, t_k)
                     certified, warm = None, ()
                     # the arrival moves back by the stop: later replans start from the (nearly) stopped arm
-                    arrival = t_k + self.stop_time + max(remaining, self.min_duration)
-                    events.append(event("stopped", str(exc)))
+                    arrival = t_k + stop.stop_time + max(remaining, self.min_duration)
+                    note = (f"; safe stop in {stop.stop_time:.3g} s" if excess <= 0.0 else
+                            f"; safe stop in {stop.stop_time:.3g} s exceeds an acceleration or jerk limit by "
+                            f"{100.0 * excess:.0f} % (the longest stop tried)")
+                    events.append(event("stopped", str(exc) + note))
                 continue
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
             if self.warm_start:
@@ -343,6 +353,15 @@ def _end(piece: tuple[object, float], arrival: float) -> float:
     """The end of the running piece's certified part on the plan's clock [s]: the arrival or the piece's end."""
     traj, offset = piece
     return min(arrival, offset + float(getattr(traj, "duration", math.inf)))
+
+
+def _stop(robot, reference, piece: tuple[object, float], t_k: float, minimum: float) -> tuple[SafeStop, float]:
+    """The shortest safe stop of ``reference`` from ``t_k`` of at least ``minimum`` [s] within ``robot``'s
+    acceleration limits, and its jerk limits too where the running piece is C² (no cosine window: a cosine edge's
+    acceleration jump has no finite jerk to keep), :func:`cfpath.splice.safe_stop`."""
+    running = piece[0]
+    smooth = isinstance(running, Trajectory) and not np.any(acceleration_jumps(running) > 0.0)
+    return safe_stop(reference, t_k, minimum, robot.acceleration_limit, robot.jerk_limit if smooth else None)
 
 
 def _running(reference, t: float) -> tuple[object, float]:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SafeStop", "Spliced", "splice"]
+__all__ = ["STOP_LADDER", "SafeStop", "Spliced", "safe_stop", "splice"]
 
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -156,3 +156,53 @@ class SafeStop:
         if scalar:
             return q[0], out_qd[0], out_qdd[0]
         return q, out_qd, out_qdd
+
+
+#: Stop durations tried by :func:`safe_stop`, as multiples of the shortest one.
+STOP_LADDER = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 16.0)
+
+
+def safe_stop(trajectory, t_stop: float, minimum: float, acceleration_limit: np.ndarray,
+              jerk_limit: np.ndarray | None = None, *, samples: int = 2001) -> tuple[SafeStop, float]:
+    """The shortest :class:`SafeStop` of ``trajectory`` from ``t_stop`` that keeps the acceleration (and jerk)
+    limits, among ``minimum`` × :data:`STOP_LADDER` [s].
+
+    Re-timing the path to a stop adds ``q̇ · s̈`` to the acceleration (up to 1.5 |q̇| / T for a stop of duration T)
+    and ``q̇ · s⃛`` to the jerk (6 |q̇| / T² where the stop begins), so a short stop from a fast motion can leave
+    the limits its trajectory keeps. Each candidate is sampled at ``samples`` points: the acceleration's samples
+    plus the sampled jerk's allowance between samples (``max |Δq̈| / 2``) against ``acceleration_limit``, and, if
+    ``jerk_limit`` is given (a C² running trajectory), the jerk's finite differences of the acceleration samples
+    against it.
+
+    Args:
+        trajectory: The running trajectory (callable ``t -> (q, qd, qdd)``).
+        t_stop: When the stop begins, on ``trajectory``'s clock [s].
+        minimum: The shortest stop [s], > 0.
+        acceleration_limit: ``(nq,)`` [rad/s²] (``inf`` where unlimited).
+        jerk_limit: ``(nq,)`` [rad/s³], or None not to check jerks.
+        samples: Samples per candidate stop.
+
+    Returns:
+        The stop, and its largest excess over the limits as a fraction of the limit (<= 0: within them; > 0 only
+        if every candidate exceeds them, e.g. where the path itself brakes harder than the limit on the way to its
+        end: the candidate of least excess is returned, and the caller says so).
+    """
+    acc_lim = np.asarray(acceleration_limit, dtype=float)
+    jrk_lim = None if jerk_limit is None else np.asarray(jerk_limit, dtype=float)
+    best: tuple[SafeStop, float] | None = None
+    for factor in STOP_LADDER:
+        stop = SafeStop(trajectory, float(t_stop), float(minimum) * factor)
+        tau = np.linspace(0.0, stop.stop_time, samples)
+        _, _, qdd = stop(tau)
+        step = np.abs(np.diff(qdd, axis=0))
+        acc_peak = np.abs(qdd).max(axis=0) + 0.5 * step.max(axis=0)
+        excess = float(np.max((acc_peak - acc_lim) / acc_lim))
+        if jrk_lim is not None:
+            jrk_peak = step.max(axis=0) / (tau[1] - tau[0])
+            excess = max(excess, float(np.max((jrk_peak - jrk_lim) / jrk_lim)))
+        if excess <= 0.0:
+            return stop, excess
+        if best is None or excess < best[1]:
+            best = (stop, excess)
+    assert best is not None
+    return best
