@@ -203,7 +203,12 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     if best is not None:
         # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
         # in a and below the band at a = 0, so somewhere between the two it lies in the band
-        a_band = band_search(problem, served, best[1], lb, ub, short, low, high)
+        # (the unserved self columns are left out of the search and checked at its answer; one below ``low`` there
+        # joins the served ones and the search runs again, now with it)
+        while True:
+            a_band = band_search(problem, served, best[1], lb, ub, short, low, high, lazy=lazy)
+            if a_band is None or clear_of_lazy(a_band):
+                break
         if a_band is None:
             clear_of_lazy(best[1])  # (a self column below the band joins the served ones for a re-optimisation)
         return (best[1] if a_band is None else a_band), served
@@ -243,11 +248,15 @@ def _cycling(a: np.ndarray, history: list[np.ndarray]) -> bool:
 
 def band_search(problem: WindowProblem, served: set[int], a_over: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                  short: tuple[float, np.ndarray] | None, low: float, high: float,
-                 max_steps: int = 30) -> np.ndarray | None:
+                 max_steps: int = 30, lazy: set[int] | frozenset[int] = frozenset()) -> np.ndarray | None:
     """An amplitude on the segment from no deviation (or the last iterate ``short`` of it, if a = 0 is outside the
     limit box) to ``a_over``, whose window minimum over all obstacles lies in ``[low, high]``: the minimum is
     continuous along the segment, below ``low`` at its start and above ``high`` at its end (Illinois regula falsi,
     which keeps a bracket). Obstacles found below ``low`` on the way join ``served``. None if the steps run out.
+
+    ``lazy``: columns (the self columns) left out of the search while not in ``served``: not computed, so the
+    caller must check them at the answer (:func:`optimise_window` does, and searches again with any found below
+    ``low``; with none below ``low`` there the minimum over all columns is in the band too).
 
     The segment lies in the (convex) limit box when both its ends do, so the result keeps the limits.
     """
@@ -258,8 +267,14 @@ def band_search(problem: WindowProblem, served: set[int], a_over: np.ndarray, lb
     if a_lo is None:
         return None
 
+    skip = sorted(set(lazy) - served)
+
     def worst(a: np.ndarray) -> float:
-        mins, _ = problem.minima(a, threshold)
+        if skip:
+            mins, _ = problem.minima(a, threshold, skip)
+            mins[skip] = np.inf  # not computed: checked by the caller at the answer
+        else:
+            mins, _ = problem.minima(a, threshold)
         served.update((mins < low).nonzero()[0].tolist())
         return float(mins.min())
 
