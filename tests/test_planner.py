@@ -92,7 +92,9 @@ def test_same_on_ur5_and_panda(name, request):
 def test_window_minimum_at_the_window_edge(panda):
     """The benchmark's Panda query: its window is clipped at t = 0, and an iterate clears the sphere everywhere but
     at the window's first samples, where the bump is ~0 and the gradient says nothing about the interior dip. The
-    optimiser must interpolate back towards the band rather than follow that gradient across the workspace."""
+    optimiser must interpolate back towards the band rather than follow that gradient across the workspace: it
+    reaches the band within 6 evaluations, and every iterate (also those of the optimality check that follows:
+    :data:`~cfpath.planning.solver.SHRINK`) stays small."""
     from cfpath.planning import Strategy
     from cfpath.planning.solver import optimise_window
 
@@ -107,8 +109,9 @@ def test_window_minimum_at_the_window_edge(panda):
         minima = problem.minima
 
         def counted(a, threshold, *more):
-            calls.append(float(np.linalg.norm(a)))
-            return minima(a, threshold, *more)
+            mins, candidates = minima(a, threshold, *more)
+            calls.append((float(np.linalg.norm(a)), float(mins[0])))
+            return mins, candidates
 
         problem.minima = counted  # this problem only, for this solve
         try:
@@ -119,7 +122,9 @@ def test_window_minimum_at_the_window_edge(panda):
     plan = cfpath.plan(panda, scene, start, goal, 5.0, 0.02, strategy=Strategy(solver=counting_solver))
     assert plan.windows[0].t_start == 0.0
     assert_reaches_clearance(plan, 0.02, ["sphere0"])
-    assert len(calls) <= 6 and max(calls) < 0.2, f"amplitude norms of the iterates: {calls}"
+    first = next(k for k, (_, m) in enumerate(calls) if m >= 0.02)  # (the band is [0.02, 0.0209] m)
+    assert first < 6 and max(n for n, _ in calls) < 0.2, f"amplitude norms and minima of the iterates: {calls}"
+    assert np.linalg.norm(plan.windows[0].amplitude) <= calls[first][0] + 1e-12
 
 
 def assert_at_clearance(plan, d0: float) -> None:

@@ -83,7 +83,7 @@ def test_a_path_through_the_obstacles_centre_is_avoided():
     short: no amplitude in its limit box clears d0 there; the whole-trajectory window does).
 
     Obstacles only (``self_clearance=None``): every deviation that clears the sphere here swings link 2 into the
-    base (the plan below self-collides by ~6 cm, the fixed one by ~6 mm), so with self-collision planning on the
+    base (the plan below self-collides by ~3 cm, the fixed one by ~6 mm), so with self-collision planning on the
     request is refused, naming both links."""
     path = example_robot_data_share() / "example-robot-data/robots/borinot_description/urdf/borinot_flying_arm_2.urdf"
     robot = cfpath.load_robot(str(path))
@@ -99,6 +99,6 @@ def test_a_path_through_the_obstacles_centre_is_avoided():
     d = dense_distances(robot, scene, plan.trajectory(np.linspace(0.0, 5.0, 4001))[0])
     assert d.min() <= 0.02 + 1e-3, "at d0 within the tolerance, not farther"
     # the same plan self-collides: with self-collision planning (the default) it is refused, naming both links
-    assert min(robot.self_distances(q).min() for q in plan.trajectory(np.linspace(0.0, 5.0, 501))[0]) < -0.03
+    assert min(robot.self_distances(q).min() for q in plan.trajectory(np.linspace(0.0, 5.0, 501))[0]) < -0.02
     with pytest.raises(cfpath.PlanningError, match="links 'borinot__base_link' and 'flying_arm_2__link2'"):
         cfpath.plan(robot, scene, start, goal, 5.0, 0.02)

@@ -75,9 +75,9 @@ def plan(
 
     * Optimised mode (default): the amplitude vector a is chosen along the distance gradients (so any joint can
       deviate, including joints whose start and goal are equal) with minimum norm (a local optimum: sequential
-      quadratic programming) such that the minimum distance to each served obstacle over the window is
-      ``clearance``, within ``tolerance`` (if the iterations find no such amplitude, the closest obstacle's, the
-      others staying farther): no closer (safe), no farther (least deviation, least power). If that is impossible
+      quadratic programming) such that the minimum distance to the served obstacles over the window is
+      ``clearance``, within ``tolerance`` (each served obstacle at least that far; those that do not hold the
+      amplitude farther): no closer (safe), no farther (least deviation, least power). If that is impossible
       within the joint limits, the windows are retried as one window over all the encounters, then over the whole
       trajectory (without a user ``period`` only). A
       layout fails when a window's optimisation fails or when its certificate stays below the clearance (see

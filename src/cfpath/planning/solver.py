@@ -27,6 +27,9 @@ __all__ = ["SolverBudget", "band_search", "optimise_window"]
 #: the iterations
 CYCLE = 0.02
 LONGEST_CYCLE = 4
+#: an iterate in the band is returned unless the minimum-norm step of its own linearisation is shorter than its
+#: norm by at least this fraction (the optimality check of an SQP: at a least amplitude that step stays put)
+SHRINK = 0.1
 
 
 @dataclass
@@ -58,14 +61,18 @@ class SolverBudget:
 def optimise_window(problem: WindowProblem, served: set[int], clearance: float, low: float, high: float,
                      names: tuple[str, ...], max_iterations: int = 30,
                      start: np.ndarray | None = None, budget: SolverBudget | None = None) -> tuple[np.ndarray, set[int]]:
-    """Smallest amplitude vector for which every served obstacle's window minimum is >= ``low`` and the binding ones
-    lie in ``[low, high]``, within the joint position, velocity, acceleration and jerk limits (the box of
-    :func:`~cfpath.planning.window.amplitude_box`).
+    """Smallest amplitude vector (a local optimum) for which every served obstacle's window minimum is >= ``low``
+    and the smallest of them lies in ``[low, high]``, within the joint position, velocity, acceleration and jerk
+    limits (the box of :func:`~cfpath.planning.window.amplitude_box`).
 
     Sequential quadratic programming: each iteration linearises every served obstacle's window minimum
     ``m_o(a) ≈ m_o(a_k) + g_o · (a − a_k)``, with ``g_o = b(s*) ∂d/∂q`` at the minimising time (envelope theorem),
     projected orthogonally to the path's velocity there (moving along it only re-times the path), and
-    solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`min_norm`). Obstacles that
+    solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`min_norm`); close to the
+    band, a Gauss–Newton correction of the minima not above the band (and the worst one) instead. An iterate in the
+    band is returned if the minimum-norm step of its own linearisation would not shrink it by ``SHRINK`` (the
+    optimality check: at a least amplitude that step stays put); else that step is taken, and the least iterate in
+    the band is returned once the steps find no smaller one. Obstacles that
     the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
     back towards the last iterate short of the band. If the iterations run out with none in the band but one that
@@ -82,6 +89,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     best: tuple[float, np.ndarray] | None = None
     closest: tuple[float, np.ndarray, int] | None = None  # the iterate whose worst served minimum is the largest
     short: tuple[float, np.ndarray] | None = None  # the last iterate with a served minimum below ``low``
+    banded: tuple[float, np.ndarray] | None = None  # the least iterate in the band (every self column clear too)
     # per obstacle, the robot geometries that have been near at some iterate: they stay constraints, so that the
     # step cannot undo what an earlier step did for a geometry that is no longer the closest (a 2-cycle)
     remembered: dict[int, frozenset[int]] = {}
@@ -120,16 +128,22 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if closest is None or mins[worst] > closest[0]:
             closest = (float(mins[worst]), a.copy(), worst)
         feasible = all(mins[o] >= low for o in active)
+        optimality_check = False
         if feasible:
-            # feasible: the constraints that hold the amplitude (those near the band) must be inside it
-            excess = max((mins[o] - high for o in active), default=0.0)
+            # feasible: the worst served minimum must be inside the band (the others may lie above it: they do
+            # not hold the amplitude; whether it is the least one is checked below)
+            excess = float(mins[worst]) - high if active else 0.0
             norm_a = math.sqrt(float(a @ a))
             if best is None or norm_a < best[0] - 1e-12 or (excess <= 0.0):
                 best = (norm_a, a.copy())
             if excess <= 0.0:
-                if clear_of_lazy(a):
-                    return a, served
-                continue  # a self column below the band joined the served ones: optimise again from here
+                if not clear_of_lazy(a):
+                    continue  # a self column below the band joined the served ones: optimise again from here
+                if banded is None or norm_a < banded[0]:
+                    banded = (norm_a, a.copy())
+                # in the band: returned if it is also the least amplitude of its own linearisation (the
+                # minimum-norm step below, from here, would not shrink it by SHRINK); else that step is taken
+                optimality_check = True
             if short is not None and mins[worst] > high and all(
                 b_c < edge for o, _, _, b_c, is_window_min, _ in candidates if is_window_min and o == worst
             ):
@@ -152,13 +166,14 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         previous_worst = None if feasible else float(mins[worst])
         grads: list[np.ndarray] = []
         dists: list[float] = []
-        closest_rows: list[tuple[int, bool]] = []
+        closest_rows: list[tuple[int, int, bool]] = []
         for o, _, q_c, b_c, is_window_min, tangent in candidates:
             if o in served:
                 also = remembered.get(o, frozenset()) if stalled else frozenset()
                 pairs = candidate_pairs(problem, q_c, o, PAIR_BAND, also)
                 remembered[o] = remembered.get(o, frozenset()) | {p for p, _, _ in pairs}
-                closest_rows.append((len(grads) + int(np.argmin([d_pair for _, d_pair, _ in pairs])), is_window_min))
+                closest_rows.append((len(grads) + int(np.argmin([d_pair for _, d_pair, _ in pairs])), o,
+                                     is_window_min))
                 # the window minimum does not change when a moves along the path's velocity at the minimum (that
                 # only re-times the path there, to first order), so its gradient is orthogonal to that velocity.
                 # At a smooth minimum in time the pair's gradient already is; where the path runs through an
@@ -173,10 +188,19 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if not grads:
             break  # every served minimum is far above the band (no sample near it to linearise): see below
         G, d = np.array(grads), np.array(dists)
-        if d.min() > target - CORRECTION_BAND:
-            # close to the band: a Gauss–Newton correction of each near-binding local minimum from the current
-            # amplitude (re-solving the minimum-norm problem would oscillate as the witness points move)
-            rows = [k for k, is_window_min in closest_rows if is_window_min or d[k] < high + CONSTRAINT_BAND]
+        # close to the band: a Gauss–Newton correction of each near-binding local minimum from the current
+        # amplitude (re-solving the minimum-norm problem would oscillate as the witness points move): the worst
+        # served obstacle's window minimum and the minima not above the band. Not a minimum above it: it does not
+        # bind, and driving it down to the target too would move the amplitude away from the least one
+        rows = [k for k, o, is_window_min in closest_rows if d[k] <= high or (is_window_min and o == worst)]
+        if optimality_check:
+            r = target - d + G @ a
+            a_new = min_norm(G, r, lb, ub)
+            assert banded is not None
+            if math.sqrt(float(a_new @ a_new)) >= (1.0 - SHRINK) * norm_a:
+                return banded[1], served  # (the least amplitude in the band found)
+            cuts = (G, r)
+        elif rows and d.min() > target - CORRECTION_BAND:
             Gn = G[rows]
             a_new = a + Gn.T @ solve_gram(Gn @ Gn.T, target - d[rows])
         else:
@@ -200,8 +224,11 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if _cycling(a, history):
             break  # the iterates came back to where they were: more of the same steps cannot change the result
         history = [*history[-(LONGEST_CYCLE - 1):], a.copy()]
+    if banded is not None and (best is None or best[0] >= banded[0] - 1e-12):
+        return banded[1], served  # the steps from it found no smaller amplitude in the band
     if best is not None:
-        # no iterate in the band, but one clears every obstacle (above the band): the window minimum is continuous
+        # no iterate in the band (or only larger ones), but one clears every obstacle (above the band): the window
+        # minimum is continuous
         # in a and below the band at a = 0, so somewhere between the two it lies in the band
         # (the unserved self columns are left out of the search and checked at its answer; one below ``low`` there
         # joins the served ones and the search runs again, now with it)
@@ -209,6 +236,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
             a_band = band_search(problem, served, best[1], lb, ub, short, low, high, lazy=lazy)
             if a_band is None or clear_of_lazy(a_band):
                 break
+        if a_band is None and banded is not None:
+            return banded[1], served
         if a_band is None:
             clear_of_lazy(best[1])  # (a self column below the band joins the served ones for a re-optimisation)
         return (best[1] if a_band is None else a_band), served
