@@ -89,7 +89,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     best: tuple[float, np.ndarray] | None = None
     closest: tuple[float, np.ndarray, int] | None = None  # the iterate whose worst served minimum is the largest
     short: tuple[float, np.ndarray] | None = None  # the last iterate with a served minimum below ``low``
-    banded: tuple[float, np.ndarray] | None = None  # the least iterate in the band (every self column clear too)
+    # the iterates in the band: (norm, a, their grid evaluation, every self column checked clear)
+    in_band: list[tuple[float, np.ndarray, tuple | None, bool]] = []
     # per obstacle, the robot geometries that have been near at some iterate: they stay constraints, so that the
     # step cannot undo what an earlier step did for a geometry that is no longer the closest (a 2-cycle)
     remembered: dict[int, frozenset[int]] = {}
@@ -109,6 +110,20 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         below = {o for o, m in zip(skipped, mins.tolist()) if m < low}
         served.update(below)
         return not below
+
+    def settle(limit: float = math.inf) -> np.ndarray | None:
+        """The least iterate in the band (up to ``limit`` in norm) whose self columns are clear (checked here
+        where not yet: one that fails is dropped, its columns below ``low`` join ``served``), with its grid
+        evaluation restored as the problem's last (the certificate's seed); None if there is none."""
+        for entry in sorted(in_band, key=lambda e: e[0]):
+            if entry[0] > limit:
+                break
+            if entry[2] is not None:
+                problem.last = entry[2]  # (the self columns computed at it join its evaluation)
+            if entry[3] or clear_of_lazy(entry[1]):
+                return entry[1]
+            in_band.remove(entry)
+        return None
 
     history: list[np.ndarray] = []  # the last iterates the steps led to (see _cycling)
     for _ in range(max_iterations):
@@ -137,12 +152,10 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
             if best is None or norm_a < best[0] - 1e-12 or (excess <= 0.0):
                 best = (norm_a, a.copy())
             if excess <= 0.0:
-                if not clear_of_lazy(a):
-                    continue  # a self column below the band joined the served ones: optimise again from here
-                if banded is None or norm_a < banded[0]:
-                    banded = (norm_a, a.copy())
                 # in the band: returned if it is also the least amplitude of its own linearisation (the
-                # minimum-norm step below, from here, would not shrink it by SHRINK); else that step is taken
+                # minimum-norm step below, from here, would not shrink it by SHRINK); else that step is taken.
+                # Its unserved self columns are checked once it is to be returned
+                in_band.append((norm_a, a.copy(), getattr(problem, "last", None), False))
                 optimality_check = True
             if short is not None and mins[worst] > high and all(
                 b_c < edge for o, _, _, b_c, is_window_min, _ in candidates if is_window_min and o == worst
@@ -196,9 +209,11 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if optimality_check:
             r = target - d + G @ a
             a_new = min_norm(G, r, lb, ub)
-            assert banded is not None
             if math.sqrt(float(a_new @ a_new)) >= (1.0 - SHRINK) * norm_a:
-                return banded[1], served  # (the least amplitude in the band found)
+                settled = settle()  # (the least amplitude in the band found)
+                if settled is not None:
+                    return settled, served
+                continue  # a self column below the band joined the served ones: optimise again from here
             cuts = (G, r)
         elif rows and d.min() > target - CORRECTION_BAND:
             Gn = G[rows]
@@ -224,8 +239,10 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         if _cycling(a, history):
             break  # the iterates came back to where they were: more of the same steps cannot change the result
         history = [*history[-(LONGEST_CYCLE - 1):], a.copy()]
-    if banded is not None and (best is None or best[0] >= banded[0] - 1e-12):
-        return banded[1], served  # the steps from it found no smaller amplitude in the band
+    if in_band and (best is None or best[0] >= min(e[0] for e in in_band) - 1e-12):
+        settled = settle()  # the steps from it found no smaller amplitude in the band
+        if settled is not None:
+            return settled, served
     if best is not None:
         # no iterate in the band (or only larger ones), but one clears every obstacle (above the band): the window
         # minimum is continuous
@@ -236,8 +253,9 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
             a_band = band_search(problem, served, best[1], lb, ub, short, low, high, lazy=lazy)
             if a_band is None or clear_of_lazy(a_band):
                 break
-        if a_band is None and banded is not None:
-            return banded[1], served
+        settled = settle() if a_band is None else None
+        if settled is not None:
+            return settled, served
         if a_band is None:
             clear_of_lazy(best[1])  # (a self column below the band joins the served ones for a re-optimisation)
         return (best[1] if a_band is None else a_band), served
