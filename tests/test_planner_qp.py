@@ -62,3 +62,27 @@ def test_a_few_rows_keep_the_dual_form():
         G, r, lb, ub = _problem(rng, int(rng.integers(4, qp.DUAL_ROWS - 12)), feasible=bool(rng.integers(2)))
         A, c = qp._stacked(G, r, lb, ub)
         assert np.array_equal(qp.min_norm(G, r, lb, ub), qp._dual_min_norm(A, c))
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_a_few_constraints_give_the_minimum_norm_of_a_general_qp_solver(m):
+    """Up to ACTIVE_SET_ENUMERATION rows the step enumerates active sets (scalar arithmetic on one Gram matrix):
+    feasible and the same norm as SLSQP's optimum, also with the box binding and with nearly parallel rows."""
+    assert m <= qp.ACTIVE_SET_ENUMERATION
+    rng = np.random.default_rng(10 + m)
+    for k in range(40):
+        G, r, lb, ub = _problem(rng, m, feasible=True)
+        if k % 4 == 1:  # a tight box: the bounds bind
+            lb, ub = 0.3 * lb, 0.3 * ub
+            a0 = np.clip(rng.uniform(-0.1, 0.1, size=len(lb)), lb, ub)
+            r = G @ a0 - rng.uniform(0.0, 0.05, size=m)
+        if k % 4 == 2 and m >= 2:  # nearly parallel rows
+            G[1] = G[0] * (1.0 + 1e-9) + 1e-9 * rng.normal(size=G.shape[1])
+        a = qp.min_norm(G, r, lb, ub)
+        ref = minimize(lambda x: x @ x, np.zeros(len(lb)), jac=lambda x: 2 * x, method="SLSQP",
+                       bounds=list(zip(lb, ub)),
+                       constraints=[{"type": "ineq", "fun": lambda x, G=G, r=r: G @ x - r, "jac": lambda x, G=G: G}],
+                       options={"ftol": 1e-14, "maxiter": 1000})
+        assert ref.success and np.all(G @ ref.x >= r - 1e-7)
+        assert np.all(G @ a >= r - 1e-9) and np.all(a >= lb - 1e-12) and np.all(a <= ub + 1e-12)
+        np.testing.assert_allclose(a @ a, ref.x @ ref.x, rtol=1e-6, atol=1e-10)

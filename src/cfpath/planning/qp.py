@@ -53,19 +53,9 @@ def min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np
     # the optimum of this strictly convex problem, found without the NNLS
     m = len(r)
     if m <= ACTIVE_SET_ENUMERATION:
-        tol = 1e-12 * (1.0 + np.abs(r))
-        for size in range(1, m + 1):
-            for subset in itertools.combinations(range(m), size):
-                Gs = G[list(subset)]
-                try:
-                    lam = np.linalg.solve(Gs @ Gs.T, r[list(subset)])
-                except np.linalg.LinAlgError:
-                    continue
-                if np.any(lam < 0.0):
-                    continue
-                a = Gs.T @ lam
-                if np.all(G @ a >= r - tol) and np.all(a >= lb) and np.all(a <= ub):
-                    return a
+        a = _enumerated(G, r, lb, ub)
+        if a is not None:
+            return a
 
     A0, c0 = _stacked(G, r, lb, ub)
     if len(c0) <= DUAL_ROWS:
@@ -86,6 +76,58 @@ def min_norm(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np
     if -rho[n] <= LDP_INFEASIBLE:
         return _least_violation(A0, c0)
     return -rho[:n] / rho[n]
+
+
+def _enumerated(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
+    """:func:`min_norm` by its active sets (a few rows): the first set S, by size, whose equality solution
+    ``a = G_Sᵀ λ`` with ``(G_S G_Sᵀ) λ = r_S`` has ``λ >= 0`` and meets every constraint and bound (the KKT conditions
+    of this strictly convex problem, so it is the optimum); None if none does (or a Gram block is singular).
+    One Gram matrix ``H = G Gᵀ`` for all sets, and ``G a = H[:, S] λ``: scalar arithmetic for one or two rows,
+    ``a`` formed only for a set that passes."""
+    m = len(r)
+    H = G @ G.T
+    tol = (1e-12 * (1.0 + np.abs(r))).tolist()
+    Hl, rl = H.tolist(), r.tolist()
+    lb_l, ub_l = lb.tolist(), ub.tolist()
+
+    def meets(subset: tuple[int, ...], lam: list[float]) -> np.ndarray | None:
+        for i in range(m):  # G a >= r, from the Gram matrix
+            if sum(Hl[i][k] * x for k, x in zip(subset, lam)) < rl[i] - tol[i]:
+                return None
+        a = G[list(subset)].T @ np.array(lam)
+        for x, lo, hi in zip(a.tolist(), lb_l, ub_l):
+            if x < lo or x > hi:
+                return None
+        return a
+
+    for size in range(1, m + 1):
+        for subset in itertools.combinations(range(m), size):
+            if size == 1:
+                (i,) = subset
+                if Hl[i][i] <= 0.0:
+                    continue
+                lam = [rl[i] / Hl[i][i]]
+            elif size == 2:
+                i, j = subset
+                det = Hl[i][i] * Hl[j][j] - Hl[i][j] * Hl[j][i]
+                if not det > 1e-14 * Hl[i][i] * Hl[j][j]:  # (singular or nearly: the general solve below)
+                    try:
+                        lam = np.linalg.solve(H[np.ix_(subset, subset)], r[list(subset)]).tolist()
+                    except np.linalg.LinAlgError:
+                        continue
+                else:
+                    lam = [(Hl[j][j] * rl[i] - Hl[i][j] * rl[j]) / det, (Hl[i][i] * rl[j] - Hl[j][i] * rl[i]) / det]
+            else:
+                try:
+                    lam = np.linalg.solve(H[np.ix_(subset, subset)], r[list(subset)]).tolist()
+                except np.linalg.LinAlgError:
+                    continue
+            if min(lam) < 0.0:
+                continue
+            a = meets(subset, lam)
+            if a is not None:
+                return a
+    return None
 
 
 def _stacked(G: np.ndarray, r: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
