@@ -70,9 +70,10 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     projected orthogonally to the path's velocity there (moving along it only re-times the path), and
     solves ``min ‖a‖²`` subject to ``m_o >= target`` and the limit box exactly (:func:`min_norm`); close to the
     band, a Gauss–Newton correction of the minima not above the band (and the worst one) instead. An iterate in the
-    band is returned if the minimum-norm step of its own linearisation would not shrink it by ``SHRINK`` (the
-    optimality check: at a least amplitude that step stays put); else that step is taken, and the least iterate in
-    the band is returned once the steps find no smaller one. Obstacles that
+    band is returned if the minimum-norm point of the last step's linearisation, or else of its own, is not shorter
+    by ``SHRINK`` (the optimality check: at a least amplitude the step stays put; the first costs no distance
+    query); else that step is taken, and the least iterate in the band is returned once the steps find no smaller
+    one. Obstacles that
     the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
     back towards the last iterate short of the band. If the iterations run out with none in the band but one that
@@ -126,6 +127,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         return None
 
     history: list[np.ndarray] = []  # the last iterates the steps led to (see _cycling)
+    lin: tuple[np.ndarray, np.ndarray] | None = None  # the last step's linearisation: G a >= r
     for _ in range(max_iterations):
         if budget is not None and budget.exhausted:
             break
@@ -156,6 +158,15 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
                 # minimum-norm step below, from here, would not shrink it by SHRINK); else that step is taken.
                 # Its unserved self columns are checked once it is to be returned
                 in_band.append((norm_a, a.copy(), getattr(problem, "last", None), False))
+                # (first on the linearisation the last step was computed from, which costs no distance query: if
+                # its minimum-norm point is no shorter, this iterate is returned as it is)
+                if lin is not None:
+                    a_lin = min_norm(lin[0], lin[1], lb, ub)
+                    if math.sqrt(float(a_lin @ a_lin)) >= (1.0 - SHRINK) * norm_a:
+                        settled = settle()
+                        if settled is not None:
+                            return settled, served
+                        continue  # a self column below the band joined the served ones: optimise again from here
                 optimality_check = True
             if short is not None and mins[worst] > high and all(
                 b_c < edge for o, _, _, b_c, is_window_min, _ in candidates if is_window_min and o == worst
@@ -218,6 +229,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
         elif rows and d.min() > target - CORRECTION_BAND:
             Gn = G[rows]
             a_new = a + Gn.T @ solve_gram(Gn @ Gn.T, target - d[rows])
+            lin = (G, target - d + G @ a)
         else:
             # far from it: the minimum-norm amplitude meeting every near pair's linearised constraint and the box.
             # When stalled, also those of the previous step: the window minimum is a minimum over times and
@@ -228,7 +240,7 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
                 a_new = min_norm(np.vstack([G, cuts[0]]), np.concatenate([r, cuts[1]]), lb, ub)
             else:
                 a_new = min_norm(G, r, lb, ub)
-            cuts = (G, r)
+            cuts = lin = (G, r)
         step = a_new - a
         norm = math.sqrt(float(step @ step))
         if not np.isfinite(step).all() or norm < 1e-10:
