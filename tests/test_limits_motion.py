@@ -132,10 +132,11 @@ def test_the_amplitude_box_keeps_the_acceleration_and_jerk_limits(ur5, bump, mon
 # -- plans ------------------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("seed", [4, 10])
+@pytest.mark.parametrize("seed", [2, 10])
 def test_a_random_scene_that_broke_the_default_now_keeps_it(ur5, seed, monkeypatch):
     """UR5 random scenes (the benchmark's generator, 8 s) whose plan, with the defaults only reported (the code
-    before), ran above 5 rad/s² (dense finite differences: seed 4 by 17 %, seed 10 by 3.8×, short cosine windows):
+    before), ran above 5 rad/s² (dense finite differences: seed 2 by 30 %, seed 10 by 2.9×, short cosine windows;
+    seed 4, 17 % above before the window solver's optimality check, now stays within them unenforced):
     with the defaults enforced, the plan keeps them (the box sends the window's amplitude elsewhere, or a longer
     layout takes over) and is still certified."""
     task = random_scene(ur5, seed)
