@@ -45,8 +45,8 @@ def test_per_obstacle_bounds_bracket_the_true_minimum(arm6):
         assert lower[name] <= true + 1e-9, name
         assert lower[name] <= sampled[name]
         assert lower[name] >= plan.min_clearance - 1e-12
-    # the sparse case: the sampled minimum of the far still sphere is well above its true minimum, and the
-    # summary prints the certified bound beside it
-    assert sampled["still_extra"] > dense["still_extra"] + 0.01 > lower["still_extra"]
+    # the sparse case: the sampled minimum of the far still sphere is well above its true minimum (7 mm with the
+    # window solver's optimality check, 1 cm before), and the summary prints the certified bound beside it
+    assert sampled["still_extra"] > dense["still_extra"] + 0.005 > lower["still_extra"]
     row = next(line for line in plan.summary().splitlines() if line.startswith("still_extra"))
     assert f"{lower['still_extra']:.5g}" in row and f"{sampled['still_extra']:.5g}" in row
