@@ -275,6 +275,29 @@ def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
     assert p.min_clearance_time <= p.duration
 
 
+def test_retimed_refuses_moving_obstacles(arm6):
+    """The same drifting ball: the plan at the reference duration clears it; its path re-timed by TOPP-RA (faster)
+    reaches the ball while it is still there (checked densely, independently), so Plan.retimed() refuses."""
+    from cfpath.retime import retime
+    from cfpath.timing import JointLimits
+
+    from .test_moving import dense_moving
+
+    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, 1.0)
+    mid = arm6.tool_position(nominal(0.5)[0])
+    v = np.array([0.0, 0.0, 0.04])
+    scene = cfpath.Scene([cfpath.Sphere(mid, 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
+    free = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.02)
+    ref = cfpath.plan(arm6, scene, arm6.home, GOAL, free.reference_duration, 0.02)
+    assert ref.min_clearance >= 0.02
+    limits = JointLimits(arm6.velocity_limit, arm6.acceleration_limit, arm6.jerk_limit, arm6.effort_limit)
+    fast_ref = retime(arm6, ref.trajectory, limits)
+    assert fast_ref.duration < ref.duration
+    assert dense_moving(arm6, scene, fast_ref, np.linspace(0.0, fast_ref.duration, 4001)).min() < 0.02
+    with pytest.raises(cfpath.InvalidArgument, match=r"moving obstacles \(ball\)"):
+        ref.retimed()
+
+
 def test_min_time_longer_than_a_deadline_is_refused(fast):
     robot, p = fast
     with pytest.raises(cfpath.PlanningError, match="max_duration"):

@@ -3,8 +3,8 @@
 The path is kept exactly: the retimed trajectory is ``q(t) = p(θ(t))`` where ``p`` is the planned trajectory and
 ``θ`` a monotone time warp: TOPP-RA parametrises the path's joint-space arc length ℓ (constant ℓ̈ between its grid
 points) and θ(ℓ) inverts the arc length of ``p``. It visits the same configurations in the same order, so the planned
-clearance and its certificate hold unchanged (the certificate bounds the distance over the configurations of the
-path). TOPP-RA enforces the velocity, acceleration and torque limits at its grid points; between them, and in jerk,
+clearance and its certificate hold unchanged among still obstacles (the certificate bounds the distance over the
+configurations of the path; among moving obstacles it does not, and :meth:`cfpath.Plan.retimed` refuses them). TOPP-RA enforces the velocity, acceleration and torque limits at its grid points; between them, and in jerk,
 nothing is promised (its acceleration jumps between grid intervals): :func:`cfpath.timing.limit_report` on dense
 samples says by how much. Compare with :func:`cfpath.timing.min_time` (uniform scaling, C² when the plan is).
 """

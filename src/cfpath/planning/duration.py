@@ -330,7 +330,8 @@ class RetimedPlan:
         robot: The robot.
         scene: The obstacles.
         trajectory: The re-timed motion (same configurations as ``plan.trajectory``, another timing).
-        plan: The certified plan; its ``min_clearance`` holds for ``trajectory`` too (same configurations).
+        plan: The certified plan; its ``min_clearance`` holds for ``trajectory`` too (same configurations, and
+            only still obstacles: :meth:`cfpath.Plan.retimed` refuses a scene with moving ones).
         method: ``"toppra"``.
     """
 
@@ -358,6 +359,15 @@ def retimed_plan(plan, method: str, gridpoints: int, effort: bool, effort_margin
         raise InvalidArgument(f'retiming method must be "toppra", got {method!r}')
     if not 0.0 <= float(effort_margin) < 1.0:
         raise InvalidArgument(f"effort_margin must be in [0, 1), got {effort_margin!r}")
+    moving = [name for name, ob in zip(plan.scene.names, plan.scene.obstacles) if ob.motion is not None]
+    if moving:
+        # the certificate bounds the distance at each configuration at the time the plan reaches it: re-timed, the
+        # path reaches it at another time, where a moving obstacle is elsewhere (audit: a UR5 plan certified at
+        # 50 mm, re-timed from 5 s to 1.12 s, went 73 mm into a moving sphere)
+        raise InvalidArgument(
+            f"Plan.retimed() cannot keep the clearance certificate among moving obstacles ({', '.join(moving)}): "
+            "the re-timed path reaches each configuration at another time, where they are elsewhere; plan with "
+            "duration=\"min-time\" instead (it certifies the timing it returns against their motion)")
     robot = plan.robot
     limits = _limits(robot)
     if effort_margin:

@@ -85,7 +85,12 @@ class Plan:
                 effort_margin: float = 0.0) -> RetimedPlan:
         """The same path re-timed time-optimally by TOPP-RA within the velocity, acceleration and (``effort``)
         effort limits (:func:`cfpath.retime.retime`): the configurations are those of this plan, so its clearance
-        certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`."""
+        certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`.
+
+        Raises:
+            InvalidArgument: The scene has moving obstacles (the re-timed path meets them at other times: the
+                certificate does not carry over; ``duration="min-time"`` certifies its own timing).
+        """
         return retimed_plan(self, method, gridpoints, effort, effort_margin)
 
     @property
