@@ -1,7 +1,9 @@
 """Robot collision geometry: validated convex hulls, and self-collision pairs with their signed distances.
 
 Self-collision pairs are pairs of *links* (each link may carry several geometry objects). They come from the robot's
-SRDF when there is one (every pair of links except those the SRDF's ``disable_collisions`` lists), otherwise from the
+SRDF when there is one (every pair of non-adjacent links except those the SRDF's ``disable_collisions`` lists: links
+on the two sides of one joint are never paired, whether the SRDF disables them or not, e.g. UR5's ``ee_link``, fixed
+to ``wrist_3_link``, and ``wrist_2_link``), otherwise from the
 usual automatic rule: every pair of links that are not adjacent and are not in collision at every one of
 :data:`SAMPLES` random configurations (drawn with ``numpy.random.default_rng(0)``, so the pairs are a function of the
 robot alone). Either way, pairs closer than :data:`DEFAULT_SELF_CLEARANCE` at the robot's home configuration are

@@ -210,7 +210,7 @@ class Robot(JointSpace):
     def self_collision_pairs(self) -> tuple[tuple[str, str], ...]:
         """Link pairs checked for self-collision, ``(link_a, link_b)`` names sorted.
 
-        From the robot's SRDF when it has one (every pair the SRDF does not disable), otherwise the pairs of links
+        From the robot's SRDF when it has one (every non-adjacent pair the SRDF does not disable), otherwise the pairs of links
         that are not adjacent and not in collision at every one of 300 seeded random configurations. Links fixed to
         each other are never paired, nor links closer than 5 mm at :attr:`home` (see
         ``self_collision.skipped_at_home``). Computed on first use and cached (deterministic).
