@@ -29,6 +29,10 @@ LIMIT_STYLE: dict[str, Any] = {"color": "#d62728", "linestyle": "--", "linewidth
 CLOSEST_STYLE: dict[str, Any] = {"color": "#2ca02c", "linestyle": ":", "linewidth": 1.2}
 WINDOW_COLOR = "#ffbf00"
 OBSTACLE_COLOR = "#d62728"
+#: The global route's waypoints (``plan.route == "global"``): markers, no line.
+ROUTE_STYLE: dict[str, Any] = {"color": "#9467bd", "marker": "D", "markersize": 5, "linestyle": "",
+                               "markeredgecolor": "white", "markeredgewidth": 0.6}
+ROUTE_LABEL = "global route waypoints"
 _SAMPLES = 600
 
 
@@ -168,6 +172,28 @@ def _window_handles(plan: Plan) -> list[Any]:
         label = "closest approach (moving)" if has_motion(plan) else "closest approach"
         handles.append(Line2D([], [], label=label, **CLOSEST_STYLE))
     return handles
+
+
+def route_waypoints(plan: Plan) -> np.ndarray | None:
+    """The global route's configurations ``(k, nq)`` [rad] of a plan with ``route == "global"``, else None."""
+    wp = getattr(plan, "route_waypoints", None)
+    if getattr(plan, "route", "local") != "global" or wp is None:
+        return None
+    wp = np.asarray(wp, dtype=float)
+    return wp if wp.ndim == 2 and wp.shape[1] == plan.robot.nq and len(wp) else None
+
+
+def route_times(plan: Plan) -> np.ndarray | None:
+    """The times [s] at which the trajectory passes the global route's waypoints, or None (a local plan, or one whose
+    trajectory is not timed through them). The trajectory through a route has its segment boundaries
+    (``trajectory.times``) at the waypoints; that is checked, not assumed: every waypoint within 1e-9 rad of the
+    trajectory's configuration at its time."""
+    wp = route_waypoints(plan)
+    times = np.asarray(getattr(plan.trajectory, "times", ()), dtype=float)
+    if wp is None or times.shape != (len(wp),):
+        return None
+    q = np.atleast_2d(plan.trajectory(times)[0])
+    return times if np.allclose(q, wp, rtol=0.0, atol=1e-9) else None
 
 
 def _grid_shape(nq: int) -> tuple[int, int]:

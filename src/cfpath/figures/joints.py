@@ -16,6 +16,8 @@ from .common import (
     NOMINAL_STYLE,
     PLANNED_STYLE,
     ROLLOUT_STYLE,
+    ROUTE_LABEL,
+    ROUTE_STYLE,
     TORQUE_LIMIT_ZOOM_OUT,
     Quantity,
     RolloutLike,
@@ -31,6 +33,8 @@ from .common import (
     _units,
     _window_handles,
     limits_text,
+    route_times,
+    route_waypoints,
     scale_axis,
     scale_floor,
 )
@@ -49,7 +53,8 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     approach dotted. The joint limits (positions: ``robot.lower``/``upper``; velocities: ``±robot.velocity_limit``;
     accelerations: ``±robot.acceleration_limit`` where enforced, see ``cfpath.limit_check.enforced``) are in each
     subplot's title, and red dashed lines where they are within reach of the curves. Each axis spans at least 1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint
-    that does not move is drawn flat.
+    that does not move is drawn flat. For a plan on the global route (``plan.route == "global"``) the position
+    figure marks the route's waypoints (``plan.route_waypoints``) at the times the trajectory passes them.
 
     Args:
         plan: The plan.
@@ -78,12 +83,16 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     names = plan.robot.joint_names
     units = _units(plan, quantity)
     drawn = False
+    route_t = route_times(plan) if quantity == "position" else None
+    route_q = route_waypoints(plan)
     for j, ax in enumerate(axes):
         _shade_windows(ax, plan)
         ax.plot(t, nominal[:, j], **NOMINAL_STYLE)
         ax.plot(t, planned[:, j], **PLANNED_STYLE)
         if simulated is not None:
             ax.plot(rollout.t, simulated[:, j], **ROLLOUT_STYLE)  # type: ignore[union-attr]
+        if route_t is not None and route_q is not None:
+            ax.plot(route_t, route_q[:, j], label=ROUTE_LABEL, zorder=5, **ROUTE_STYLE)
         drawn |= bool(scale_axis(ax, [c[:, j] for c in columns], floor, lower[j], upper[j]))
         limits = limits_text(lower[j], upper[j], units[j])
         ax.set_title(f"{names[j]} ({limits})" if limits else names[j], fontsize=10)
@@ -94,6 +103,8 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     ]
     if simulated is not None:
         handles.append(Line2D([], [], label="simulated (CTC)", **ROLLOUT_STYLE))
+    if route_t is not None:
+        handles.append(Line2D([], [], label=ROUTE_LABEL, **ROUTE_STYLE))
     if drawn:
         handles.append(Line2D([], [], label={"position": "joint limit", "velocity": "velocity limit"}.get(
             quantity, "acceleration limit"), **LIMIT_STYLE))

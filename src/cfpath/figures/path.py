@@ -34,12 +34,15 @@ from .common import (
     OBSTACLE_COLOR,
     PLANNED_STYLE,
     ROLLOUT_STYLE,
+    ROUTE_LABEL,
+    ROUTE_STYLE,
     WINDOW_COLOR,
     RolloutLike,
     _check_rollout,
     _closest_approach,
     _mode_label,
     _new_figure,
+    route_waypoints,
 )
 from .workspace import joint_origins, split_obstacles, workspace
 
@@ -80,6 +83,7 @@ class _PathData:
     hi: np.ndarray
     tracks: list[np.ndarray]  # centre of each moving obstacle over the plan (n, 3)
     moving_at: float | None  # the time the moving obstacles are drawn at [s] (None: nothing moves)
+    route: np.ndarray | None = None  # tool positions of the global route's waypoints (k, 3) (None: a local plan)
 
 
 #: Segments around each circle of a round obstacle in the figures.
@@ -119,6 +123,8 @@ def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
     tracks = [_centre_track(o, plan.duration) for _, o in moving]
     near = [(name, _frozen_at(o, t_star)) for name, o in near]
     obstacles = [(name, o, _surface_points(o)) for name, o in near]
+    route_q = route_waypoints(plan)
+    route = None if route_q is None else robot.tool_positions(route_q)
     clouds = [np.zeros((1, 3))] + [p for _, p, _ in paths] + [space.clip(track) for track in tracks]
     if closest is not None:
         approach, q_star = closest.distance, closest.q
@@ -133,7 +139,7 @@ def _path_data(plan: Plan, rollout: RolloutLike | None) -> _PathData:
     center = 0.5 * (lo + hi)
     half = 0.5 * max(span, 0.1) * 1.08  # one scale on every axis: a cube around the scene
     return _PathData(paths, windows, planned[0], planned[-1], obstacles, far, arm, approach,
-                     center - half, center + half, tracks, t_star if moving else None)
+                     center - half, center + half, tracks, t_star if moving else None, route)
 
 
 def _frozen_at(obstacle: Obstacle, t: float) -> Obstacle:
@@ -213,6 +219,8 @@ def _draw_markers(ax: Any, data: _PathData, project: Any) -> None:
     if data.approach is not None:
         segment = np.array([data.approach.robot_point, data.approach.obstacle_point])
         ax.plot(*project(segment), zorder=21, **_WITNESS_STYLE)
+    if data.route is not None:
+        ax.plot(*project(data.route), zorder=21.5, label=ROUTE_LABEL, **ROUTE_STYLE)
     ax.plot(*project(data.start[None, :]), color="#2ca02c", marker="o", markersize=6, linestyle="", zorder=22)
     ax.plot(*project(data.goal[None, :]), color="black", marker="X", markersize=7, linestyle="", zorder=22)
 
@@ -296,6 +304,8 @@ def _legend_handles(data: _PathData) -> list[Any]:
         handles.append(Line2D([], [], label="avoidance window", **_WINDOW_STYLE))
     handles += [Line2D([], [], color="#2ca02c", marker="o", linestyle="", label="start"),
                 Line2D([], [], color="black", marker="X", linestyle="", label="goal")]
+    if data.route is not None:
+        handles.append(Line2D([], [], label=ROUTE_LABEL, **ROUTE_STYLE))
     if data.approach is not None:
         handles += [Line2D([], [], label="arm at the closest approach", **_ARM_STYLE),
                     Line2D([], [], label="closest approach", **_WITNESS_STYLE)]
@@ -332,7 +342,8 @@ def path_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     Shows the nominal (grey dashed) and collision-free (blue) tool paths, the simulated one if a rollout is given
     (orange), the stretches inside avoidance windows (yellow), start and goal, the obstacles (spheres, boxes,
     cylinders and capsules, meshes as their convex hull), the arm's joint origins at the closest approach and the
-    witness segment of that closest approach. Every panel has one scale on all axes [m] and draws paths and
+    witness segment of that closest approach, and for a plan on the global route the tool positions of its waypoints
+    (``plan.route_waypoints``, purple diamonds). Every panel has one scale on all axes [m] and draws paths and
     obstacles in depth order. Obstacles outside the robot's workspace are not drawn but listed.
 
     Args:

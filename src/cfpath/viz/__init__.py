@@ -11,6 +11,9 @@ What is drawn (all in the robot's base frame, metres):
 * the tool path of the nominal trajectory (grey), of the collision-free trajectory (blue) and, when a replayed path is
   given (e.g. a simulated rollout), of that path (orange), drawn as thin tubes;
 * the closest approach of the plan (green): small spheres on both witness points and a segment between them;
+* for a plan on the global route (``plan.route == "global"``), its waypoints (``plan.route_waypoints``) as small brown
+  spheres at their tool positions (``route/waypoint_<k>``) and a thin line along the tool path of the route's straight
+  joint-space segments between them (``route/polyline``: what the route's search checked);
 * the motion as a MeshCat ``Animation`` (one keyframe per frame at ``fps``), with a tool marker;
 * a ground grid of 0.1 m cells in the base's z = 0 plane (instead of MeshCat's 20 m grid of 0.5 m cells), under a
   camera looking down on the whole scene from a raised three-quarter view.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import html
+import itertools
 import json
 import math
 import warnings
@@ -32,6 +33,8 @@ from .style import (
     PLANNED_COLOR,
     REPLAY_COLOR,
     ROBOT_NODE,
+    ROUTE_COLOR,
+    ROUTE_NODE,
     TOOL_COLOR,
 )
 
@@ -94,8 +97,37 @@ def _swatch(color: int, label: str) -> str:
     return f'<span class="cfpath-swatch" style="background:#{color:06x}"></span>{html.escape(label)}'
 
 
+_ROUTE_SEGMENT_SAMPLES = 24
+
+
+def _route_points(plan: Plan) -> tuple[np.ndarray, np.ndarray] | None:
+    """Tool positions ``(k, 3)`` [m] of the global route's waypoints (``plan.route_waypoints``) and the tool path of
+    the route's straight joint-space segments between them (what the route searched and checked), None for a local
+    plan."""
+    wp = getattr(plan, "route_waypoints", None)
+    if getattr(plan, "route", "local") != "global" or wp is None or len(wp) == 0:
+        return None
+    q = np.atleast_2d(np.asarray(wp, dtype=float))
+    s = np.linspace(0.0, 1.0, _ROUTE_SEGMENT_SAMPLES)[:-1, None]
+    along = np.vstack([*(a + s * (b - a) for a, b in itertools.pairwise(q)), q[-1:]])
+    return np.atleast_2d(plan.robot.tool_positions(q)), np.atleast_2d(plan.robot.tool_positions(along))
+
+
+def _draw_route(viewer: meshcat.Visualizer, route: tuple[np.ndarray, np.ndarray], tube_radius: float) -> None:
+    """The route's waypoints as small spheres at their tool positions and a thin line along its segments' tool
+    path."""
+    points, along = route
+    material = mg.MeshLambertMaterial(color=ROUTE_COLOR)
+    for k, point in enumerate(points):
+        viewer[ROUTE_NODE][f"waypoint_{k}"].set_object(mg.Sphere(3.0 * tube_radius), material)
+        viewer[ROUTE_NODE][f"waypoint_{k}"].set_transform(_translation(point))
+    polyline = _tube(along, 0.5 * tube_radius)
+    if polyline is not None:
+        viewer[ROUTE_NODE]["polyline"].set_object(polyline, material)
+
+
 def _info_html(plan: Plan, closest: ObstacleDistance | None, replayed: bool, title: str,
-               closest_time: float, moving: bool) -> str:
+               closest_time: float, moving: bool, route: bool = False) -> str:
     lines = [f"<b>{html.escape(title)}</b>"]
     lines.append(
         html.escape(
@@ -114,6 +146,8 @@ def _info_html(plan: Plan, closest: ObstacleDistance | None, replayed: bool, tit
     legend = [_swatch(NOMINAL_COLOR, "nominal"), _swatch(PLANNED_COLOR, "planned")]
     if replayed:
         legend.append(_swatch(REPLAY_COLOR, "replayed"))
+    if route:
+        legend.append(_swatch(ROUTE_COLOR, "global route waypoints"))
     legend += [_swatch(OBSTACLE_COLOR, "obstacles (moving ones animated)" if moving else "obstacles"),
                _swatch(CLOSEST_COLOR, "closest approach")]
     lines.append("".join(legend))
@@ -139,7 +173,8 @@ def draw_plan(
 
     Args:
         viewer: The MeshCat visualizer to draw into (its root path, normally ``/meshcat``).
-        plan: The plan: robot, obstacles, nominal and collision-free trajectories, closest approach.
+        plan: The plan: robot, obstacles, nominal and collision-free trajectories, closest approach (and, on the
+            global route, its waypoints).
         q_path: Configurations to replay ``(n, nq)`` [rad] instead of ``plan.trajectory`` (e.g. a rollout's ``q``);
             its tool path is drawn in orange. Rows are frames ``1/fps`` apart unless ``times`` is given.
         times: Times of the rows of ``q_path`` ``(n,)`` [s]; the path is then resampled at ``fps`` (linear).
@@ -224,6 +259,7 @@ def draw_plan(
     tool_frames = robot.tool_positions(frames)
     if q_path is not None:
         paths["replayed"] = (tool_frames, REPLAY_COLOR)
+    route = _route_points(plan)
     scene_points += [space.clip(p) for p in (nominal, planned, tool_frames)]
 
     # Robot extent over the replay (joint origins), to size the tubes, and its bodies, to frame the camera.
@@ -265,6 +301,9 @@ def draw_plan(
         segment = _tube(np.array([closest.robot_point, closest.obstacle_point]), 1.2 * tube_radius)
         if segment is not None:
             viewer["closest"]["segment"].set_object(segment, marker)
+
+    if route is not None:
+        _draw_route(viewer, route, tube_radius)
 
     # Tool marker.
     viewer["markers"]["tool"].set_object(mg.Sphere(2.0 * tube_radius), mg.MeshLambertMaterial(color=TOOL_COLOR))
@@ -312,7 +351,7 @@ def draw_plan(
 
     # What the page's controls and caption show (see .controls).
     caption = _info_html(plan, closest, q_path is not None, title if title is not None else f"cfpath — {robot.name}",
-                         closest_time, moving)
+                         closest_time, moving, route is not None)
     replay = {
         "duration": (len(frames) - 1) / fps,
         "start": start,

@@ -13,6 +13,8 @@ __all__ = [
     "PLANNED_COLOR",
     "REPLAY_COLOR",
     "ROBOT_NODE",
+    "ROUTE_COLOR",
+    "ROUTE_NODE",
     "TOOL_COLOR",
 ]
 
@@ -26,6 +28,10 @@ PLANNED_COLOR = 0x1F77B4
 REPLAY_COLOR = 0xFF7F0E
 CLOSEST_COLOR = 0x2CA02C
 TOOL_COLOR = 0x9467BD
+#: The global route's waypoints (``plan.route == "global"``): ``route/waypoint_<k>`` spheres, ``route/polyline``
+#: (the tool path of its joint-space segments).
+ROUTE_NODE = "route"
+ROUTE_COLOR = 0x8C564B
 COLLISION_RGBA = (0.1, 0.75, 0.3, 0.35)
 BACKGROUND_TOP = (1.0, 1.0, 1.0)
 BACKGROUND_BOTTOM = (0.80, 0.84, 0.90)
