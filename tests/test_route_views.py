@@ -147,3 +147,7 @@ def test_cli_table_shows_the_global_route(arm6, duration, tmp_path, monkeypatch,
     header = next(k for k, line in enumerate(lines) if line.split()[:3] == ["run", "mode", "route"])
     row = lines[header + 1].split()
     assert row[0] == "wall" and row[2] == "global"
+    report = json.loads(next((tmp_path / "out").rglob("report.json")).read_text())
+    assert report["plan"]["route"] == "global"
+    route = gr.find_route(arm6, cfpath.Scene(wall()), arm6.home, GOAL, CLEARANCE, seed=0, self_clearance=None)
+    np.testing.assert_allclose(report["plan"]["route_waypoints_rad"], route.waypoints, rtol=0.0, atol=1e-12)
