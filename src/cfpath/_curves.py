@@ -14,7 +14,8 @@ import numpy as np
 from .errors import InvalidArgument
 
 __all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "QUINTIC_MAX_ACC",
-           "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "paper_amplitude", "quintic", "sample_times"]
+           "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "hermite_values", "paper_amplitude", "quintic",
+           "sample_times"]
 
 Bump = Literal["cosine", "smooth"]
 
@@ -32,10 +33,10 @@ HERMITE_VELOCITY_MAX = (0.19754, 1.0, 3.9403, 36.0, 192.0)
 HERMITE_ACCELERATION_MAX = (0.017281, 0.067788, 1.0, 9.0, 36.0)
 
 
-def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def hermite(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The four quintic Hermite basis functions that carry boundary velocities and accelerations, and their first
     two derivatives with respect to τ (τ clipped to [0, 1]); each returned array is ``(4, len(τ))``, rows
-    ``H_v0, H_a0, H_v1, H_a1``.
+    ``H_v0, H_a0, H_v1, H_a1`` (the second derivatives None unless ``second``).
 
     A segment of duration T from state ``(q0, v0, a0)`` to ``(q1, v1, a1)`` is
     ``q0 + (q1 − q0) P(τ) + T v0 H_v0 + T² a0 H_a0 + T v1 H_v1 + T² a1 H_a1``; with zero velocities and
@@ -56,6 +57,8 @@ def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s2 * (-12.0 + s * (28.0 - 15.0 * s)),
         0.5 * s2 * (3.0 + s * (-8.0 + 5.0 * s)),
     ])
+    if not second:
+        return h, dh, None
     ddh = np.array([
         s * (-36.0 + s * (96.0 - 60.0 * s)),
         0.5 * (2.0 + s * (-18.0 + s * (36.0 - 20.0 * s))),
@@ -63,6 +66,20 @@ def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         0.5 * s * (6.0 + s * (-24.0 + 20.0 * s)),
     ])
     return h, dh, ddh
+
+
+def hermite_values(tau: float) -> np.ndarray:
+    """The four basis functions of :func:`hermite` at one τ (clipped to [0, 1]) ``(4,)``: the same numbers (the
+    same operations in the same order, on Python floats), without numpy's per-call overhead."""
+    s = min(max(float(tau), 0.0), 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    return np.array([
+        s + s3 * (-6.0 + s * (8.0 - 3.0 * s)),
+        0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s))),
+        s3 * (-4.0 + s * (7.0 - 3.0 * s)),
+        0.5 * s3 * (1.0 + s * (-2.0 + s)),
+    ])
 
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
@@ -76,14 +93,15 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
     return t
 
 
-def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """P(τ) = 6τ⁵ − 15τ⁴ + 10τ³ and its first two derivatives with respect to τ (τ clipped to [0, 1])."""
+def quintic(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """P(τ) = 6τ⁵ − 15τ⁴ + 10τ³ and its first two derivatives with respect to τ (τ clipped to [0, 1]; the second
+    None unless ``second``)."""
     s = np.minimum(np.maximum(tau, 0.0), 1.0)
     one_minus = 1.0 - s
     s2 = s * s
     p = s2 * s * (10.0 + s * (-15.0 + 6.0 * s))
     dp = 30.0 * s2 * one_minus * one_minus
-    ddp = 60.0 * s * one_minus * (1.0 - 2.0 * s)
+    ddp = 60.0 * s * one_minus * (1.0 - 2.0 * s) if second else None
     return p, dp, ddp
 
 

@@ -47,6 +47,7 @@ from ._curves import (
     _bump_value,
     bump,
     hermite,
+    hermite_values,
     paper_amplitude,
     quintic,
     sample_times,
@@ -54,6 +55,17 @@ from ._curves import (
 from .errors import InvalidArgument
 
 __all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
+
+
+def _check_windows(windows: tuple[Window, ...], nq: int, duration: float) -> None:
+    """Raise InvalidArgument unless every window has an ``(nq,)`` amplitude and lies inside ``[0, duration]`` [s]."""
+    for k, w in enumerate(windows):
+        if w.amplitude.shape != (nq,):
+            raise InvalidArgument(f"windows[{k}].amplitude must have shape ({nq},), got {w.amplitude.shape}")
+        if w.t_start < -1e-12 or w.t_end > duration + 1e-9:
+            raise InvalidArgument(
+                f"windows[{k}] spans [{w.t_start:.6g}, {w.t_end:.6g}] s, outside the trajectory [0, {duration:.6g}] s"
+            )
 
 
 @dataclass(frozen=True)
@@ -95,13 +107,7 @@ class Trajectory:
         if ts[0] != 0.0 or (durations <= 0.0).any():
             raise InvalidArgument(f"times must start at 0 s and strictly increase, got {ts.tolist()}")
         windows = tuple(self.windows)
-        for k, w in enumerate(windows):
-            if w.amplitude.shape != (wp.shape[1],):
-                raise InvalidArgument(f"windows[{k}].amplitude must have shape ({wp.shape[1]},), got {w.amplitude.shape}")
-            if w.t_start < -1e-12 or w.t_end > ts[-1] + 1e-9:
-                raise InvalidArgument(
-                    f"windows[{k}] spans [{w.t_start:.6g}, {w.t_end:.6g}] s, outside the trajectory [0, {ts[-1]:.6g}] s"
-                )
+        _check_windows(windows, wp.shape[1], float(ts[-1]))
         for arr in (wp, ts):
             arr.setflags(write=False)
         object.__setattr__(self, "waypoints", wp)
@@ -208,8 +214,15 @@ class Trajectory:
         return Trajectory(self.waypoints, self.times, (), self.velocities, self.accelerations)
 
     def with_windows(self, windows) -> Trajectory:
-        """The same segments with these avoidance windows instead."""
-        return Trajectory(self.waypoints, self.times, tuple(windows), self.velocities, self.accelerations)
+        """The same segments with these avoidance windows instead (the segments' checked arrays and evaluation
+        caches are shared, not checked and derived again: the same trajectory as a new one, bitwise)."""
+        windows = tuple(windows)
+        _check_windows(windows, self.nq, self.duration)
+        new = object.__new__(Trajectory)
+        for name in ("waypoints", "times", "velocities", "accelerations", "_deltas", "_inv_durations", "_boundary"):
+            object.__setattr__(new, name, getattr(self, name))
+        object.__setattr__(new, "windows", windows)
+        return new
 
     def segment_index(self, t: np.ndarray) -> np.ndarray:
         """Index of the segment holding each time of ``t`` ``(n,)`` (clipped to the first and last segment)."""
@@ -254,18 +267,20 @@ class Trajectory:
 
     def _evaluate(self, tt: np.ndarray, acceleration: bool):
         start, delta, inv_T, tau = self._segments(tt)
-        p, dp, ddp = quintic(tau)
+        p, dp, ddp = quintic(tau, acceleration)
         q = start + p[:, None] * delta
         qd = (dp[:, None] * inv_T) * delta
-        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if acceleration else None
+        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if ddp is not None else None
         if self._boundary is not None:
-            c = self._boundary[self.segment_index(tt)]  # (n, 4, nq)
-            h, dh, ddh = hermite(tau)
+            # one segment: its coefficients as they are (the same sums as over a copy per time, tested bitwise)
+            c, spec = (self._boundary[0], "in,ij->nj") if len(self.times) == 2 else \
+                (self._boundary[self.segment_index(tt)], "in,nij->nj")  # (4, nq) or (n, 4, nq)
+            h, dh, ddh = hermite(tau, acceleration)
+            q += np.einsum(spec, h, c)
             moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]  # before and after: at rest
-            q += np.einsum("in,nij->nj", h, c)
-            qd += np.einsum("in,nij->nj", dh, c) * inv_T * moving
-            if acceleration:
-                qdd += np.einsum("in,nij->nj", ddh, c) * (inv_T * inv_T) * moving
+            qd += np.einsum(spec, dh, c) * inv_T * moving
+            if ddh is not None:
+                qdd += np.einsum(spec, ddh, c) * (inv_T * inv_T) * moving
         for w in self.windows:
             inside = (tt >= w.t_start) & (tt <= w.t_end)
             b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump)
@@ -285,7 +300,7 @@ class Trajectory:
         tau = min(max((t - times[k]) * self._inv_durations[k], 0.0), 1.0)
         q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
         if self._boundary is not None:
-            q = q + hermite(np.array([tau]))[0][:, 0] @ self._boundary[k]
+            q = q + hermite_values(tau) @ self._boundary[k]
         for w in self.windows:
             if w.t_start <= t <= w.t_end:
                 q = q + _bump_value((t - w.t_start) / w.period, w.bump) * w.amplitude
