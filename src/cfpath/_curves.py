@@ -32,6 +32,9 @@ BUMP_MAX_ACC = {"cosine": 4.0 * math.pi**2, "smooth": 48.0}
 HERMITE_VELOCITY_MAX = (0.19754, 1.0, 3.9403, 36.0, 192.0)
 HERMITE_ACCELERATION_MAX = (0.017281, 0.067788, 1.0, 9.0, 36.0)
 
+#: the constants of H_v0 and H_v1 (rows) in :func:`hermite`'s shared evaluation, and of their derivatives
+_HV_C0, _HV_C1 = np.array([[-6.0], [-4.0]]), np.array([[8.0], [7.0]])
+_DHV_C0, _DHV_C1 = np.array([[-18.0], [-12.0]]), np.array([[32.0], [28.0]])
 
 def hermite(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The four quintic Hermite basis functions that carry boundary velocities and accelerations, and their first
@@ -45,17 +48,22 @@ def hermite(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarra
     s = np.minimum(np.maximum(tau, 0.0), 1.0)
     s2 = s * s
     s3 = s2 * s
+    # H_v0 and H_v1 (and their derivatives) share their operations but for the constants: both at once, the same
+    # operations in the same order per row (s3 (−6 + s (8 − 3 s)) and s3 (−4 + s (7 − 3 s)), ...)
+    v = s3 * (_HV_C0 + s * (_HV_C1 - 3.0 * s))
+    dv = s2 * (_DHV_C0 + s * (_DHV_C1 - 15.0 * s))
+    five_s = 5.0 * s
     h = np.array([
-        s + s3 * (-6.0 + s * (8.0 - 3.0 * s)),
+        s + v[0],
         0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s))),
-        s3 * (-4.0 + s * (7.0 - 3.0 * s)),
+        v[1],
         0.5 * s3 * (1.0 + s * (-2.0 + s)),
     ])
     dh = np.array([
-        1.0 + s2 * (-18.0 + s * (32.0 - 15.0 * s)),
-        0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - 5.0 * s))),
-        s2 * (-12.0 + s * (28.0 - 15.0 * s)),
-        0.5 * s2 * (3.0 + s * (-8.0 + 5.0 * s)),
+        1.0 + dv[0],
+        0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - five_s))),
+        dv[1],
+        0.5 * s2 * (3.0 + s * (-8.0 + five_s)),
     ])
     if not second:
         return h, dh, None
@@ -120,17 +128,18 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
     return np.where(inside, b, 0.0), np.where(inside, db, 0.0), np.where(inside, ddb, 0.0)
 
 
-def _bump_inside(s: np.ndarray, kind: Bump) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _bump_inside(s: np.ndarray, kind: Bump, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """:func:`bump` with ``s`` clipped to [0, 1]: exact inside the window; outside it ``b = 0``, ``b' ≈ 0`` (to
-    round-off) and, for the cosine, ``b'' ≠ 0`` — callers mask ``b'`` and ``b''``."""
+    round-off) and, for the cosine, ``b'' ≠ 0`` — callers mask ``b'`` and ``b''`` (None unless ``second``)."""
     u = np.minimum(np.maximum(s, 0.0), 1.0)
     if kind == "cosine":
         w = 2.0 * math.pi
         c = np.cos(w * u)
-        return 1.0 - c, w * np.sin(w * u), (w * w) * c
+        return 1.0 - c, w * np.sin(w * u), (w * w) * c if second else None
     v = 1.0 - u
     uv = u * v
-    return 128.0 * uv**3, 384.0 * uv * uv * (v - u), 768.0 * uv * (u * u - 3.0 * uv + v * v)
+    return (128.0 * uv**3, 384.0 * uv * uv * (v - u),
+            768.0 * uv * (u * u - 3.0 * uv + v * v) if second else None)
 
 
 def _bump_value(s: float, kind: Bump) -> float:

@@ -316,7 +316,7 @@ class Replanner:
                     arrival = t_k + self.stop_time + max(remaining, self.min_duration)
                     events.append(event("stopped", str(exc)))
                 continue
-            reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
+            reference = splice(reference, new.trajectory, t_k, tolerance=1e-6, old_state=state)
             if self.warm_start:
                 warm = tuple((t_k + w.t_start, t_k + w.t_start + w.period, w.amplitude) for w in new.trajectory.windows)
             certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound, _intervals(new, t_k)) \

@@ -79,7 +79,7 @@ class Spliced:
         return self(float(t))[0]
 
 
-def splice(old, new, t_splice: float, *, tolerance: float = 1e-9) -> Spliced:
+def splice(old, new, t_splice: float, *, tolerance: float = 1e-9, old_state=None) -> Spliced:
     """The trajectory that follows ``old`` up to ``t_splice`` [s] and ``new`` (on its own clock) after it.
 
     Args:
@@ -89,6 +89,8 @@ def splice(old, new, t_splice: float, *, tolerance: float = 1e-9) -> Spliced:
         t_splice: The splice time on ``old``'s clock [s].
         tolerance: Largest jump allowed in q [rad], q̇ [rad/s] and q̈ [rad/s²] at the splice (relative to
             ``max(1, |value|)``).
+        old_state: ``old(t_splice)`` if the caller has it already (the ``start_state`` the new plan was made
+            from): not evaluated again.
 
     Raises:
         ValueError: ``new`` does not start at ``old``'s state at ``t_splice`` (which quantity, which joint, by how
@@ -97,7 +99,7 @@ def splice(old, new, t_splice: float, *, tolerance: float = 1e-9) -> Spliced:
     t_splice = float(t_splice)
     if not np.isfinite(t_splice) or t_splice < 0.0:
         raise ValueError(f"t_splice must be a finite time >= 0 s, got {t_splice!r}")
-    before, after = old(t_splice), new(0.0)
+    before, after = (old(t_splice) if old_state is None else old_state), new(0.0)
     for name, a, b in zip(("position [rad]", "velocity [rad/s]", "acceleration [rad/s²]"), before, after):
         jump = np.abs(np.asarray(a) - np.asarray(b))
         j = int(np.argmax(jump - tolerance * np.maximum(1.0, np.abs(a))))

@@ -222,6 +222,8 @@ class Trajectory:
         for name in ("waypoints", "times", "velocities", "accelerations", "_deltas", "_inv_durations", "_boundary"):
             object.__setattr__(new, name, getattr(self, name))
         object.__setattr__(new, "windows", windows)
+        if "_boundary_bounds" in self.__dict__:
+            object.__setattr__(new, "_boundary_bounds", self.__dict__["_boundary_bounds"])
         return new
 
     def segment_index(self, t: np.ndarray) -> np.ndarray:
@@ -283,12 +285,12 @@ class Trajectory:
                 qdd += np.einsum(spec, ddh, c) * (inv_T * inv_T) * moving
         for w in self.windows:
             inside = (tt >= w.t_start) & (tt <= w.t_end)
-            b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump)
+            b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump, acceleration)
             mask = inside.astype(float)  # outside the window b = b' = 0 already; b'' of the cosine is not
             amp = w.amplitude
             q += b[:, None] * amp
             qd += (db * mask * (1.0 / w.period))[:, None] * amp
-            if acceleration:
+            if ddb is not None:
                 qdd += (ddb * mask * (1.0 / w.period**2))[:, None] * amp
         return q, qd, qdd
 
@@ -378,6 +380,16 @@ class Trajectory:
         ``(m, nq)`` [rad/sⁿ]; zeros for rest-to-rest segments."""
         if self._boundary is None:
             return np.zeros_like(self._deltas)
-        c = np.abs(self._boundary)
-        terms = c[:, [0, 2]].sum(axis=1) * HERMITE_VELOCITY_MAX[order] + c[:, [1, 3]].sum(axis=1) * HERMITE_ACCELERATION_MAX[order]
-        return terms * self._inv_durations[:, None] ** order
+        cache = self.__dict__.get("_boundary_bounds")
+        if cache is None:  # (a pure function of the segments, computed once per order)
+            cache = {}
+            object.__setattr__(self, "_boundary_bounds", cache)
+        bound = cache.get(order)
+        if bound is None:
+            c = np.abs(self._boundary)
+            terms = c[:, [0, 2]].sum(axis=1) * HERMITE_VELOCITY_MAX[order] + \
+                c[:, [1, 3]].sum(axis=1) * HERMITE_ACCELERATION_MAX[order]
+            bound = terms * self._inv_durations[:, None] ** order
+            bound.setflags(write=False)
+            cache[order] = bound
+        return bound
