@@ -125,6 +125,7 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
     s = np.asarray(s, dtype=float)
     inside = (s >= 0.0) & (s <= 1.0)
     b, db, ddb = _bump_inside(s, kind)
+    assert ddb is not None  # (asked for)
     return np.where(inside, b, 0.0), np.where(inside, db, 0.0), np.where(inside, ddb, 0.0)
 
 

@@ -47,6 +47,7 @@ from .geometry.moving import Linear, Waypoints
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .replan_hold import _Certified, _intervals
 from .replan_model import ReplanModels
+from .replan_self import SelfCheck
 from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
 from .scene import Scene
 from .splice import SafeStop, Spliced, splice
@@ -229,6 +230,10 @@ class Replanner:
         warm_start: Start each replan's window solver from the last replan's amplitude of the window it overlaps
             most (:class:`~cfpath.replan_strategy.WarmStart`; the replans stay a function of the observations);
             False: from zero.
+        margin: Replan at ``clearance + margin`` [m], at the clearance if that fails; held at the clearance.
+        split_self: Plan each replan against the obstacles alone and certify its self-collision clearance apart
+            (:mod:`cfpath.replan_self`), with the self pairs in the plan only where that certificate falls short or
+            the plan fails; False: every replan with the self pairs (:func:`cfpath.plan`'s default).
     """
 
     period: float = 0.05
@@ -244,6 +249,7 @@ class Replanner:
     hold: bool = True
     warm_start: bool = True
     margin: float = 0.0
+    split_self: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -300,7 +306,8 @@ class Replanner:
             state = reference(t_k)  # type: ignore[operator]
             solver = dataclasses.replace(strategy, solver=WarmStart(strategy.solver, warm, t_k)) if warm else strategy
             try:
-                new = self._replan(make_plan, robot, predicted, goal, remaining, clearance, state, solver)
+                new = self._replan(make_plan, robot, predicted, goal, remaining, clearance, state, solver,
+                                   models.self_check if self.split_self else None)
             except PlanningError as exc:
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on
                     events.append(event("stopping", str(exc)))
@@ -325,18 +332,32 @@ class Replanner:
         return ReplanReport(tuple(events), reference, models.setup_time, models.setup_cpu)
 
 
-    def _replan(self, make_plan, robot, predicted: Scene, goal, remaining: float, clearance: float, state, strategy):
+    def _replan(self, make_plan, robot, predicted: Scene, goal, remaining: float, clearance: float, state, strategy,
+                self_check: SelfCheck | None = None):
         """The replan from ``state``: at ``clearance + margin``, and if that fails (with a margin), at
-        ``clearance``."""
+        ``clearance``; each against the obstacles alone first, its self clearance certified apart by
+        ``self_check`` (:mod:`cfpath.replan_self`), with the self pairs where that fails."""
         options = {"start_state": state, "bump_kind": "smooth", "strategy": strategy, "tolerance": self.tolerance,
                    "certificate_tolerance": self.certificate_tolerance}
+
+        def attempt(level: float):
+            if self_check is not None:
+                try:
+                    certified = self_check.certified(make_plan(robot, predicted, None, goal, remaining, level,
+                                                               self_clearance=None, **options))
+                except PlanningError:
+                    certified = None  # (planned again with the self pairs: the same failures as before)
+                if certified is not None:
+                    return certified
+            return make_plan(robot, predicted, None, goal, remaining, level, **options)
+
         if self.margin > 0.0:
             try:
-                return make_plan(robot, predicted, None, goal, remaining, clearance + self.margin, **options)
+                return attempt(clearance + self.margin)
             except PlanningError as exc:
                 if exc.constraint != "clearance":
                     raise
-        return make_plan(robot, predicted, None, goal, remaining, clearance, **options)
+        return attempt(clearance)
 
 
 def _end(piece: tuple[object, float], arrival: float) -> float:
