@@ -91,3 +91,26 @@ def test_a_refused_self_certificate_replans_with_the_self_pairs(arm6, monkeypatc
     joint = cfpath.Replanner(period=0.05, split_self=False).run(static, T)
     t = np.linspace(0.0, T, 1001)
     assert all(np.array_equal(x, y) for x, y in zip(refused.trajectory(t), joint.trajectory(t)))
+
+
+def test_every_split_replan_passed_the_self_certificate(arm6, monkeypatch):
+    """Each trajectory the replanner splices on is one the self certificate accepted (the wiring: a replanner that
+    returned the obstacles-only plan unchecked would splice trajectories it never saw)."""
+    static = _crossing(arm6)
+    accepted = []
+    certified = SelfCheck.certified
+
+    def spy(self, plan):
+        out = certified(self, plan)
+        if out is not None:
+            accepted.append(out.trajectory)
+        return out
+
+    monkeypatch.setattr(SelfCheck, "certified", spy)
+    report = cfpath.Replanner(period=0.05).run(static, T)
+    pieces, reference = [], report.trajectory
+    while isinstance(reference, cfpath.Spliced):
+        pieces.append(reference.new)
+        reference = reference.old
+    assert len(pieces) == report.replans >= 1
+    assert all(any(p is a for a in accepted) for p in pieces)
