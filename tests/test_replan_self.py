@@ -114,3 +114,36 @@ def test_every_split_replan_passed_the_self_certificate(arm6, monkeypatch):
         reference = reference.old
     assert len(pieces) == report.replans >= 1
     assert all(any(p is a for a in accepted) for p in pieces)
+
+
+def test_an_obstacles_only_replan_into_self_collision_falls_back_to_the_self_pairs(ur5):
+    """bench_moving's UR5 seed 35 (its goal and crossing sphere, written out): the first replan against the sphere
+    alone swings the arm into self-collision (the independent check finds the links overlapping by ~5 cm), so the
+    self certificate refuses it and the replan is made with the self pairs: the reference keeps the self clearance
+    and d0 from the true sphere on dense samples."""
+    goal = np.array([-0.32410088223255085, -1.6538088877932942, 2.4408137016996254, -0.6771486085062157,
+                     -2.377229372624031, -0.9982159568371891])
+    c0 = np.array([0.8227765251414509, -0.34811670305741205, -0.06732543858863327])
+    v = np.array([-0.18778050286181525, 0.15445578085439882, 0.13287606119654774])
+    truth = cfpath.Scene([cfpath.Sphere(c0, 0.05, name="ob", motion=cfpath.Linear(velocity=v))])
+    static = cfpath.plan(ur5, cfpath.Scene([cfpath.Sphere(c0, 0.05, name="ob")]), ur5.home, goal, T, D0,
+                         bump_kind="smooth")
+    static = dataclasses.replace(static, scene=truth)
+    refused = []
+    certified = SelfCheck.certified
+
+    def spy(self, plan):
+        out = certified(self, plan)
+        if out is None:
+            refused.append(plan.trajectory)
+        return out
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(SelfCheck, "certified", spy)
+        report = cfpath.Replanner(period=0.05).run(static, T)
+    assert refused, "the obstacles-only replan was not refused"
+    t = np.linspace(0.0, T, 2001)
+    assert dense_self_distances(ur5, refused[0](t)[0]).min() < 0.0  # (it does collide with itself)
+    q = report.trajectory(t)[0]
+    assert dense_self_distances(ur5, q).min() >= DEFAULT_SELF_CLEARANCE - 1e-5
+    assert dense_moving_distances(ur5, truth, t, q).min() >= D0 - 1e-5
