@@ -4,8 +4,8 @@
 replan of bench_moving spends about a quarter of its time on them, though they bind in few replans (the arm's
 links stay centimetres apart while it avoids an obstacle). A :class:`~cfpath.replan.Replanner` therefore plans
 against the obstacles alone (``self_clearance=None``) and then certifies the self clearance of the trajectory it
-got over its whole continuous duration (:func:`cfpath.certify` on the robot's self pairs alone: the same kind of
-certificate, the same clearance); only if that certificate falls short, or the obstacles-only plan fails, does it
+got over its whole continuous duration (the samples and bound of :func:`cfpath.certify` on the robot's self pairs
+alone, with the configuration-independent reach: the same kind of certificate, the same clearance); only if that certificate falls short, or the obstacles-only plan fails, does it
 plan again with the self pairs as :func:`cfpath.plan` does by default. Every trajectory it returns is then
 certified clear of the obstacles and of self-collision, as before: where the self columns would not have bound,
 the obstacles-only plan is the plan with them up to the order of Coal's warm-started queries (see
@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from .certify import certify
+from .certify import certificate_from, sample_distances
 from .geometry.distance import DistanceModel
 from .model.collision import DEFAULT_SELF_CLEARANCE
 from .robot import Robot
@@ -86,7 +86,10 @@ class SelfCheck:
         if self.model is None:
             return dataclasses.replace(plan, self_clearance=self.clearance)
         self.model.reset()
-        cert = certify(self._checker, plan.trajectory, sufficient=self.clearance, max_gap=_LOOSE_GAP)  # type: ignore[arg-type]
+        # (the configuration-independent reach: the box reach of cfpath.certify costs more here than it saves,
+        # ~0.2 ms of ~1.1 ms on bench_moving's first replans)
+        cert = certificate_from(sample_distances(self._checker, plan.trajectory,  # type: ignore[arg-type]
+                                                 sufficient=self.clearance, max_gap=_LOOSE_GAP))
         if cert.lower_bound < self.clearance:
             return None
         pairs = dict(zip(self.model.names, cert.obstacle_sampled_min.tolist()))
