@@ -163,3 +163,37 @@ def test_position_range_contains_dense_samples_and_is_tight_without_windows():
             if not windows:  # monotone segments: the range is attained
                 np.testing.assert_allclose(lower, q.min(axis=0), atol=1e-12)
                 np.testing.assert_allclose(upper, q.max(axis=0), atol=1e-12)
+
+
+def test_one_moving_segment_is_the_quintic_through_its_boundary_states():
+    """A segment from a moving state (velocity and acceleration) to rest, with a window: its positions,
+    velocities and accelerations (evaluated in the power basis) are those of the degree-5 polynomial solved here
+    from the six boundary conditions per joint (np.polynomial), plus the window's bump, at times inside and
+    outside [0, T] (at rest there), and position() agrees."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        nq, T = 6, float(rng.uniform(0.5, 6.0))
+        q0, q1 = rng.uniform(-3.0, 3.0, nq), rng.uniform(-3.0, 3.0, nq)
+        v0, a0 = rng.normal(size=nq), 3.0 * rng.normal(size=nq)
+        w = Window(0.2 * T, 0.5 * T, 0.1 * rng.normal(size=nq), "smooth")
+        traj = Trajectory(np.array([q0, q1]), np.array([0.0, T]), (w,), np.array([v0, np.zeros(nq)]),
+                          np.array([a0, np.zeros(nq)]))
+        t = np.concatenate([[-0.3, 0.0, T, T + 0.4], rng.uniform(0.0, T, 40)])
+        q, qd, qdd = traj(t)
+        b, db, ddb = bump((t - w.t_start) / w.period, "smooth")
+        x = np.clip(t, 0.0, T)
+        inside = (t >= 0.0) & (t <= T)
+        for j in range(nq):
+            # q(0) = q0, q'(0) = v0, q''(0) = a0, q(T) = q1, q'(T) = q''(T) = 0 in the monomials t^0 … t^5
+            rows = [[T**k if d == 0 else (k * T ** (k - 1) if d == 1 else k * (k - 1) * T ** max(k - 2, 0))
+                     for k in range(6)] for d in range(3)]
+            A = np.array([[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 2, 0, 0, 0], *rows], dtype=float)
+            p = np.polynomial.Polynomial(np.linalg.solve(A, [q0[j], v0[j], a0[j], q1[j], 0.0, 0.0]))
+            scale = 1.0 + np.abs(p.coef).max() * max(T, 1.0) ** 5
+            np.testing.assert_allclose(q[:, j], p(x) + b * w.amplitude[j], atol=1e-12 * scale)
+            np.testing.assert_allclose(qd[:, j], np.where(inside, p.deriv()(x), 0.0) + db / w.period * w.amplitude[j],
+                                       atol=1e-12 * scale)
+            np.testing.assert_allclose(qdd[:, j], np.where(inside, p.deriv(2)(x), 0.0)
+                                       + ddb / w.period**2 * w.amplitude[j], atol=1e-11 * scale)
+        for s in t[:8]:
+            np.testing.assert_allclose(traj.position(s), traj(s)[0], rtol=1e-12, atol=1e-12)

@@ -13,9 +13,9 @@ import numpy as np
 
 from .errors import InvalidArgument
 
-__all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "QUINTIC_MAX_ACC",
-           "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "hermite_values", "paper_amplitude", "quintic",
-           "sample_times"]
+__all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "POWER_BASIS",
+           "QUINTIC_MAX_ACC", "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "hermite_values",
+           "paper_amplitude", "quintic", "sample_times"]
 
 Bump = Literal["cosine", "smooth"]
 
@@ -35,6 +35,16 @@ HERMITE_ACCELERATION_MAX = (0.017281, 0.067788, 1.0, 9.0, 36.0)
 #: the constants of H_v0 and H_v1 (rows) in :func:`hermite`'s shared evaluation, and of their derivatives
 _HV_C0, _HV_C1 = np.array([[-6.0], [-4.0]]), np.array([[8.0], [7.0]])
 _DHV_C0, _DHV_C1 = np.array([[-18.0], [-12.0]]), np.array([[32.0], [28.0]])
+#: the quintic P (row 0) and the four Hermite basis functions of :func:`hermite` (rows 1–4) in the power basis
+#: τ⁰ … τ⁵ (columns)
+POWER_BASIS = np.array([
+    [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
+    [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
+    [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
+    [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
+    [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
+])
+POWER_BASIS.setflags(write=False)
 
 def hermite(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The four quintic Hermite basis functions that carry boundary velocities and accelerations, and their first

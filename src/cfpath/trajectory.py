@@ -39,6 +39,7 @@ from ._curves import (
     BUMP_MAX_VEL,
     HERMITE_ACCELERATION_MAX,
     HERMITE_VELOCITY_MAX,
+    POWER_BASIS,
     QUINTIC_MAX_ACC,
     QUINTIC_MAX_VEL,
     Bump,
@@ -222,8 +223,9 @@ class Trajectory:
         for name in ("waypoints", "times", "velocities", "accelerations", "_deltas", "_inv_durations", "_boundary"):
             object.__setattr__(new, name, getattr(self, name))
         object.__setattr__(new, "windows", windows)
-        if "_boundary_bounds" in self.__dict__:
-            object.__setattr__(new, "_boundary_bounds", self.__dict__["_boundary_bounds"])
+        for cache in ("_boundary_bounds", "_power_coefficients"):  # (of the segments only)
+            if cache in self.__dict__:
+                object.__setattr__(new, cache, self.__dict__[cache])
         return new
 
     def segment_index(self, t: np.ndarray) -> np.ndarray:
@@ -268,21 +270,10 @@ class Trajectory:
         return self.waypoints[k], self._deltas[k], inv_T[:, None], (tt - times[k]) * inv_T
 
     def _evaluate(self, tt: np.ndarray, acceleration: bool):
-        start, delta, inv_T, tau = self._segments(tt)
-        p, dp, ddp = quintic(tau, acceleration)
-        q = start + p[:, None] * delta
-        qd = (dp[:, None] * inv_T) * delta
-        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if ddp is not None else None
-        if self._boundary is not None:
-            # one segment: its coefficients as they are (the same sums as over a copy per time, tested bitwise)
-            c, spec = (self._boundary[0], "in,ij->nj") if len(self.times) == 2 else \
-                (self._boundary[self.segment_index(tt)], "in,nij->nj")  # (4, nq) or (n, 4, nq)
-            h, dh, ddh = hermite(tau, acceleration)
-            q += np.einsum(spec, h, c)
-            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]  # before and after: at rest
-            qd += np.einsum(spec, dh, c) * inv_T * moving
-            if ddh is not None:
-                qdd += np.einsum(spec, ddh, c) * (inv_T * inv_T) * moving
+        if self._boundary is not None and len(self.times) == 2:
+            q, qd, qdd = self._one_moving_segment(tt, acceleration)
+        else:
+            q, qd, qdd = self._segments_at(tt, acceleration)
         for w in self.windows:
             inside = (tt >= w.t_start) & (tt <= w.t_end)
             b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump, acceleration)
@@ -294,15 +285,90 @@ class Trajectory:
                 qdd += (ddb * mask * (1.0 / w.period**2))[:, None] * amp
         return q, qd, qdd
 
+    def _segments_at(self, tt: np.ndarray, acceleration: bool):
+        """The segments' ``(q, qd, qdd)`` at the times ``tt`` without the windows (``qdd`` None unless
+        ``acceleration``): the quintic plus, with boundary states, the Hermite terms."""
+        start, delta, inv_T, tau = self._segments(tt)
+        p, dp, ddp = quintic(tau, acceleration)
+        q = start + p[:, None] * delta
+        qd = (dp[:, None] * inv_T) * delta
+        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if ddp is not None else None
+        if self._boundary is not None:
+            c = self._boundary[self.segment_index(tt)]  # (n, 4, nq)
+            h, dh, ddh = hermite(tau, acceleration)
+            q += np.einsum("in,nij->nj", h, c)
+            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]  # before and after: at rest
+            qd += np.einsum("in,nij->nj", dh, c) * inv_T * moving
+            if ddh is not None:
+                qdd += np.einsum("in,nij->nj", ddh, c) * (inv_T * inv_T) * moving
+        return q, qd, qdd
+
+    def _power(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One segment with boundary states: ``q(τ) − q_0`` in the power basis ``τ¹ … τ⁵`` ``(5, nq)`` (the quintic
+        and its Hermite terms summed), its τ-derivative's ``τ⁰ … τ⁴`` and its second's ``τ⁰ … τ³``; computed once
+        per trajectory (read-only)."""
+        cached = self.__dict__.get("_power_coefficients")
+        if cached is not None:
+            return cached
+        assert self._boundary is not None  # (one segment with boundary states)
+        c = POWER_BASIS[0, 1:, None] * self._deltas[0][None, :] + POWER_BASIS[1:, 1:].T @ self._boundary[0]
+        d = c * np.arange(1.0, 6.0)[:, None]
+        dd = d[1:] * np.arange(1.0, 5.0)[:, None]
+        for arr in (c, d, dd):
+            arr.setflags(write=False)
+        object.__setattr__(self, "_power_coefficients", (c, d, dd))
+        return c, d, dd
+
+    def _one_moving_segment(self, tt: np.ndarray, acceleration: bool):
+        """:meth:`_segments_at` of one segment with boundary states (a plan from a moving ``start_state``): the same
+        polynomial by Horner's scheme in the power basis (equal to rounding, ~1e-15 relative; about a third of the
+        numpy operations: 7 % of a bench_moving first replan)."""
+        c, d, dd = self._power()
+        inv_T = float(self._inv_durations[0])
+        x = np.minimum(np.maximum(tt * inv_T, 0.0), 1.0)[:, None]
+        q = c[4] * x
+        for k in (3, 2, 1, 0):
+            q += c[k]
+            q *= x
+        q += self.waypoints[0]
+        qd = d[4] * x
+        for k in (3, 2, 1):
+            qd += d[k]
+            qd *= x
+        qd += d[0]
+        qdd = None
+        if acceleration:
+            qdd = dd[3] * x
+            for k in (2, 1):
+                qdd += dd[k]
+                qdd *= x
+            qdd += dd[0]
+        if tt.size and (tt.min() < 0.0 or tt.max() > self.times[-1]):  # before and after: at rest
+            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]
+            qd *= moving
+            if qdd is not None:
+                qdd *= moving
+        qd *= inv_T
+        if qdd is not None:
+            qdd *= inv_T * inv_T
+        return q, qd, qdd
+
     def position(self, t: float) -> np.ndarray:
         """Joint positions at one time ``t`` [s] → ``(nq,)`` [rad]; the same as ``self(t)[0]``, several times faster."""
         times = self.times
         t = float(t)
         k = 0 if len(times) == 2 else min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
         tau = min(max((t - times[k]) * self._inv_durations[k], 0.0), 1.0)
-        q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
-        if self._boundary is not None:
-            q = q + hermite_values(tau) @ self._boundary[k]
+        if self._boundary is not None and len(times) == 2:  # (as _one_moving_segment)
+            c = self._power()[0]
+            q = c[4] * tau
+            for j in (3, 2, 1, 0):
+                q = (q + c[j]) * tau
+            q = q + self.waypoints[0]
+        else:
+            q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
+            if self._boundary is not None:
+                q = q + hermite_values(tau) @ self._boundary[k]
         for w in self.windows:
             if w.t_start <= t <= w.t_end:
                 q = q + _bump_value((t - w.t_start) / w.period, w.bump) * w.amplitude
