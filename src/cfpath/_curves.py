@@ -15,7 +15,7 @@ from .errors import InvalidArgument
 
 __all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "POWER_BASIS",
            "QUINTIC_MAX_ACC", "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "hermite_values",
-           "paper_amplitude", "quintic", "sample_times"]
+           "paper_amplitude", "power_coefficients", "power_evaluate", "quintic", "sample_times"]
 
 Bump = Literal["cosine", "smooth"]
 
@@ -99,6 +99,52 @@ def hermite_values(tau: float) -> np.ndarray:
         0.5 * s3 * (1.0 + s * (-2.0 + s)),
     ])
 
+
+def power_coefficients(delta: np.ndarray, boundary: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One segment's ``q(τ) − q_0`` in the power basis ``τ¹ … τ⁵`` ``(5, nq)`` (the quintic of displacement
+    ``delta`` ``(nq,)`` plus the Hermite terms of ``boundary`` ``(4, nq)``: ``T v0, T² a0, T v1, T² a1``), its
+    τ-derivative's ``τ⁰ … τ⁴`` and its second's ``τ⁰ … τ³`` (read-only)."""
+    c = POWER_BASIS[0, 1:, None] * delta[None, :] + POWER_BASIS[1:, 1:].T @ boundary
+    d = c * np.arange(1.0, 6.0)[:, None]
+    dd = d[1:] * np.arange(1.0, 5.0)[:, None]
+    for arr in (c, d, dd):
+        arr.setflags(write=False)
+    return c, d, dd
+
+
+def power_evaluate(coefficients: tuple[np.ndarray, np.ndarray, np.ndarray], start: np.ndarray, tt: np.ndarray,
+                   inv_T: float, duration: float, acceleration: bool):
+    """``(q, qd, qdd)`` ``(n, nq)`` at the times ``tt`` [s] of the segment of :func:`power_coefficients` starting at
+    ``start``, of duration ``1 / inv_T`` = ``duration`` [s], by Horner's scheme (τ clipped to [0, 1]: at rest
+    before and after; ``qdd`` None unless ``acceleration``)."""
+    c, d, dd = coefficients
+    x = np.minimum(np.maximum(tt * inv_T, 0.0), 1.0)[:, None]
+    q = c[4] * x
+    for k in (3, 2, 1, 0):
+        q += c[k]
+        q *= x
+    q += start
+    qd = d[4] * x
+    for k in (3, 2, 1):
+        qd += d[k]
+        qd *= x
+    qd += d[0]
+    qdd = None
+    if acceleration:
+        qdd = dd[3] * x
+        for k in (2, 1):
+            qdd += dd[k]
+            qdd *= x
+        qdd += dd[0]
+    if tt.size and (tt.min() < 0.0 or tt.max() > duration):  # before and after: at rest
+        moving = ((tt >= 0.0) & (tt <= duration))[:, None]
+        qd *= moving
+        if qdd is not None:
+            qdd *= moving
+    qd *= inv_T
+    if qdd is not None:
+        qdd *= inv_T * inv_T
+    return q, qd, qdd
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """The uniform grid ``0, dt, 2dt, …`` [s] up to and including ``duration`` (appended if ``dt`` does not divide

@@ -36,12 +36,6 @@ import numpy as np
 
 from ._curves import BUMP_MAX_ACC as BUMP_MAX_ACC  # re-exported (cfpath.planning.window bounds accelerations with it)
 from ._curves import (
-    BUMP_MAX_VEL,
-    HERMITE_ACCELERATION_MAX,
-    HERMITE_VELOCITY_MAX,
-    POWER_BASIS,
-    QUINTIC_MAX_ACC,
-    QUINTIC_MAX_VEL,
     Bump,
     Window,
     _bump_inside,
@@ -50,9 +44,12 @@ from ._curves import (
     hermite,
     hermite_values,
     paper_amplitude,
+    power_coefficients,
+    power_evaluate,
     quintic,
     sample_times,
 )
+from ._trajectory_bounds import _Bounds
 from .errors import InvalidArgument
 
 __all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
@@ -70,7 +67,7 @@ def _check_windows(windows: tuple[Window, ...], nq: int, duration: float) -> Non
 
 
 @dataclass(frozen=True)
-class Trajectory:
+class Trajectory(_Bounds):
     """Quintic segments through ``waypoints`` at ``times``, plus avoidance windows.
 
     Each segment is the quintic that meets the boundary state (position, velocity, acceleration) at both of its
@@ -304,54 +301,21 @@ class Trajectory:
         return q, qd, qdd
 
     def _power(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One segment with boundary states: ``q(τ) − q_0`` in the power basis ``τ¹ … τ⁵`` ``(5, nq)`` (the quintic
-        and its Hermite terms summed), its τ-derivative's ``τ⁰ … τ⁴`` and its second's ``τ⁰ … τ³``; computed once
-        per trajectory (read-only)."""
+        """One segment with boundary states in the power basis (:func:`~cfpath._curves.power_coefficients`),
+        computed once per trajectory."""
         cached = self.__dict__.get("_power_coefficients")
-        if cached is not None:
-            return cached
-        assert self._boundary is not None  # (one segment with boundary states)
-        c = POWER_BASIS[0, 1:, None] * self._deltas[0][None, :] + POWER_BASIS[1:, 1:].T @ self._boundary[0]
-        d = c * np.arange(1.0, 6.0)[:, None]
-        dd = d[1:] * np.arange(1.0, 5.0)[:, None]
-        for arr in (c, d, dd):
-            arr.setflags(write=False)
-        object.__setattr__(self, "_power_coefficients", (c, d, dd))
-        return c, d, dd
+        if cached is None:
+            assert self._boundary is not None  # (one segment with boundary states)
+            cached = power_coefficients(self._deltas[0], self._boundary[0])
+            object.__setattr__(self, "_power_coefficients", cached)
+        return cached
 
     def _one_moving_segment(self, tt: np.ndarray, acceleration: bool):
         """:meth:`_segments_at` of one segment with boundary states (a plan from a moving ``start_state``): the same
-        polynomial by Horner's scheme in the power basis (equal to rounding, ~1e-15 relative; about a third of the
-        numpy operations: 7 % of a bench_moving first replan)."""
-        c, d, dd = self._power()
-        inv_T = float(self._inv_durations[0])
-        x = np.minimum(np.maximum(tt * inv_T, 0.0), 1.0)[:, None]
-        q = c[4] * x
-        for k in (3, 2, 1, 0):
-            q += c[k]
-            q *= x
-        q += self.waypoints[0]
-        qd = d[4] * x
-        for k in (3, 2, 1):
-            qd += d[k]
-            qd *= x
-        qd += d[0]
-        qdd = None
-        if acceleration:
-            qdd = dd[3] * x
-            for k in (2, 1):
-                qdd += dd[k]
-                qdd *= x
-            qdd += dd[0]
-        if tt.size and (tt.min() < 0.0 or tt.max() > self.times[-1]):  # before and after: at rest
-            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]
-            qd *= moving
-            if qdd is not None:
-                qdd *= moving
-        qd *= inv_T
-        if qdd is not None:
-            qdd *= inv_T * inv_T
-        return q, qd, qdd
+        polynomial by Horner's scheme in the power basis (:func:`~cfpath._curves.power_evaluate`; equal to
+        rounding, ~1e-15 relative, in about a third of the numpy operations: 7 % of a bench_moving first replan)."""
+        return power_evaluate(self._power(), self.waypoints[0], tt, float(self._inv_durations[0]),
+                              float(self.times[-1]), acceleration)
 
     def position(self, t: float) -> np.ndarray:
         """Joint positions at one time ``t`` [s] → ``(nq,)`` [rad]; the same as ``self(t)[0]``, several times faster."""
@@ -382,80 +346,3 @@ class Trajectory:
         """
         t = sample_times(self.duration, dt)
         return (t, *self(t))
-
-    def position_range(self, t_start: float = 0.0, t_end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Rigorous bounds ``lower <= q(t) <= upper`` over ``[t_start, t_end]`` (default: the whole trajectory),
-        per joint ``(nq,)`` [rad].
-
-        Every rest-to-rest quintic segment is monotone between its end points, so the segments give the positions
-        at the interval's ends and at the via times inside it; segments with boundary velocities or accelerations add
-        a bound of their Hermite terms (:meth:`boundary_bound`); every window overlapping the interval adds its
-        deviation range ``[0, 2] · a`` (both bumps lie in [0, 2]).
-        """
-        t_end = self.duration if t_end is None else float(t_end)
-        times = self.times
-        if t_start <= 0.0 and t_end >= times[-1]:
-            q = self.waypoints
-        else:
-            inner = times[(times > t_start) & (times < t_end)]
-            start, delta, _, tau = self._segments(np.concatenate(([float(t_start), t_end], inner)))
-            q = start + quintic(tau)[0][:, None] * delta
-        lower, upper = q.min(axis=0), q.max(axis=0)
-        if self._boundary is not None:  # the boundary-state terms, bounded per segment the interval overlaps
-            first, last = self.segment_index(np.array([t_start, t_end]))
-            spread = self.boundary_bound(0)[first : last + 1].max(axis=0)
-            lower, upper = lower - spread, upper + spread
-        for w in self.windows:
-            if w.t_start <= t_end and w.t_end >= t_start:
-                deviation = 2.0 * w.amplitude
-                lower = lower + np.minimum(deviation, 0.0)
-                upper = upper + np.maximum(deviation, 0.0)
-        return lower, upper
-
-    def acceleration_bound(self) -> np.ndarray:
-        """A rigorous bound on |q̈_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s²].
-
-        The maximum of every segment's quintic term plus every window's bump term (triangle inequality).
-        Computed once per trajectory (read-only).
-        """
-        cached = self.__dict__.get("_acceleration_bound")
-        if cached is not None:
-            return cached
-        seg = np.abs(self._deltas) * QUINTIC_MAX_ACC * self._inv_durations[:, None] ** 2
-        if self._boundary is not None:
-            seg = seg + self.boundary_bound(2)
-        bound = seg.max(axis=0)
-        for w in self.windows:
-            bound = bound + w.acceleration_bound
-        bound.setflags(write=False)
-        object.__setattr__(self, "_acceleration_bound", bound)
-        return bound
-
-    def velocity_bound(self) -> np.ndarray:
-        """A rigorous bound on |q̇_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s]."""
-        seg = np.abs(self._deltas) * QUINTIC_MAX_VEL * self._inv_durations[:, None]
-        if self._boundary is not None:
-            seg = seg + self.boundary_bound(1)
-        bound = seg.max(axis=0)
-        for w in self.windows:
-            bound = bound + np.abs(w.amplitude) * BUMP_MAX_VEL[w.bump] / w.period
-        return bound
-
-    def boundary_bound(self, order: int) -> np.ndarray:
-        """Per segment, a bound on the ``order``-th time derivative (0 … 4) of the boundary-state terms
-        ``(m, nq)`` [rad/sⁿ]; zeros for rest-to-rest segments."""
-        if self._boundary is None:
-            return np.zeros_like(self._deltas)
-        cache = self.__dict__.get("_boundary_bounds")
-        if cache is None:  # (a pure function of the segments, computed once per order)
-            cache = {}
-            object.__setattr__(self, "_boundary_bounds", cache)
-        bound = cache.get(order)
-        if bound is None:
-            c = np.abs(self._boundary)
-            terms = c[:, [0, 2]].sum(axis=1) * HERMITE_VELOCITY_MAX[order] + \
-                c[:, [1, 3]].sum(axis=1) * HERMITE_ACCELERATION_MAX[order]
-            bound = terms * self._inv_durations[:, None] ** order
-            bound.setflags(write=False)
-            cache[order] = bound
-        return bound
