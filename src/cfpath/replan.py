@@ -16,8 +16,9 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
    ``plan.scene``, e.g. the obstacle frozen where it is at t = 0).
 4. Otherwise **replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the
    plan's goal, arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction
-   (``t0 = t_k``), with the smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), and
-   **splice** it on (:func:`cfpath.splice`: no jump in q, q̇, q̈).
+   (``t0 = t_k``), with the smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), against
+   the obstacles alone with its self clearance certified apart (:mod:`cfpath.replan_self`), and **splice** it on
+   (:func:`cfpath.splice`: no jump in q, q̇, q̈).
 5. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
    the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero in ``stop_time``
