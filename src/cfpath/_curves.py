@@ -13,8 +13,9 @@ import numpy as np
 
 from .errors import InvalidArgument
 
-__all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "QUINTIC_MAX_ACC",
-           "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "paper_amplitude", "quintic", "sample_times"]
+__all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "POWER_BASIS",
+           "QUINTIC_MAX_ACC", "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "hermite_values",
+           "paper_amplitude", "power_coefficients", "power_evaluate", "quintic", "sample_times"]
 
 Bump = Literal["cosine", "smooth"]
 
@@ -31,11 +32,24 @@ BUMP_MAX_ACC = {"cosine": 4.0 * math.pi**2, "smooth": 48.0}
 HERMITE_VELOCITY_MAX = (0.19754, 1.0, 3.9403, 36.0, 192.0)
 HERMITE_ACCELERATION_MAX = (0.017281, 0.067788, 1.0, 9.0, 36.0)
 
+#: the constants of H_v0 and H_v1 (rows) in :func:`hermite`'s shared evaluation, and of their derivatives
+_HV_C0, _HV_C1 = np.array([[-6.0], [-4.0]]), np.array([[8.0], [7.0]])
+_DHV_C0, _DHV_C1 = np.array([[-18.0], [-12.0]]), np.array([[32.0], [28.0]])
+#: the quintic P (row 0) and the four Hermite basis functions of :func:`hermite` (rows 1–4) in the power basis
+#: τ⁰ … τ⁵ (columns)
+POWER_BASIS = np.array([
+    [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
+    [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
+    [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
+    [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
+    [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
+])
+POWER_BASIS.setflags(write=False)
 
-def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def hermite(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The four quintic Hermite basis functions that carry boundary velocities and accelerations, and their first
     two derivatives with respect to τ (τ clipped to [0, 1]); each returned array is ``(4, len(τ))``, rows
-    ``H_v0, H_a0, H_v1, H_a1``.
+    ``H_v0, H_a0, H_v1, H_a1`` (the second derivatives None unless ``second``).
 
     A segment of duration T from state ``(q0, v0, a0)`` to ``(q1, v1, a1)`` is
     ``q0 + (q1 − q0) P(τ) + T v0 H_v0 + T² a0 H_a0 + T v1 H_v1 + T² a1 H_a1``; with zero velocities and
@@ -44,18 +58,25 @@ def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s = np.minimum(np.maximum(tau, 0.0), 1.0)
     s2 = s * s
     s3 = s2 * s
+    # H_v0 and H_v1 (and their derivatives) share their operations but for the constants: both at once, the same
+    # operations in the same order per row (s3 (−6 + s (8 − 3 s)) and s3 (−4 + s (7 − 3 s)), ...)
+    v = s3 * (_HV_C0 + s * (_HV_C1 - 3.0 * s))
+    dv = s2 * (_DHV_C0 + s * (_DHV_C1 - 15.0 * s))
+    five_s = 5.0 * s
     h = np.array([
-        s + s3 * (-6.0 + s * (8.0 - 3.0 * s)),
+        s + v[0],
         0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s))),
-        s3 * (-4.0 + s * (7.0 - 3.0 * s)),
+        v[1],
         0.5 * s3 * (1.0 + s * (-2.0 + s)),
     ])
     dh = np.array([
-        1.0 + s2 * (-18.0 + s * (32.0 - 15.0 * s)),
-        0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - 5.0 * s))),
-        s2 * (-12.0 + s * (28.0 - 15.0 * s)),
-        0.5 * s2 * (3.0 + s * (-8.0 + 5.0 * s)),
+        1.0 + dv[0],
+        0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - five_s))),
+        dv[1],
+        0.5 * s2 * (3.0 + s * (-8.0 + five_s)),
     ])
+    if not second:
+        return h, dh, None
     ddh = np.array([
         s * (-36.0 + s * (96.0 - 60.0 * s)),
         0.5 * (2.0 + s * (-18.0 + s * (36.0 - 20.0 * s))),
@@ -64,6 +85,66 @@ def hermite(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ])
     return h, dh, ddh
 
+
+def hermite_values(tau: float) -> np.ndarray:
+    """The four basis functions of :func:`hermite` at one τ (clipped to [0, 1]) ``(4,)``: the same numbers (the
+    same operations in the same order, on Python floats), without numpy's per-call overhead."""
+    s = min(max(float(tau), 0.0), 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    return np.array([
+        s + s3 * (-6.0 + s * (8.0 - 3.0 * s)),
+        0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s))),
+        s3 * (-4.0 + s * (7.0 - 3.0 * s)),
+        0.5 * s3 * (1.0 + s * (-2.0 + s)),
+    ])
+
+
+def power_coefficients(delta: np.ndarray, boundary: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One segment's ``q(τ) − q_0`` in the power basis ``τ¹ … τ⁵`` ``(5, nq)`` (the quintic of displacement
+    ``delta`` ``(nq,)`` plus the Hermite terms of ``boundary`` ``(4, nq)``: ``T v0, T² a0, T v1, T² a1``), its
+    τ-derivative's ``τ⁰ … τ⁴`` and its second's ``τ⁰ … τ³`` (read-only)."""
+    c = POWER_BASIS[0, 1:, None] * delta[None, :] + POWER_BASIS[1:, 1:].T @ boundary
+    d = c * np.arange(1.0, 6.0)[:, None]
+    dd = d[1:] * np.arange(1.0, 5.0)[:, None]
+    for arr in (c, d, dd):
+        arr.setflags(write=False)
+    return c, d, dd
+
+
+def power_evaluate(coefficients: tuple[np.ndarray, np.ndarray, np.ndarray], start: np.ndarray, tt: np.ndarray,
+                   inv_T: float, duration: float, acceleration: bool):
+    """``(q, qd, qdd)`` ``(n, nq)`` at the times ``tt`` [s] of the segment of :func:`power_coefficients` starting at
+    ``start``, of duration ``1 / inv_T`` = ``duration`` [s], by Horner's scheme (τ clipped to [0, 1]: at rest
+    before and after; ``qdd`` None unless ``acceleration``)."""
+    c, d, dd = coefficients
+    x = np.minimum(np.maximum(tt * inv_T, 0.0), 1.0)[:, None]
+    q = c[4] * x
+    for k in (3, 2, 1, 0):
+        q += c[k]
+        q *= x
+    q += start
+    qd = d[4] * x
+    for k in (3, 2, 1):
+        qd += d[k]
+        qd *= x
+    qd += d[0]
+    qdd = None
+    if acceleration:
+        qdd = dd[3] * x
+        for k in (2, 1):
+            qdd += dd[k]
+            qdd *= x
+        qdd += dd[0]
+    if tt.size and (tt.min() < 0.0 or tt.max() > duration):  # before and after: at rest
+        moving = ((tt >= 0.0) & (tt <= duration))[:, None]
+        qd *= moving
+        if qdd is not None:
+            qdd *= moving
+    qd *= inv_T
+    if qdd is not None:
+        qdd *= inv_T * inv_T
+    return q, qd, qdd
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """The uniform grid ``0, dt, 2dt, …`` [s] up to and including ``duration`` (appended if ``dt`` does not divide
@@ -76,14 +157,15 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
     return t
 
 
-def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """P(τ) = 6τ⁵ − 15τ⁴ + 10τ³ and its first two derivatives with respect to τ (τ clipped to [0, 1])."""
+def quintic(tau: np.ndarray, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """P(τ) = 6τ⁵ − 15τ⁴ + 10τ³ and its first two derivatives with respect to τ (τ clipped to [0, 1]; the second
+    None unless ``second``)."""
     s = np.minimum(np.maximum(tau, 0.0), 1.0)
     one_minus = 1.0 - s
     s2 = s * s
     p = s2 * s * (10.0 + s * (-15.0 + 6.0 * s))
     dp = 30.0 * s2 * one_minus * one_minus
-    ddp = 60.0 * s * one_minus * (1.0 - 2.0 * s)
+    ddp = 60.0 * s * one_minus * (1.0 - 2.0 * s) if second else None
     return p, dp, ddp
 
 
@@ -99,20 +181,22 @@ def bump(s: np.ndarray, kind: Bump = "cosine") -> tuple[np.ndarray, np.ndarray, 
     s = np.asarray(s, dtype=float)
     inside = (s >= 0.0) & (s <= 1.0)
     b, db, ddb = _bump_inside(s, kind)
+    assert ddb is not None  # (asked for)
     return np.where(inside, b, 0.0), np.where(inside, db, 0.0), np.where(inside, ddb, 0.0)
 
 
-def _bump_inside(s: np.ndarray, kind: Bump) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _bump_inside(s: np.ndarray, kind: Bump, second: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """:func:`bump` with ``s`` clipped to [0, 1]: exact inside the window; outside it ``b = 0``, ``b' ≈ 0`` (to
-    round-off) and, for the cosine, ``b'' ≠ 0`` — callers mask ``b'`` and ``b''``."""
+    round-off) and, for the cosine, ``b'' ≠ 0`` — callers mask ``b'`` and ``b''`` (None unless ``second``)."""
     u = np.minimum(np.maximum(s, 0.0), 1.0)
     if kind == "cosine":
         w = 2.0 * math.pi
         c = np.cos(w * u)
-        return 1.0 - c, w * np.sin(w * u), (w * w) * c
+        return 1.0 - c, w * np.sin(w * u), (w * w) * c if second else None
     v = 1.0 - u
     uv = u * v
-    return 128.0 * uv**3, 384.0 * uv * uv * (v - u), 768.0 * uv * (u * u - 3.0 * uv + v * v)
+    return (128.0 * uv**3, 384.0 * uv * uv * (v - u),
+            768.0 * uv * (u * u - 3.0 * uv + v * v) if second else None)
 
 
 def _bump_value(s: float, kind: Bump) -> float:

@@ -16,8 +16,9 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
    ``plan.scene``, e.g. the obstacle frozen where it is at t = 0).
 4. Otherwise **replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the
    plan's goal, arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction
-   (``t0 = t_k``), with the smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), and
-   **splice** it on (:func:`cfpath.splice`: no jump in q, q̇, q̈).
+   (``t0 = t_k``), with the smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), against
+   the obstacles alone with its self clearance certified apart (:mod:`cfpath.replan_self`), and **splice** it on
+   (:func:`cfpath.splice`: no jump in q, q̇, q̈).
 5. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
    the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero, so velocities only
@@ -49,6 +50,7 @@ from .geometry.moving import Linear, Waypoints
 from .planning.strategy import DEFAULT_STRATEGY, Strategy
 from .replan_hold import _Certified, _intervals
 from .replan_model import ReplanModels
+from .replan_self import SelfCheck
 from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
 from .scene import Scene
 from .splice import SafeStop, Spliced, safe_stop, splice
@@ -235,6 +237,10 @@ class Replanner:
         warm_start: Start each replan's window solver from the last replan's amplitude of the window it overlaps
             most (:class:`~cfpath.replan_strategy.WarmStart`; the replans stay a function of the observations);
             False: from zero.
+        margin: Replan at ``clearance + margin`` [m], at the clearance if that fails; held at the clearance.
+        split_self: Plan each replan against the obstacles alone and certify its self-collision clearance apart
+            (:mod:`cfpath.replan_self`), with the self pairs in the plan only where that certificate falls short or
+            the plan fails; False: every replan with the self pairs (:func:`cfpath.plan`'s default).
     """
 
     period: float = 0.05
@@ -250,6 +256,7 @@ class Replanner:
     hold: bool = True
     warm_start: bool = True
     margin: float = 0.0
+    split_self: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", positive(self.period, "Replanner.period", "s"))
@@ -306,7 +313,8 @@ class Replanner:
             state = reference(t_k)  # type: ignore[operator]
             solver = dataclasses.replace(strategy, solver=WarmStart(strategy.solver, warm, t_k)) if warm else strategy
             try:
-                new = self._replan(make_plan, robot, predicted, goal, remaining, clearance, state, solver)
+                new = self._replan(make_plan, robot, predicted, goal, remaining, clearance, state, solver,
+                                   models.self_check if self.split_self else None)
             except PlanningError as exc:
                 if isinstance(piece[0], SafeStop):  # already stopping: the stop goes on
                     events.append(event("stopping", str(exc)))
@@ -326,7 +334,7 @@ class Replanner:
                             f"{100.0 * excess:.0f} % (the longest stop tried)")
                     events.append(event("stopped", str(exc) + note))
                 continue
-            reference = splice(reference, new.trajectory, t_k, tolerance=1e-6)
+            reference = splice(reference, new.trajectory, t_k, tolerance=1e-6, old_state=state)
             if self.warm_start:
                 warm = tuple((t_k + w.t_start, t_k + w.t_start + w.period, w.amplitude) for w in new.trajectory.windows)
             certified = _Certified(predicted, t_k, new.certificate.obstacle_lower_bound, _intervals(new, t_k)) \
@@ -335,18 +343,32 @@ class Replanner:
         return ReplanReport(tuple(events), reference, models.setup_time, models.setup_cpu)
 
 
-    def _replan(self, make_plan, robot, predicted: Scene, goal, remaining: float, clearance: float, state, strategy):
+    def _replan(self, make_plan, robot, predicted: Scene, goal, remaining: float, clearance: float, state, strategy,
+                self_check: SelfCheck | None = None):
         """The replan from ``state``: at ``clearance + margin``, and if that fails (with a margin), at
-        ``clearance``."""
+        ``clearance``; each against the obstacles alone first, its self clearance certified apart by
+        ``self_check`` (:mod:`cfpath.replan_self`), with the self pairs where that fails."""
         options = {"start_state": state, "bump_kind": "smooth", "strategy": strategy, "tolerance": self.tolerance,
                    "certificate_tolerance": self.certificate_tolerance}
+
+        def attempt(level: float):
+            if self_check is not None:
+                try:
+                    certified = self_check.certified(make_plan(robot, predicted, None, goal, remaining, level,
+                                                               self_clearance=None, **options))
+                except PlanningError:
+                    certified = None  # (planned again with the self pairs: the same failures as before)
+                if certified is not None:
+                    return certified
+            return make_plan(robot, predicted, None, goal, remaining, level, **options)
+
         if self.margin > 0.0:
             try:
-                return make_plan(robot, predicted, None, goal, remaining, clearance + self.margin, **options)
+                return attempt(clearance + self.margin)
             except PlanningError as exc:
                 if exc.constraint != "clearance":
                     raise
-        return make_plan(robot, predicted, None, goal, remaining, clearance, **options)
+        return attempt(clearance)
 
 
 def _end(piece: tuple[object, float], arrival: float) -> float:

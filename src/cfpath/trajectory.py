@@ -36,28 +36,38 @@ import numpy as np
 
 from ._curves import BUMP_MAX_ACC as BUMP_MAX_ACC  # re-exported (cfpath.planning.window bounds accelerations with it)
 from ._curves import (
-    BUMP_MAX_VEL,
-    HERMITE_ACCELERATION_MAX,
-    HERMITE_VELOCITY_MAX,
-    QUINTIC_MAX_ACC,
-    QUINTIC_MAX_VEL,
     Bump,
     Window,
     _bump_inside,
     _bump_value,
     bump,
     hermite,
+    hermite_values,
     paper_amplitude,
+    power_coefficients,
+    power_evaluate,
     quintic,
     sample_times,
 )
+from ._trajectory_bounds import _Bounds
 from .errors import InvalidArgument
 
 __all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
 
 
+def _check_windows(windows: tuple[Window, ...], nq: int, duration: float) -> None:
+    """Raise InvalidArgument unless every window has an ``(nq,)`` amplitude and lies inside ``[0, duration]`` [s]."""
+    for k, w in enumerate(windows):
+        if w.amplitude.shape != (nq,):
+            raise InvalidArgument(f"windows[{k}].amplitude must have shape ({nq},), got {w.amplitude.shape}")
+        if w.t_start < -1e-12 or w.t_end > duration + 1e-9:
+            raise InvalidArgument(
+                f"windows[{k}] spans [{w.t_start:.6g}, {w.t_end:.6g}] s, outside the trajectory [0, {duration:.6g}] s"
+            )
+
+
 @dataclass(frozen=True)
-class Trajectory:
+class Trajectory(_Bounds):
     """Quintic segments through ``waypoints`` at ``times``, plus avoidance windows.
 
     Each segment is the quintic that meets the boundary state (position, velocity, acceleration) at both of its
@@ -95,13 +105,7 @@ class Trajectory:
         if ts[0] != 0.0 or (durations <= 0.0).any():
             raise InvalidArgument(f"times must start at 0 s and strictly increase, got {ts.tolist()}")
         windows = tuple(self.windows)
-        for k, w in enumerate(windows):
-            if w.amplitude.shape != (wp.shape[1],):
-                raise InvalidArgument(f"windows[{k}].amplitude must have shape ({wp.shape[1]},), got {w.amplitude.shape}")
-            if w.t_start < -1e-12 or w.t_end > ts[-1] + 1e-9:
-                raise InvalidArgument(
-                    f"windows[{k}] spans [{w.t_start:.6g}, {w.t_end:.6g}] s, outside the trajectory [0, {ts[-1]:.6g}] s"
-                )
+        _check_windows(windows, wp.shape[1], float(ts[-1]))
         for arr in (wp, ts):
             arr.setflags(write=False)
         object.__setattr__(self, "waypoints", wp)
@@ -208,8 +212,18 @@ class Trajectory:
         return Trajectory(self.waypoints, self.times, (), self.velocities, self.accelerations)
 
     def with_windows(self, windows) -> Trajectory:
-        """The same segments with these avoidance windows instead."""
-        return Trajectory(self.waypoints, self.times, tuple(windows), self.velocities, self.accelerations)
+        """The same segments with these avoidance windows instead (the segments' checked arrays and evaluation
+        caches are shared, not checked and derived again: the same trajectory as a new one, bitwise)."""
+        windows = tuple(windows)
+        _check_windows(windows, self.nq, self.duration)
+        new = object.__new__(Trajectory)
+        for name in ("waypoints", "times", "velocities", "accelerations", "_deltas", "_inv_durations", "_boundary"):
+            object.__setattr__(new, name, getattr(self, name))
+        object.__setattr__(new, "windows", windows)
+        for cache in ("_boundary_bounds", "_power_coefficients"):  # (of the segments only)
+            if cache in self.__dict__:
+                object.__setattr__(new, cache, self.__dict__[cache])
+        return new
 
     def segment_index(self, t: np.ndarray) -> np.ndarray:
         """Index of the segment holding each time of ``t`` ``(n,)`` (clipped to the first and last segment)."""
@@ -253,29 +267,55 @@ class Trajectory:
         return self.waypoints[k], self._deltas[k], inv_T[:, None], (tt - times[k]) * inv_T
 
     def _evaluate(self, tt: np.ndarray, acceleration: bool):
-        start, delta, inv_T, tau = self._segments(tt)
-        p, dp, ddp = quintic(tau)
-        q = start + p[:, None] * delta
-        qd = (dp[:, None] * inv_T) * delta
-        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if acceleration else None
-        if self._boundary is not None:
-            c = self._boundary[self.segment_index(tt)]  # (n, 4, nq)
-            h, dh, ddh = hermite(tau)
-            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]  # before and after: at rest
-            q += np.einsum("in,nij->nj", h, c)
-            qd += np.einsum("in,nij->nj", dh, c) * inv_T * moving
-            if acceleration:
-                qdd += np.einsum("in,nij->nj", ddh, c) * (inv_T * inv_T) * moving
+        if self._boundary is not None and len(self.times) == 2:
+            q, qd, qdd = self._one_moving_segment(tt, acceleration)
+        else:
+            q, qd, qdd = self._segments_at(tt, acceleration)
         for w in self.windows:
             inside = (tt >= w.t_start) & (tt <= w.t_end)
-            b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump)
+            b, db, ddb = _bump_inside((tt - w.t_start) * (1.0 / w.period), w.bump, acceleration)
             mask = inside.astype(float)  # outside the window b = b' = 0 already; b'' of the cosine is not
             amp = w.amplitude
             q += b[:, None] * amp
             qd += (db * mask * (1.0 / w.period))[:, None] * amp
-            if acceleration:
+            if ddb is not None:
                 qdd += (ddb * mask * (1.0 / w.period**2))[:, None] * amp
         return q, qd, qdd
+
+    def _segments_at(self, tt: np.ndarray, acceleration: bool):
+        """The segments' ``(q, qd, qdd)`` at the times ``tt`` without the windows (``qdd`` None unless
+        ``acceleration``): the quintic plus, with boundary states, the Hermite terms."""
+        start, delta, inv_T, tau = self._segments(tt)
+        p, dp, ddp = quintic(tau, acceleration)
+        q = start + p[:, None] * delta
+        qd = (dp[:, None] * inv_T) * delta
+        qdd = (ddp[:, None] * (inv_T * inv_T)) * delta if ddp is not None else None
+        if self._boundary is not None:
+            c = self._boundary[self.segment_index(tt)]  # (n, 4, nq)
+            h, dh, ddh = hermite(tau, acceleration)
+            q += np.einsum("in,nij->nj", h, c)
+            moving = ((tt >= 0.0) & (tt <= self.times[-1]))[:, None]  # before and after: at rest
+            qd += np.einsum("in,nij->nj", dh, c) * inv_T * moving
+            if ddh is not None:
+                qdd += np.einsum("in,nij->nj", ddh, c) * (inv_T * inv_T) * moving
+        return q, qd, qdd
+
+    def _power(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One segment with boundary states in the power basis (:func:`~cfpath._curves.power_coefficients`),
+        computed once per trajectory."""
+        cached = self.__dict__.get("_power_coefficients")
+        if cached is None:
+            assert self._boundary is not None  # (one segment with boundary states)
+            cached = power_coefficients(self._deltas[0], self._boundary[0])
+            object.__setattr__(self, "_power_coefficients", cached)
+        return cached
+
+    def _one_moving_segment(self, tt: np.ndarray, acceleration: bool):
+        """:meth:`_segments_at` of one segment with boundary states (a plan from a moving ``start_state``): the same
+        polynomial by Horner's scheme in the power basis (:func:`~cfpath._curves.power_evaluate`; equal to
+        rounding, ~1e-15 relative, in about a third of the numpy operations: 7 % of a bench_moving first replan)."""
+        return power_evaluate(self._power(), self.waypoints[0], tt, float(self._inv_durations[0]),
+                              float(self.times[-1]), acceleration)
 
     def position(self, t: float) -> np.ndarray:
         """Joint positions at one time ``t`` [s] → ``(nq,)`` [rad]; the same as ``self(t)[0]``, several times faster."""
@@ -283,9 +323,16 @@ class Trajectory:
         t = float(t)
         k = 0 if len(times) == 2 else min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
         tau = min(max((t - times[k]) * self._inv_durations[k], 0.0), 1.0)
-        q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
-        if self._boundary is not None:
-            q = q + hermite(np.array([tau]))[0][:, 0] @ self._boundary[k]
+        if self._boundary is not None and len(times) == 2:  # (as _one_moving_segment)
+            c = self._power()[0]
+            q = c[4] * tau
+            for j in (3, 2, 1, 0):
+                q = (q + c[j]) * tau
+            q = q + self.waypoints[0]
+        else:
+            q = self.waypoints[k] + (tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))) * self._deltas[k]
+            if self._boundary is not None:
+                q = q + hermite_values(tau) @ self._boundary[k]
         for w in self.windows:
             if w.t_start <= t <= w.t_end:
                 q = q + _bump_value((t - w.t_start) / w.period, w.bump) * w.amplitude
@@ -299,70 +346,3 @@ class Trajectory:
         """
         t = sample_times(self.duration, dt)
         return (t, *self(t))
-
-    def position_range(self, t_start: float = 0.0, t_end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Rigorous bounds ``lower <= q(t) <= upper`` over ``[t_start, t_end]`` (default: the whole trajectory),
-        per joint ``(nq,)`` [rad].
-
-        Every rest-to-rest quintic segment is monotone between its end points, so the segments give the positions
-        at the interval's ends and at the via times inside it; segments with boundary velocities or accelerations add
-        a bound of their Hermite terms (:meth:`boundary_bound`); every window overlapping the interval adds its
-        deviation range ``[0, 2] · a`` (both bumps lie in [0, 2]).
-        """
-        t_end = self.duration if t_end is None else float(t_end)
-        times = self.times
-        if t_start <= 0.0 and t_end >= times[-1]:
-            q = self.waypoints
-        else:
-            inner = times[(times > t_start) & (times < t_end)]
-            start, delta, _, tau = self._segments(np.concatenate(([float(t_start), t_end], inner)))
-            q = start + quintic(tau)[0][:, None] * delta
-        lower, upper = q.min(axis=0), q.max(axis=0)
-        if self._boundary is not None:  # the boundary-state terms, bounded per segment the interval overlaps
-            first, last = self.segment_index(np.array([t_start, t_end]))
-            spread = self.boundary_bound(0)[first : last + 1].max(axis=0)
-            lower, upper = lower - spread, upper + spread
-        for w in self.windows:
-            if w.t_start <= t_end and w.t_end >= t_start:
-                deviation = 2.0 * w.amplitude
-                lower = lower + np.minimum(deviation, 0.0)
-                upper = upper + np.maximum(deviation, 0.0)
-        return lower, upper
-
-    def acceleration_bound(self) -> np.ndarray:
-        """A rigorous bound on |q̈_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s²].
-
-        The maximum of every segment's quintic term plus every window's bump term (triangle inequality).
-        Computed once per trajectory (read-only).
-        """
-        cached = self.__dict__.get("_acceleration_bound")
-        if cached is not None:
-            return cached
-        seg = np.abs(self._deltas) * QUINTIC_MAX_ACC * self._inv_durations[:, None] ** 2
-        if self._boundary is not None:
-            seg = seg + self.boundary_bound(2)
-        bound = seg.max(axis=0)
-        for w in self.windows:
-            bound = bound + w.acceleration_bound
-        bound.setflags(write=False)
-        object.__setattr__(self, "_acceleration_bound", bound)
-        return bound
-
-    def velocity_bound(self) -> np.ndarray:
-        """A rigorous bound on |q̇_j(t)| over the whole trajectory, per joint ``(nq,)`` [rad/s]."""
-        seg = np.abs(self._deltas) * QUINTIC_MAX_VEL * self._inv_durations[:, None]
-        if self._boundary is not None:
-            seg = seg + self.boundary_bound(1)
-        bound = seg.max(axis=0)
-        for w in self.windows:
-            bound = bound + np.abs(w.amplitude) * BUMP_MAX_VEL[w.bump] / w.period
-        return bound
-
-    def boundary_bound(self, order: int) -> np.ndarray:
-        """Per segment, a bound on the ``order``-th time derivative (0 … 4) of the boundary-state terms
-        ``(m, nq)`` [rad/sⁿ]; zeros for rest-to-rest segments."""
-        if self._boundary is None:
-            return np.zeros_like(self._deltas)
-        c = np.abs(self._boundary)
-        terms = c[:, [0, 2]].sum(axis=1) * HERMITE_VELOCITY_MAX[order] + c[:, [1, 3]].sum(axis=1) * HERMITE_ACCELERATION_MAX[order]
-        return terms * self._inv_durations[:, None] ** order
