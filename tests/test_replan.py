@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.replan import SafeStop, _clear_certificate, _running, observe
+from cfpath.replan import SafeStop, observe
+from cfpath.replan.replanner import _clear_certificate, _running
 
 from .test_moving import dense_moving
 
@@ -140,7 +141,7 @@ def test_the_running_reference_is_kept_only_while_it_clears_the_prediction(arm6,
 def test_widened_layouts_last_at_least_the_minimum_window():
     """Replans widen short windows about their middle, inside the trajectory, and merge the ones that then overlap;
     a layout that becomes equal to an earlier one is not tried twice."""
-    from cfpath.replan import WidenedLayouts, _widened
+    from cfpath.replan.strategy import WidenedLayouts, _widened
 
     a, b = frozenset({0}), frozenset({1})
     spans = [(0.01, 0.02, a, 0.02), (2.0, 1.0, b, 2.5), (2.9, 0.05, a, 2.92)]

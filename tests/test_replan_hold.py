@@ -11,7 +11,8 @@ import pytest
 
 import cfpath
 from cfpath.geometry.moving import drift, shifted
-from cfpath.replan import _Certified, observe
+from cfpath.replan import observe
+from cfpath.replan.hold import _Certified
 
 from .test_moving import dense_moving
 
@@ -145,7 +146,7 @@ def test_the_per_interval_hold_rule_is_sound_and_holds_more(arm6, certified_plan
     """The certificate's samples kept on the plan give a bound per interval: each is below a dense independent
     distance inside its interval; with them the hold rule (each interval's bound less the centre gap there) holds
     seeded velocity perturbations that the whole-piece rule refuses, and a dense Coal check agrees with every hold."""
-    from cfpath.replan import _intervals
+    from cfpath.replan.hold import _intervals
 
     plan = certified_plan
     times, lower = _intervals(plan, 0.0)

@@ -1,4 +1,4 @@
-"""The distance models a replanner builds once and re-poses every period (:mod:`cfpath.replan_model`): a plan on a
+"""The distance models a replanner builds once and re-poses every period (:mod:`cfpath.replan.models`): a plan on a
 re-posed model is bitwise the plan on a new scene of the same obstacles, whatever the models served before."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 
 import cfpath
 from cfpath.geometry.distance import DistanceModel
-from cfpath.replan_model import ReplanModels
+from cfpath.replan.models import ReplanModels
 
 GOAL = np.array([1.2, 0.4, 1.9, 0.0, 0.5, 0.0])
 T = 5.0

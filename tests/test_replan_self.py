@@ -1,5 +1,5 @@
 """Replans planned against the obstacles alone with their self-collision clearance certified apart
-(:mod:`cfpath.replan_self`), checked against plain Coal queries on dense samples (tests/independent.py)."""
+(:mod:`cfpath.replan.self_check`), checked against plain Coal queries on dense samples (tests/independent.py)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 import cfpath
 from cfpath.model.collision import DEFAULT_SELF_CLEARANCE
-from cfpath.replan_self import SelfCheck
+from cfpath.replan.self_check import SelfCheck
 
 from .independent import dense_moving_distances, dense_self_distances
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.replan_strategy import WarmStart
+from cfpath.replan.strategy import WarmStart
 
 from .test_moving import dense_moving
 from .test_replan import crossing  # noqa: F401  (the fixture)

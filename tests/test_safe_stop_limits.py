@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.splice import STOP_LADDER, SafeStop, safe_stop
+from cfpath.replan.splice import STOP_LADDER, SafeStop, safe_stop
 
 
 def fd_peaks(stop: SafeStop, n: int = 40001) -> tuple[np.ndarray, np.ndarray]:

@@ -24,9 +24,9 @@ from .io.save import save
 from .io.scenario import Scenario, load_scenario
 from .planner import Plan, plan
 from .replan import Replanner, ReplanReport, Sensing
+from .replan.splice import Spliced, splice
 from .robot import ROBOT_NAMES, Robot, load_robot
 from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
-from .splice import Spliced, splice
 from .study import Study, load_study, sweep
 from .target import Rendezvous, TargetMotion, rendezvous
 from .trajectory import Trajectory, Window, paper_amplitude

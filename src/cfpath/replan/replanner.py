@@ -12,19 +12,19 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
    planned with (per obstacle, over the rest of it) less how far the new prediction moves any obstacle point from
    where the certified one put it (:func:`cfpath.geometry.moving.drift`, no distance query) is still at least the
    clearance, over the whole rest or on every interval of the certificate (its bound there less the drift there:
-   :mod:`cfpath.replan_hold`). The initial plan is never held this way (its certificate may be of another scene than
+   :mod:`cfpath.replan.hold`). The initial plan is never held this way (its certificate may be of another scene than
    ``plan.scene``, e.g. the obstacle frozen where it is at t = 0).
 4. Otherwise **replan** from the *desired* state at t_k (``start_state``, the running reference's q, q̇, q̈) to the
    plan's goal, arriving at the plan's arrival time (at least ``min_duration`` later), on the prediction
    (``t0 = t_k``), with the smooth bump and windows at least ``min_window`` long (:class:`WidenedLayouts`), against
-   the obstacles alone with its self clearance certified apart (:mod:`cfpath.replan_self`), and **splice** it on
+   the obstacles alone with its self clearance certified apart (:mod:`cfpath.replan.self_check`), and **splice** it on
    (:func:`cfpath.splice`: no jump in q, q̇, q̈).
 5. If the replan fails, the running reference is kept while it still holds the clearance against the new prediction
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
    the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero, so velocities only
    shrink and the positions stay on the path, inside the joint limits it kept; the stop takes the shortest
    duration from ``stop_time`` [s] on that keeps the acceleration limits, and the jerk limits on a C² reference:
-   :func:`cfpath.splice.safe_stop`).
+   :func:`cfpath.replan.splice.safe_stop`).
 
 The desired state never depends on the plant's measured state, so the replanner runs ahead of the integration,
 causally (replan k uses only observations up to t_k): the rollout then tracks the spliced reference. Counted and
@@ -41,172 +41,23 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
-from ._validate import positive
-from .certify import Certificate, certify
-from .errors import PlanningError
-from .geometry.moving import Linear, Waypoints
-from .planning.strategy import DEFAULT_STRATEGY, Strategy
-from .replan_hold import _Certified, _intervals
-from .replan_model import ReplanModels
-from .replan_self import SelfCheck
-from .replan_strategy import WarmStart, WidenedLayouts, _widened  # noqa: F401  (_widened: tests)
-from .scene import Scene
+from .._validate import positive
+from ..certify import Certificate, certify
+from ..errors import PlanningError
+from ..planning.strategy import DEFAULT_STRATEGY, Strategy
+from ..scene import Scene
+from ..timing import acceleration_jumps
+from ..trajectory import Trajectory
+from .hold import _Certified, _intervals
+from .models import ReplanModels
+from .report import ReplanEvent, ReplanReport
+from .self_check import SelfCheck
+from .sensing import Sensing, _observed
 from .splice import SafeStop, Spliced, safe_stop, splice
-from .timing import acceleration_jumps
-from .trajectory import Trajectory
+from .strategy import WarmStart, WidenedLayouts
 
-__all__ = ["ReplanEvent", "ReplanReport", "Replanner", "SafeStop", "Sensing", "WidenedLayouts", "observe"]
-
-#: [s] step of the central differences that give an observed obstacle's velocity
-_DIFFERENCE_STEP = 1e-4
-
-
-@dataclass(frozen=True)
-class Sensing:
-    """How the obstacles are observed: the true state plus noise, late.
-
-    Attributes:
-        position_noise: Standard deviation of the observed centre, per axis [m].
-        velocity_noise: Standard deviation of the observed velocity, per axis [m/s].
-        latency: Age of an observation when it is used [s].
-        seed: Seed of the noise (required when any noise is non-zero).
-    """
-
-    position_noise: float = 0.0
-    velocity_noise: float = 0.0
-    latency: float = 0.0
-    seed: int | None = None
-
-    def __post_init__(self) -> None:
-        for name, unit in (("position_noise", "m"), ("velocity_noise", "m/s"), ("latency", "s")):
-            object.__setattr__(self, name, positive(getattr(self, name), f"Sensing.{name}", unit, allow_zero=True))
-        if (self.position_noise or self.velocity_noise) and self.seed is None:
-            raise ValueError("Sensing with noise needs an explicit seed (pass seed=<int>) so replans are reproducible")
-
-
-def observe(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator | None,
-            horizon: float | None = None) -> Scene:
-    """The predicted scene from observing ``scene`` at time ``t`` [s], on a clock that starts at ``t`` (its time
-    0 is ``t``).
-
-    Each moving obstacle's pose and velocities at ``t − latency`` (central differences of its true motion), with
-    noise, extrapolated at constant velocity (for ``horizon`` [s] after the observation, then held, if given).
-    """
-    return Scene(_observed(scene, t, sensing, rng, horizon), allowed=scene.allowed)
-
-
-def _observed(scene: Scene, t: float, sensing: Sensing, rng: np.random.Generator | None,
-              horizon: float | None) -> list:
-    """The obstacles of :func:`observe`'s scene."""
-    seen = t - sensing.latency
-    obstacles = []
-    for ob in scene.obstacles:
-        true_motion = getattr(ob, "motion", None)
-        if true_motion is None:
-            obstacles.append(ob)
-            continue
-        h = _DIFFERENCE_STEP
-        base = ob.placement()  # (as placement_at, the obstacle's pose built once)
-        before, now, after = (true_motion.placement(base, float(seen + s)) for s in (-h, 0.0, h))
-        v = (after.translation - before.translation) / (2.0 * h)
-        w = pin.log3(after.rotation @ before.rotation.T) / (2.0 * h)
-        centre = np.array(now.translation)
-        if rng is not None:
-            centre = centre + rng.normal(0.0, sensing.position_noise, 3) if sensing.position_noise else centre
-            v = v + rng.normal(0.0, sensing.velocity_noise, 3) if sensing.velocity_noise else v
-        rotation = now.rotation
-        if horizon is None or np.linalg.norm(w) > 0.0:
-            # the pose at time 0 (= t) that moves through the observation (at −latency) at constant velocity
-            motion: Linear | Waypoints = Linear(velocity=v, angular_velocity=w)
-            pose = motion.placement(pin.SE3(rotation, centre), sensing.latency)
-        else:
-            lag = -sensing.latency
-            motion = Waypoints(np.array([lag, lag + horizon]), np.array([centre, centre + v * horizon]))
-            pose = pin.SE3(rotation, centre)
-        changes: dict = {"center": np.array(pose.translation), "motion": motion}
-        if "rpy" in ob.__dict__:
-            changes["rpy"] = np.array(pin.rpy.matrixToRpy(pose.rotation))
-        obstacles.append(dataclasses.replace(ob, **changes))
-    return obstacles
-
-
-@dataclass(frozen=True)
-class ReplanEvent:
-    """One replanning period.
-
-    Attributes:
-        t: Time on the plan's clock [s].
-        outcome: ``"replanned"``, ``"held"`` (no replan: the running reference's certificate still holds against the
-            new prediction), ``"kept"`` (replan failed, the running reference still clears the prediction),
-            ``"stopped"`` (replan failed and the reference does not clear it: safe stop) or ``"idle"`` (too close
-            to the arrival time to replan: the reference is kept).
-        wall_time: Wall time of the replan (planning and checks) [s].
-        detail: The planning error's message for failures, else "".
-        cpu_time: CPU time of this process during the replan [s] (``time.process_time``: unlike the wall time, it
-            does not count time other processes held the CPU).
-
-    (``"stopping"``: a replan failed while a safe stop runs; the stop goes on.)
-    """
-
-    t: float
-    outcome: str
-    wall_time: float
-    detail: str = ""
-    cpu_time: float = 0.0
-
-
-@dataclass(frozen=True)
-class ReplanReport:
-    """What the replanner did (``rollout.replan``).
-
-    Attributes:
-        events: Every period's :class:`ReplanEvent`.
-        trajectory: The spliced reference the rollout tracked.
-        setup_time: Wall time of the set-up before the first period [s]: the distance models of the robot among
-            the obstacles (:class:`~cfpath.replan_model.ReplanModels`), which every period's replan re-poses
-            instead of building; not in any period's time.
-        setup_cpu: CPU time of that set-up [s].
-    """
-
-    events: tuple[ReplanEvent, ...]
-    trajectory: object = field(repr=False)
-    setup_time: float = 0.0
-    setup_cpu: float = 0.0
-
-    @property
-    def replans(self) -> int:
-        """Successful replans."""
-        return sum(e.outcome == "replanned" for e in self.events)
-
-    @property
-    def held(self) -> int:
-        """Periods whose running reference was still certified against the new prediction (no replan needed)."""
-        return sum(e.outcome == "held" for e in self.events)
-
-    @property
-    def failures(self) -> int:
-        """Replans that failed (kept or stopped)."""
-        return sum(e.outcome in ("kept", "stopped", "stopping") for e in self.events)
-
-    @property
-    def stops(self) -> int:
-        """Safe stops."""
-        return sum(e.outcome == "stopped" for e in self.events)
-
-    @property
-    def kept(self) -> int:
-        """Failed replans whose running reference still held the clearance."""
-        return sum(e.outcome == "kept" for e in self.events)
-
-    def replan_time(self, percentile: float, *, cpu: bool = False, planned: bool = False) -> float:
-        """A percentile of the wall times [s] of the periods that were not idle (held ones included: the time the
-        period's check took; CPU times with ``cpu``; NaN if none ran). ``planned``: only the periods that ran a
-        plan (replanned, kept or stopped: not held), whose time a held majority hides from the percentiles."""
-        skip = ("idle", "held") if planned else ("idle",)
-        times = [e.cpu_time if cpu else e.wall_time for e in self.events if e.outcome not in skip]
-        return float(np.percentile(times, percentile)) if times else math.nan
+__all__ = ["Replanner"]
 
 
 @dataclass(frozen=True)
@@ -221,8 +72,8 @@ class Replanner:
         clearance: d0 of the replans [m]; default the plan's.
         min_duration: Shortest replan [s]; with less time left before the arrival, the reference is kept.
         stop_time: Shortest safe stop [s]: a stop takes the shortest of ``stop_time`` ×
-            :data:`cfpath.splice.STOP_LADDER` that keeps the robot's acceleration limits (and jerk limits on a C²
-            reference), :func:`cfpath.splice.safe_stop`; the event's detail says how long it took.
+            :data:`cfpath.replan.splice.STOP_LADDER` that keeps the robot's acceleration limits (and jerk limits on a C²
+            reference), :func:`cfpath.replan.splice.safe_stop`; the event's detail says how long it took.
         strategy: The planner's strategy for replans (default cfpath's; ``Strategy(rescue=None)`` skips the rescue
             pass, which can take ~10× longer, but then more replans fail: measured on bench_moving, one of 100
             scenes then stopped the arm in the obstacle's way, which a safe stop cannot prevent).
@@ -235,11 +86,11 @@ class Replanner:
             module docstring); False: replan every period (each replan re-optimises the windows from the current
             state, which can lower the energy, at a full plan's cost every period).
         warm_start: Start each replan's window solver from the last replan's amplitude of the window it overlaps
-            most (:class:`~cfpath.replan_strategy.WarmStart`; the replans stay a function of the observations);
+            most (:class:`~cfpath.replan.strategy.WarmStart`; the replans stay a function of the observations);
             False: from zero.
         margin: Replan at ``clearance + margin`` [m], at the clearance if that fails; held at the clearance.
         split_self: Plan each replan against the obstacles alone and certify its self-collision clearance apart
-            (:mod:`cfpath.replan_self`), with the self pairs in the plan only where that certificate falls short or
+            (:mod:`cfpath.replan.self_check`), with the self pairs in the plan only where that certificate falls short or
             the plan fails; False: every replan with the self pairs (:func:`cfpath.plan`'s default).
     """
 
@@ -275,7 +126,7 @@ class Replanner:
     def run(self, plan, until: float) -> ReplanReport:
         """Replan ``plan`` (a :class:`cfpath.Plan`) every period from ``period`` to ``until`` [s]; the report's
         ``trajectory`` is the spliced reference."""
-        from .planning.plan import plan as make_plan
+        from ..planning.plan import plan as make_plan
 
         robot, truth, goal = plan.robot, plan.scene, plan.goal
         clearance = plan.clearance if self.clearance is None else self.clearance
@@ -347,7 +198,7 @@ class Replanner:
                 self_check: SelfCheck | None = None):
         """The replan from ``state``: at ``clearance + margin``, and if that fails (with a margin), at
         ``clearance``; each against the obstacles alone first, its self clearance certified apart by
-        ``self_check`` (:mod:`cfpath.replan_self`), with the self pairs where that fails."""
+        ``self_check`` (:mod:`cfpath.replan.self_check`), with the self pairs where that fails."""
         options = {"start_state": state, "bump_kind": "smooth", "strategy": strategy, "tolerance": self.tolerance,
                    "certificate_tolerance": self.certificate_tolerance}
 
@@ -380,7 +231,7 @@ def _end(piece: tuple[object, float], arrival: float) -> float:
 def _stop(robot, reference, piece: tuple[object, float], t_k: float, minimum: float) -> tuple[SafeStop, float]:
     """The shortest safe stop of ``reference`` from ``t_k`` of at least ``minimum`` [s] within ``robot``'s
     acceleration limits, and its jerk limits too where the running piece is C² (no cosine window: a cosine edge's
-    acceleration jump has no finite jerk to keep), :func:`cfpath.splice.safe_stop`."""
+    acceleration jump has no finite jerk to keep), :func:`cfpath.replan.splice.safe_stop`."""
     running = piece[0]
     smooth = isinstance(running, Trajectory) and not np.any(acceleration_jumps(running) > 0.0)
     return safe_stop(reference, t_k, minimum, robot.acceleration_limit, robot.jerk_limit if smooth else None)

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .certify import _DISTANCE_ACCURACY as DISTANCE_ACCURACY
-from .geometry.moving import centre_gaps, drift, shifted
-from .scene import Scene
+from ..certify import _DISTANCE_ACCURACY as DISTANCE_ACCURACY
+from ..geometry.moving import centre_gaps, drift, shifted
+from ..scene import Scene
 
 __all__: list[str] = []
 

@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import time
 
-from .geometry.distance import DistanceModel
-from .geometry.moving import MovingColumn
-from .replan_self import SelfCheck
-from .robot import Robot
-from .scene import Scene
+from ..geometry.distance import DistanceModel
+from ..geometry.moving import MovingColumn
+from ..robot import Robot
+from ..scene import Scene
+from .self_check import SelfCheck
 
 __all__ = ["ReplanModels"]
 
@@ -37,7 +37,7 @@ class ReplanModels:
             predictions of it re-pose) and the allowed contacts.
 
     Attributes:
-        self_check: The self-collision certificate of the replans (:class:`~cfpath.replan_self.SelfCheck`: the
+        self_check: The self-collision certificate of the replans (:class:`~cfpath.replan.self_check.SelfCheck`: the
             robot's self pairs alone), built with the models.
         setup_time: Wall time of building the models [s].
         setup_cpu: CPU time of building them [s].
@@ -51,7 +51,7 @@ class ReplanModels:
         self._allowed = template.allowed
         self._obstacles = template.obstacles
         self._models = {False: template.distance_model(robot), True: template.distance_model(robot, self_collision=True)}
-        self.self_check = SelfCheck(robot)  # the replans' self-collision certificate (:mod:`cfpath.replan_self`)
+        self.self_check = SelfCheck(robot)  # the replans' self-collision certificate (:mod:`cfpath.replan.self_check`)
         self._posed: Scene | None = None
         self.setup_time = time.perf_counter() - begin
         self.setup_cpu = time.process_time() - begin_cpu

@@ -18,11 +18,11 @@ import dataclasses
 
 import numpy as np
 
-from .certify import certificate_from, sample_distances
-from .geometry.distance import DistanceModel
-from .model.collision import DEFAULT_SELF_CLEARANCE
-from .robot import Robot
-from .scene import Scene
+from ..certify import certificate_from, sample_distances
+from ..geometry.distance import DistanceModel
+from ..model.collision import DEFAULT_SELF_CLEARANCE
+from ..robot import Robot
+from ..scene import Scene
 
 __all__ = ["SelfCheck"]
 
