@@ -21,7 +21,7 @@ import traceback
 import warnings
 from pathlib import Path
 
-from cfpath.limit_check import MotionLimitWarning
+from cfpath.trajectory.limit_check import MotionLimitWarning
 
 ORDER = ("dynamics", "control", "planner", "peers", "sweep", "timing")
 

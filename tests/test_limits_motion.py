@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import cfpath
-import cfpath.limit_check as limit_check
-from cfpath._motion import nominal_peaks, sampled_motion_peaks
+import cfpath.trajectory.limit_check as limit_check
 from cfpath.planning.window import WindowProblem
 from cfpath.trajectory import Trajectory, Window
+from cfpath.trajectory._motion import nominal_peaks, sampled_motion_peaks
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks._tasks import random_scene
@@ -42,9 +42,9 @@ def fd_jerk(traj: Trajectory, h: float = 2e-3) -> np.ndarray:
 
 
 def analytic_peaks(traj: Trajectory, n: int = 200001) -> tuple[np.ndarray, np.ndarray]:
-    """max |q̈| and |q⃛| per joint from cfpath.timing.derivatives (its own closed forms) on a dense grid plus both
+    """max |q̈| and |q⃛| per joint from cfpath.trajectory.timing.derivatives (its own closed forms) on a dense grid plus both
     sides of every via and window edge (where finite differences smooth a jump out): the peaks a bound must reach."""
-    from cfpath.timing import derivatives
+    from cfpath.trajectory.timing import derivatives
 
     edges = [*traj.times[1:-1], *(e for w in traj.windows for e in (w.t_start, w.t_end))]
     t = np.concatenate([np.linspace(0.0, traj.duration, n), *[[e - 1e-12, e + 1e-12] for e in edges]])

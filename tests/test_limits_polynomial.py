@@ -10,8 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 
 import cfpath
-from cfpath._motion import _BASIS
 from cfpath.planning.limits import _unit_roots, polynomial_excess
+from cfpath.trajectory._motion import _BASIS
 
 
 def reference_excess(robot, traj):

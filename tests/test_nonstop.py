@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cfpath import timing
-from cfpath.trajectory import Trajectory, Window
+from cfpath.trajectory import Trajectory, Window, timing
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ import pytest
 
 import cfpath
 from cfpath.io.scenario import parse_scenario
-from cfpath.timing import scaled
+from cfpath.trajectory.timing import scaled
 
 from .independent import dense_distances
 
@@ -110,8 +110,8 @@ def test_generic_default_limits_are_enforced_like_given_ones(ur5, monkeypatch):
     the quintic's analytic peaks (10/√3 Δ/T² and 60 Δ/T³). With ``ENFORCE_DEFAULTS`` off they are reported instead:
     one MotionLimitWarning per robot and limit kind (not one per plan of a loop), the numbers as its attributes;
     given limits (with_limits, a scenario's [limits]) are enforced either way."""
-    import cfpath.limit_check as limit_check
-    from cfpath.limit_check import MotionLimitWarning, motion_limit_check
+    import cfpath.trajectory.limit_check as limit_check
+    from cfpath.trajectory.limit_check import MotionLimitWarning, motion_limit_check
 
     start, goal = ur5.home, ur5.home + np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0])
     acc, jerk = 1.2 * 10.0 / math.sqrt(3.0), 1.2 * 60.0  # in 1 s
@@ -278,8 +278,8 @@ def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
 def test_retimed_refuses_moving_obstacles(arm6):
     """The same drifting ball: the plan at the reference duration clears it; its path re-timed by TOPP-RA (faster)
     reaches the ball while it is still there (checked densely, independently), so Plan.retimed() refuses."""
-    from cfpath.retime import retime
-    from cfpath.timing import JointLimits
+    from cfpath.trajectory.retime import retime
+    from cfpath.trajectory.timing import JointLimits
 
     from .test_moving import dense_moving
 

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import cfpath
-from cfpath import retime, timing
+from cfpath.trajectory import retime, timing
 
 from .independent import dense_distances
 

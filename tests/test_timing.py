@@ -1,4 +1,4 @@
-"""Uniform time scaling, limits against the scale factor, shortest and least-energy durations (cfpath.timing).
+"""Uniform time scaling, limits against the scale factor, shortest and least-energy durations (cfpath.trajectory.timing).
 
 Checked against independent math: the chain rule on a re-evaluated trajectory, finite differences of the
 acceleration for the jerk, RNEA torques on a dense grid of the scaled trajectory, and an energy integral computed
@@ -11,8 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cfpath import timing
-from cfpath.trajectory import Trajectory, Window
+from cfpath.trajectory import Trajectory, Window, timing
 
 
 @pytest.fixture(scope="module")

@@ -1,12 +1,12 @@
 """Joint position, velocity, acceleration and jerk limit checks with rigorous allowances between samples.
 
-Acceleration and jerk limits are checked where they are enforced (:func:`cfpath.limit_check.enforced`: given ones,
-and the generic defaults unless :data:`cfpath.limit_check.ENFORCE_DEFAULTS` is off, when a plan that exceeds one
+Acceleration and jerk limits are checked where they are enforced (:func:`cfpath.trajectory.limit_check.enforced`: given ones,
+and the generic defaults unless :data:`cfpath.trajectory.limit_check.ENFORCE_DEFAULTS` is off, when a plan that exceeds one
 warns instead). The jerk is checked on C² trajectories only (quintic segments, smooth bumps, non-stop vias): the
 paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are checked against
 the acceleration limit instead (the acceleration is taken on both sides of every window edge). The optimised windows'
 own terms (:func:`window_motion_excess`) make the check of an amplitude from the box exact in the sense that it
-passes by construction (see :mod:`cfpath._motion`).
+passes by construction (see :mod:`cfpath.trajectory._motion`).
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ import itertools
 
 import numpy as np
 
-from .._motion import _BASIS, nominal_peaks, sampled_motion_peaks
 from ..errors import PlanningError
-from ..limit_check import enforced, warn_default_limits
 from ..robot import Robot
-from ..timing import _bounds, acceleration_jumps
 from ..trajectory import Trajectory
+from ..trajectory._motion import _BASIS, nominal_peaks, sampled_motion_peaks
+from ..trajectory.limit_check import enforced, warn_default_limits
+from ..trajectory.timing import _bounds, acceleration_jumps
 
 __all__ = ["check_limits", "check_motion_limits", "limit_excess", "motion_excess",
            "polynomial_excess", "window_limit_excess", "window_motion_excess"]
@@ -136,9 +136,9 @@ def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[
     ``None`` when a cosine window makes it unbounded).
 
     First the analytic bounds of the whole trajectory (triangle inequality over segments and windows); where they
-    exceed a limit, the exact peaks of a trajectory without windows (:func:`~cfpath._motion.nominal_peaks`),
+    exceed a limit, the exact peaks of a trajectory without windows (:func:`~cfpath.trajectory._motion.nominal_peaks`),
     or sampled maxima with windows (both sides of every via and window edge) plus the allowance between samples
-    (:func:`~cfpath._motion.sampled_motion_peaks`).
+    (:func:`~cfpath.trajectory._motion.sampled_motion_peaks`).
     """
     acc, jerk = _bound_excess(robot, traj)
     if acc.max() > 0.0 or (jerk is not None and jerk.max() > 0.0):
@@ -186,9 +186,9 @@ def window_motion_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
 
 def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = True, problems=()) -> None:
     """Raise PlanningError (``constraint="acceleration_limit"`` or ``"jerk_limit"``, ``amount`` the excess) if the
-    trajectory may exceed an enforced acceleration or (``jerk``) jerk limit (:func:`cfpath.limit_check.enforced`;
+    trajectory may exceed an enforced acceleration or (``jerk``) jerk limit (:func:`cfpath.trajectory.limit_check.enforced`;
     see the module docstring). A final check (``jerk``) warns where it exceeds a limit that is reported only
-    (:func:`cfpath.limit_check.warn_default_limits`). ``problems``: the optimised windows' problems, if any
+    (:func:`cfpath.trajectory.limit_check.warn_default_limits`). ``problems``: the optimised windows' problems, if any
     (:func:`window_motion_excess`)."""
     check_acc, check_jerk = enforced(robot)
     if jerk and not (check_acc and check_jerk):

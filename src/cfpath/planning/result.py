@@ -8,10 +8,10 @@ from typing import Literal
 import numpy as np
 
 from ..certify import Certificate, DistanceSamples
-from ..limit_check import MotionLimitCheck, motion_limit_check
 from ..robot import Robot
 from ..scene import Scene
 from ..trajectory import Trajectory, Window
+from ..trajectory.limit_check import MotionLimitCheck, motion_limit_check
 from .duration import EnergyCurve, RetimedPlan, retimed_plan
 
 __all__ = ["Plan"]
@@ -84,7 +84,7 @@ class Plan:
     def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
                 effort_margin: float = 0.0) -> RetimedPlan:
         """The same path re-timed time-optimally by TOPP-RA within the velocity, acceleration and (``effort``)
-        effort limits (:func:`cfpath.retime.retime`): the configurations are those of this plan, so its clearance
+        effort limits (:func:`cfpath.trajectory.retime.retime`): the configurations are those of this plan, so its clearance
         certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`.
 
         Raises:
@@ -101,7 +101,7 @@ class Plan:
     @property
     def limit_check(self) -> MotionLimitCheck:
         """The trajectory's peak acceleration and jerk per joint against the robot's limits, and which of them are
-        enforced (given limits) or only reported (the generic defaults); see :mod:`cfpath.limit_check`."""
+        enforced (given limits) or only reported (the generic defaults); see :mod:`cfpath.trajectory.limit_check`."""
         return motion_limit_check(self.robot, self.trajectory)
 
     @property

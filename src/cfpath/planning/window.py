@@ -7,12 +7,12 @@ import math
 
 import numpy as np
 
-from .._motion import BUMP_DERIVATIVE_MAX, WindowMotion
-from ..limit_check import enforced
 from ..robot import Robot
 from ..scene import Scene
-from ..timing import _bounds
-from ..trajectory import BUMP_MAX_ACC, Bump, Trajectory, _bump_value, bump
+from ..trajectory._motion import BUMP_DERIVATIVE_MAX, WindowMotion
+from ..trajectory.limit_check import enforced
+from ..trajectory.timing import _bounds
+from ..trajectory.trajectory import BUMP_MAX_ACC, Bump, Trajectory, _bump_value, bump
 from .encounters import lower_bounds_at
 
 __all__ = ["Candidate", "WindowProblem", "amplitude_box", "box_side", "candidate_pairs"]
@@ -74,7 +74,7 @@ class WindowProblem:
     @property
     def motion(self) -> WindowMotion:
         """The window's acceleration (and, smooth bump, jerk) terms on the fine grid plus the via times inside it
-        (:class:`~cfpath._motion.WindowMotion`; computed once, like the box)."""
+        (:class:`~cfpath.trajectory._motion.WindowMotion`; computed once, like the box)."""
         if self._motion is None:
             self._motion = WindowMotion.of(self.nominal, self.t_s, self.period, self.bump_kind, len(self.b_fine))
         return self._motion
@@ -258,12 +258,12 @@ def amplitude_box(problem: WindowProblem) -> tuple[np.ndarray, np.ndarray]:
     ``q⃛_nom(t) + b⁽³⁾(t)/T'³ a``, so on the fine grid they become a box per joint. Between grid samples (spacing h)
     a position can exceed its sampled value by ``A h² / 8`` and a velocity by ``A h / 2``, with ``A = A_nom + |a| β``
     the acceleration bound (β = max|b⁽²⁾| / T'²); the acceleration and jerk by the next-but-one derivative's bound
-    times ``h² / 8`` (:class:`~cfpath._motion.WindowMotion`, whose grid also holds the via times inside the
+    times ``h² / 8`` (:class:`~cfpath.trajectory._motion.WindowMotion`, whose grid also holds the via times inside the
     window). Keeping those allowances too makes every amplitude in the box pass the final limit checks
     (:func:`~cfpath.planning.limits.window_limit_excess`, :func:`~cfpath.planning.limits.window_motion_excess`).
     The cosine bump's acceleration jumps at the window edges are the acceleration samples at the grid's ends; its
     jerk is unbounded and no jerk limit applies (see :mod:`cfpath.planning.limits`). The acceleration and jerk
-    limits bound the box where they are enforced (:func:`cfpath.limit_check.enforced`).
+    limits bound the box where they are enforced (:func:`cfpath.trajectory.limit_check.enforced`).
     """
     robot = problem.robot
     b, q = problem.b_fine, problem.q_fine

@@ -47,8 +47,8 @@ from ..certify import Certificate, certify
 from ..errors import PlanningError
 from ..planning.strategy import DEFAULT_STRATEGY, Strategy
 from ..scene import Scene
-from ..timing import acceleration_jumps
 from ..trajectory import Trajectory
+from ..trajectory.timing import acceleration_jumps
 from .hold import _Certified, _intervals
 from .models import ReplanModels
 from .report import ReplanEvent, ReplanReport

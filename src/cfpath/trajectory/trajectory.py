@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InvalidArgument
 from ._curves import BUMP_MAX_ACC as BUMP_MAX_ACC  # re-exported (cfpath.planning.window bounds accelerations with it)
 from ._curves import (
     Bump,
@@ -50,7 +51,6 @@ from ._curves import (
     sample_times,
 )
 from ._trajectory_bounds import _Bounds
-from .errors import InvalidArgument
 
 __all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
 
@@ -301,7 +301,7 @@ class Trajectory(_Bounds):
         return q, qd, qdd
 
     def _power(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One segment with boundary states in the power basis (:func:`~cfpath._curves.power_coefficients`),
+        """One segment with boundary states in the power basis (:func:`~cfpath.trajectory._curves.power_coefficients`),
         computed once per trajectory."""
         cached = self.__dict__.get("_power_coefficients")
         if cached is None:
@@ -312,7 +312,7 @@ class Trajectory(_Bounds):
 
     def _one_moving_segment(self, tt: np.ndarray, acceleration: bool):
         """:meth:`_segments_at` of one segment with boundary states (a plan from a moving ``start_state``): the same
-        polynomial by Horner's scheme in the power basis (:func:`~cfpath._curves.power_evaluate`; equal to
+        polynomial by Horner's scheme in the power basis (:func:`~cfpath.trajectory._curves.power_evaluate`; equal to
         rounding, ~1e-15 relative, in about a third of the numpy operations: 7 % of a bench_moving first replan)."""
         return power_evaluate(self._power(), self.waypoints[0], tt, float(self._inv_durations[0]),
                               float(self.times[-1]), acceleration)

@@ -26,8 +26,8 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidArgument
-from .robot import Robot
+from ..errors import InvalidArgument
+from ..robot import Robot
 from .trajectory import Trajectory, Window
 
 __all__ = [

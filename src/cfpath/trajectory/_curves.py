@@ -11,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import InvalidArgument
+from ..errors import InvalidArgument
 
 __all__ = ["BUMP_MAX_ACC", "BUMP_MAX_VEL", "HERMITE_ACCELERATION_MAX", "HERMITE_VELOCITY_MAX", "POWER_BASIS",
            "QUINTIC_MAX_ACC", "QUINTIC_MAX_VEL", "Bump", "Window", "bump", "hermite", "hermite_values",

@@ -21,9 +21,9 @@ Which acceleration and jerk limits hold on a plan of a given duration:
   :meth:`cfpath.Plan.retimed` time the path within the same limits.
 
 :func:`motion_limit_check` gives the peaks against the limits of any trajectory (``plan.limit_check``, report.json
-``motion_limits``): exact for polynomial segments without windows (:func:`cfpath._motion.nominal_peaks`), else
+``motion_limits``): exact for polynomial segments without windows (:func:`cfpath.trajectory._motion.nominal_peaks`), else
 rigorous upper bounds (sampled maxima on both sides of every via and window edge, plus the next-but-one derivative's
-bound times ``h² / 8``, :func:`cfpath._motion.sampled_motion_peaks`). The jerk is reported for C² trajectories only:
+bound times ``h² / 8``, :func:`cfpath.trajectory._motion.sampled_motion_peaks`). The jerk is reported for C² trajectories only:
 the paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are part of the
 acceleration peak instead.
 """
@@ -39,8 +39,8 @@ from types import FrameType
 
 import numpy as np
 
+from ..robot import Robot
 from ._motion import nominal_peaks, sampled_motion_peaks
-from .robot import Robot
 from .timing import _bounds, acceleration_jumps
 from .trajectory import Trajectory
 
@@ -54,7 +54,7 @@ ENFORCE_DEFAULTS = True
 #: relative slack before a peak counts as above its limit (round-off)
 _SLACK = 1e-9
 #: cfpath's own source folder: warnings point at the first caller outside it
-_PACKAGE = str(Path(__file__).resolve().parent)
+_PACKAGE = str(Path(__file__).resolve().parents[1])
 
 
 def _caller_level() -> int:
