@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 import cfpath
-from cfpath.demo import demo_scenarios
+from cfpath.cli.demo import demo_scenarios
 from cfpath.io.pipeline import run
 
 try:  # run as `python -m benchmarks readme` or as a script

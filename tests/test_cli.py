@@ -18,6 +18,7 @@ import pytest
 
 import cfpath
 from cfpath import cli
+from cfpath.cli import commands as cli_commands  # the module whose functions read _save (patched below)
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -101,13 +102,13 @@ def run_cli(capsys, *args: str) -> tuple[int, list[str], str]:
 def test_plan_writes_csv_at_the_chosen_rate_and_the_table_first(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     printed_before_writing = []
-    real_save = cli._save
+    real_save = cli_commands._save
 
     def save(*args, **kwargs):
         printed_before_writing.append(capsys.readouterr())
         return real_save(*args, **kwargs)
 
-    monkeypatch.setattr(cli, "_save", save)
+    monkeypatch.setattr(cli_commands, "_save", save)
     code, err, _ = run_cli(capsys, "plan", str(EXAMPLES / "ur5_payload.toml"), "--out", "ur5", "--no-figures",
                              "--csv-rate", "0")
     assert code == 0, err

@@ -16,7 +16,7 @@ import pytest
 
 import cfpath
 from cfpath import cli, viz
-from cfpath.demo import MOVING_SCENARIO, frozen
+from cfpath.cli.demo import MOVING_SCENARIO, frozen
 from cfpath.io.scenario import load_scenario, parse_scenario
 from cfpath.viz.controls import REPLAY_NODE, REPLAY_PROPERTY
 

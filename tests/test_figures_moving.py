@@ -12,7 +12,7 @@ import pytest
 
 import cfpath
 from cfpath import figures
-from cfpath.demo import MOVING_SCENARIO, frozen
+from cfpath.cli.demo import MOVING_SCENARIO, frozen
 from cfpath.figures.common import _closest_approach
 from cfpath.figures.path import _path_data
 from cfpath.figures.workspace import split_obstacles, workspace

@@ -96,7 +96,7 @@ def test_unreadable_and_malformed_files(tmp_path):
 
 @pytest.mark.parametrize("label", ["paper_fixed", "paper_optimised", "three_obstacles"])
 def test_demo_scenarios_equal_the_example_files(label):
-    from cfpath.demo import demo_scenarios
+    from cfpath.cli.demo import demo_scenarios
 
     demo, example = demo_scenarios()[label], load_scenario(EXAMPLES / f"{label}.toml")
     robot = example.load_robot()

@@ -1,4 +1,5 @@
-"""The ``cfpath`` command line: demo, plan, view, info. Nothing in the library imports this module.
+"""The ``cfpath`` command line: demo, plan, view, info (``sweep``: :mod:`cfpath.cli.sweep`). Nothing in the library
+imports this package.
 
 Exit codes: 0 success; 2 invalid input, no admissible plan, or an output folder that must not or cannot be written
 (one line on stderr: which file and field or constraint, what value, why); 1 an internal error, i.e. a bug in cfpath
@@ -21,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._stderr import captured_stderr
-from .errors import CfpathError, ScenarioError
-from .io._output import Interrupted, OutputFolder, handle_signals
+from .._stderr import captured_stderr
+from ..errors import CfpathError, ScenarioError
+from ..io._output import Interrupted, OutputFolder, handle_signals
 
 _QUIET = False
 
@@ -53,7 +54,7 @@ def _warn_about(label: str, run) -> None:
 
 def _load(path: str):
     """The scenario and its robot; every ScenarioError names the file first."""
-    from .io.scenario import load_scenario
+    from ..io.scenario import load_scenario
 
     try:
         scenario = load_scenario(path)
@@ -132,7 +133,7 @@ def _written(args: argparse.Namespace) -> str:
 
 
 def _save(run, out: Path, args: argparse.Namespace, title: str) -> None:
-    from .io.save import save
+    from ..io.save import save
 
     save(run.plan, run.rollout, out, figures=not args.no_figures, html=not args.no_html,
          csv_rate=None if args.csv_rate == 0 else args.csv_rate, title=title)
@@ -151,12 +152,12 @@ def _check_csv_rate(args: argparse.Namespace, dt: float) -> None:
 
 def _demo(args: argparse.Namespace) -> int:
     if args.moving:  # a sphere crossing at 0.2 m/s: static plan vs replanned (its own module)
-        from . import cli_moving
+        from . import moving as cli_moving
 
         return cli_moving.run(args)
+    from ..io.pipeline import run
+    from ..io.report import write_json
     from .demo import DEMO_SCENARIOS, demo_scenarios
-    from .io.pipeline import run
-    from .io.report import write_json
 
     _load_planner_dependencies()
     scenarios = demo_scenarios()
@@ -184,7 +185,7 @@ def _demo(args: argparse.Namespace) -> int:
             _progress(f"{label}: writing {_written(args)}")
             _save(r, tmp / label, args, f"cfpath demo — {label}")
         if not args.no_figures:
-            from . import figures
+            from .. import figures
 
             _progress("writing the fixed vs optimised comparison figures")
             pair = {k: (runs[k].plan, runs[k].rollout) for k in ("paper_fixed", "paper_optimised")}
@@ -197,7 +198,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from .io.pipeline import run
+    from ..io.pipeline import run
 
     _load_planner_dependencies()
     scenario, robot = _load(args.scenario)
@@ -216,7 +217,7 @@ def _plan(args: argparse.Namespace) -> int:
             print("cosine windows: their acceleration jumps are checked against the acceleration limit; "
                   "no jerk limit applies (unbounded jerk at the window edges)", flush=True)
         if result.plan.energy_curve is not None and not getattr(args, "no_figures", False):
-            from .figures.timing import save_energy_figure
+            from ..figures.timing import save_energy_figure
 
             save_energy_figure(result.plan.energy_curve, tmp / "energy_vs_duration.png")
         _progress(f"writing {_written(args)}")
@@ -230,8 +231,8 @@ def _prefixed(exc: CfpathError, path: str) -> CfpathError:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from . import viz
-    from .planner import plan
+    from .. import viz
+    from ..planner import plan
 
     scenario, robot = _load(args.scenario)
     _progress(f"planning {args.scenario}")
@@ -254,8 +255,8 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from ._info import robot_list, robot_text
-    from .robot import load_robot
+    from ..robot import load_robot
+    from .info import robot_list, robot_text
 
     if args.list:
         print(robot_list())
@@ -267,7 +268,7 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _version() -> str:
-    from . import __version__
+    from .. import __version__
 
     return f"cfpath {__version__}"
 
@@ -309,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("robot", nargs="?", default="arm6", help="arm6, ur5, panda, ... or a URDF path (default arm6)")
     p.add_argument("--list", action="store_true", help="list the robot names cfpath knows")
     p.set_defaults(func=_info, quiet=False)
-    from . import cli_sweep  # cfpath sweep: Monte-Carlo draws and grids on Dask (its own module)
+    from . import sweep as cli_sweep  # cfpath sweep: Monte-Carlo draws and grids on Dask (its own module)
 
     cli_sweep.add_parser(sub)
     return parser
@@ -354,6 +355,3 @@ def main(argv: list[str] | None = None) -> int:
         _QUIET = False
         warnings.showwarning = shown
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

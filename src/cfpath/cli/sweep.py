@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .errors import CfpathError
+from ..errors import CfpathError
 
 __all__ = ["add_parser", "run"]
 
@@ -82,9 +82,9 @@ def _report(summary: dict[str, Any]) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cfpath sweep``; see the module docstring for the exit codes."""
-    from .cli import _progress
-    from .io._output import OutputFolder
-    from .study import execute, load_study, summarize, variant_parameters, write_sweep
+    from ..io._output import OutputFolder
+    from ..study import execute, load_study, summarize, variant_parameters, write_sweep
+    from .commands import _progress
 
     if args.retries is not None and args.retries < 0:
         raise CfpathError(f"--retries {args.retries}: must be >= 0")

@@ -14,10 +14,10 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
-from .io._output import OutputFolder
+from ..io._output import OutputFolder
 
 if TYPE_CHECKING:
-    from .replan import ReplanReport
+    from ..replan import ReplanReport
 
 __all__ = ["DEFAULT_OUT", "moving_rows", "run"]
 
@@ -53,11 +53,11 @@ def moving_rows(demo) -> list[dict]:
 
 def run(args: argparse.Namespace) -> int:
     """The ``demo --moving`` command (called by :func:`cfpath.cli._demo`)."""
-    from .cli import _check_csv_rate, _format_rows, _load_planner_dependencies, _progress, _save, _written
+    from ..figures.moving import save_distance_over_time
+    from ..io.report import write_json
+    from ..io.scenario import parse_scenario
+    from .commands import _check_csv_rate, _format_rows, _load_planner_dependencies, _progress, _save, _written
     from .demo import MOVING_SCENARIO, moving_demo
-    from .figures.moving import save_distance_over_time
-    from .io.report import write_json
-    from .io.scenario import parse_scenario
 
     _load_planner_dependencies()
     scenario = parse_scenario(MOVING_SCENARIO)
