@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 import cfpath
-from cfpath.robot import example_robot_data_share
+from cfpath.model import example_robot_data_share
 
 try:
     from ._peer_common import EDGE_STEP, TOPPRA_DT, PeerResult, SampledTrajectory

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.certify import _Accelerations, certified_samples
+from cfpath.planning.certify import _Accelerations, certified_samples
 
 from .independent import dense_distances
 

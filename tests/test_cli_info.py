@@ -12,7 +12,7 @@ import pytest
 import cfpath
 from cfpath import cli
 from cfpath.io.scenario import parse_scenario
-from cfpath.robot import robot_names
+from cfpath.model import robot_names
 
 from .test_urdf_validation import ARM, BASE, INERTIAL, urdf
 

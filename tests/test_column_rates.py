@@ -1,4 +1,4 @@
-"""Per-column Lipschitz bounds of the certificate (:mod:`cfpath.certify_bounds`) and the self block (one Coal query
+"""Per-column Lipschitz bounds of the certificate (:mod:`cfpath.planning.certify_bounds`) and the self block (one Coal query
 per configuration for every self pair), checked against dense independent distances: plain Coal queries on poses
 computed here (obstacles, moving ones at each time; self pairs between every geometry of one link and of the other)."""
 
@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import cfpath
-from cfpath.certify import certificate_from, certified_samples
+from cfpath.planning.certify import certificate_from, certified_samples
 from cfpath.planning.self_collision import end_distances, planning_scene, scan_seed
 
 from .conftest import random_configurations

@@ -15,8 +15,8 @@ import pytest
 import cfpath
 from cfpath import cli
 from cfpath.geometry.motion import MotionBounds
+from cfpath.model import example_robot_data_share
 from cfpath.model.chart import chart_configuration, native_configuration
-from cfpath.robot import example_robot_data_share
 
 from .independent import obstacle_objects
 

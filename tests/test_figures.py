@@ -44,7 +44,7 @@ make_plan = window_plan
 
 @pytest.fixture(scope="module")
 def mesh_file() -> Path:
-    share = cfpath.robot.example_robot_data_share()
+    share = cfpath.model.example_robot_data_share()
     return share / "example-robot-data" / "robots" / "ur_description" / "meshes" / "ur5" / "collision" / "wrist3.stl"
 
 

@@ -14,9 +14,9 @@ import pinocchio as pin
 import pytest
 
 import cfpath
-from cfpath.ik import ToolGoal, goal_configuration, reach, solve_ik
 from cfpath.io.pipeline import run
 from cfpath.io.scenario import parse_scenario
+from cfpath.model.ik import ToolGoal, goal_configuration, reach, solve_ik
 
 FAR = np.array([2.0, 0.0, 0.5])  # beyond the UR5's reach
 

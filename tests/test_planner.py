@@ -181,7 +181,7 @@ def test_windows_cut_between_neighbouring_encounters_are_merged_when_they_fail(a
     ])
     d0 = 0.020821716612638364
     nominal = cfpath.Trajectory.quintic(start, goal, 9.877550332701059)
-    from cfpath.certify import sample_distances
+    from cfpath.planning.certify import sample_distances
     from cfpath.planning.encounters import find_encounters
 
     scan = sample_distances(scene.checker(arm6), nominal, level=d0, initial_samples=65)
@@ -462,7 +462,7 @@ def test_refining_a_window_grid_near_a_dip(arm6):
 
 
 def test_local_minima_of_the_sampled_distance():
-    from cfpath.certify import DistanceSamples, local_minima
+    from cfpath.planning.certify import DistanceSamples, local_minima
 
     t = np.linspace(0.0, 1.0, 11)
     d = np.array([[5, 3, 4, 2, 2.5, 6, 1, 7, 0.5, 0.8, 0.9], [9] * 11], dtype=float).T
@@ -654,7 +654,7 @@ def test_certificate_with_the_box_reach_bounds_the_dense_minimum(name, request):
     """Moves of the first joints with small deviations, past a sphere by the tool: the certificate uses the reach
     over the configurations visited (much tighter than the configuration-independent one) and stays a lower bound
     of a dense independent re-check, within its tolerance."""
-    from cfpath.certify import _box_reach
+    from cfpath.planning.certify import _box_reach
 
     robot = request.getfixturevalue(name)
     rng = np.random.default_rng(31)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.robot import example_robot_data_share
+from cfpath.model import example_robot_data_share
 
 from .independent import dense_distances
 

@@ -10,7 +10,7 @@ import pytest
 
 import cfpath
 from cfpath.errors import RobotError
-from cfpath.robot import example_robot_data_share, robot_names
+from cfpath.model import example_robot_data_share, robot_names
 
 ROBOTS = example_robot_data_share() / "example-robot-data" / "robots"
 SENSOR_WORDS = ("imu", "sonar", "laser", "camera", "rgbd", "range", "accelerometer")
@@ -51,7 +51,7 @@ def test_names_are_listed_and_in_the_not_found_message():
     names = robot_names()
     assert names[0] == "arm6" and {"ur5", "panda", "z1", "kinova", "xarm7", "so100", "tiago"} <= set(names)
     assert cfpath.ROBOT_NAMES == names
-    assert set(cfpath.robot.robot_summaries()) == set(names)
+    assert set(cfpath.model.robot_summaries()) == set(names)
     with pytest.raises(cfpath.RobotNotFound, match=r"'iiwa'.*z1, .*kinova|'iiwa'.*kinova.*z1"):
         cfpath.load_robot("iiwa")
 
@@ -89,7 +89,7 @@ def test_so100_gripper_link_and_joint_share_a_name():
 
 
 def test_default_tool_frame_is_the_end_of_the_longest_chain():
-    from cfpath.robot import default_tool_frame
+    from cfpath.model import default_tool_frame
 
     ur5 = pin.buildModelFromUrdf(str(ROBOTS / "ur_description/urdf/ur5_robot.urdf"))
     assert default_tool_frame(ur5) == "tool0"

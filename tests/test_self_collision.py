@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 
 import cfpath
+from cfpath.model import example_robot_data_share
 from cfpath.model.collision import DEFAULT_SELF_CLEARANCE
-from cfpath.robot import example_robot_data_share
 
 from .conftest import random_configurations
 

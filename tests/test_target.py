@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 import cfpath
-from cfpath.target import Reversed, TargetMotion, rendezvous, reversed_scene
+from cfpath.planning.target import Reversed, TargetMotion, rendezvous, reversed_scene
 
 from .test_moving import dense_moving
 

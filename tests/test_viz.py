@@ -298,7 +298,7 @@ def test_collision_geometry_is_optional(arm6_plan):
 
 
 def test_every_obstacle_kind_is_drawn(arm6):
-    share = cfpath.robot.example_robot_data_share()
+    share = cfpath.model.example_robot_data_share()
     stl = share / "example-robot-data" / "robots" / "ur_description" / "meshes" / "ur5" / "collision" / "wrist3.stl"
     scene = cfpath.Scene(
         [

@@ -3,7 +3,6 @@
 Implements Seddaoui & Saaj's polynomial + companion-curve method: see the README for a tour.
 """
 
-from .certify import Certificate, certify
 from .control.law import ComputedTorque, Controller, PDGravity
 from .control.simulate import Rollout, RolloutMetrics, simulate
 from .errors import (
@@ -17,18 +16,20 @@ from .errors import (
     ScenarioError,
     SimulationDiverged,
 )
+from .geometry import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Sphere
 from .geometry.moving import Linear, Waypoints
-from .ik import ToolGoal, solve_ik
+from .geometry.scene import Scene
 from .io.compare import Comparison, compare
 from .io.save import save
 from .io.scenario import Scenario, load_scenario
-from .planner import Plan, plan
+from .model import ROBOT_NAMES, Robot, load_robot
+from .model.ik import ToolGoal, solve_ik
+from .planning import Plan, plan
+from .planning.certify import Certificate, certify
+from .planning.target import Rendezvous, TargetMotion, rendezvous
 from .replan import Replanner, ReplanReport, Sensing
 from .replan.splice import Spliced, splice
-from .robot import ROBOT_NAMES, Robot, load_robot
-from .scene import Box, Capsule, Cylinder, DistanceModel, Mesh, Obstacle, ObstacleDistance, Scene, Sphere
 from .study import Study, load_study, sweep
-from .target import Rendezvous, TargetMotion, rendezvous
 from .trajectory import Trajectory, Window, paper_amplitude
 
 __version__ = "0.1.0"

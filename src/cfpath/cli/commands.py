@@ -232,7 +232,7 @@ def _prefixed(exc: CfpathError, path: str) -> CfpathError:
 
 def _view(args: argparse.Namespace) -> int:
     from .. import viz
-    from ..planner import plan
+    from ..planning import plan
 
     scenario, robot = _load(args.scenario)
     _progress(f"planning {args.scenario}")
@@ -255,7 +255,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from ..robot import load_robot
+    from ..model import load_robot
     from .info import robot_list, robot_text
 
     if args.list:

@@ -20,10 +20,10 @@ from ..io.scenario import Scenario, parse_scenario
 if TYPE_CHECKING:
     from ..control.law import Controller
     from ..control.simulate import Rollout
-    from ..planner import Plan
+    from ..geometry.scene import Scene
+    from ..model import Robot
+    from ..planning import Plan
     from ..replan import Replanner
-    from ..robot import Robot
-    from ..scene import Scene
 
 __all__ = ["DEMO_SCENARIOS", "MOVING_SCENARIO", "MovingDemo", "demo_scenarios", "frozen", "moving_demo"]
 
@@ -87,7 +87,7 @@ MOVING_PERIOD = 0.05
 def frozen(scene: Scene, t: float = 0.0) -> Scene:
     """The scene with every moving obstacle frozen where it is at time ``t`` [s] (what a one-shot planner sees)."""
     from ..geometry.moving import shifted
-    from ..scene import Scene
+    from ..geometry.scene import Scene
 
     return Scene([dataclasses.replace(shifted(ob, t), motion=None) if getattr(ob, "motion", None) is not None else ob
                   for ob in scene.obstacles], allowed=scene.allowed)
@@ -127,7 +127,7 @@ def moving_demo(scenario: Scenario | None = None, robot: Robot | None = None,
     """
     from ..control.simulate import simulate
     from ..io.pipeline import build_controller
-    from ..planner import plan
+    from ..planning import plan
     from ..replan import Replanner
 
     scenario = parse_scenario(MOVING_SCENARIO) if scenario is None else scenario

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..robot import Robot, robot_summaries
+from ..model import Robot, robot_summaries
 
 __all__ = ["robot_list", "robot_text"]
 
@@ -43,7 +43,7 @@ def robot_text(robot: Robot) -> str:
     reach, and the tool pose at home as position, rpy, quaternion and a ready-to-paste scenario ``[goal]``."""
     import pinocchio as pin
 
-    from ..ik import reach
+    from ..model.ik import reach
 
     source = f"URDF {robot.urdf_path}" + (f", SRDF {robot.srdf_path}" if robot.srdf_path is not None else "")
     lines = [f"robot {robot.name}: {robot.nq} joints, tool frame {robot.tool_frame!r}, {source}"]

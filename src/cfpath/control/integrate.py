@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidArgument, SimulationDiverged
-from ..robot import Robot
+from ..model import Robot
 from .rollout import Integrator
 
 __all__ = ["CHECK_EVERY", "integrate", "stage_matrices"]

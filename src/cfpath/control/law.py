@@ -57,7 +57,7 @@ import pinocchio as pin
 
 from .._validate import per_joint, positive, real_array
 from ..errors import ArgumentTypeError, InvalidArgument
-from ..robot import Robot
+from ..model import Robot
 
 __all__ = [
     "DEFAULT_NATURAL_FREQUENCY",

@@ -10,8 +10,8 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from .rollout import RolloutMetrics, _frozen
 
 __all__ = ["base_wrenches", "clearances", "metrics"]

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..robot import Robot
+    from ..model import Robot
     from .law import Controller
 
 __all__ = ["Hold", "Integrator", "Rollout", "RolloutMetrics"]

@@ -64,8 +64,8 @@ import numpy as np
 
 from .._validate import MIN_STEP, per_joint, positive
 from ..errors import ArgumentTypeError, InvalidArgument, SimulationDiverged
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory import Trajectory
 from .integrate import integrate
 from .law import Controller
@@ -74,7 +74,7 @@ from .measure import metrics as measure_metrics
 from .rollout import Hold, Integrator, Rollout, RolloutMetrics, _frozen
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = [
     "DEFAULT_CLEARANCE_DT",

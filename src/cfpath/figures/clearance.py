@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..approach import contradicts, has_motion, plan_distances
+from ..planning.approach import contradicts, has_motion, plan_distances
 from .common import (
     _SAMPLES,
     NOMINAL_STYLE,
@@ -25,7 +25,7 @@ from .common import (
 from .workspace import split_obstacles, workspace
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["MAX_OBSTACLE_PANELS", "clearance_figure", "executed_clearance", "planned_clearance"]
 
@@ -96,7 +96,7 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     ``plan.certificate.obstacle_lower_bound``; the plan's overall ``min_clearance`` without a certificate) and
     contact (black). Avoidance windows shaded. The y axis shows the range near the obstacle, where d0 matters.
 
-    A moving obstacle is measured where it is at each time (:mod:`cfpath.approach`); a certified bound that a measured
+    A moving obstacle is measured where it is at each time (:mod:`cfpath.planning.approach`); a certified bound that a measured
     distance falls below (a plan made against another prediction of the motion) is said not to hold.
 
     Args:

@@ -14,10 +14,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
-from ..approach import Approach, closest_approach_along, has_motion
+from ..planning.approach import Approach, closest_approach_along, has_motion
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 Quantity = Literal["position", "velocity", "acceleration"]
 CompareKind = Literal["path", "position", "velocity", "acceleration", "torque", "power", "energy"]
@@ -127,7 +127,7 @@ def _inverse_dynamics(plan: Plan, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 
 
 def _closest_approach(plan: Plan) -> Approach | None:
-    """The closest approach along the plan (:func:`cfpath.approach.closest_approach_along`: for a scene where something
+    """The closest approach along the plan (:func:`cfpath.planning.approach.closest_approach_along`: for a scene where something
     moves, measured with every obstacle where it is at each time), or None without obstacles; computed once per
     plan (a function of the plan alone)."""
     key = id(plan)

@@ -36,7 +36,7 @@ from .path import draw_path_row
 from .power import _cumulative, _nominal_energy, _power
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["compare_figure"]
 

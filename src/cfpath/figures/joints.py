@@ -40,7 +40,7 @@ from .common import (
 )
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["joint_figure", "torque_figure", "tracking_figure"]
 

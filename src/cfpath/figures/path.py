@@ -25,9 +25,9 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from scipy.spatial import ConvexHull, QhullError
 
-from ..approach import certificate_note
+from ..geometry import Obstacle, ObstacleDistance
 from ..geometry.moving import placement_at, shifted
-from ..scene import Obstacle, ObstacleDistance
+from ..planning.approach import certificate_note
 from .common import (
     CLOSEST_STYLE,
     NOMINAL_STYLE,
@@ -47,7 +47,7 @@ from .common import (
 from .workspace import joint_origins, split_obstacles, workspace
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["path_figure"]
 

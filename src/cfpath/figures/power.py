@@ -20,7 +20,7 @@ from .common import (
 )
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["power_figure"]
 

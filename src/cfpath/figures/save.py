@@ -17,7 +17,7 @@ from .path import path_figure
 from .power import power_figure
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["save_comparison", "save_figures"]
 

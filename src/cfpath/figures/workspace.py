@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..scene import Obstacle
+from ..geometry import Obstacle
 
 if TYPE_CHECKING:
-    from ..planner import Plan
-    from ..robot import Robot
+    from ..model import Robot
+    from ..planning import Plan
 
 __all__ = [
     "WORKSPACE_FACTOR",

@@ -35,7 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
+from ..model import Robot
 from .columns import Column, PairColumn, is_timed
 from .motion import MotionBounds
 from .moving import MovingColumn

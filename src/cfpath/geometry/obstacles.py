@@ -27,10 +27,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .._hull import convex_hull
 from .._stderr import captured_stderr
 from .._validate import MAX_COORDINATE, point, positive, real_array
 from ..errors import InvalidArgument
+from ..model._hull import convex_hull
 from . import _surface
 from .moving import Motion
 

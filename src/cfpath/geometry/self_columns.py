@@ -29,7 +29,7 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
+from ..model import Robot
 from .columns import PairColumn
 
 __all__ = ["SelfBlock", "planning_map", "self_columns"]

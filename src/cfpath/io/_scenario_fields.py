@@ -12,7 +12,7 @@ import numpy as np
 
 from .._validate import MAX_COORDINATE
 from ..errors import ScenarioError
-from ..ik import ToolGoal
+from ..model.ik import ToolGoal
 
 _SHOW = reprlib.Repr()
 _SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxdict = 3, 8, 60, 60, 6

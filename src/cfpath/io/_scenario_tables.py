@@ -13,9 +13,9 @@ import numpy as np
 from .._stderr import captured_stderr
 from .._validate import MAX_COORDINATE
 from ..errors import ScenarioError
+from ..geometry import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
 from ..geometry.moving import motion_from_table
 from ..model.collision import DEFAULT_SELF_CLEARANCE
-from ..scene import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
 from ._scenario_fields import _LENGTH, _check_keys, _number, _resolve, _show, _table, _vector
 
 __all__ = ["controller_table", "obstacles_table", "plant_table", "self_collision_fields"]

@@ -18,10 +18,10 @@ import numpy as np
 from ..control.law import Controller
 from ..control.simulate import Rollout, simulate
 from ..errors import InvalidArgument
-from ..robot import Robot
+from ..model import Robot
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["COLUMNS", "Column", "Comparison", "compare"]
 

@@ -8,8 +8,8 @@ from typing import Any
 from ..control.law import ComputedTorque, Controller, PDGravity
 from ..control.simulate import Rollout, simulate
 from ..errors import InvalidArgument
-from ..planner import Plan, plan
-from ..robot import Robot
+from ..model import Robot
+from ..planning import Plan, plan
 from .scenario import Scenario
 
 __all__ = ["Run", "build_controller", "run"]

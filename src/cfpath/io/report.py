@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 
 from ..control.simulate import Rollout
-from ..planner import Plan
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
+from ..planning import Plan
 
 __all__ = [
     "geometry_columns", "moving_report", "plan_report", "rollout_report", "rollout_table", "trajectory_table", "write_csv", "write_json",
@@ -41,11 +41,11 @@ def _jsonable(value: Any) -> Any:
 
 def moving_report(plan: Plan) -> dict[str, Any] | None:
     """For a scene where something moves, the closest approach along the plan measured with every obstacle where it
-    is at each time (:func:`cfpath.approach.closest_approach_along`) and whether it refutes the plan's
+    is at each time (:func:`cfpath.planning.approach.closest_approach_along`) and whether it refutes the plan's
     certificate (a plan made against another prediction of the motion, such as the moving demo's static plan);
     None if nothing moves. The plan's own ``min_clearance_certified_m`` and ``min_clearance_time_s`` are against the
     obstacles it was planned for."""
-    from ..approach import closest_approach_along, contradicts, has_motion
+    from ..planning.approach import closest_approach_along, contradicts, has_motion
 
     if len(plan.scene) == 0 or not has_motion(plan):
         return None

@@ -54,7 +54,7 @@ Schema (SI units; ``#`` marks optional fields and their defaults)::
     # payload_com = [0, 0, 0]    # m, in the tool frame
     # mass_scale = 1.0           # every link's mass and inertia × this
 
-A ``[goal]`` table is solved by inverse kinematics from the start (:mod:`cfpath.ik`); an unreachable one is a
+A ``[goal]`` table is solved by inverse kinematics from the start (:mod:`cfpath.model.ik`); an unreachable one is a
 :class:`~cfpath.errors.PlanningError` that gives the goal's distance from the arm's base, the arm's reach and how
 close the tool gets.
 
@@ -79,10 +79,11 @@ from .._stderr import captured_stderr
 from .._validate import MIN_STEP
 from ..control.simulate import MAX_STEPS
 from ..errors import CfpathError, ScenarioError
-from ..ik import ToolGoal, goal_configuration
+from ..geometry import Obstacle
+from ..geometry.scene import Scene
+from ..model import Robot, load_robot
 from ..model.collision import DEFAULT_SELF_CLEARANCE
-from ..robot import Robot, load_robot
-from ..scene import Obstacle, Scene
+from ..model.ik import ToolGoal, goal_configuration
 from ..trajectory import paper_amplitude
 from ._scenario_fields import _check_keys, _goal, _number, _resolve, _show, _unprefixed, _vector
 from ._scenario_tables import controller_table, obstacles_table, plant_table, self_collision_fields
@@ -113,7 +114,7 @@ class Scenario:
         robot: Robot spec (name or absolute URDF path).
         tool_frame: Tool frame override, or ``None``.
         start: Start configuration [rad], or ``None`` for the robot's home.
-        goal: Goal configuration [rad], a 4×4 tool pose, or a position-only :class:`~cfpath.ik.ToolGoal`
+        goal: Goal configuration [rad], a 4×4 tool pose, or a position-only :class:`~cfpath.model.ik.ToolGoal`
             (``orientation = "free"``).
         via: Via configurations ``(m, nq)`` [rad] (``m`` may be 0).
         duration: Total duration [s], or ``"min-time"`` / ``"min-energy"``.
@@ -211,11 +212,11 @@ class Scenario:
     def plan_arguments(self, robot: Robot) -> dict[str, Any]:
         """Keyword arguments for :func:`cfpath.plan` (robot and scene excluded).
 
-        A position-only goal (``orientation = "free"``) is solved here, by :func:`cfpath.ik.goal_configuration` from
+        A position-only goal (``orientation = "free"``) is solved here, by :func:`cfpath.model.ik.goal_configuration` from
         the start with IK seed 0, and passed as a configuration; a 4×4 pose goal is passed as it is.
 
         Raises:
-            PlanningError: ``constraint="ik"``: the position-only goal is out of reach (see :func:`cfpath.ik.solve_ik`).
+            PlanningError: ``constraint="ik"``: the position-only goal is out of reach (see :func:`cfpath.model.ik.solve_ik`).
         """
         start = robot.home if self.start is None else self.start
         goal = goal_configuration(robot, self.goal, start) if isinstance(self.goal, ToolGoal) else self.goal

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .._hull import convex_hull
 from ..errors import PlanningError, RobotError
+from ._hull import convex_hull
 from .urdf import captured_stderr
 
 __all__ = ["DEFAULT_SELF_CLEARANCE", "SAMPLES", "SelfCollision", "convexify"]

@@ -7,9 +7,9 @@ import numpy as np
 
 from .._validate import MIN_STEP, positive
 from ..errors import ArgumentTypeError, InvalidArgument, PlanningError
-from ..ik import goal_configuration
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
+from ..model.ik import goal_configuration
 
 __all__ = ["check_clear", "check_types", "checked_arguments", "end_points", "start_state"]
 

@@ -12,8 +12,8 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import InvalidArgument, PlanningError
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory import Trajectory
 from .arguments import end_points
 from .duration import timed_plan

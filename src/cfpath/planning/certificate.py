@@ -7,17 +7,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..certify import (
+from ..errors import PlanningError
+from ..geometry.distance import DistanceModel
+from ..model import Robot
+from ..trajectory import Bump, Trajectory, Window
+from .certify import (
     Certificate,
     DistanceSamples,
     certificate_from,
     certified_samples,
     local_minima,
 )
-from ..errors import PlanningError
-from ..geometry.distance import DistanceModel
-from ..robot import Robot
-from ..trajectory import Bump, Trajectory, Window
 from .limits import check_limits
 from .strategy import Strategy
 from .window import WindowProblem

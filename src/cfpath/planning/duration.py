@@ -24,7 +24,7 @@ certificate is the reference plan's when the obstacles stand still: a certificat
 configuration the continuous path passes through, and the scaled trajectory passes through the same ones in the same
 order, so the bound holds as it is (its sample times scale by ``T / T_ref``; the self-collision clearance likewise).
 Obstacles that move in time meet the path at other times: then the scaled trajectory is certified anew
-(:func:`cfpath.certify.certify`) and the clearance it proves must reach the requested one.
+(:func:`cfpath.planning.certify.certify`) and the clearance it proves must reach the requested one.
 """
 
 from __future__ import annotations
@@ -34,10 +34,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..certify import certify
 from ..errors import InvalidArgument, PlanningError
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory import Trajectory
 from ..trajectory.retime import Retimed, retime
 from ..trajectory.timing import (
@@ -51,6 +50,7 @@ from ..trajectory.timing import (
     derivatives,
     scaled,
 )
+from .certify import certify
 
 __all__ = ["ENERGY_GRID", "REFERENCE_SPEED_FRACTION", "EnergyCurve", "RetimedPlan", "energy_curve",
            "reference_duration", "retimed_plan", "timed_plan"]

@@ -55,7 +55,7 @@ def lower_bounds_at(samples, t: np.ndarray) -> np.ndarray:
     ``(n, n_obstacles)`` [m]: from both ends of the scan interval holding each time, with its speed bound."""
     ts, d = samples.t, samples.distances
     k = np.minimum(np.maximum(np.searchsorted(ts, t, side="right"), 1), len(ts) - 1)  # t in [ts[k − 1], ts[k]]
-    lipschitz = samples.rates[k - 1]  # each column's own speed bound (cfpath.certify.DistanceSamples.rates)
+    lipschitz = samples.rates[k - 1]  # each column's own speed bound (cfpath.planning.certify.DistanceSamples.rates)
     from_a = d[k - 1] - lipschitz * np.maximum(t - ts[k - 1], 0.0)[:, None]
     from_b = d[k] - lipschitz * np.maximum(ts[k] - t, 0.0)[:, None]
     bound = np.maximum(from_a, from_b)

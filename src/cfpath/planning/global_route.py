@@ -46,9 +46,9 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import InvalidArgument, PlanningError
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..model.collision import DEFAULT_SELF_CLEARANCE
-from ..robot import Robot
-from ..scene import Scene
 from .route_checks import Validity, gravity_work, path_length, shortcut
 from .route_trajectory import plan_through, route_duration
 from .route_validity import MergedValidity, merged_validity

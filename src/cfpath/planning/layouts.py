@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InvalidArgument, PlanningError
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory import Bump, Trajectory, Window, paper_amplitude
 from .encounters import Encounter, window_spans
 from .window import GRID, MAX_GRID, WindowProblem

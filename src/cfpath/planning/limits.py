@@ -16,7 +16,7 @@ import itertools
 import numpy as np
 
 from ..errors import PlanningError
-from ..robot import Robot
+from ..model import Robot
 from ..trajectory import Trajectory
 from ..trajectory._motion import _BASIS, nominal_peaks, sampled_motion_peaks
 from ..trajectory.limit_check import enforced, warn_default_limits

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import Robot
+from ..model import Robot
 from ..trajectory import Trajectory
 from .limits import polynomial_excess
 

@@ -10,16 +10,16 @@ from typing import Literal
 import numpy as np
 
 from .._validate import finite_time, positive
-from ..certify import DistanceSamples, certify, sample_distances
 from ..errors import InvalidArgument, PlanningError
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..model.collision import DEFAULT_SELF_CLEARANCE
-from ..robot import Robot
-from ..scene import Scene
 from ..trajectory import Bump, Trajectory
 from .arguments import check_clear, check_types, checked_arguments, end_points
 from .arguments import start_state as moving_start
 from .branches import global_plan, searched_duration
 from .certificate import Certifier
+from .certify import DistanceSamples, certify, sample_distances
 from .encounters import find_encounters
 from .layouts import build_windows, shortfall
 from .limits import check_limits
@@ -91,7 +91,7 @@ def plan(
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
     The result is certified: ``plan.min_clearance`` is a guaranteed lower bound of the distance over the whole
-    continuous trajectory (see :mod:`cfpath.certify`), and it is at least ``clearance``. The certificate is refined
+    continuous trajectory (see :mod:`cfpath.planning.certify`), and it is at least ``clearance``. The certificate is refined
     until its bound is within ``certificate_tolerance`` of the sampled minimum, or is at least ``clearance`` and
     within ``tolerance`` of it (whichever needs fewer samples: where an optimised path runs just above the clearance,
     proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima. Where the bound

@@ -7,11 +7,11 @@ from typing import Literal
 
 import numpy as np
 
-from ..certify import Certificate, DistanceSamples
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory import Trajectory, Window
 from ..trajectory.limit_check import MotionLimitCheck, motion_limit_check
+from .certify import Certificate, DistanceSamples
 from .duration import EnergyCurve, RetimedPlan, retimed_plan
 
 __all__ = ["Plan"]
@@ -56,7 +56,7 @@ class Plan:
         reference_duration: With ``duration="min-time"``/``"min-energy"``: the duration planned at before the
             uniform scaling [s] (see :mod:`cfpath.planning.duration`).
         certificate_samples: The obstacle columns' samples behind ``certificate`` (times [s], distances or their
-            lower bounds [m], per-interval rate bounds [m/s]: :class:`~cfpath.certify.DistanceSamples`), from which
+            lower bounds [m], per-interval rate bounds [m/s]: :class:`~cfpath.planning.certify.DistanceSamples`), from which
             each interval's certified bound follows (a replanner's hold rule uses them); None when not kept.
     """
 

@@ -10,8 +10,8 @@ import math
 import numpy as np
 
 from ..errors import InvalidArgument, PlanningError
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory import Trajectory
 from ..trajectory._motion import nominal_peaks
 from ..trajectory.limit_check import enforced

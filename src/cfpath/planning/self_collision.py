@@ -17,12 +17,12 @@ import math
 
 import numpy as np
 
-from ..certify import Certificate, DistanceSamples, certificate_from
 from ..errors import PlanningError
 from ..geometry.distance import DistanceModel
+from ..geometry.scene import Scene
 from ..geometry.self_columns import planning_map
-from ..robot import Robot
-from ..scene import Scene
+from ..model import Robot
+from .certify import Certificate, DistanceSamples, certificate_from
 
 __all__ = ["PlanningScene", "check_self_clear", "end_distances", "named_link", "planning_scene", "scan_seed"]
 
@@ -162,7 +162,7 @@ LAZY_STRIDE = 4
 def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
               ends: tuple[np.ndarray, np.ndarray] | None = None, *, lazy_obstacles: bool = False
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.certify.sample_distances` makes it) with
+    """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.planning.certify.sample_distances` makes it) with
     every obstacle column computed and the self columns (``checker.masked``) computed only where needed, by
     conservative advancement in configuration space; elsewhere a guaranteed lower bound stands in (``exact``
     false).

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..trajectory._motion import BUMP_DERIVATIVE_MAX, WindowMotion
 from ..trajectory.limit_check import enforced
 from ..trajectory.timing import _bounds

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..certify import _DISTANCE_ACCURACY as DISTANCE_ACCURACY
 from ..geometry.moving import centre_gaps, drift, shifted
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..planning.certify import _DISTANCE_ACCURACY as DISTANCE_ACCURACY
 
 __all__: list[str] = []
 
@@ -65,7 +65,7 @@ class _Certified:
 
 def _intervals(plan, clock: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The certified bound of each interval of ``plan``'s certificate per obstacle (as
-    :func:`cfpath.certify.certificate_from` bounds them), with the certificate's times moved to the plan's clock
+    :func:`cfpath.planning.certify.certificate_from` bounds them), with the certificate's times moved to the plan's clock
     (``plan`` starts at ``clock`` [s]); None if the plan did not keep its samples."""
     samples = getattr(plan, "certificate_samples", None)
     if samples is None or len(samples.t) < 2 or samples.t[0] != 0.0 or samples.t[-1] != plan.duration:

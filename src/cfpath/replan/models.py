@@ -3,13 +3,13 @@
 Every period predicts the same obstacles (the same bodies: kind, name, shape) with new poses and motions, so the
 robot's collision model, the obstacle and self-collision columns and their Coal objects need not be built again:
 :class:`ReplanModels` builds them once, when the replanner starts, and each period's prediction
-(:meth:`ReplanModels.scene`) is a :class:`~cfpath.scene.Scene` whose distance models are those, re-posed onto its
+(:meth:`ReplanModels.scene`) is a :class:`~cfpath.geometry.scene.Scene` whose distance models are those, re-posed onto its
 obstacles (:meth:`~cfpath.geometry.moving.MovingColumn.repose`) when it is the first to use them since another
 scene did.
 
 A plan stays a function of its inputs: a re-posed column is in the state a column built for the new obstacle
 would be in (the same fresh warm-start state, restored by every plan's ``reset``), so a plan on a predicted scene
-is bitwise the plan on a new :class:`~cfpath.scene.Scene` of the same obstacles (tested). A scene whose obstacles
+is bitwise the plan on a new :class:`~cfpath.geometry.scene.Scene` of the same obstacles (tested). A scene whose obstacles
 are not the same bodies (another kind, shape or name, a still obstacle moved, a moving one still) gets models of
 its own, built as any scene's are.
 """
@@ -20,8 +20,8 @@ import time
 
 from ..geometry.distance import DistanceModel
 from ..geometry.moving import MovingColumn
-from ..robot import Robot
-from ..scene import Scene
+from ..geometry.scene import Scene
+from ..model import Robot
 from .self_check import SelfCheck
 
 __all__ = ["ReplanModels"]
@@ -57,7 +57,7 @@ class ReplanModels:
         self.setup_cpu = time.process_time() - begin_cpu
 
     def scene(self, obstacles, allowed=()) -> Scene:
-        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.scene.Scene` takes them) whose
+        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.geometry.scene.Scene` takes them) whose
         distance models are these (see the module docstring)."""
         return _Predicted(obstacles, allowed, self)
 

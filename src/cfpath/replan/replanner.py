@@ -43,10 +43,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import positive
-from ..certify import Certificate, certify
 from ..errors import PlanningError
+from ..geometry.scene import Scene
+from ..planning.certify import Certificate, certify
 from ..planning.strategy import DEFAULT_STRATEGY, Strategy
-from ..scene import Scene
 from ..trajectory import Trajectory
 from ..trajectory.timing import acceleration_jumps
 from .hold import _Certified, _intervals

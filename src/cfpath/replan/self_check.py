@@ -18,11 +18,11 @@ import dataclasses
 
 import numpy as np
 
-from ..certify import certificate_from, sample_distances
 from ..geometry.distance import DistanceModel
+from ..geometry.scene import Scene
+from ..model import Robot
 from ..model.collision import DEFAULT_SELF_CLEARANCE
-from ..robot import Robot
-from ..scene import Scene
+from ..planning.certify import certificate_from, sample_distances
 
 __all__ = ["SelfCheck"]
 
@@ -86,7 +86,7 @@ class SelfCheck:
         if self.model is None:
             return dataclasses.replace(plan, self_clearance=self.clearance)
         self.model.reset()
-        # (the configuration-independent reach: the box reach of cfpath.certify costs more here than it saves,
+        # (the configuration-independent reach: the box reach of cfpath.planning.certify costs more here than it saves,
         # ~0.2 ms of ~1.1 ms on bench_moving's first replans)
         cert = certificate_from(sample_distances(self._checker, plan.trajectory,  # type: ignore[arg-type]
                                                  sufficient=self.clearance, max_gap=_LOOSE_GAP))

@@ -11,7 +11,7 @@ import pinocchio as pin
 
 from .._validate import positive
 from ..geometry.moving import Linear, Waypoints
-from ..scene import Scene
+from ..geometry.scene import Scene
 
 __all__ = ["Sensing", "observe"]
 

@@ -20,7 +20,7 @@ from ..control.simulate import simulate
 from ..errors import PlanningError, ScenarioError, SimulationDiverged
 from ..io.pipeline import build_controller
 from ..io.scenario import Scenario
-from ..planner import plan
+from ..planning import plan
 from .spec import Perturbation, Study, check_value
 
 __all__ = ["RESULT_COLUMNS", "STATUSES", "TIMING_COLUMNS", "run_variant", "variant_parameters", "variant_scenario"]

@@ -39,7 +39,7 @@ from types import FrameType
 
 import numpy as np
 
-from ..robot import Robot
+from ..model import Robot
 from ._motion import nominal_peaks, sampled_motion_peaks
 from .timing import _bounds, acceleration_jumps
 from .trajectory import Trajectory

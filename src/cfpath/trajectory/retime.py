@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidArgument
-from ..robot import Robot
+from ..model import Robot
 from .timing import JointLimits
 from .trajectory import Trajectory, sample_times
 

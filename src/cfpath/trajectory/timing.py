@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidArgument
-from ..robot import Robot
+from ..model import Robot
 from .trajectory import Trajectory, Window
 
 __all__ = [

@@ -13,9 +13,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..approach import closest_approach_along
 from ..figures.workspace import obstacle_points, workspace
-from ..scene import ObstacleDistance
+from ..geometry import ObstacleDistance
+from ..planning.approach import closest_approach_along
 from ._meshcat import Animation, MeshcatVisualizer, meshcat, mg
 from .collada import _Visualizer
 from .controls import REPLAY_NODE, REPLAY_PROPERTY
@@ -39,7 +39,7 @@ from .style import (
 )
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["draw_plan"]
 
@@ -88,7 +88,7 @@ def closest_frame(plan: Plan, n_frames: int, fps: float, start: float) -> int | 
 def _closest_approach(plan: Plan) -> ObstacleDistance | None:
     """Witness points of the plan's minimum distance, or None without obstacles: at ``plan.min_clearance_time`` in a
     scene where nothing moves, else measured with every obstacle where it is at each time
-    (:func:`cfpath.approach.closest_approach_along`; the replay itself uses :func:`.moving.closest_along_replay`)."""
+    (:func:`cfpath.planning.approach.closest_approach_along`; the replay itself uses :func:`.moving.closest_along_replay`)."""
     approach = closest_approach_along(plan)
     return None if approach is None else approach.distance
 

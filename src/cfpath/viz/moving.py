@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..geometry import ObstacleDistance
 from ..geometry.moving import placement_at
-from ..scene import ObstacleDistance
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["closest_along_replay", "frame_times", "has_motion", "obstacle_poses"]
 

@@ -16,7 +16,7 @@ from .controls import page
 from .draw import draw_plan
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["scene_html", "write_scene_html"]
 

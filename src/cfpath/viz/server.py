@@ -20,7 +20,7 @@ from .controls import page
 from .draw import draw_plan
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from ..planning import Plan
 
 __all__ = ["LiveView", "live_view"]
 

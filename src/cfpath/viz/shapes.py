@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..scene import Obstacle
+from ..geometry import Obstacle
 from ._meshcat import mg
 
 #: Segments around each circle of a round obstacle in the viewer.

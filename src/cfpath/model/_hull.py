@@ -10,8 +10,8 @@ from __future__ import annotations
 import coal
 import numpy as np
 
-from ._validate import MAX_COORDINATE
-from .errors import InvalidArgument
+from .._validate import MAX_COORDINATE
+from ..errors import InvalidArgument
 
 __all__ = ["check_vertices", "convex_hull"]
 

@@ -1,4 +1,4 @@
-"""The motion bounds of the certificate (:mod:`cfpath.certify`): how fast each distance column can change on each
+"""The motion bounds of the certificate (:mod:`cfpath.planning.certify`): how fast each distance column can change on each
 interval between two samples.
 
 On an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (:class:`_Accelerations`),
@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry.distance import DistanceModel
-from .trajectory import Trajectory
+from ..geometry.distance import DistanceModel
+from ..trajectory import Trajectory
 
 __all__ = ["ColumnRates"]
 

@@ -17,7 +17,7 @@ cfpath bounds the motion between samples instead:
   on the interval, and ``min d_c >= (d_c(t_k) + d_c(t_k + h) − L_kc h) / 2`` there: ``W_c`` is the reach on the
   joints that move the column's points relative to each other (every joint for an obstacle, those between its
   links for a self pair) and ``s_c`` the speed bound of the column's own moving obstacle (0 if it stands still),
-  see :mod:`cfpath.certify_bounds`.
+  see :mod:`cfpath.planning.certify_bounds`.
 
 Moving obstacles (:mod:`cfpath.geometry.moving`) are placed at each sample's time; the distance is 1-Lipschitz in
 the motion of both sides, so with their speed in ``L_kc`` the bound holds over continuous time for the predicted
@@ -37,10 +37,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..geometry.distance import DistanceModel
+from ..trajectory import Trajectory
 from .certify_bounds import ColumnRates, _Accelerations
 from .certify_bounds import box_reach as _box_reach
-from .geometry.distance import DistanceModel
-from .trajectory import Trajectory
 
 __all__ = [
     "Certificate",

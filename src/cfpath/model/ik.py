@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ._validate import point, real_array
-from .errors import InvalidArgument, PlanningError
+from .._validate import point, real_array
+from ..errors import InvalidArgument, PlanningError
 from .robot import Robot
 
 __all__ = ["Reach", "ToolGoal", "goal_configuration", "reach", "solve_ik"]

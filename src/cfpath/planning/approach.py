@@ -4,7 +4,7 @@
 is the distance to each obstacle at its pose at time t. A plan's own closest approach (``plan.min_clearance_time``,
 ``plan.min_clearance``) may have been found against another prediction (the moving demo's static plan was made
 against the obstacles frozen at t = 0, then given the true moving scene), so for a scene where something moves the
-figures, the viewer and ``report.json`` measure the closest approach again here, through the scene's own :class:`~cfpath.scene.DistanceModel`
+figures, the viewer and ``report.json`` measure the closest approach again here, through the scene's own :class:`~cfpath.geometry.distance.DistanceModel`
 (its moving columns place each obstacle at each sample's time). For a scene where nothing moves, the plan's
 certified closest approach is used, as before. No plotting here: the report imports this without matplotlib.
 """
@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .scene import ObstacleDistance
+from ..geometry import ObstacleDistance
 
 if TYPE_CHECKING:
-    from .planner import Plan
+    from .plan import Plan
 
 __all__ = ["Approach", "certificate_note", "closest_approach_along", "contradicts", "distances_along", "has_motion",
            "plan_distances"]

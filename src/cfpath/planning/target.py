@@ -7,7 +7,7 @@ in the robot's base frame: metres, radians, seconds from the plan's start.
 :func:`rendezvous` plans from rest at ``start`` to the target as it is at the arrival time ``T``:
 
 * ``mode="rendezvous"`` (default): the goal configuration is the inverse kinematics of the target's pose at ``T``
-  (:func:`cfpath.ik.solve_ik`, from ``start``), and the tool arrives *moving with the target*: final joint velocity
+  (:func:`cfpath.model.ik.solve_ik`, from ``start``), and the tool arrives *moving with the target*: final joint velocity
   ``q̇_T = J⁺ V`` (``J`` the tool frame's 6×nq Jacobian in base-frame axes at ``q_T``, ``V = [v_p; ω]`` the target's
   twist: the velocity of its origin and its angular velocity) and final joint acceleration
   ``q̈_T = J⁺ (A − J̇ q̇_T)`` (``A`` the classical acceleration of the target's origin and 0 angular acceleration),
@@ -34,12 +34,12 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from ._validate import positive
-from .errors import InvalidArgument, PlanningError
-from .geometry.moving import Linear, Waypoints
-from .ik import solve_ik
-from .robot import Robot
-from .scene import Scene
+from .._validate import positive
+from ..errors import InvalidArgument, PlanningError
+from ..geometry.moving import Linear, Waypoints
+from ..geometry.scene import Scene
+from ..model import Robot
+from ..model.ik import solve_ik
 
 __all__ = ["Rendezvous", "Reversed", "TargetMotion", "rendezvous", "reversed_scene"]
 
@@ -297,7 +297,7 @@ def rendezvous(
             there (``"rendezvous"``), or no admissible trajectory (see :func:`cfpath.plan`).
         InvalidArgument: A bad mode, offset or arrival time.
     """
-    from .planner import plan
+    from .plan import plan
 
     arrival = positive(arrival, "arrival", "s")
     if not isinstance(target, TargetMotion):

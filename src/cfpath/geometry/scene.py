@@ -1,8 +1,7 @@
 """Scenes: fixed obstacles in the robot's base frame, and the distance model of each robot in them.
 
 The obstacle kinds live in :mod:`cfpath.geometry.obstacles` and the distance engine in
-:mod:`cfpath.geometry.distance`; both are re-exported here, so ``from cfpath.scene import Sphere, Scene`` keeps
-working.
+:mod:`cfpath.geometry.distance` (both exported by :mod:`cfpath.geometry` and by ``cfpath``).
 """
 
 from __future__ import annotations
@@ -13,24 +12,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._validate import finite_time
-from .geometry.cell import skipped_geometries
-from .geometry.distance import DistanceModel, ObstacleDistance
-from .geometry.moving import shifted as _shifted
-from .geometry.obstacles import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
-from .robot import Robot
+from .._validate import finite_time
+from ..model import Robot
+from .cell import skipped_geometries
+from .distance import DistanceModel, ObstacleDistance
+from .moving import shifted as _shifted
+from .obstacles import Obstacle
 
-__all__ = [
-    "Box",
-    "Capsule",
-    "Cylinder",
-    "DistanceModel",
-    "Mesh",
-    "Obstacle",
-    "ObstacleDistance",
-    "Scene",
-    "Sphere",
-]
+__all__ = ["Scene"]
 
 
 class Scene:
@@ -94,7 +83,7 @@ class Scene:
         model = models.get(self_collision)
         if model is None:
             if self_collision:
-                from .geometry.self_columns import self_columns
+                from .self_columns import self_columns
 
                 plain = self.distance_model(robot)
                 model = DistanceModel(robot, self.obstacles, self.names, skip=self._skip(robot),
