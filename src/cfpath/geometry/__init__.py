@@ -4,7 +4,8 @@
 from .columns import Column, PairColumn
 from .distance import DistanceModel, ObstacleDistance
 from .motion import MotionBounds
-from .moving import Linear, Motion, MovingColumn, Waypoints
+from .moving import Linear, Motion, Waypoints
+from .moving_column import MovingColumn
 from .obstacles import Box, Capsule, Cylinder, Mesh, Obstacle, Sphere
 
 __all__ = [

@@ -38,7 +38,7 @@ import pinocchio as pin
 from ..model import Robot
 from .columns import Column, PairColumn, is_timed
 from .motion import MotionBounds
-from .moving import MovingColumn
+from .moving_column import MovingColumn
 from .obstacles import Obstacle
 
 __all__ = ["DistanceModel", "ObstacleDistance"]

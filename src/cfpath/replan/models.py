@@ -4,7 +4,7 @@ Every period predicts the same obstacles (the same bodies: kind, name, shape) wi
 robot's collision model, the obstacle and self-collision columns and their Coal objects need not be built again:
 :class:`ReplanModels` builds them once, when the replanner starts, and each period's prediction
 (:meth:`ReplanModels.scene`) is a :class:`~cfpath.geometry.scene.Scene` whose distance models are those, re-posed onto its
-obstacles (:meth:`~cfpath.geometry.moving.MovingColumn.repose`) when it is the first to use them since another
+obstacles (:meth:`~cfpath.geometry.moving_column.MovingColumn.repose`) when it is the first to use them since another
 scene did.
 
 A plan stays a function of its inputs: a re-posed column is in the state a column built for the new obstacle
@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 
 from ..geometry.distance import DistanceModel
-from ..geometry.moving import MovingColumn
+from ..geometry.moving_column import MovingColumn
 from ..geometry.scene import Scene
 from ..model import Robot
 from .self_check import SelfCheck
@@ -33,7 +33,7 @@ class ReplanModels:
 
     Args:
         robot: The robot.
-        scene: The obstacles (a moving one becomes a :class:`~cfpath.geometry.moving.MovingColumn` that later
+        scene: The obstacles (a moving one becomes a :class:`~cfpath.geometry.moving_column.MovingColumn` that later
             predictions of it re-pose) and the allowed contacts.
 
     Attributes:
@@ -76,7 +76,7 @@ class ReplanModels:
 
     def _fits(self, scene: Scene) -> bool:
         """Whether every obstacle of ``scene`` is the same body as the model's: a moving one that its column can
-        take (:meth:`~cfpath.geometry.moving.MovingColumn.same_body`), a still one the very same obstacle object."""
+        take (:meth:`~cfpath.geometry.moving_column.MovingColumn.same_body`), a still one the very same obstacle object."""
         if scene.names != self._names or scene.allowed != self._allowed:
             return False
         for model in self._models.values():
