@@ -1,5 +1,5 @@
-"""Per-column Lipschitz bounds of the certificate (:mod:`cfpath.planning.certify_bounds`) and the self block (one Coal query
-per configuration for every self pair), checked against dense independent distances: plain Coal queries on poses
+"""Per-column Lipschitz bounds of the certificate (:mod:`cfpath.planning.certify_bounds`) and the self block (one Coal
+query per configuration for every self pair), checked against dense independent distances: plain Coal queries on poses
 computed here (obstacles, moving ones at each time; self pairs between every geometry of one link and of the other)."""
 
 from __future__ import annotations

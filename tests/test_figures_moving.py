@@ -153,8 +153,8 @@ def test_report_gives_the_closest_approach_along_the_motion(crossing, arm6):
 
 
 def test_report_of_a_moving_plan_does_not_import_the_plotting_stack():
-    """report.json's closest approach along the motion comes from cfpath.planning.approach, not from the figures package:
-    writing a report (``cfpath plan --no-figures``, sweep workers) must not pay matplotlib's import."""
+    """report.json's closest approach along the motion comes from cfpath.planning.approach, not from the figures
+    package: writing a report (``cfpath plan --no-figures``, sweep workers) must not pay matplotlib's import."""
     import subprocess
     import sys
 

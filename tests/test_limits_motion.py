@@ -42,8 +42,9 @@ def fd_jerk(traj: Trajectory, h: float = 2e-3) -> np.ndarray:
 
 
 def analytic_peaks(traj: Trajectory, n: int = 200001) -> tuple[np.ndarray, np.ndarray]:
-    """max |q̈| and |q⃛| per joint from cfpath.trajectory.timing.derivatives (its own closed forms) on a dense grid plus both
-    sides of every via and window edge (where finite differences smooth a jump out): the peaks a bound must reach."""
+    """max |q̈| and |q⃛| per joint from cfpath.trajectory.timing.derivatives (its own closed forms) on a dense grid plus
+    both sides of every via and window edge (where finite differences smooth a jump out): the peaks a bound must
+    reach."""
     from cfpath.trajectory.timing import derivatives
 
     edges = [*traj.times[1:-1], *(e for w in traj.windows for e in (w.t_start, w.t_end))]

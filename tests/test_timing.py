@@ -1,4 +1,5 @@
-"""Uniform time scaling, limits against the scale factor, shortest and least-energy durations (cfpath.trajectory.timing).
+"""Uniform time scaling, limits against the scale factor, shortest and least-energy durations
+(cfpath.trajectory.timing).
 
 Checked against independent math: the chain rule on a re-evaluated trajectory, finite differences of the
 acceleration for the jerk, RNEA torques on a dense grid of the scaled trajectory, and an energy integral computed

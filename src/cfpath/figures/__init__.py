@@ -20,9 +20,9 @@ inverse dynamics τ = D(q) q̈ + C(q, q̇) q̇ + G(q) along the planned trajecto
 Power of joint j is ``P_j = τ_j q̇_j`` [W]. The energy *consumed* is ``∫ |P_j| dt`` [J] (actuators that cannot
 regenerate: braking costs energy too); pass ``regenerative=True`` for the net mechanical work ``∫ P_j dt``.
 
-Moving obstacles (:mod:`cfpath.planning.approach`): every distance at time t is to each obstacle where it is at time t; the closest
-approach is searched along the plan with the obstacles moving (a plan's own ``min_clearance_time`` may be against
-another prediction), a certified bound a measured distance falls below is said not to hold, and the path figure
+Moving obstacles (:mod:`cfpath.planning.approach`): every distance at time t is to each obstacle where it is at time t;
+the closest approach is searched along the plan with the obstacles moving (a plan's own ``min_clearance_time`` may be
+against another prediction), a certified bound a measured distance falls below is said not to hold, and the path figure
 draws a moving obstacle where it is at the closest approach with the track of its centre.
 
 Figures are built on the Agg canvas directly (no pyplot): nothing opens a window, nothing is printed, and figures are

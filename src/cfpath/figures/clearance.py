@@ -96,8 +96,8 @@ def clearance_figure(plan: Plan, rollout: RolloutLike | None = None) -> Figure:
     ``plan.certificate.obstacle_lower_bound``; the plan's overall ``min_clearance`` without a certificate) and
     contact (black). Avoidance windows shaded. The y axis shows the range near the obstacle, where d0 matters.
 
-    A moving obstacle is measured where it is at each time (:mod:`cfpath.planning.approach`); a certified bound that a measured
-    distance falls below (a plan made against another prediction of the motion) is said not to hold.
+    A moving obstacle is measured where it is at each time (:mod:`cfpath.planning.approach`); a certified bound that a
+    measured distance falls below (a plan made against another prediction of the motion) is said not to hold.
 
     Args:
         plan: The plan.

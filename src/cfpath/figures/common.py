@@ -127,9 +127,9 @@ def _inverse_dynamics(plan: Plan, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 
 
 def _closest_approach(plan: Plan) -> Approach | None:
-    """The closest approach along the plan (:func:`cfpath.planning.approach.closest_approach_along`: for a scene where something
-    moves, measured with every obstacle where it is at each time), or None without obstacles; computed once per
-    plan (a function of the plan alone)."""
+    """The closest approach along the plan (:func:`cfpath.planning.approach.closest_approach_along`: for a scene where
+    something moves, measured with every obstacle where it is at each time), or None without obstacles; computed once
+    per plan (a function of the plan alone)."""
     key = id(plan)
     cached = _APPROACHES.get(key)
     if cached is not None and cached[0]() is plan:

@@ -51,10 +51,11 @@ def joint_figure(plan: Plan, quantity: Quantity = "position", rollout: RolloutLi
     One subplot per joint: the nominal quintic (grey dashed, the paper's "desired"), the collision-free trajectory
     (blue) and, if given, the rollout's simulated joints (orange); avoidance windows shaded, the time of the closest
     approach dotted. The joint limits (positions: ``robot.lower``/``upper``; velocities: ``±robot.velocity_limit``;
-    accelerations: ``±robot.acceleration_limit`` where enforced, see ``cfpath.trajectory.limit_check.enforced``) are in each
-    subplot's title, and red dashed lines where they are within reach of the curves. Each axis spans at least 1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint
-    that does not move is drawn flat. For a plan on the global route (``plan.route == "global"``) the position
-    figure marks the route's waypoints (``plan.route_waypoints``) at the times the trajectory passes them.
+    accelerations: ``±robot.acceleration_limit`` where enforced, see ``cfpath.trajectory.limit_check.enforced``) are in
+    each subplot's title, and red dashed lines where they are within reach of the curves. Each axis spans at least
+    1/1000 of the largest joint's span (and 1e-4), so that round-off of a joint that does not move is drawn flat. For a
+    plan on the global route (``plan.route == "global"``) the position figure marks the route's waypoints
+    (``plan.route_waypoints``) at the times the trajectory passes them.
 
     Args:
         plan: The plan.

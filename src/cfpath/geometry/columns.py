@@ -11,9 +11,9 @@ How a new kind plugs in:
   ``columns=``; :mod:`cfpath.geometry.self_columns` builds one per link pair, with ``rate=1`` (the distance of two
   links changes only through the joints between them, each counted once: see that module). :class:`PairColumn`
   handles pairs of two moving geometries (gradients use both Jacobians); its default rate stays the safe 2.
-* **Moving obstacles**: :class:`~cfpath.geometry.moving_column.MovingColumn` (a :class:`PairColumn` with ``timed = True``
-  and a ``speed`` bound [m/s]): ``DistanceModel.fill`` passes it the sample times, and the certificate adds its
-  ``speed`` to the robot's speed bound (a ``rate`` multiplies the robot's; an obstacle's speed adds).
+* **Moving obstacles**: :class:`~cfpath.geometry.moving_column.MovingColumn` (a :class:`PairColumn` with
+  ``timed = True`` and a ``speed`` bound [m/s]): ``DistanceModel.fill`` passes it the sample times, and the certificate
+  adds its ``speed`` to the robot's speed bound (a ``rate`` multiplies the robot's; an obstacle's speed adds).
 * **Anything else** (analytic fields, …): an object with the attributes and methods of :class:`Column`.
 
 Hidden state: Pinocchio turns Coal's GJK warm start on (``enable_cached_gjk_guess``) for every pair, so each query

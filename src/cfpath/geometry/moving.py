@@ -11,10 +11,10 @@ pose at every time t [s] of the obstacles' clock (the plan's clock unless the pl
   after the last; the orientation is the obstacle's.
 
 A moving obstacle becomes a :class:`~cfpath.geometry.moving_column.MovingColumn` of the distance model, whose
-distances need the sample times (``DistanceModel.fill(qs, out, need, t)``). The certificate adds :meth:`Motion.speed_bound` (``|v| + |ω| r_max``,
-``r_max`` the largest distance of a point of the shape from its centre; the largest segment speed for waypoints)
-to the robot's speed bound: the signed distance is 1-Lipschitz in the motion of both sides, so the bound stays a
-guarantee over continuous time for the predicted motion.
+distances need the sample times (``DistanceModel.fill(qs, out, need, t)``). The certificate adds
+:meth:`Motion.speed_bound` (``|v| + |ω| r_max``, ``r_max`` the largest distance of a point of the shape from its centre;
+the largest segment speed for waypoints) to the robot's speed bound: the signed distance is 1-Lipschitz in the motion of
+both sides, so the bound stays a guarantee over continuous time for the predicted motion.
 """
 
 from __future__ import annotations

@@ -212,11 +212,12 @@ class Scenario:
     def plan_arguments(self, robot: Robot) -> dict[str, Any]:
         """Keyword arguments for :func:`cfpath.plan` (robot and scene excluded).
 
-        A position-only goal (``orientation = "free"``) is solved here, by :func:`cfpath.model.ik.goal_configuration` from
-        the start with IK seed 0, and passed as a configuration; a 4×4 pose goal is passed as it is.
+        A position-only goal (``orientation = "free"``) is solved here, by :func:`cfpath.model.ik.goal_configuration`
+        from the start with IK seed 0, and passed as a configuration; a 4×4 pose goal is passed as it is.
 
         Raises:
-            PlanningError: ``constraint="ik"``: the position-only goal is out of reach (see :func:`cfpath.model.ik.solve_ik`).
+            PlanningError: ``constraint="ik"``: the position-only goal is out of reach (see
+                :func:`cfpath.model.ik.solve_ik`).
         """
         start = robot.home if self.start is None else self.start
         goal = goal_configuration(robot, self.goal, start) if isinstance(self.goal, ToolGoal) else self.goal

@@ -191,7 +191,8 @@ class JointSpace:
         """Whether the acceleration and the jerk limits were given (True) or are the generic defaults (False).
 
         :func:`cfpath.plan` keeps both on every plan (the defaults unless
-        :data:`cfpath.trajectory.limit_check.ENFORCE_DEFAULTS` is off; see :mod:`cfpath.trajectory.limit_check` for why)."""
+        :data:`cfpath.trajectory.limit_check.ENFORCE_DEFAULTS` is off; see :mod:`cfpath.trajectory.limit_check` for
+        why)."""
         return self._motion.given
 
     @property

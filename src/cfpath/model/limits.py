@@ -10,8 +10,8 @@ inertia (:data:`cfpath.model.dh.ARM6_ACCELERATION`, :data:`cfpath.model.dh.ARM6_
 others with :meth:`cfpath.Robot.with_limits` (``acceleration=``, ``jerk=``) or a scenario's ``[limits]`` table. A
 robot without given ones gets the generic :data:`DEFAULT_ACCELERATION` and :data:`DEFAULT_JERK` (5 rad/s², 50 rad/s³;
 m/s², m/s³ for prismatic joints). Every plan keeps them like velocity limits, the defaults included (see
-:mod:`cfpath.trajectory.limit_check` for the measurement behind that, and its ``ENFORCE_DEFAULTS`` switch); a user who knows the
-arm's limits gives them.
+:mod:`cfpath.trajectory.limit_check` for the measurement behind that, and its ``ENFORCE_DEFAULTS`` switch); a user who
+knows the arm's limits gives them.
 """
 
 from __future__ import annotations

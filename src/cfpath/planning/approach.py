@@ -4,9 +4,10 @@
 is the distance to each obstacle at its pose at time t. A plan's own closest approach (``plan.min_clearance_time``,
 ``plan.min_clearance``) may have been found against another prediction (the moving demo's static plan was made
 against the obstacles frozen at t = 0, then given the true moving scene), so for a scene where something moves the
-figures, the viewer and ``report.json`` measure the closest approach again here, through the scene's own :class:`~cfpath.geometry.distance.DistanceModel`
-(its moving columns place each obstacle at each sample's time). For a scene where nothing moves, the plan's
-certified closest approach is used, as before. No plotting here: the report imports this without matplotlib.
+figures, the viewer and ``report.json`` measure the closest approach again here, through the scene's own
+:class:`~cfpath.geometry.distance.DistanceModel` (its moving columns place each obstacle at each sample's time). For a
+scene where nothing moves, the plan's certified closest approach is used, as before. No plotting here: the report
+imports this without matplotlib.
 """
 
 from __future__ import annotations

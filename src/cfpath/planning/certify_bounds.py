@@ -1,5 +1,5 @@
-"""The motion bounds of the certificate (:mod:`cfpath.planning.certify`): how fast each distance column can change on each
-interval between two samples.
+"""The motion bounds of the certificate (:mod:`cfpath.planning.certify`): how fast each distance column can change on
+each interval between two samples.
 
 On an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (:class:`_Accelerations`),
 ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``. Column ``c``'s distance changes at most as fast as

@@ -1,16 +1,17 @@
 """``duration="min-time"`` and ``"min-energy"``: plan once at a reference duration, then time the path uniformly.
 
 A uniform time scaling keeps the geometric path (the same configurations in the same order; see
-:mod:`cfpath.trajectory.timing`), so the planner runs once, at a reference duration :func:`reference_duration` at which the
-nominal's peak joint speed is :data:`REFERENCE_SPEED_FRACTION` (10 %) of the velocity limits: far from the velocity
-limits, so the planner's own velocity-limit boxes on the window amplitudes (:func:`cfpath.planning.window.amplitude_box`)
-do not bind and the windows are those of the obstacles alone. The planned path is then scaled:
+:mod:`cfpath.trajectory.timing`), so the planner runs once, at a reference duration :func:`reference_duration` at which
+the nominal's peak joint speed is :data:`REFERENCE_SPEED_FRACTION` (10 %) of the velocity limits: far from the velocity
+limits, so the planner's own velocity-limit boxes on the window amplitudes
+(:func:`cfpath.planning.window.amplitude_box`) do not bind and the windows are those of the obstacles alone. The planned
+path is then scaled:
 
 * ``"min-time"``: to the shortest duration at which the whole trajectory (nominal and windows) keeps the velocity,
-  acceleration, jerk (C² trajectories only) and effort limits (the factors of :func:`cfpath.trajectory.timing.limit_report`:
-  rigorous kinematic peaks on :data:`SAMPLES` samples; torques from RNEA with the robot's model on
-  :data:`DYNAMICS_SAMPLES` samples refined around their peaks, within ``1 − effort_margin`` of the effort limits —
-  sampled, not bounded: dense re-checks find them within 1e-5 of it, relative). The robot's
+  acceleration, jerk (C² trajectories only) and effort limits (the factors of
+  :func:`cfpath.trajectory.timing.limit_report`: rigorous kinematic peaks on :data:`SAMPLES` samples; torques from RNEA
+  with the robot's model on :data:`DYNAMICS_SAMPLES` samples refined around their peaks, within ``1 − effort_margin`` of
+  the effort limits — sampled, not bounded: dense re-checks find them within 1e-5 of it, relative). The robot's
   acceleration and jerk limits apply here even when they are the generic defaults (:mod:`cfpath.model.limits`).
 * ``"min-energy"``: to the duration in ``[min-time, max_duration]`` that minimises the energy
   ``∫ Σ |τ_j q̇_j| dt`` of the computed-torque reference (the paper's Fig. 10–11 measure): a grid of
@@ -160,7 +161,8 @@ class _Shortest:
 
 def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics) -> _Shortest:
     """The shortest duration of the path within the limits and ``(limit, joint)`` that sets it: the factors of
-    :func:`cfpath.trajectory.timing.limit_report`, the kinematic peaks on :data:`SAMPLES` samples, the torques of ``dyn``.
+    :func:`cfpath.trajectory.timing.limit_report`, the kinematic peaks on :data:`SAMPLES` samples, the torques of
+    ``dyn``.
 
     Raises:
         PlanningError: Gravity alone exceeds an effort limit on the path, or the path does not move.

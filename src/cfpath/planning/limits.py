@@ -1,12 +1,12 @@
 """Joint position, velocity, acceleration and jerk limit checks with rigorous allowances between samples.
 
-Acceleration and jerk limits are checked where they are enforced (:func:`cfpath.trajectory.limit_check.enforced`: given ones,
-and the generic defaults unless :data:`cfpath.trajectory.limit_check.ENFORCE_DEFAULTS` is off, when a plan that exceeds one
-warns instead). The jerk is checked on C² trajectories only (quintic segments, smooth bumps, non-stop vias): the
-paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are checked against
+Acceleration and jerk limits are checked where they are enforced (:func:`cfpath.trajectory.limit_check.enforced`: given
+ones, and the generic defaults unless :data:`cfpath.trajectory.limit_check.ENFORCE_DEFAULTS` is off, when a plan that
+exceeds one warns instead). The jerk is checked on C² trajectories only (quintic segments, smooth bumps, non-stop vias):
+the paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are checked against
 the acceleration limit instead (the acceleration is taken on both sides of every window edge). The optimised windows'
-own terms (:func:`window_motion_excess`) make the check of an amplitude from the box exact in the sense that it
-passes by construction (see :mod:`cfpath.trajectory._motion`).
+own terms (:func:`window_motion_excess`) make the check of an amplitude from the box exact in the sense that it passes
+by construction (see :mod:`cfpath.trajectory._motion`).
 """
 
 from __future__ import annotations
@@ -186,10 +186,10 @@ def window_motion_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
 
 def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = True, problems=()) -> None:
     """Raise PlanningError (``constraint="acceleration_limit"`` or ``"jerk_limit"``, ``amount`` the excess) if the
-    trajectory may exceed an enforced acceleration or (``jerk``) jerk limit (:func:`cfpath.trajectory.limit_check.enforced`;
-    see the module docstring). A final check (``jerk``) warns where it exceeds a limit that is reported only
-    (:func:`cfpath.trajectory.limit_check.warn_default_limits`). ``problems``: the optimised windows' problems, if any
-    (:func:`window_motion_excess`)."""
+    trajectory may exceed an enforced acceleration or (``jerk``) jerk limit
+    (:func:`cfpath.trajectory.limit_check.enforced`; see the module docstring). A final check (``jerk``) warns where it
+    exceeds a limit that is reported only (:func:`cfpath.trajectory.limit_check.warn_default_limits`). ``problems``: the
+    optimised windows' problems, if any (:func:`window_motion_excess`)."""
     check_acc, check_jerk = enforced(robot)
     if jerk and not (check_acc and check_jerk):
         warn_default_limits(robot, traj)

@@ -91,13 +91,13 @@ def plan(
       ``a = A (θ_f − θ_i)`` of the segment the window lies in, a vector is used as is; ``period`` sets T'.
 
     The result is certified: ``plan.min_clearance`` is a guaranteed lower bound of the distance over the whole
-    continuous trajectory (see :mod:`cfpath.planning.certify`), and it is at least ``clearance``. The certificate is refined
-    until its bound is within ``certificate_tolerance`` of the sampled minimum, or is at least ``clearance`` and
+    continuous trajectory (see :mod:`cfpath.planning.certify`), and it is at least ``clearance``. The certificate is
+    refined until its bound is within ``certificate_tolerance`` of the sampled minimum, or is at least ``clearance`` and
     within ``tolerance`` of it (whichever needs fewer samples: where an optimised path runs just above the clearance,
-    proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima. Where the bound
-    is below the clearance (a dip between a window grid's samples), the windows are re-optimised on grids refined
-    near the dips, up to three times (stopping as soon as one leaves every amplitude as it was), before the layout
-    counts as failed.
+    proving ``>= clearance`` is what matters); ``plan.obstacle_clearance`` holds the sampled minima. Where the bound is
+    below the clearance (a dip between a window grid's samples), the windows are re-optimised on grids refined near the
+    dips, up to three times (stopping as soon as one leaves every amplitude as it was), before the layout counts as
+    failed.
 
     Args:
         robot: The robot.

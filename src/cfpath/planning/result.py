@@ -56,8 +56,8 @@ class Plan:
         reference_duration: With ``duration="min-time"``/``"min-energy"``: the duration planned at before the
             uniform scaling [s] (see :mod:`cfpath.planning.duration`).
         certificate_samples: The obstacle columns' samples behind ``certificate`` (times [s], distances or their
-            lower bounds [m], per-interval rate bounds [m/s]: :class:`~cfpath.planning.certify.DistanceSamples`), from which
-            each interval's certified bound follows (a replanner's hold rule uses them); None when not kept.
+            lower bounds [m], per-interval rate bounds [m/s]: :class:`~cfpath.planning.certify.DistanceSamples`), from
+            which each interval's certified bound follows (a replanner's hold rule uses them); None when not kept.
     """
 
     robot: Robot
@@ -84,8 +84,8 @@ class Plan:
     def retimed(self, method: Literal["toppra"] = "toppra", *, gridpoints: int = 401, effort: bool = True,
                 effort_margin: float = 0.0) -> RetimedPlan:
         """The same path re-timed time-optimally by TOPP-RA within the velocity, acceleration and (``effort``)
-        effort limits (:func:`cfpath.trajectory.retime.retime`): the configurations are those of this plan, so its clearance
-        certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`.
+        effort limits (:func:`cfpath.trajectory.retime.retime`): the configurations are those of this plan, so its
+        clearance certificate holds; :func:`cfpath.simulate` accepts the result. See :mod:`cfpath.planning.duration`.
 
         Raises:
             InvalidArgument: The scene has moving obstacles (the re-timed path meets them at other times: the

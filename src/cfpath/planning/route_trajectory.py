@@ -29,7 +29,8 @@ _QUINTIC_PEAK_VELOCITY = 1.875
 def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
     """Shortest duration [s] for which the segments through ``waypoints`` (``Trajectory.through``, which times each
     segment in proportion to its largest joint displacement) stay within the velocity limits, and the enforced
-    acceleration and jerk limits (:func:`_motion_duration`; plans keep them too, see :mod:`cfpath.trajectory.limit_check`).
+    acceleration and jerk limits (:func:`_motion_duration`; plans keep them too, see
+    :mod:`cfpath.trajectory.limit_check`).
 
     Rest-to-rest (``stop=True``): a quintic segment over Δq in time T_i peaks at ``1.875 |Δq| / T_i``; with
     ``T_i = T span_i / Σ span`` every segment then peaks at ``1.875 |Δq_ij| Σ span / (span_i T)`` on joint j.
@@ -56,9 +57,10 @@ def route_duration(robot: Robot, waypoints, *, stop: bool = True) -> float:
 
 
 def _motion_duration(robot: Robot, at_one_second: Trajectory) -> float:
-    """Shortest duration [s] for the enforced acceleration and jerk limits (:func:`cfpath.trajectory.limit_check.enforced`) of
-    a trajectory timed at 1 s: at duration T it runs 1/T as fast (accelerations / T², jerks / T³); its exact peaks
-    come from its polynomial segments (:func:`cfpath.trajectory._motion.nominal_peaks`)."""
+    """Shortest duration [s] for the enforced acceleration and jerk limits
+    (:func:`cfpath.trajectory.limit_check.enforced`) of a trajectory timed at 1 s: at duration T it runs 1/T as fast
+    (accelerations / T², jerks / T³); its exact peaks come from its polynomial segments
+    (:func:`cfpath.trajectory._motion.nominal_peaks`)."""
     check_acc, check_jerk = enforced(robot)
     if not (check_acc or check_jerk):
         return 0.0

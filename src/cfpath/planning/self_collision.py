@@ -162,10 +162,9 @@ LAZY_STRIDE = 4
 def scan_seed(checker: DistanceModel, nominal, samples: int, level: float,
               ends: tuple[np.ndarray, np.ndarray] | None = None, *, lazy_obstacles: bool = False
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.planning.certify.sample_distances` makes it) with
-    every obstacle column computed and the self columns (``checker.masked``) computed only where needed, by
-    conservative advancement in configuration space; elsewhere a guaranteed lower bound stands in (``exact``
-    false).
+    """The scan's first grid (``samples`` uniform times, as :func:`~cfpath.planning.certify.sample_distances` makes it)
+    with every obstacle column computed and the self columns (``checker.masked``) computed only where needed, by
+    conservative advancement in configuration space; elsewhere a guaranteed lower bound stands in (``exact`` false).
 
     A self column's distance is Lipschitz in the configuration with the reach ``R`` of the joints between its links
     (:mod:`cfpath.geometry.self_columns`; the box reach over the nominal's whole configuration box, which holds

@@ -7,16 +7,16 @@ in the robot's base frame: metres, radians, seconds from the plan's start.
 :func:`rendezvous` plans from rest at ``start`` to the target as it is at the arrival time ``T``:
 
 * ``mode="rendezvous"`` (default): the goal configuration is the inverse kinematics of the target's pose at ``T``
-  (:func:`cfpath.model.ik.solve_ik`, from ``start``), and the tool arrives *moving with the target*: final joint velocity
-  ``q̇_T = J⁺ V`` (``J`` the tool frame's 6×nq Jacobian in base-frame axes at ``q_T``, ``V = [v_p; ω]`` the target's
-  twist: the velocity of its origin and its angular velocity) and final joint acceleration
-  ``q̈_T = J⁺ (A − J̇ q̇_T)`` (``A`` the classical acceleration of the target's origin and 0 angular acceleration),
-  so that just after ``T`` the tool can keep following it. With ``orientation=False`` only the position and the
-  linear velocity and acceleration are matched (3 rows). The nominal is the quintic with those boundary states
+  (:func:`cfpath.model.ik.solve_ik`, from ``start``), and the tool arrives *moving with the target*: final joint
+  velocity ``q̇_T = J⁺ V`` (``J`` the tool frame's 6×nq Jacobian in base-frame axes at ``q_T``, ``V = [v_p; ω]`` the
+  target's twist: the velocity of its origin and its angular velocity) and final joint acceleration
+  ``q̈_T = J⁺ (A − J̇ q̇_T)`` (``A`` the classical acceleration of the target's origin and 0 angular acceleration), so
+  that just after ``T`` the tool can keep following it. With ``orientation=False`` only the position and the linear
+  velocity and acceleration are matched (3 rows). The nominal is the quintic with those boundary states
   (:class:`cfpath.Trajectory`'s Hermite form); windows and certificate as :func:`cfpath.plan`'s, obtained by planning
   the time-reversed problem (from the moving state at ``T`` back to rest at ``start``, ``start_state``, with every
-  obstacle's motion reversed) and reversing the result, so the certificate holds over ``[0, T]`` unchanged (the
-  same configurations at mirrored times against the same obstacle poses).
+  obstacle's motion reversed) and reversing the result, so the certificate holds over ``[0, T]`` unchanged (the same
+  configurations at mirrored times against the same obstacle poses).
 * ``mode="pregrasp"``: rest at the pre-grasp pose ``target.pose_at(T) @ offset`` (e.g. a stand-off along the
   target's z axis), a plain :func:`cfpath.plan`.
 

@@ -65,8 +65,8 @@ class _Certified:
 
 def _intervals(plan, clock: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The certified bound of each interval of ``plan``'s certificate per obstacle (as
-    :func:`cfpath.planning.certify.certificate_from` bounds them), with the certificate's times moved to the plan's clock
-    (``plan`` starts at ``clock`` [s]); None if the plan did not keep its samples."""
+    :func:`cfpath.planning.certify.certificate_from` bounds them), with the certificate's times moved to the plan's
+    clock (``plan`` starts at ``clock`` [s]); None if the plan did not keep its samples."""
     samples = getattr(plan, "certificate_samples", None)
     if samples is None or len(samples.t) < 2 or samples.t[0] != 0.0 or samples.t[-1] != plan.duration:
         return None  # (samples of another trajectory than the plan's, or none)

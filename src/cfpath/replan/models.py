@@ -3,15 +3,15 @@
 Every period predicts the same obstacles (the same bodies: kind, name, shape) with new poses and motions, so the
 robot's collision model, the obstacle and self-collision columns and their Coal objects need not be built again:
 :class:`ReplanModels` builds them once, when the replanner starts, and each period's prediction
-(:meth:`ReplanModels.scene`) is a :class:`~cfpath.geometry.scene.Scene` whose distance models are those, re-posed onto its
-obstacles (:meth:`~cfpath.geometry.moving_column.MovingColumn.repose`) when it is the first to use them since another
-scene did.
+(:meth:`ReplanModels.scene`) is a :class:`~cfpath.geometry.scene.Scene` whose distance models are those, re-posed onto
+its obstacles (:meth:`~cfpath.geometry.moving_column.MovingColumn.repose`) when it is the first to use them since
+another scene did.
 
 A plan stays a function of its inputs: a re-posed column is in the state a column built for the new obstacle
 would be in (the same fresh warm-start state, restored by every plan's ``reset``), so a plan on a predicted scene
-is bitwise the plan on a new :class:`~cfpath.geometry.scene.Scene` of the same obstacles (tested). A scene whose obstacles
-are not the same bodies (another kind, shape or name, a still obstacle moved, a moving one still) gets models of
-its own, built as any scene's are.
+is bitwise the plan on a new :class:`~cfpath.geometry.scene.Scene` of the same obstacles (tested). A scene whose
+obstacles are not the same bodies (another kind, shape or name, a still obstacle moved, a moving one still) gets models
+of its own, built as any scene's are.
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ class ReplanModels:
         self.setup_cpu = time.process_time() - begin_cpu
 
     def scene(self, obstacles, allowed=()) -> Scene:
-        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.geometry.scene.Scene` takes them) whose
-        distance models are these (see the module docstring)."""
+        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.geometry.scene.Scene` takes them)
+        whose distance models are these (see the module docstring)."""
         return _Predicted(obstacles, allowed, self)
 
     def model(self, scene: Scene, robot: Robot, self_collision: bool) -> DistanceModel | None:
@@ -76,7 +76,8 @@ class ReplanModels:
 
     def _fits(self, scene: Scene) -> bool:
         """Whether every obstacle of ``scene`` is the same body as the model's: a moving one that its column can
-        take (:meth:`~cfpath.geometry.moving_column.MovingColumn.same_body`), a still one the very same obstacle object."""
+        take (:meth:`~cfpath.geometry.moving_column.MovingColumn.same_body`), a still one the very same obstacle
+        object."""
         if scene.names != self._names or scene.allowed != self._allowed:
             return False
         for model in self._models.values():

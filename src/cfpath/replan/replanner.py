@@ -90,8 +90,8 @@ class Replanner:
             False: from zero.
         margin: Replan at ``clearance + margin`` [m], at the clearance if that fails; held at the clearance.
         split_self: Plan each replan against the obstacles alone and certify its self-collision clearance apart
-            (:mod:`cfpath.replan.self_check`), with the self pairs in the plan only where that certificate falls short or
-            the plan fails; False: every replan with the self pairs (:func:`cfpath.plan`'s default).
+            (:mod:`cfpath.replan.self_check`), with the self pairs in the plan only where that certificate falls short
+            or the plan fails; False: every replan with the self pairs (:func:`cfpath.plan`'s default).
     """
 
     period: float = 0.05

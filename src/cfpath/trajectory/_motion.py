@@ -117,10 +117,10 @@ def sampled_motion_peaks(traj: Trajectory, samples: int) -> tuple[np.ndarray, np
     """Rigorous upper bounds of the peak |q̈| and |q⃛| per joint ``(nq,)`` of any trajectory (windows included; the
     jerk only means something where it is bounded, i.e. without cosine windows).
 
-    ``samples`` uniform samples plus both sides of every via time and window edge (:func:`cfpath.trajectory.timing._grid`,
-    offsets ε = 1e-9 max(T, 1)); between samples on a smooth piece the next-but-one derivative's bound times
-    ``h² / 8``; on the pieces of length ≤ 2ε that touch a via or window edge (where a derivative may jump) the next
-    derivative's bound times 2ε.
+    ``samples`` uniform samples plus both sides of every via time and window edge
+    (:func:`cfpath.trajectory.timing._grid`, offsets ε = 1e-9 max(T, 1)); between samples on a smooth piece the
+    next-but-one derivative's bound times ``h² / 8``; on the pieces of length ≤ 2ε that touch a via or window edge
+    (where a derivative may jump) the next derivative's bound times 2ε.
     """
     t = _grid(traj, samples)
     h = float(np.diff(t).max())

@@ -21,11 +21,11 @@ Which acceleration and jerk limits hold on a plan of a given duration:
   :meth:`cfpath.Plan.retimed` time the path within the same limits.
 
 :func:`motion_limit_check` gives the peaks against the limits of any trajectory (``plan.limit_check``, report.json
-``motion_limits``): exact for polynomial segments without windows (:func:`cfpath.trajectory._motion.nominal_peaks`), else
-rigorous upper bounds (sampled maxima on both sides of every via and window edge, plus the next-but-one derivative's
-bound times ``h² / 8``, :func:`cfpath.trajectory._motion.sampled_motion_peaks`). The jerk is reported for C² trajectories only:
-the paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those jumps are part of the
-acceleration peak instead.
+``motion_limits``): exact for polynomial segments without windows (:func:`cfpath.trajectory._motion.nominal_peaks`),
+else rigorous upper bounds (sampled maxima on both sides of every via and window edge, plus the next-but-one
+derivative's bound times ``h² / 8``, :func:`cfpath.trajectory._motion.sampled_motion_peaks`). The jerk is reported for
+C² trajectories only: the paper's cosine bump jumps in acceleration at its window edges (unbounded jerk), and those
+jumps are part of the acceleration peak instead.
 """
 
 from __future__ import annotations

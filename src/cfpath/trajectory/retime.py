@@ -5,8 +5,9 @@ The path is kept exactly: the retimed trajectory is ``q(t) = p(θ(t))`` where ``
 points) and θ(ℓ) inverts the arc length of ``p``. It visits the same configurations in the same order, so the planned
 clearance and its certificate hold unchanged among still obstacles (the certificate bounds the distance over the
 configurations of the path; among moving obstacles it does not, and :meth:`cfpath.Plan.retimed` refuses them). TOPP-RA enforces the velocity, acceleration and torque limits at its grid points; between them, and in jerk,
-nothing is promised (its acceleration jumps between grid intervals): :func:`cfpath.trajectory.timing.limit_report` on dense
-samples says by how much. Compare with :func:`cfpath.trajectory.timing.min_time` (uniform scaling, C² when the plan is).
+nothing is promised (its acceleration jumps between grid intervals): :func:`cfpath.trajectory.timing.limit_report` on
+dense samples says by how much. Compare with :func:`cfpath.trajectory.timing.min_time` (uniform scaling, C² when the
+plan is).
 """
 
 from __future__ import annotations

@@ -88,7 +88,8 @@ def closest_frame(plan: Plan, n_frames: int, fps: float, start: float) -> int | 
 def _closest_approach(plan: Plan) -> ObstacleDistance | None:
     """Witness points of the plan's minimum distance, or None without obstacles: at ``plan.min_clearance_time`` in a
     scene where nothing moves, else measured with every obstacle where it is at each time
-    (:func:`cfpath.planning.approach.closest_approach_along`; the replay itself uses :func:`.moving.closest_along_replay`)."""
+    (:func:`cfpath.planning.approach.closest_approach_along`; the replay itself uses
+    :func:`.moving.closest_along_replay`)."""
     approach = closest_approach_along(plan)
     return None if approach is None else approach.distance
 
