@@ -35,10 +35,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
+from ..model import Robot
 from .columns import Column, PairColumn, is_timed
 from .motion import MotionBounds
-from .moving import MovingColumn
+from .moving_column import MovingColumn
 from .obstacles import Obstacle
 
 __all__ = ["DistanceModel", "ObstacleDistance"]

@@ -3,26 +3,26 @@
 Every period predicts the same obstacles (the same bodies: kind, name, shape) with new poses and motions, so the
 robot's collision model, the obstacle and self-collision columns and their Coal objects need not be built again:
 :class:`ReplanModels` builds them once, when the replanner starts, and each period's prediction
-(:meth:`ReplanModels.scene`) is a :class:`~cfpath.scene.Scene` whose distance models are those, re-posed onto its
-obstacles (:meth:`~cfpath.geometry.moving.MovingColumn.repose`) when it is the first to use them since another
-scene did.
+(:meth:`ReplanModels.scene`) is a :class:`~cfpath.geometry.scene.Scene` whose distance models are those, re-posed onto
+its obstacles (:meth:`~cfpath.geometry.moving_column.MovingColumn.repose`) when it is the first to use them since
+another scene did.
 
 A plan stays a function of its inputs: a re-posed column is in the state a column built for the new obstacle
 would be in (the same fresh warm-start state, restored by every plan's ``reset``), so a plan on a predicted scene
-is bitwise the plan on a new :class:`~cfpath.scene.Scene` of the same obstacles (tested). A scene whose obstacles
-are not the same bodies (another kind, shape or name, a still obstacle moved, a moving one still) gets models of
-its own, built as any scene's are.
+is bitwise the plan on a new :class:`~cfpath.geometry.scene.Scene` of the same obstacles (tested). A scene whose
+obstacles are not the same bodies (another kind, shape or name, a still obstacle moved, a moving one still) gets models
+of its own, built as any scene's are.
 """
 
 from __future__ import annotations
 
 import time
 
-from .geometry.distance import DistanceModel
-from .geometry.moving import MovingColumn
-from .replan_self import SelfCheck
-from .robot import Robot
-from .scene import Scene
+from ..geometry.distance import DistanceModel
+from ..geometry.moving_column import MovingColumn
+from ..geometry.scene import Scene
+from ..model import Robot
+from .self_check import SelfCheck
 
 __all__ = ["ReplanModels"]
 
@@ -33,11 +33,11 @@ class ReplanModels:
 
     Args:
         robot: The robot.
-        scene: The obstacles (a moving one becomes a :class:`~cfpath.geometry.moving.MovingColumn` that later
+        scene: The obstacles (a moving one becomes a :class:`~cfpath.geometry.moving_column.MovingColumn` that later
             predictions of it re-pose) and the allowed contacts.
 
     Attributes:
-        self_check: The self-collision certificate of the replans (:class:`~cfpath.replan_self.SelfCheck`: the
+        self_check: The self-collision certificate of the replans (:class:`~cfpath.replan.self_check.SelfCheck`: the
             robot's self pairs alone), built with the models.
         setup_time: Wall time of building the models [s].
         setup_cpu: CPU time of building them [s].
@@ -51,14 +51,14 @@ class ReplanModels:
         self._allowed = template.allowed
         self._obstacles = template.obstacles
         self._models = {False: template.distance_model(robot), True: template.distance_model(robot, self_collision=True)}
-        self.self_check = SelfCheck(robot)  # the replans' self-collision certificate (:mod:`cfpath.replan_self`)
+        self.self_check = SelfCheck(robot)  # the replans' self-collision certificate (:mod:`cfpath.replan.self_check`)
         self._posed: Scene | None = None
         self.setup_time = time.perf_counter() - begin
         self.setup_cpu = time.process_time() - begin_cpu
 
     def scene(self, obstacles, allowed=()) -> Scene:
-        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.scene.Scene` takes them) whose
-        distance models are these (see the module docstring)."""
+        """The scene of ``obstacles`` and ``allowed`` contacts (as :class:`~cfpath.geometry.scene.Scene` takes them)
+        whose distance models are these (see the module docstring)."""
         return _Predicted(obstacles, allowed, self)
 
     def model(self, scene: Scene, robot: Robot, self_collision: bool) -> DistanceModel | None:
@@ -76,7 +76,8 @@ class ReplanModels:
 
     def _fits(self, scene: Scene) -> bool:
         """Whether every obstacle of ``scene`` is the same body as the model's: a moving one that its column can
-        take (:meth:`~cfpath.geometry.moving.MovingColumn.same_body`), a still one the very same obstacle object."""
+        take (:meth:`~cfpath.geometry.moving_column.MovingColumn.same_body`), a still one the very same obstacle
+        object."""
         if scene.names != self._names or scene.allowed != self._allowed:
             return False
         for model in self._models.values():
