@@ -25,7 +25,7 @@ DEFAULT_OUT = "cfpath-demo-moving"
 
 
 def moving_rows(demo) -> list[dict]:
-    """The table of :func:`cfpath.demo.moving_demo`'s two runs: executed minimum distance, clear or not, replans
+    """The table of :func:`cfpath.cli.demo.moving_demo`'s two runs: executed minimum distance, clear or not, replans
     and periods held without one (None for the static run)."""
     d0 = demo.static.clearance
     rows = []
@@ -52,7 +52,7 @@ def moving_rows(demo) -> list[dict]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """The ``demo --moving`` command (called by :func:`cfpath.cli._demo`)."""
+    """The ``demo --moving`` command (called by :func:`cfpath.cli.commands._demo`)."""
     from ..figures.moving import save_distance_over_time
     from ..io.report import write_json
     from ..io.scenario import parse_scenario
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 class _Run:
-    """What :func:`cfpath.cli._save` reads from a run: its plan and rollout."""
+    """What :func:`cfpath.cli.commands._save` reads from a run: its plan and rollout."""
 
     def __init__(self, plan, rollout) -> None:
         self.plan, self.rollout = plan, rollout
