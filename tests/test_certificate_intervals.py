@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cfpath
-from cfpath.planning.certify import _Accelerations, certified_samples
+from cfpath.planning.certify import AccelerationBounds, certified_samples
 
 from .independent import dense_distances
 
@@ -30,7 +30,7 @@ def test_every_interval_bound_holds_at_dense_samples(arm6, bump):
     t = np.concatenate([np.linspace(0.0, 10.0, 41), [1.99, 2.0, 5.0, 5.6, 5.75, 5.9, 5.95]])
     t = np.unique(t)
     reach = cfpath.Scene([]).distance_model(arm6).reach
-    bounds = _Accelerations(traj, reach)
+    bounds = AccelerationBounds(traj, reach)
     acc = bounds.per_interval(t)
     assert acc.shape == (len(t) - 1, arm6.nq)
     # the certificate's per-interval sum Σ_j reach_j A_j (column_sums, one row: the reach) is that of these bounds

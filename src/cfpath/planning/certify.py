@@ -39,7 +39,7 @@ import numpy as np
 
 from ..geometry.distance import DistanceModel
 from ..trajectory import Trajectory
-from .certify_bounds import ColumnRates, _Accelerations
+from .certify_bounds import AccelerationBounds, ColumnRates
 from .certify_bounds import box_reach as _box_reach
 
 __all__ = [
@@ -232,7 +232,7 @@ def sample_distances(
     if n_obstacles == 0:
         return DistanceSamples(t, np.full((len(t), 0), np.inf), np.zeros(len(t) - 1), np.zeros((len(t), 0), bool))
     reach = checker.reach if reach is None else reach
-    accelerations = _Accelerations(trajectory, reach)
+    accelerations = AccelerationBounds(trajectory, reach)
     rates = ColumnRates(checker, reach)
     if seed is None:
         d, speed = _evaluate(checker, trajectory, t)

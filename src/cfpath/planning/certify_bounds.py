@@ -1,7 +1,7 @@
 """The motion bounds of the certificate (:mod:`cfpath.planning.certify`): how fast each distance column can change on
 each interval between two samples.
 
-On an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (:class:`_Accelerations`),
+On an interval ``[t_k, t_k + h]`` with ``|q̈_j| <= A_j`` (:class:`AccelerationBounds`),
 ``|q̇_j(t)| <= (|q̇_j(t_k)| + |q̇_j(t_k + h)| + A_j h) / 2``. Column ``c``'s distance changes at most as fast as
 the points it measures move: ``|ḋ_c| <= L_kc = Σ_j W_cj (…) + s_c`` (:class:`ColumnRates`), where
 
@@ -25,7 +25,7 @@ import numpy as np
 from ..geometry.distance import DistanceModel
 from ..trajectory import Trajectory
 
-__all__ = ["ColumnRates"]
+__all__ = ["AccelerationBounds", "ColumnRates"]
 
 #: the box reach is used when it lowers the speed bound by at least this fraction
 BOX_REACH_GAIN = 0.1
@@ -50,7 +50,7 @@ class ColumnRates:
         self.moving = bool(self.speed.any())
         self._sums: tuple | None = None  # the weights' acceleration terms (constant for a certify call)
 
-    def interval_bounds(self, t: np.ndarray, d: np.ndarray, speed: np.ndarray, accelerations: _Accelerations
+    def interval_bounds(self, t: np.ndarray, d: np.ndarray, speed: np.ndarray, accelerations: AccelerationBounds
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Interval lengths ``h`` ``(n − 1,)`` [s], each interval's and column's Lipschitz bound ``L``
         ``(n − 1, n_obstacles)`` [m/s] and lower bound ``(n − 1, n_obstacles)`` [m], from the distances (or lower
@@ -66,7 +66,7 @@ class ColumnRates:
         return h, lipschitz, lower
 
 
-class _Accelerations:
+class AccelerationBounds:
     """Bounds on ``|q̈_j|`` per interval ``[t_k, t_k+1]`` of the sample times.
 
     A window's bump moves the joints only inside the window: its acceleration term (``Window.acceleration_bound``)

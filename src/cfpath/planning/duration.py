@@ -159,7 +159,7 @@ class _Shortest:
     peaks: dict[str, tuple[np.ndarray, int]]
 
 
-def shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics) -> _Shortest:
+def _shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _Dynamics) -> _Shortest:
     """The shortest duration of the path within the limits and ``(limit, joint)`` that sets it: the factors of
     :func:`cfpath.trajectory.timing.limit_report`, the kinematic peaks on :data:`SAMPLES` samples, the torques of
     ``dyn``.
@@ -268,7 +268,7 @@ def timed_plan(planner, robot: Robot, mode: str, max_duration: float | None, eff
     """
     reference = planner(reference_duration(robot, nominal))
     dyn = _Dynamics(robot, reference.trajectory)
-    found = shortest(robot, reference.trajectory, effort_margin, dyn)
+    found = _shortest(robot, reference.trajectory, effort_margin, dyn)
     t_min, limit, joint = found.duration, found.limit, found.joint
     t_min *= 1.0 + 1e-6  # the factors are exact; keep round-off on the admissible side
     limiting: tuple[str, str | None] = (limit, robot.joint_names[joint])

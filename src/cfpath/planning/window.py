@@ -74,7 +74,7 @@ class WindowProblem:
     @property
     def motion(self) -> WindowMotion:
         """The window's acceleration (and, smooth bump, jerk) terms on the fine grid plus the via times inside it
-        (:class:`~cfpath.trajectory._motion.WindowMotion`; computed once, like the box)."""
+        (:class:`~cfpath.trajectory.WindowMotion`; computed once, like the box)."""
         if self._motion is None:
             self._motion = WindowMotion.of(self.nominal, self.t_s, self.period, self.bump_kind, len(self.b_fine))
         return self._motion

@@ -5,6 +5,8 @@
 its switch :data:`cfpath.trajectory.limit_check.ENFORCE_DEFAULTS` is set on that module).
 """
 
+from ._motion import WindowMotion
 from .trajectory import Bump, Trajectory, Window, bump, hermite, paper_amplitude, quintic
 
-__all__ = ["Bump", "Trajectory", "Window", "bump", "hermite", "paper_amplitude", "quintic"]
+# WindowMotion: the return type of the window problem's ``motion`` (the public Strategy / WindowSolver protocol)
+__all__ = ["Bump", "Trajectory", "Window", "WindowMotion", "bump", "hermite", "paper_amplitude", "quintic"]

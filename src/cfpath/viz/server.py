@@ -22,7 +22,7 @@ from .draw import draw_plan
 if TYPE_CHECKING:
     from ..planning import Plan
 
-__all__ = ["LiveView", "live_view"]
+__all__ = ["LiveView", "ServerWindow", "live_view"]
 
 #: Runs MeshCat's ZMQ/websocket bridge with its HTTP server bound to one address (stock meshcat-server calls
 #: ``app.listen(port)``, which listens on every interface), serving cfpath's page (read from stdin: MeshCat's viewer
@@ -153,7 +153,7 @@ def _start_server(timeout: float, host: str = _LOCALHOST, port: int | None = Non
     return proc, urls["zmq_url"], urls["web_url"]
 
 
-class _ServerWindow(ViewerWindow):
+class ServerWindow(ViewerWindow):
     """MeshCat's client window, connected to a server we started, silent, and closable."""
 
     def __init__(self, proc: subprocess.Popen[bytes], zmq_url: str, web_url: str, timeout: float) -> None:
@@ -190,7 +190,7 @@ class LiveView:
     """
 
     def __init__(
-        self, url: str, viewer: meshcat.Visualizer, visualizer: MeshcatVisualizer, window: _ServerWindow
+        self, url: str, viewer: meshcat.Visualizer, visualizer: MeshcatVisualizer, window: ServerWindow
     ) -> None:
         self.url = url
         self.viewer = viewer
@@ -266,7 +266,7 @@ def live_view(
     if port is not None and (isinstance(port, bool) or not isinstance(port, int) or not 0 < port < 65536):
         raise InvalidArgument(f"port must be an integer in [1, 65535], got {port!r}")
     proc, zmq_url, web_url = _start_server(timeout, host, port)
-    window = _ServerWindow(proc, zmq_url, web_url, timeout)
+    window = ServerWindow(proc, zmq_url, web_url, timeout)
     try:
         viewer = meshcat.Visualizer(window=window)
         pviz = draw_plan(
