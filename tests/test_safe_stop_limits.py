@@ -61,3 +61,15 @@ def test_unreachable_limits_return_the_least_excess_and_say_by_how_much(fast):
     stop, excess = safe_stop(fast, 0.6, 0.5, np.full(3, 1.0))
     peaks = [fd_peaks(SafeStop(fast, 0.6, 0.5 * f), 4001)[0].max() for f in STOP_LADDER]
     assert excess > 2.0 and stop.stop_time == 0.5 * STOP_LADDER[int(np.argmin(peaks))]
+
+
+def test_an_unlimited_joint_does_not_hide_the_others(fast):
+    """``inf`` means unlimited: that joint is not checked, the others still set the duration (a NaN excess once
+    returned the shortest stop whatever the finite joints needed, or dropped every jerk limit)."""
+    finite, _ = safe_stop(fast, 0.6, 0.5, np.full(3, 4.2), np.full(3, 30.0))
+    acc_inf, excess = safe_stop(fast, 0.6, 0.5, np.array([4.2, 4.2, np.inf]), np.full(3, 30.0))
+    assert excess <= 0.0 and acc_inf.stop_time == finite.stop_time > 0.5
+    jerk_inf, excess = safe_stop(fast, 0.6, 0.5, np.full(3, 4.2), np.array([30.0, 30.0, np.inf]))
+    assert excess <= 0.0 and jerk_inf.stop_time == finite.stop_time
+    free, excess = safe_stop(fast, 0.6, 0.5, np.full(3, np.inf), np.full(3, np.inf))
+    assert free.stop_time == 0.5 and excess == -np.inf

@@ -23,8 +23,8 @@ plan. Every ``period`` [s], at time t_k on the plan's clock:
    (certified from t_k to its end, :func:`cfpath.certify`); otherwise the arm is brought to a **safe stop** along
    the current path (:class:`SafeStop`: the path re-timed so its speed falls smoothly to zero, so velocities only
    shrink and the positions stay on the path, inside the joint limits it kept; the stop takes the shortest
-   duration from ``stop_time`` [s] on that keeps the acceleration limits, and the jerk limits on a C² reference:
-   :func:`cfpath.replan.splice.safe_stop`).
+   duration from ``stop_time`` [s] on whose sampled peaks keep the acceleration limits, and the jerk limits on a C²
+   reference: :func:`cfpath.replan.splice.safe_stop`; a longer stop runs further along the uncertified path).
 
 The desired state never depends on the plant's measured state, so the replanner runs ahead of the integration,
 causally (replan k uses only observations up to t_k): the rollout then tracks the spliced reference. Counted and
@@ -72,8 +72,9 @@ class Replanner:
         clearance: d0 of the replans [m]; default the plan's.
         min_duration: Shortest replan [s]; with less time left before the arrival, the reference is kept.
         stop_time: Shortest safe stop [s]: a stop takes the shortest of ``stop_time`` ×
-            :data:`cfpath.replan.splice.STOP_LADDER` that keeps the robot's acceleration limits (and jerk limits on a C²
-            reference), :func:`cfpath.replan.splice.safe_stop`; the event's detail says how long it took.
+            :data:`cfpath.replan.splice.STOP_LADDER` whose sampled peaks keep the robot's acceleration limits (and jerk
+            limits on a C² reference), :func:`cfpath.replan.splice.safe_stop`; the event's detail says how long it
+            took (up to 16 × ``stop_time``, running half that long along the path).
         strategy: The planner's strategy for replans (default cfpath's; ``Strategy(rescue=None)`` skips the rescue
             pass, which can take ~10× longer, but then more replans fail: measured on bench_moving, one of 100
             scenes then stopped the arm in the obstacle's way, which a safe stop cannot prevent).
@@ -182,7 +183,7 @@ class Replanner:
                     arrival = t_k + stop.stop_time + max(remaining, self.min_duration)
                     note = (f"; safe stop in {stop.stop_time:.3g} s" if excess <= 0.0 else
                             f"; safe stop in {stop.stop_time:.3g} s exceeds an acceleration or jerk limit by "
-                            f"{100.0 * excess:.0f} % (the longest stop tried)")
+                            f"{100.0 * excess:.0f} % (the candidate of least excess)")
                     events.append(event("stopped", str(exc) + note))
                 continue
             reference = splice(reference, new.trajectory, t_k, tolerance=1e-6, old_state=state)

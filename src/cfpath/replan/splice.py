@@ -171,7 +171,10 @@ def safe_stop(trajectory, t_stop: float, minimum: float, acceleration_limit: np.
 
     Re-timing the path to a stop adds ``q̇ · s̈`` to the acceleration (up to 1.5 |q̇| / T for a stop of duration T)
     and ``q̇ · s⃛`` to the jerk (6 |q̇| / T² where the stop begins), so a short stop from a fast motion can leave
-    the limits its trajectory keeps. Each candidate is sampled at ``samples`` points: the acceleration's samples
+    the limits its trajectory keeps; a longer stop travels further along the path (half its duration of the
+    trajectory's time: ``s(T) = T/2``), which is not certified clear (the stop is what is left when no certified
+    reference is). The check is sampled, not a bound: each candidate is sampled at ``samples`` points: the
+    acceleration's samples
     plus the sampled jerk's allowance between samples (``max |Δq̈| / 2``) against ``acceleration_limit``, and, if
     ``jerk_limit`` is given (a C² running trajectory), the jerk's finite differences of the acceleration samples
     against it.
@@ -180,8 +183,8 @@ def safe_stop(trajectory, t_stop: float, minimum: float, acceleration_limit: np.
         trajectory: The running trajectory (callable ``t -> (q, qd, qdd)``).
         t_stop: When the stop begins, on ``trajectory``'s clock [s].
         minimum: The shortest stop [s], > 0.
-        acceleration_limit: ``(nq,)`` [rad/s²] (``inf`` where unlimited).
-        jerk_limit: ``(nq,)`` [rad/s³], or None not to check jerks.
+        acceleration_limit: ``(nq,)`` [rad/s²] (``inf`` where unlimited: that joint is not checked).
+        jerk_limit: ``(nq,)`` [rad/s³] (``inf`` likewise), or None not to check jerks.
         samples: Samples per candidate stop.
 
     Returns:
@@ -198,13 +201,21 @@ def safe_stop(trajectory, t_stop: float, minimum: float, acceleration_limit: np.
         _, _, qdd = stop(tau)
         step = np.abs(np.diff(qdd, axis=0))
         acc_peak = np.abs(qdd).max(axis=0) + 0.5 * step.max(axis=0)
-        excess = float(np.max((acc_peak - acc_lim) / acc_lim))
+        excess = _relative_excess(acc_peak, acc_lim)
         if jrk_lim is not None:
             jrk_peak = step.max(axis=0) / (tau[1] - tau[0])
-            excess = max(excess, float(np.max((jrk_peak - jrk_lim) / jrk_lim)))
+            excess = max(excess, _relative_excess(jrk_peak, jrk_lim))
         if excess <= 0.0:
             return stop, excess
         if best is None or excess < best[1]:
             best = (stop, excess)
     assert best is not None
     return best
+
+
+def _relative_excess(peak: np.ndarray, limit: np.ndarray) -> float:
+    """The largest ``(peak − limit) / limit`` over the joints with a finite limit (``-inf`` if none has one)."""
+    finite = np.isfinite(limit)
+    if not finite.any():
+        return -np.inf
+    return float(np.max((peak[finite] - limit[finite]) / limit[finite]))
