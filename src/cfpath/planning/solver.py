@@ -72,7 +72,8 @@ def optimise_window(problem: WindowProblem, served: set[int], clearance: float, 
     band, a Gauss–Newton correction of the minima not above the band (and the worst one) instead. An iterate in the
     band is returned if the minimum-norm point of the last step's linearisation, or else of its own, is not shorter
     by ``SHRINK`` (the optimality check: at a least amplitude the step stays put; the first costs no distance
-    query); else that step is taken, and the least iterate in the band is returned once the steps find no smaller
+    query, and after an uncapped minimum-norm step it passes by construction: the check acts after Gauss–Newton
+    corrections and capped steps); else that step is taken, and the least iterate in the band is returned once the steps find no smaller
     one. Obstacles that
     the deviation brings closer than ``low`` join the served set. An iterate that overshoots the band with its worst
     minimum at a window edge (where the bump, hence the gradient, is nearly zero) is followed by a regula falsi step
