@@ -199,11 +199,11 @@ def safe_stop(trajectory, t_stop: float, minimum: float, acceleration_limit: np.
         stop = SafeStop(trajectory, float(t_stop), float(minimum) * factor)
         tau = np.linspace(0.0, stop.stop_time, samples)
         _, _, qdd = stop(tau)
-        step = np.abs(np.diff(qdd, axis=0))
-        acc_peak = np.abs(qdd).max(axis=0) + 0.5 * step.max(axis=0)
+        step = np.abs(np.diff(qdd, axis=0)).max(axis=0)  # the largest change of q̈ between samples, per joint
+        acc_peak = np.abs(qdd).max(axis=0) + 0.5 * step
         excess = _relative_excess(acc_peak, acc_lim)
         if jrk_lim is not None:
-            jrk_peak = step.max(axis=0) / (tau[1] - tau[0])
+            jrk_peak = step / (tau[1] - tau[0])
             excess = max(excess, _relative_excess(jrk_peak, jrk_lim))
         if excess <= 0.0:
             return stop, excess
