@@ -35,6 +35,13 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
     # OMPL is imported on first use
     from .global_route import find_route, plan_through, route_duration
 
+    def rescued_or(error: PlanningError, cause: PlanningError | None = None) -> Plan:
+        """The local rescue pass's plan (:func:`_local_rescue`), else ``error`` raised (from ``cause``)."""
+        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
+        if rescued is None:
+            raise error from cause
+        return rescued
+
     pieces: list[np.ndarray] = []
     try:
         for a, b in itertools.pairwise(points):
@@ -43,41 +50,33 @@ def global_plan(robot: Robot, scene: Scene, points: np.ndarray, duration: float,
                                    self_clearance=plan_kwargs.get("self_clearance")).waypoints
             pieces.append(waypoints if not pieces else waypoints[1:])
     except PlanningError as exc:
-        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
-        if rescued is not None:
-            return rescued
-        raise PlanningError(f"{failure} (the global route failed too: {exc})", constraint=failure.constraint,
-                            obstacle=failure.obstacle, amount=failure.amount) from exc
+        return rescued_or(PlanningError(f"{failure} (the global route failed too: {exc})",
+                                        constraint=failure.constraint, obstacle=failure.obstacle,
+                                        amount=failure.amount), exc)
     route = np.concatenate(pieces)
     # resting at the vias if that fits the velocity limits (less energy), else moving through them (plan_through)
     needs = {stop: route_duration(robot, route, stop=stop) for stop in (False, True)}
     fits = {stop: need <= duration for stop, need in needs.items()}
     if not any(fits.values()):
         needed = min(needs.values())
-        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
-        if rescued is not None:
-            return rescued
-        raise PlanningError(
+        return rescued_or(PlanningError(
             f"{failure}; a global route exists but its vias need a duration of at least {needed:.4g} s "
             f"for the velocity, acceleration and jerk limits (duration {duration:.4g} s)",
             constraint="velocity_limit", obstacle=failure.obstacle, amount=float(needed - duration),
-        )
+        ))
     try:
         result = plan_through(robot, scene, route, duration, clearance, stop=fits[True], **plan_kwargs)
     except PlanningError as exc:
         if fits[True]:
             raise
-        rescued = _local_rescue(robot, scene, points, duration, clearance, t_begin, plan_kwargs)
-        if rescued is not None:
-            return rescued
         # only the non-stop trajectory fits the duration, and it failed (it stays within the position limits,
         # planning/nonstop.py; e.g. its corners or a window's deviation come too close, or another limit): say so,
         # and what resting at the vias would need
-        raise PlanningError(
+        return rescued_or(PlanningError(
             f"{failure}; a global route exists but the trajectory moving through its vias failed ({exc}) and resting "
             f"at them needs a duration of at least {needs[True]:.4g} s (duration {duration:.4g} s)",
             constraint=exc.constraint, obstacle=exc.obstacle, amount=exc.amount, link=exc.link,
-        ) from exc
+        ), exc)
     route.setflags(write=False)
     return dataclasses.replace(result, route="global", route_waypoints=route,
                                planning_time=time.perf_counter() - t_begin)
