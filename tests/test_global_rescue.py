@@ -11,16 +11,10 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import pytest
 
 import cfpath
 from benchmarks import bench_global as bg
 from cfpath.planning import global_route as gr
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return cfpath.load_robot("panda")
 
 
 def test_the_fallback_keeps_what_the_local_rescue_pass_solves_when_the_route_is_too_long(panda):

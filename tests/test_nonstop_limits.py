@@ -10,7 +10,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import pytest
 
 import cfpath
 from benchmarks import bench_global as bg
@@ -73,11 +72,6 @@ def test_a_joint_that_would_leave_its_limit_is_blended_just_enough(arm6):
         before, after = traj(np.array([tv - 1e-7]))[1:], traj(np.array([tv + 1e-7]))[1:]
         np.testing.assert_allclose(before[0], after[0], atol=1e-5)
         np.testing.assert_allclose(before[1], after[1], atol=1e-3)
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return cfpath.load_robot("panda")
 
 
 def test_the_panda_route_that_overshot_its_limit_is_solved_moving_through_its_vias(panda):

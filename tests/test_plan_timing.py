@@ -251,9 +251,9 @@ def test_min_time_certificate_carries_over_exactly_for_still_obstacles(fast):
     assert max(fresh.lower_bound, p.min_clearance) <= d.min() + 1e-9
 
 
-def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
-    """A ball that sits on the path early and drifts away: at the reference duration the arm reaches it long after
-    it left, in the shortest duration it would hit it; the scaled trajectory is certified at its own times."""
+def drifting_ball(arm6):
+    """A ball that sits on the nominal path early and drifts away at 4 cm/s, its velocity, the scene, and the plan
+    around it at the reference duration of the min-time plan among still obstacles (which clears it)."""
     nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, 1.0)
     mid = arm6.tool_position(nominal(0.5)[0])
     v = np.array([0.0, 0.0, 0.04])
@@ -261,6 +261,13 @@ def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
     free = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.02)
     ref = cfpath.plan(arm6, scene, arm6.home, GOAL, free.reference_duration, 0.02)
     assert ref.min_clearance >= 0.02
+    return mid, v, scene, ref
+
+
+def test_min_time_with_moving_obstacles_is_certified_anew(arm6):
+    """A ball that sits on the path early and drifts away: at the reference duration the arm reaches it long after
+    it left, in the shortest duration it would hit it; the scaled trajectory is certified at its own times."""
+    mid, v, scene, _ = drifting_ball(arm6)
     with pytest.raises(cfpath.PlanningError, match="re-certified") as info:
         cfpath.plan(arm6, scene, arm6.home, GOAL, "min-time", 0.02)
     assert info.value.constraint == "clearance"
@@ -283,13 +290,7 @@ def test_retimed_refuses_moving_obstacles(arm6):
 
     from .test_moving import dense_moving
 
-    nominal = cfpath.Trajectory.quintic(arm6.home, GOAL, 1.0)
-    mid = arm6.tool_position(nominal(0.5)[0])
-    v = np.array([0.0, 0.0, 0.04])
-    scene = cfpath.Scene([cfpath.Sphere(mid, 0.05, name="ball", motion=cfpath.Linear(velocity=v))])
-    free = cfpath.plan(arm6, cfpath.Scene([SPHERE]), arm6.home, GOAL, "min-time", 0.02)
-    ref = cfpath.plan(arm6, scene, arm6.home, GOAL, free.reference_duration, 0.02)
-    assert ref.min_clearance >= 0.02
+    _, _, scene, ref = drifting_ball(arm6)
     limits = JointLimits(arm6.velocity_limit, arm6.acceleration_limit, arm6.jerk_limit, arm6.effort_limit)
     fast_ref = retime(arm6, ref.trajectory, limits)
     assert fast_ref.duration < ref.duration

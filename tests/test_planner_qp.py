@@ -19,6 +19,17 @@ def _problem(rng, m: int, feasible: bool, nq: int = 6):
     return G, r, -half, half
 
 
+def assert_slsqp_minimum_norm(a, G, r, lb, ub):
+    """``a`` is feasible (``G a >= r``, inside the box) with the norm of SLSQP's minimum-norm optimum."""
+    ref = minimize(lambda x: x @ x, np.zeros(len(lb)), jac=lambda x: 2 * x, method="SLSQP",
+                   bounds=list(zip(lb, ub)),
+                   constraints=[{"type": "ineq", "fun": lambda x: G @ x - r, "jac": lambda x: G}],
+                   options={"ftol": 1e-14, "maxiter": 1000})
+    assert ref.success and np.all(G @ ref.x >= r - 1e-7)
+    assert np.all(G @ a >= r - 1e-9) and np.all(a >= lb - 1e-12) and np.all(a <= ub + 1e-12)
+    np.testing.assert_allclose(a @ a, ref.x @ ref.x, rtol=1e-6, atol=1e-10)
+
+
 @pytest.mark.parametrize("m", [70, 150, 400])
 def test_many_constraints_give_the_minimum_norm_of_a_general_qp_solver(m):
     """Past DUAL_ROWS rows the step is Lawson & Hanson's LDP: feasible, and the same norm as SLSQP's optimum."""
@@ -27,13 +38,7 @@ def test_many_constraints_give_the_minimum_norm_of_a_general_qp_solver(m):
         G, r, lb, ub = _problem(rng, m, feasible=True)
         assert m + 2 * len(lb) > qp.DUAL_ROWS
         a = qp.min_norm(G, r, lb, ub)
-        ref = minimize(lambda x: x @ x, np.zeros(len(lb)), jac=lambda x: 2 * x, method="SLSQP",
-                       bounds=list(zip(lb, ub)),
-                       constraints=[{"type": "ineq", "fun": lambda x, G=G, r=r: G @ x - r, "jac": lambda x, G=G: G}],
-                       options={"ftol": 1e-14, "maxiter": 1000})
-        assert ref.success and np.all(G @ ref.x >= r - 1e-7)
-        assert np.all(G @ a >= r - 1e-9) and np.all(a >= lb - 1e-12) and np.all(a <= ub + 1e-12)
-        np.testing.assert_allclose(a @ a, ref.x @ ref.x, rtol=1e-6, atol=1e-10)
+        assert_slsqp_minimum_norm(a, G, r, lb, ub)
 
 
 @pytest.mark.parametrize("m", [70, 150, 400])
@@ -79,10 +84,4 @@ def test_a_few_constraints_give_the_minimum_norm_of_a_general_qp_solver(m):
         if k % 4 == 2 and m >= 2:  # nearly parallel rows
             G[1] = G[0] * (1.0 + 1e-9) + 1e-9 * rng.normal(size=G.shape[1])
         a = qp.min_norm(G, r, lb, ub)
-        ref = minimize(lambda x: x @ x, np.zeros(len(lb)), jac=lambda x: 2 * x, method="SLSQP",
-                       bounds=list(zip(lb, ub)),
-                       constraints=[{"type": "ineq", "fun": lambda x, G=G, r=r: G @ x - r, "jac": lambda x, G=G: G}],
-                       options={"ftol": 1e-14, "maxiter": 1000})
-        assert ref.success and np.all(G @ ref.x >= r - 1e-7)
-        assert np.all(G @ a >= r - 1e-9) and np.all(a >= lb - 1e-12) and np.all(a <= ub + 1e-12)
-        np.testing.assert_allclose(a @ a, ref.x @ ref.x, rtol=1e-6, atol=1e-10)
+        assert_slsqp_minimum_norm(a, G, r, lb, ub)
