@@ -173,11 +173,10 @@ def safe_stop(trajectory, t_stop: float, minimum: float, acceleration_limit: np.
     and ``q̇ · s⃛`` to the jerk (6 |q̇| / T² where the stop begins), so a short stop from a fast motion can leave
     the limits its trajectory keeps; a longer stop travels further along the path (half its duration of the
     trajectory's time: ``s(T) = T/2``), which is not certified clear (the stop is what is left when no certified
-    reference is). The check is sampled, not a bound: each candidate is sampled at ``samples`` points: the
-    acceleration's samples
-    plus the sampled jerk's allowance between samples (``max |Δq̈| / 2``) against ``acceleration_limit``, and, if
-    ``jerk_limit`` is given (a C² running trajectory), the jerk's finite differences of the acceleration samples
-    against it.
+    reference is). The check is sampled, not a bound: each candidate is sampled at ``samples`` points, the
+    acceleration's samples plus the sampled jerk's allowance between samples (``max |Δq̈| / 2``) against
+    ``acceleration_limit`` and, if ``jerk_limit`` is given (a C² running trajectory), the jerk's finite differences
+    of the acceleration samples against it.
 
     Args:
         trajectory: The running trajectory (callable ``t -> (q, qd, qdd)``).
