@@ -47,8 +47,8 @@ from ..trajectory.timing import (
     _grid,
     _ratio,
     _torque_parts,
-    acceleration_jumps,
     derivatives,
+    is_c2,
     scaled,
 )
 from .certify import certify
@@ -174,7 +174,7 @@ def _shortest(robot: Robot, trajectory: Trajectory, effort_margin: float, dyn: _
     jerk_bound, snap_bound = _bounds(trajectory)
     peaks = {"velocity": (np.abs(qd).max(axis=0) + trajectory.acceleration_bound() * h / 2.0, 1),
              "acceleration": (np.abs(qdd).max(axis=0) + jerk_bound * h / 2.0, 2)}
-    if not np.any(acceleration_jumps(trajectory) > 0.0):  # C²: the jerk is bounded
+    if is_c2(trajectory):  # C²: the jerk is bounded
         peaks["jerk"] = (np.abs(jerk).max(axis=0) + snap_bound * h / 2.0, 3)
     factor = {kind: _ratio(getattr(limits, kind), peak, float(power)) for kind, (peak, power) in peaks.items()}
     binding = min(float(f.min()) for f in factor.values())

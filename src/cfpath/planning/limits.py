@@ -20,7 +20,7 @@ from ..model import Robot
 from ..trajectory import Trajectory
 from ..trajectory._motion import _BASIS, nominal_peaks, sampled_motion_peaks
 from ..trajectory.limit_check import enforced, warn_default_limits
-from ..trajectory.timing import _bounds, acceleration_jumps
+from ..trajectory.timing import _bounds, is_c2
 
 __all__ = ["check_limits", "check_motion_limits", "limit_excess", "motion_excess",
            "polynomial_excess", "window_limit_excess", "window_motion_excess"]
@@ -148,7 +148,7 @@ def motion_excess(robot: Robot, traj: Trajectory, samples: int = 2001) -> tuple[
 
 def _bound_excess(robot: Robot, traj: Trajectory) -> tuple[np.ndarray, np.ndarray | None]:
     """The excess by the analytic bounds of the whole trajectory (see :func:`motion_excess`)."""
-    smooth = not np.any(acceleration_jumps(traj) > 0.0)
+    smooth = is_c2(traj)
     jerk_bound, _ = _bounds(traj)
     return (traj.acceleration_bound() - robot.acceleration_limit,
             jerk_bound - robot.jerk_limit if smooth else None)
@@ -171,7 +171,7 @@ def window_motion_excess(robot: Robot, traj: Trajectory, problems) -> tuple[np.n
         return None
     acc_peak, jerk_peak = nominal_peaks(traj.nominal())
     acc, jerk = acc_peak - robot.acceleration_limit, jerk_peak - robot.jerk_limit
-    smooth = not np.any(acceleration_jumps(traj) > 0.0)
+    smooth = is_c2(traj)
     for (problem, _), w in zip(problems, windows):
         if problem.t_s != w.t_start or problem.period != w.period or problem.bump_kind != w.bump:
             return None
@@ -221,7 +221,7 @@ def check_motion_limits(robot: Robot, traj: Trajectory, what: str, jerk: bool = 
         if excess[j] > 1e-9:
             unit = robot.unit(j, order)
             jumps = " (including the acceleration jumps at the cosine windows' edges)" \
-                if kind == "acceleration" and np.any(acceleration_jumps(traj) > 0.0) else ""
+                if kind == "acceleration" and not is_c2(traj) else ""
             raise PlanningError(
                 f"{what} exceeds the {kind} limit of {robot.joint_label(j)} by up to {excess[j]:.4g} "
                 f"{unit} (limit {limit[j]:.4g} {unit}, peak up to {limit[j] + excess[j]:.4g} {unit}){jumps}: "

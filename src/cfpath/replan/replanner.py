@@ -48,7 +48,7 @@ from ..geometry.scene import Scene
 from ..planning.certify import Certificate, certify
 from ..planning.strategy import DEFAULT_STRATEGY, Strategy
 from ..trajectory import Trajectory
-from ..trajectory.timing import acceleration_jumps
+from ..trajectory.timing import is_c2
 from .hold import _Certified, _intervals
 from .models import ReplanModels
 from .report import ReplanEvent, ReplanReport
@@ -234,7 +234,7 @@ def _stop(robot, reference, piece: tuple[object, float], t_k: float, minimum: fl
     acceleration limits, and its jerk limits too where the running piece is C² (no cosine window: a cosine edge's
     acceleration jump has no finite jerk to keep), :func:`cfpath.replan.splice.safe_stop`."""
     running = piece[0]
-    smooth = isinstance(running, Trajectory) and not np.any(acceleration_jumps(running) > 0.0)
+    smooth = isinstance(running, Trajectory) and is_c2(running)
     return safe_stop(reference, t_k, minimum, robot.acceleration_limit, robot.jerk_limit if smooth else None)
 
 

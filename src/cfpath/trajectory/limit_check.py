@@ -41,7 +41,7 @@ import numpy as np
 
 from ..model import Robot
 from ._motion import nominal_peaks, sampled_motion_peaks
-from .timing import _bounds, acceleration_jumps
+from .timing import _bounds, is_c2
 from .trajectory import Trajectory
 
 __all__ = ["ENFORCE_DEFAULTS", "MotionLimitCheck", "MotionLimitWarning", "enforced", "motion_limit_check",
@@ -157,7 +157,7 @@ def motion_limit_check(robot: Robot, trajectory: Trajectory, *, samples: int = 2
     Returns:
         The check.
     """
-    smooth = not np.any(acceleration_jumps(trajectory) > 0.0)
+    smooth = is_c2(trajectory)
     jerk_bound, _ = _bounds(trajectory)
     if not trajectory.windows:
         acc, jerk = nominal_peaks(trajectory)  # exact
@@ -181,7 +181,7 @@ def warn_default_limits(robot: Robot, trajectory: Trajectory) -> MotionLimitChec
     given_acc, given_jerk = robot.motion_limits_given
     if given_acc and given_jerk:
         return None
-    smooth = not np.any(acceleration_jumps(trajectory) > 0.0)
+    smooth = is_c2(trajectory)
     near = (not given_acc and np.any(trajectory.acceleration_bound() > robot.acceleration_limit)) or (
         not given_jerk and smooth and np.any(_bounds(trajectory)[0] > robot.jerk_limit))
     if not near:

@@ -36,6 +36,7 @@ __all__ = [
     "LimitReport",
     "derivatives",
     "energy",
+    "is_c2",
     "limit_report",
     "min_energy",
     "min_time",
@@ -148,6 +149,12 @@ def acceleration_jumps(trajectory: Trajectory) -> np.ndarray:
     return out
 
 
+def is_c2(trajectory: Trajectory) -> bool:
+    """Whether ``trajectory``'s acceleration is continuous (no window edge jumps in q̈: no cosine window), so that
+    its jerk is bounded."""
+    return not np.any(acceleration_jumps(trajectory) > 0.0)
+
+
 @dataclass(frozen=True)
 class LimitReport:
     """How far a trajectory is from each limit, and the largest time-scale factor each one allows.
@@ -215,7 +222,7 @@ def limit_report(robot: Robot, trajectory: Trajectory, limits: JointLimits, *, s
     h = float(np.diff(t).max())
     q, qd, qdd, jerk = derivatives(trajectory, t)
     jerk_bound, snap_bound = _bounds(trajectory)
-    smooth = not np.any(acceleration_jumps(trajectory) > 0.0)
+    smooth = is_c2(trajectory)
     # every piece on which a derivative is continuous has sampled ends (both sides of each via and window edge), so
     # sampled maxima plus the next derivative's bound times h / 2 bound each peak
     peak = {
